@@ -1,0 +1,354 @@
+"""Scenario configuration: frozen dataclasses, TOML loading and validation.
+
+A scenario file is TOML (read with :mod:`tomllib`). It starts from the defaults of DESIGN.md's
+parameter table and overrides what it names; ``vehicles`` and ``targets``, when given, replace
+the lists. Every field is checked: an unknown key, a wrong type or an out-of-range value raises
+:class:`~aavsim.errors.ConfigError` naming the file, the dotted field and what is allowed.
+
+Dotted overrides (``river.c1_mps=0.3``) used by campaign sweeps go through the same checks
+(:func:`with_overrides`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.resources
+import math
+import sys
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from aavsim.errors import ConfigError, UnknownNameError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+def _f(default: Any, *, lo: float | None = None, hi: float | None = None,
+       lo_open: bool = False, doc: str = "") -> Any:
+    """A dataclass field with a validated numeric range (``lo``/``hi`` inclusive unless open)."""
+    return field(default=default, metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "doc": doc})
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """Episode timing and the rescue rule."""
+
+    step_s: float = _f(1.0, lo=0.0, lo_open=True, doc="planning/sensing period T")
+    max_steps: int = _f(300, lo=1)
+    rescue_radius_m: float = _f(5.0, lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class TerrainConfig:
+    """V-valley terrain: ``z = slope_west·(−p)`` for p < 0, ``slope_east·p`` for p ≥ 0."""
+
+    slope_west: float = _f(0.1, lo=0.0, lo_open=True)
+    slope_east: float = _f(0.1, lo=0.0, lo_open=True)
+    p_range_m: tuple[float, float] = (-100.0, 100.0)
+    q_range_m: tuple[float, float] = (-400.0, 150.0)
+
+
+@dataclass(frozen=True)
+class RiverConfig:
+    """River depth at the reference point and the log velocity profile, eqs (1) and (4)."""
+
+    depth_ref_m: float = _f(5.0, lo=0.0, lo_open=True, doc="d_ref at k = 0")
+    c1_mps: float = _f(0.6, lo=0.0)
+    c2: float = 1.0
+    depth_walk_var_m2: float = _f(0.01, lo=0.0, doc="U_riv, per step")
+
+
+@dataclass(frozen=True)
+class MediumLimits:
+    """Control box and speed cap of one medium (land or water)."""
+
+    max_accel_mps2: float = _f(1.0, lo=0.0, lo_open=True)
+    max_steer_rad: float = _f(0.6, lo=0.0, hi=math.pi / 2, lo_open=True)
+    max_speed_mps: float = _f(6.0, lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """Geometry and control limits shared by all vehicles (eqs 19–21)."""
+
+    wheelbase_m: float = _f(3.0, lo=0.0, lo_open=True)
+    track_m: float = _f(1.8, lo=0.0, lo_open=True)
+    land: MediumLimits = MediumLimits(1.0, 0.6, 6.0)
+    water: MediumLimits = MediumLimits(0.4, 0.3, 2.5)
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Sensor noise (eqs 2, 3) and the kinematic line-of-sight ("sinking") model."""
+
+    target_sigma_m: float = _f(1.0, lo=0.0, lo_open=True)
+    depth_var_m2: float = _f(0.05, lo=0.0, lo_open=True)
+    sink_prob: float = _f(0.1, lo=0.0, hi=1.0)
+    sink_steps: tuple[int, int] = (1, 3)
+
+
+@dataclass(frozen=True)
+class TargetMotionConfig:
+    """White-noise-acceleration constant-velocity model, eq (5)."""
+
+    accel_noise_m2ps3: float = _f(0.02, lo=0.0)
+
+
+@dataclass(frozen=True)
+class PlannerModelConfig:
+    """What the planner believes about the river, as factors on the true constants.
+
+    1.0 is a perfect model; 0.7 or 1.3 is the "model mismatch" robustness case (the planner's
+    river constants off from the truth by ±30 %). The truth always uses :class:`RiverConfig`.
+    """
+
+    river_c1_factor: float = _f(1.0, lo=0.0)
+    river_c2_factor: float = _f(1.0, lo=0.0)
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """MuJoCo-fidelity settings (ignored at kinematic fidelity)."""
+
+    timestep_s: float = _f(0.004, lo=0.0, hi=0.02, lo_open=True)
+    vehicle_mass_kg: float = _f(1500.0, lo=0.0, lo_open=True)
+    victim_mass_kg: float = _f(75.0, lo=0.0, lo_open=True)
+    water_density_kgpm3: float = _f(1000.0, lo=0.0, lo_open=True)
+    heightfield_cell_m: float = _f(1.0, lo=0.1, hi=10.0)
+
+
+@dataclass(frozen=True)
+class VehicleStart:
+    """Initial pose of one vehicle (speed 0)."""
+
+    p_m: float = 0.0
+    q_m: float = 0.0
+    heading_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class TargetStart:
+    """Initial position of one victim; it starts with the local river velocity."""
+
+    p_m: float = 0.0
+    q_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete scenario. ``source`` is the file it came from (for error messages)."""
+
+    name: str = "custom"
+    description: str = ""
+    episode: EpisodeConfig = EpisodeConfig()
+    terrain: TerrainConfig = TerrainConfig()
+    river: RiverConfig = RiverConfig()
+    vehicle: VehicleConfig = VehicleConfig()
+    sensor: SensorConfig = SensorConfig()
+    target_motion: TargetMotionConfig = TargetMotionConfig()
+    planner_model: PlannerModelConfig = PlannerModelConfig()
+    physics: PhysicsConfig = PhysicsConfig()
+    vehicles: tuple[VehicleStart, ...] = (VehicleStart(-60.0, 0.0, 0.0), VehicleStart(60.0, 0.0, math.pi))
+    targets: tuple[TargetStart, ...] = (TargetStart(-25.0, 80.0), TargetStart(-5.0, 60.0))
+    source: str = field(default="<defaults>", compare=False)
+
+    @property
+    def n_vehicles(self) -> int:
+        return len(self.vehicles)
+
+    @property
+    def n_targets(self) -> int:
+        return len(self.targets)
+
+
+_LIST_ITEM_TYPES: dict[str, type] = {"vehicles": VehicleStart, "targets": TargetStart}
+_NOT_KEYS = {"source"}
+
+
+def _type_name(t: Any) -> str:
+    return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}.get(
+        t, getattr(t, "__name__", str(t))
+    )
+
+
+def _check_number(value: Any, typ: type, meta: Mapping[str, Any], where: str, fld: str) -> Any:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(where, fld, f"expected {_type_name(typ)}, got {value!r}")
+    if typ is int and not isinstance(value, int):
+        raise ConfigError(where, fld, f"expected an integer, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(where, fld, f"expected a finite number, got {value!r}")
+    lo, hi, lo_open = meta.get("lo"), meta.get("hi"), meta.get("lo_open", False)
+    if lo is not None and (value < lo or (lo_open and value == lo)):
+        rng = f"> {lo:g}" if lo_open else f">= {lo:g}"
+        if hi is not None:
+            rng += f" and <= {hi:g}"
+        raise ConfigError(where, fld, f"expected a number {rng}, got {value!r}")
+    if hi is not None and value > hi:
+        rng = f"<= {hi:g}" if lo is None else (f"in ({lo:g}, {hi:g}]" if lo_open else f"in [{lo:g}, {hi:g}]")
+        raise ConfigError(where, fld, f"expected a number {rng}, got {value!r}")
+    return typ(value)
+
+
+def _build(cls: type, data: Any, base: Any, where: str, prefix: str) -> Any:
+    """Build dataclass ``cls`` from mapping ``data`` on top of instance ``base``."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(where, prefix or "<root>", f"expected a table, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls) if f.name not in _NOT_KEYS]
+    unknown = sorted(set(data) - set(names))
+    if unknown:
+        fld = f"{prefix}{unknown[0]}"
+        raise ConfigError(where, fld, f"unknown key; allowed keys: {', '.join(names)}")
+    values: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in data:
+            continue
+        values[f.name] = _convert(hints[f.name], data[f.name], getattr(base, f.name), f.metadata,
+                                  where, f"{prefix}{f.name}", f.name)
+    return dataclasses.replace(base, **values)
+
+
+def _convert(typ: Any, value: Any, base: Any, meta: Mapping[str, Any], where: str, fld: str,
+             name: str) -> Any:
+    origin = typing.get_origin(typ)
+    if dataclasses.is_dataclass(typ):
+        return _build(typ, value, base, where, f"{fld}.")
+    if origin is tuple:
+        args = typing.get_args(typ)
+        if len(args) == 2 and args[1] is Ellipsis:
+            item_cls = _LIST_ITEM_TYPES[name]
+            if not isinstance(value, list):
+                raise ConfigError(where, fld, f"expected an array of tables, got {value!r}")
+            return tuple(_build(item_cls, item, item_cls(), where, f"{fld}[{i}].")
+                         for i, item in enumerate(value))
+        if not isinstance(value, list) or len(value) != len(args):
+            raise ConfigError(where, fld, f"expected an array of {len(args)} numbers, got {value!r}")
+        return tuple(_check_number(v, a, {}, where, fld) for v, a in zip(value, args, strict=True))
+    if typ is str:
+        if not isinstance(value, str):
+            raise ConfigError(where, fld, f"expected a string, got {value!r}")
+        return value
+    if typ in (int, float):
+        return _check_number(value, typ, meta, where, fld)
+    if isinstance(typ, types.UnionType):  # pragma: no cover - no such fields yet
+        return value
+    raise AssertionError(f"unhandled config type {typ!r}")  # pragma: no cover
+
+
+def _check_consistency(s: Scenario) -> None:
+    """Cross-field rules that a single field's range cannot express."""
+    where = s.source
+    (p0, p1), (q0, q1) = s.terrain.p_range_m, s.terrain.q_range_m
+    if not p0 < 0.0 < p1:
+        raise ConfigError(where, "terrain.p_range_m", f"expected [min, max] with min < 0 < max, got {[p0, p1]}")
+    if not q0 < q1:
+        raise ConfigError(where, "terrain.q_range_m", f"expected [min, max] with min < max, got {[q0, q1]}")
+    lo, hi = s.sensor.sink_steps
+    if not 1 <= lo <= hi:
+        raise ConfigError(where, "sensor.sink_steps", f"expected [min, max] with 1 <= min <= max, got {[lo, hi]}")
+    if not s.vehicles:
+        raise ConfigError(where, "vehicles", "expected at least one vehicle")
+    if not s.targets:
+        raise ConfigError(where, "targets", "expected at least one target")
+    if len(s.targets) > len(s.vehicles):
+        raise ConfigError(where, "targets",
+                          f"expected at most as many targets as vehicles ({len(s.vehicles)}), "
+                          f"got {len(s.targets)}")
+    for kind, items in (("vehicles", s.vehicles), ("targets", s.targets)):
+        for i, it in enumerate(items):
+            if not p0 <= it.p_m <= p1:
+                raise ConfigError(where, f"{kind}[{i}].p_m",
+                                  f"expected a position inside the map [{p0:g}, {p1:g}] m, got {it.p_m:g}")
+            if not q0 <= it.q_m <= q1:
+                raise ConfigError(where, f"{kind}[{i}].q_m",
+                                  f"expected a position inside the map [{q0:g}, {q1:g}] m, got {it.q_m:g}")
+    d_ref = s.river.depth_ref_m
+    for i, t in enumerate(s.targets):
+        z = s.terrain.slope_west * -t.p_m if t.p_m < 0 else s.terrain.slope_east * t.p_m
+        if z >= d_ref:
+            raise ConfigError(where, f"targets[{i}].p_m",
+                              f"expected a victim in the river (terrain below depth_ref_m = {d_ref:g} m), "
+                              f"got p_m = {t.p_m:g} where the ground is {z:g} m high")
+
+
+def scenario_from_dict(data: Mapping[str, Any], source: str = "<dict>",
+                       base: Scenario | None = None) -> Scenario:
+    """Validate a parsed TOML mapping into a :class:`Scenario` on top of ``base`` (defaults)."""
+    s = _build(Scenario, data, base or Scenario(), source, "")
+    s = dataclasses.replace(s, source=source)
+    _check_consistency(s)
+    return s
+
+
+def builtin_scenario_names() -> list[str]:
+    """Names of the scenarios that ship with the package (I, II, III)."""
+    files = importlib.resources.files("aavsim.scenarios")
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a built-in scenario by name or a user's TOML file by path.
+
+    Raises:
+        UnknownNameError: ``name_or_path`` is neither a built-in name nor an existing file.
+        ConfigError: the file is not valid TOML or a field is invalid.
+    """
+    text_name = str(name_or_path)
+    names = builtin_scenario_names()
+    if text_name in names:
+        res = importlib.resources.files("aavsim.scenarios") / f"{text_name}.toml"
+        return _parse(res.read_text(encoding="utf-8"), f"{text_name}.toml")
+    path = Path(text_name)
+    if path.suffix != ".toml" and not path.exists():
+        raise UnknownNameError("scenario", text_name, [*names, "<path to a .toml file>"])
+    if not path.is_file():
+        raise ConfigError(text_name, "<file>", "no such file")
+    return _parse(path.read_text(encoding="utf-8"), text_name)
+
+
+def _parse(text: str, source: str) -> Scenario:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(source, "<toml>", f"not valid TOML ({exc})") from None
+    return scenario_from_dict(data, source)
+
+
+def parse_value(text: str) -> Any:
+    """Parse one override value written on a command line as a TOML value (``0.3``, ``[1, 3]``)."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def with_overrides(s: Scenario, overrides: Mapping[str, Any], source: str = "--sweep") -> Scenario:
+    """Return ``s`` with dotted-path fields replaced (``{"river.c1_mps": 0.3}``), validated."""
+    data: dict[str, Any] = {}
+    for dotted, value in overrides.items():
+        parts = dotted.split(".")
+        node = data
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise ConfigError(source, dotted, "conflicts with another override")
+        node[parts[-1]] = value
+    out = _build(Scenario, data, s, source, "")
+    out = dataclasses.replace(out, source=source)
+    _check_consistency(out)
+    return dataclasses.replace(out, source=s.source)
+
+
+def scenario_to_dict(s: Scenario) -> dict[str, Any]:
+    """Plain-data view of a scenario (for summaries and logs)."""
+    d = dataclasses.asdict(s)
+    d.pop("source", None)
+    return d

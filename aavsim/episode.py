@@ -1,0 +1,339 @@
+"""The episode runner: truth, sensing, tracking and planning stepped at the period T.
+
+One step k (T seconds)::
+
+    belief_k   <- vehicle states (fully observed) + tracks of the remaining targets
+    plan_k     <- planner(belief_k)                      (timed: planner ms/step)
+    sunk_k     <- line-of-sight model                    (sensor stream)
+    truth      <- one period under plan_k.controls       (world stream; physics at mujoco)
+    rescues    <- true vehicle within d_thresh of a true remaining victim (time k+1)
+    lost       <- a victim past the map's south edge
+    z_k+1      <- eqs (2), (3) at the new true state     (sensor stream)
+    tracks     <- Kalman predict (+ update where observed)
+
+The episode ends when every target is rescued or lost, or after ``max_steps``. A target never
+rescued counts as ``max_steps`` in the average rescue time (censored).
+
+One seed fixes everything: :func:`streams` splits it into independent generators for the world,
+the sensors and the planner, so changing the planner does not change the world's noise.
+Observers (Rerun, video) see every step but never change it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from aavsim import sensing, world
+from aavsim.config import Scenario
+from aavsim.errors import AavsimError
+from aavsim.tracking import Tracker
+from aavsim.truth import Truth, make_truth
+from planners.base import Belief, Plan, Planner, make_planner
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+STREAMS = ("world", "sensor", "planner")
+
+
+def streams(seed: int) -> dict[str, np.random.Generator]:
+    """Independent generators for the world, the sensors and the planner, all from ``seed``."""
+    children = np.random.SeedSequence(seed).spawn(len(STREAMS))
+    return {name: np.random.default_rng(ss) for name, ss in zip(STREAMS, children, strict=True)}
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """Everything that happened in one step, for observers and the result.
+
+    Arrays over targets have one row per scenario target (M); rows of targets no longer in
+    the problem keep their last value. ``plan`` indexes only the targets that were remaining
+    (``plan_target_ids`` maps them to scenario indices).
+    """
+
+    step: int
+    sim_time_s: float
+    vehicles: FloatArray  # (N, 4) true state after the step
+    vehicle_poses: FloatArray  # (N, 7) true 3D pose after the step
+    targets: FloatArray  # (M, 4) true target states after the step
+    active: BoolArray  # (M,) still in the problem after the step
+    rescued_by: NDArray[np.int64]  # (M,) rescuing vehicle, -1 if not rescued (cumulative)
+    sunk: BoolArray  # (M,) under water during the step
+    observed: BoolArray  # (M,) at least one fix this step
+    fixes: FloatArray  # (N, M, 2) this step's fixes, NaN where none
+    track_means: FloatArray  # (M, 4) after the update
+    track_covs: FloatArray  # (M, 4, 4)
+    depth_ref_true_m: float
+    depth_ref_est_m: float
+    depth_ref_var_m2: float
+    plan: Plan
+    plan_target_ids: NDArray[np.int64]
+    planner_ms: float
+    events: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class EpisodeStart:
+    """What observers get before the first step."""
+
+    scenario: Scenario
+    planner: str
+    fidelity: str
+    seed: int
+    truth: Truth
+    vehicles: FloatArray
+    vehicle_poses: FloatArray
+    targets: FloatArray
+    depth_ref_true_m: float
+
+
+class Observer(Protocol):
+    """An episode observer (Rerun recorder, video writer). It must not change the episode.
+
+    An observer may also define ``on_substep(sim_time_s: float, truth: Truth) -> None``,
+    called after every physics sub-step.
+    """
+
+    def on_start(self, start: EpisodeStart) -> None: ...
+
+    def on_step(self, record: StepRecord, truth: Truth) -> None: ...
+
+    def on_end(self, result: EpisodeResult) -> None: ...
+
+
+@dataclass
+class EpisodeResult:
+    """The outcome of one episode. :meth:`summary` is the ``summary.json`` contract."""
+
+    scenario: str
+    planner: str
+    fidelity: str
+    seed: int
+    status: str
+    reason: str | None
+    steps: int
+    n_targets: int
+    rescue_times: list[int | None]
+    max_steps: int
+    planner_ms: list[float]
+    wall_s: float
+    vehicle_paths: FloatArray  # (K+1, N, 4) true states, k = 0..K
+    target_paths: FloatArray  # (K+1, M, 4)
+    active: BoolArray  # (K+1, M)
+    rescue_points: list[dict[str, Any]]  # {"target", "vehicle", "step", "p_m", "q_m"}
+    lost: list[int]
+    nominal_paths: list[FloatArray]  # per step (N, H+1, 2)
+    assignments: list[NDArray[np.int64]]  # per step (N,) scenario target index
+    objectives: list[float]
+    depth_ref_true: FloatArray  # (K+1,)
+    depth_ref_est: FloatArray  # (K+1,)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def rescued(self) -> int:
+        return sum(t is not None for t in self.rescue_times)
+
+    @property
+    def avg_rescue_time(self) -> float:
+        times = [self.max_steps if t is None else t for t in self.rescue_times]
+        return float(np.mean(times)) if times else float("nan")
+
+    def summary(self) -> dict[str, Any]:
+        """The ``summary.json`` mapping (DESIGN.md's keys, in that order, then extras)."""
+        ms = np.asarray(self.planner_ms, dtype=float)
+        out: dict[str, Any] = {
+            "scenario": self.scenario,
+            "planner": self.planner,
+            "fidelity": self.fidelity,
+            "seed": self.seed,
+            "status": self.status,
+            "reason": self.reason,
+            "steps": self.steps,
+            "n_targets": self.n_targets,
+            "rescued": self.rescued,
+            "rescue_times": list(self.rescue_times),
+            "avg_rescue_time": round(self.avg_rescue_time, 6),
+            "planner_ms": {
+                "median": round(float(np.median(ms)), 3) if ms.size else None,
+                "p95": round(float(np.percentile(ms, 95)), 3) if ms.size else None,
+            },
+            "wall_s": round(self.wall_s, 3),
+            "lost": list(self.lost),
+        }
+        out.update(self.extra)
+        return out
+
+
+#: Summary keys that hold timings (they differ between identical runs).
+TIMING_KEYS = ("planner_ms", "wall_s")
+
+
+def _belief(scenario: Scenario, model: world.WorldModel, vehicles: FloatArray, tracker: Tracker,
+            active: BoolArray, step: int) -> Belief:
+    ids = np.flatnonzero(active).astype(np.int64)
+    return Belief(
+        vehicles=vehicles,
+        target_means=tracker.means()[ids],
+        target_covs=tracker.covs()[ids],
+        target_ids=ids,
+        depth_ref_m=tracker.river.mean,
+        depth_ref_var_m2=tracker.river.var,
+        model=model,
+        rescue_radius_m=scenario.episode.rescue_radius_m,
+        step=step,
+    )
+
+
+def _visibility(truth: Truth, sunk: BoolArray, active: BoolArray, n_vehicles: int) -> BoolArray:
+    m = sunk.shape[0]
+    visible = np.zeros((n_vehicles, m), dtype=bool)
+    ids = np.flatnonzero(active & ~sunk).astype(np.int64)
+    if ids.size:
+        for i in range(n_vehicles):
+            visible[i, ids] = truth.line_of_sight(i, ids)
+    return visible
+
+
+def run_episode(
+    scenario: Scenario,
+    planner: str | Planner = "nbo",
+    fidelity: str = "kinematic",
+    seed: int = 0,
+    *,
+    planner_options: Mapping[str, Any] | None = None,
+    fidelity_options: Mapping[str, Any] | None = None,
+    observers: Sequence[Observer] = (),
+    max_steps: int | None = None,
+) -> EpisodeResult:
+    """Run one episode and return its result.
+
+    Args:
+        scenario: the scenario (see :func:`aavsim.config.load_scenario`).
+        planner: a registered planner name or a planner instance.
+        fidelity: ``"kinematic"`` or ``"mujoco"``.
+        seed: fixes every random draw of the episode.
+        planner_options: keyword options for the planner's config (when given by name).
+        fidelity_options: keyword options for the true world (e.g. MuJoCo timestep).
+        observers: recorders that watch the episode.
+        max_steps: override of ``scenario.episode.max_steps`` (for short runs).
+
+    Returns:
+        The result; a physics failure gives ``status="failed"`` and its ``reason``.
+    """
+    t_wall = time.perf_counter()
+    rngs = streams(seed)
+    limit = int(max_steps if max_steps is not None else scenario.episode.max_steps)
+    pl = make_planner(planner, **dict(planner_options or {})) if isinstance(planner, str) else planner
+    pl.reset(rngs["planner"])
+    truth = make_truth(fidelity, scenario, rngs["world"], **dict(fidelity_options or {}))
+    model = world.WorldModel.planner_view(scenario)
+    n, m = scenario.n_vehicles, scenario.n_targets
+    q_south = scenario.terrain.q_range_m[0]
+    radius = scenario.episode.rescue_radius_m
+    try:
+        sink = sensing.SinkProcess(m, scenario.sensor, rngs["sensor"])
+        targets0 = truth.target_states()
+        first = sensing.observe_targets(targets0, np.ones((1, m), dtype=bool), scenario.sensor,
+                                        rngs["sensor"])[0]
+        tracker = Tracker(scenario, first)
+        vehicles = truth.vehicle_states()
+        active = np.ones(m, dtype=bool)
+        rescued_by = np.full(m, -1, dtype=np.int64)
+        rescue_times: list[int | None] = [None] * m
+        lost: list[int] = []
+        v_paths, t_paths, act_hist = [vehicles], [targets0], [active.copy()]
+        d_true, d_est = [truth.depth_ref()], [tracker.river.mean]
+        rescue_points: list[dict[str, Any]] = []
+        nominal, assigns, objectives, planner_ms = [], [], [], []
+        start = EpisodeStart(scenario, getattr(pl, "name", type(pl).__name__), fidelity, seed, truth,
+                             vehicles, truth.vehicle_poses(), targets0, truth.depth_ref())
+        for ob in observers:
+            ob.on_start(start)
+        substep_hooks = [ob.on_substep for ob in observers if hasattr(ob, "on_substep")]
+
+        def on_substep(t: float) -> None:
+            for hook in substep_hooks:
+                hook(t, truth)
+
+        status, reason, k = "ok", None, 0
+        while k < limit and active.any():
+            belief = _belief(scenario, model, vehicles, tracker, active, k)
+            t0 = time.perf_counter()
+            plan = pl.plan(belief)
+            ms = (time.perf_counter() - t0) * 1e3
+            sunk = sink.step()
+            try:
+                truth.step(plan.controls, active, sunk, on_substep if substep_hooks else None)
+            except AavsimError as exc:
+                status, reason = "failed", f"{type(exc).__name__}: {exc}"
+                break
+            k += 1
+            vehicles = truth.vehicle_states()
+            targets = truth.target_states()
+            if not (np.all(np.isfinite(vehicles)) and np.all(np.isfinite(targets))):
+                status, reason = "failed", f"non-finite state at step {k}"
+                break
+            events: list[str] = []
+            d = np.linalg.norm(vehicles[:, None, [world.P, world.Q]]
+                               - world.target_positions(targets)[None, :, :], axis=-1)
+            for j in np.flatnonzero(active):
+                close = np.flatnonzero(d[:, j] <= radius)
+                if close.size:
+                    i = int(close[np.argmin(d[close, j])])
+                    active[j] = False
+                    rescued_by[j] = i
+                    rescue_times[j] = k
+                    p_j, q_j = world.target_positions(targets)[j]
+                    rescue_points.append({"target": int(j), "vehicle": i, "step": k,
+                                          "p_m": float(p_j), "q_m": float(q_j)})
+                    events.append(f"target {j} rescued by vehicle {i} at step {k}")
+                elif targets[j, world.TQ] < q_south:
+                    active[j] = False
+                    lost.append(int(j))
+                    events.append(f"target {j} lost past the south edge at step {k}")
+            visible = _visibility(truth, sunk, active, n)
+            fixes = sensing.observe_targets(targets, visible, scenario.sensor, rngs["sensor"])
+            depth_obs = sensing.observe_depth(vehicles, truth.depth_ref(), scenario.terrain,
+                                              scenario.sensor, rngs["sensor"])
+            tracker.step(fixes, depth_obs)
+            ids = belief.target_ids
+            nominal.append(plan.nominal_paths)
+            assigns.append(ids[plan.assignment] if ids.size else plan.assignment)
+            objectives.append(float(plan.objective))
+            planner_ms.append(ms)
+            v_paths.append(vehicles)
+            t_paths.append(targets)
+            act_hist.append(active.copy())
+            d_true.append(truth.depth_ref())
+            d_est.append(tracker.river.mean)
+            rec = StepRecord(
+                step=k, sim_time_s=truth.sim_time_s, vehicles=vehicles,
+                vehicle_poses=truth.vehicle_poses(), targets=targets, active=active.copy(),
+                rescued_by=rescued_by.copy(), sunk=sunk, observed=visible.any(axis=0),
+                fixes=fixes, track_means=tracker.means(), track_covs=tracker.covs(),
+                depth_ref_true_m=truth.depth_ref(), depth_ref_est_m=tracker.river.mean,
+                depth_ref_var_m2=tracker.river.var, plan=plan, plan_target_ids=ids,
+                planner_ms=ms, events=tuple(events),
+            )
+            for ob in observers:
+                ob.on_step(rec, truth)
+        result = EpisodeResult(
+            scenario=scenario.name, planner=start.planner, fidelity=fidelity, seed=seed,
+            status=status, reason=reason, steps=k, n_targets=m, rescue_times=rescue_times,
+            max_steps=limit, planner_ms=planner_ms,
+            wall_s=time.perf_counter() - t_wall, vehicle_paths=np.array(v_paths),
+            target_paths=np.array(t_paths), active=np.array(act_hist),
+            rescue_points=rescue_points, lost=lost, nominal_paths=nominal, assignments=assigns,
+            objectives=objectives, depth_ref_true=np.array(d_true), depth_ref_est=np.array(d_est),
+        )
+        for ob in observers:
+            ob.on_end(result)
+        return result
+    finally:
+        truth.close()

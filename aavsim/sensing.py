@@ -1,0 +1,80 @@
+"""Sensing, eqs (2) and (3), and the line-of-sight ("sinking") model of DESIGN.md.
+
+Depth, eq (2): a vehicle in the river reads the depth under it with noise N(0, R); through the
+known elevation that reading becomes an observation of d_ref::
+
+    z_riv = d(p, q) + n + z_terrain(p, q) = d_ref + n,   n ~ N(0, R)
+
+Targets, eq (3): a noisy position ``(p, q) + N(0, σ² I)`` when there is line of sight.
+
+Line of sight: each target independently "sinks" with probability ``sink_prob`` per step and then
+stays down for a uniformly drawn 1–3 steps (``sink_steps``); a sunk target gives no measurement.
+At MuJoCo fidelity the ray from the vehicle's sensor to the victim must also miss the terrain
+(:meth:`aavsim.truth.Truth.line_of_sight`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from aavsim import world
+from aavsim.config import SensorConfig, TerrainConfig
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+class SinkProcess:
+    """Per-target sinking state, advanced once per step from the sensor stream."""
+
+    def __init__(self, n_targets: int, config: SensorConfig, rng: np.random.Generator) -> None:
+        self._cfg = config
+        self._rng = rng
+        self._down = np.zeros(n_targets, dtype=np.int64)  # steps left under water
+
+    def step(self) -> BoolArray:
+        """Advance one step; return which targets are under water during it.
+
+        Draws a fixed number of variates per target per step so that the stream does not
+        depend on the outcome.
+        """
+        lo, hi = self._cfg.sink_steps
+        u = self._rng.random(self._down.shape)
+        dur = self._rng.integers(lo, hi + 1, size=self._down.shape)
+        surfaced = self._down == 0
+        start = surfaced & (u < self._cfg.sink_prob)
+        self._down = np.where(start, dur - 1, np.maximum(self._down - 1, 0))
+        sunk = np.where(start, True, ~surfaced)
+        return np.asarray(sunk, dtype=bool)
+
+
+def observe_targets(true_targets: FloatArray, visible: BoolArray, config: SensorConfig,
+                    rng: np.random.Generator) -> FloatArray:
+    """Eq (3): each vehicle's noisy position of each target, (N, M, 2), NaN where not visible.
+
+    Args:
+        true_targets: (M, 4) true target states.
+        visible: (N, M) line of sight from vehicle i to target j.
+        config: sensor noise.
+        rng: the sensor stream; noise is drawn for every pair every step (fixed stream usage).
+    """
+    vis = np.asarray(visible, dtype=bool)
+    noise = rng.normal(0.0, config.target_sigma_m, size=(*vis.shape, 2))
+    z = world.target_positions(true_targets)[None, :, :] + noise
+    return np.where(vis[..., None], z, np.nan)
+
+
+def observe_depth(vehicles: FloatArray, d_ref_true: float, terrain: TerrainConfig,
+                  config: SensorConfig, rng: np.random.Generator) -> FloatArray:
+    """Eq (2): one d_ref observation per vehicle in the river, NaN for vehicles on land.
+
+    The reading is the depth under the vehicle plus noise, converted to d_ref by adding the
+    known terrain elevation there.
+    """
+    p, q = vehicles[:, world.P], vehicles[:, world.Q]
+    depth = world.river_depth(terrain, p, q, d_ref_true)
+    noise = rng.normal(0.0, np.sqrt(config.depth_var_m2), size=vehicles.shape[0])
+    reading = depth + noise
+    d_ref_obs = reading + world.elevation(terrain, p, q)
+    return np.where(depth > 0.0, d_ref_obs, np.nan)

@@ -1,0 +1,126 @@
+"""Tracking with filterpy: a constant-velocity Kalman filter per target and a scalar one for d_ref.
+
+Target track j, state ξ = (p, ṗ, q, q̇), model eq (5)::
+
+    predict:  ξ ← F ξ,           P ← F P Fᵀ + U_targ
+    update:   K = P Hᵀ (H P Hᵀ + S)⁻¹,  ξ ← ξ + K (z − H ξ),  P ← (I − K H) P
+    H = [[1, 0, 0, 0], [0, 0, 1, 0]],  S = σ² I
+
+River track, model eq (4) with F = 1, Q = U_riv, H = 1, R = depth_var_m2.
+
+In a step with no observation only the predict step runs (section 3.4). Several vehicles seeing
+the same target in one step are fused by sequential updates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+from numpy.typing import NDArray
+
+from aavsim import world
+from aavsim.config import Scenario
+
+FloatArray = NDArray[np.float64]
+
+#: Prior standard deviation of a new track's velocity about the river current (m/s).
+INITIAL_VELOCITY_SIGMA_MPS = 1.0
+
+_H_TARGET = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+
+
+class TargetTrack:
+    """One target's constant-velocity Kalman filter."""
+
+    def __init__(self, first_fix: FloatArray, velocity_prior: FloatArray, scenario: Scenario) -> None:
+        T = scenario.episode.step_s
+        sigma = scenario.sensor.target_sigma_m
+        kf = KalmanFilter(dim_x=4, dim_z=2)
+        kf.F = world.target_transition(T)
+        kf.Q = world.target_process_noise(T, scenario.target_motion.accel_noise_m2ps3)
+        kf.H = _H_TARGET.copy()
+        kf.R = sigma**2 * np.eye(2)
+        kf.x = np.array([first_fix[0], velocity_prior[0], first_fix[1], velocity_prior[1]])
+        sv2 = INITIAL_VELOCITY_SIGMA_MPS**2
+        kf.P = np.diag([sigma**2, sv2, sigma**2, sv2])
+        self.kf = kf
+
+    def predict(self) -> None:
+        self.kf.predict()
+
+    def update(self, z: FloatArray) -> None:
+        self.kf.update(np.asarray(z, dtype=float))
+
+    @property
+    def mean(self) -> FloatArray:
+        return np.asarray(self.kf.x, dtype=float).reshape(4).copy()
+
+    @property
+    def cov(self) -> FloatArray:
+        return np.asarray(self.kf.P, dtype=float).copy()
+
+
+class RiverTrack:
+    """Scalar Kalman filter on the reference depth d_ref."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        kf = KalmanFilter(dim_x=1, dim_z=1)
+        kf.F = np.eye(1)
+        kf.Q = np.eye(1) * scenario.river.depth_walk_var_m2
+        kf.H = np.eye(1)
+        kf.R = np.eye(1) * scenario.sensor.depth_var_m2
+        kf.x = np.array([[scenario.river.depth_ref_m]])
+        kf.P = np.eye(1) * scenario.sensor.depth_var_m2
+        self.kf = kf
+
+    def predict(self) -> None:
+        self.kf.predict()
+
+    def update(self, z: float) -> None:
+        self.kf.update(np.array([[float(z)]]))
+
+    @property
+    def mean(self) -> float:
+        return float(np.asarray(self.kf.x).reshape(-1)[0])
+
+    @property
+    def var(self) -> float:
+        return float(np.asarray(self.kf.P).reshape(-1)[0])
+
+
+class Tracker:
+    """All tracks of one episode: the fusion node of the paper's section 1."""
+
+    def __init__(self, scenario: Scenario, first_fixes: FloatArray) -> None:
+        """Start a track per target from its first position fix (M, 2)."""
+        self.river = RiverTrack(scenario)
+        model = world.WorldModel.planner_view(scenario)
+        fixes = np.asarray(first_fixes, dtype=float)
+        vel = model.current(fixes[:, 0], fixes[:, 1], self.river.mean)
+        self.targets = [TargetTrack(fixes[j], vel[j], scenario) for j in range(fixes.shape[0])]
+
+    def step(self, target_obs: FloatArray, depth_obs: FloatArray) -> None:
+        """Predict every track one period, then update with this step's observations.
+
+        Args:
+            target_obs: (N, M, 2) per-vehicle target fixes, NaN where there was none.
+            depth_obs: (N,) per-vehicle d_ref observations, NaN for vehicles on land.
+        """
+        self.river.predict()
+        for z in np.asarray(depth_obs, dtype=float):
+            if np.isfinite(z):
+                self.river.update(float(z))
+        obs = np.asarray(target_obs, dtype=float)
+        for j, track in enumerate(self.targets):
+            track.predict()
+            for z in obs[:, j, :]:
+                if np.all(np.isfinite(z)):
+                    track.update(z)
+
+    def means(self) -> FloatArray:
+        """(M, 4) track means."""
+        return np.array([t.mean for t in self.targets]).reshape(-1, 4)
+
+    def covs(self) -> FloatArray:
+        """(M, 4, 4) track covariances."""
+        return np.array([t.cov for t in self.targets]).reshape(-1, 4, 4)

@@ -1,0 +1,221 @@
+"""The paper's kinematic world model, pure numpy, vectorised over any leading batch dimensions.
+
+This one module is both the kinematic-fidelity truth and the model every planner plans on.
+
+Coordinates: p east, q north (metres); heading θ from +p, counter-clockwise (radians).
+
+Terrain (known a priori), a V-valley with its floor at p = 0::
+
+    z(p, q) = slope_west · (−p)   for p < 0
+              slope_east · p      for p ≥ 0
+
+River depth and surface speed, eq (1), flowing toward −q::
+
+    d(p, q) = max(0, d_ref − z(p, q))
+    w(p, q) = max(0, C1 · (ln d + C2))     (0 where d = 0)
+    current = (w^x, w^y) = (0, −w)
+
+Reference-depth random walk, eq (4): ``d_ref[k+1] = d_ref[k] + o,  o ~ N(0, U_riv)``.
+
+Vehicle state ``s = (p, q, v, θ)``, control ``a = (f, φ)``, eqs (19)–(21)::
+
+    p' = p + v T cos θ (+ w^x T in the river)
+    q' = q + v T sin θ (+ w^y T in the river)
+    v' = clip(v + f T cos φ, 0, v_max)
+    θ' = θ − 2 f T² L sin φ / (W² + L²)
+
+The control box ``|f| ≤ f_max, |φ| ≤ δ_max`` and the speed cap ``v_max`` are those of the medium
+at the current position (water when the depth under the vehicle is > 0, else land).
+
+Targets, eq (5), constant velocity with state ``χ = (p, ṗ, q, q̇)``: ``χ' = F χ + e``,
+``e ~ N(0, U_targ)`` with the white-noise-acceleration covariance (spectral density q_a)::
+
+    F = blockdiag(A, A),  A = [[1, T], [0, 1]]
+    U_targ = q_a · blockdiag(B, B),  B = [[T³/3, T²/2], [T²/2, T]]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from aavsim.config import RiverConfig, Scenario, TerrainConfig, VehicleConfig
+
+FloatArray = NDArray[np.float64]
+
+#: Column indices of a vehicle state row ``(p, q, v, θ)``.
+P, Q, V, THETA = 0, 1, 2, 3
+#: Column indices of a target state row ``(p, ṗ, q, q̇)``.
+TP, TPD, TQ, TQD = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class WorldModel:
+    """The parameters the kinematic model needs, gathered from a :class:`Scenario`.
+
+    Attributes:
+        terrain: valley geometry.
+        river: river constants (truth, or the planner's belief under model mismatch).
+        vehicle: geometry and control limits.
+        step_s: period T in seconds.
+    """
+
+    terrain: TerrainConfig
+    river: RiverConfig
+    vehicle: VehicleConfig
+    step_s: float
+
+    @classmethod
+    def truth(cls, s: Scenario) -> WorldModel:
+        """The true world of scenario ``s``."""
+        return cls(s.terrain, s.river, s.vehicle, s.episode.step_s)
+
+    @classmethod
+    def planner_view(cls, s: Scenario) -> WorldModel:
+        """The world as the planner models it: river constants scaled by ``planner_model``."""
+        import dataclasses
+
+        r = dataclasses.replace(
+            s.river,
+            c1_mps=s.river.c1_mps * s.planner_model.river_c1_factor,
+            c2=s.river.c2 * s.planner_model.river_c2_factor,
+        )
+        return cls(s.terrain, r, s.vehicle, s.episode.step_s)
+
+    def elevation(self, p: ArrayLike, q: ArrayLike | None = None) -> FloatArray:
+        return elevation(self.terrain, p, q)
+
+    def depth(self, p: ArrayLike, q: ArrayLike | None, d_ref: ArrayLike) -> FloatArray:
+        return river_depth(self.terrain, p, q, d_ref)
+
+    def current(self, p: ArrayLike, q: ArrayLike | None, d_ref: ArrayLike) -> FloatArray:
+        return current_velocity(self.terrain, self.river, p, q, d_ref)
+
+    def step_vehicles(self, state: ArrayLike, control: ArrayLike, d_ref: ArrayLike) -> FloatArray:
+        return vehicle_step(state, control, d_ref, self.terrain, self.river, self.vehicle, self.step_s)
+
+    def control_bounds(self, state: ArrayLike, d_ref: ArrayLike) -> FloatArray:
+        return control_bounds(state, d_ref, self.terrain, self.vehicle)
+
+
+def elevation(terrain: TerrainConfig, p: ArrayLike, q: ArrayLike | None = None) -> FloatArray:
+    """Terrain height z (m) at east position ``p`` (m); the valley does not vary with ``q``."""
+    p = np.asarray(p, dtype=float)
+    return np.where(p < 0.0, -terrain.slope_west * p, terrain.slope_east * p)
+
+
+def river_depth(terrain: TerrainConfig, p: ArrayLike, q: ArrayLike | None,
+                d_ref: ArrayLike) -> FloatArray:
+    """Water depth d = max(0, d_ref − z) in metres (broadcasts ``p`` with ``d_ref``)."""
+    return np.maximum(0.0, np.asarray(d_ref, dtype=float) - elevation(terrain, p, q))
+
+
+def in_river(terrain: TerrainConfig, p: ArrayLike, q: ArrayLike | None, d_ref: ArrayLike) -> NDArray[np.bool_]:
+    """True where the depth under the point is > 0."""
+    return river_depth(terrain, p, q, d_ref) > 0.0
+
+
+def surface_speed(river: RiverConfig, depth: ArrayLike) -> FloatArray:
+    """Eq (1): w = C1·(ln d + C2), clipped at 0, and 0 where the depth is 0 (m/s)."""
+    d = np.asarray(depth, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = river.c1_mps * (np.log(np.where(d > 0.0, d, 1.0)) + river.c2)
+    return np.where(d > 0.0, np.maximum(w, 0.0), 0.0)
+
+
+def current_velocity(terrain: TerrainConfig, river: RiverConfig, p: ArrayLike, q: ArrayLike | None,
+                     d_ref: ArrayLike) -> FloatArray:
+    """Surface current (w^x, w^y) = (0, −w) in m/s, stacked on a last axis of size 2."""
+    w = surface_speed(river, river_depth(terrain, p, q, d_ref))
+    return np.stack([np.zeros_like(w), -w], axis=-1)
+
+
+def depth_ref_walk(d_ref: float, var_m2: float, rng: np.random.Generator) -> float:
+    """Eq (4): one step of the reference-depth random walk."""
+    return float(d_ref + rng.normal(0.0, np.sqrt(var_m2)))
+
+
+def control_bounds(state: ArrayLike, d_ref: ArrayLike, terrain: TerrainConfig,
+                   vehicle: VehicleConfig) -> FloatArray:
+    """Per-vehicle ``(f_max, φ_max, v_max)`` of the medium at the vehicle's position, shape (..., 3)."""
+    s = np.asarray(state, dtype=float)
+    wet = in_river(terrain, s[..., P], s[..., Q], d_ref)
+    land = np.array([vehicle.land.max_accel_mps2, vehicle.land.max_steer_rad, vehicle.land.max_speed_mps])
+    water = np.array([vehicle.water.max_accel_mps2, vehicle.water.max_steer_rad,
+                      vehicle.water.max_speed_mps])
+    return np.where(wet[..., None], water, land)
+
+
+def clip_controls(control: ArrayLike, bounds: ArrayLike) -> FloatArray:
+    """Clip ``(f, φ)`` into the box given by ``bounds[..., :2]`` from :func:`control_bounds`."""
+    c = np.asarray(control, dtype=float)
+    b = np.asarray(bounds, dtype=float)
+    return np.clip(c, -b[..., :2], b[..., :2])
+
+
+def vehicle_step(state: ArrayLike, control: ArrayLike, d_ref: ArrayLike, terrain: TerrainConfig,
+                 river: RiverConfig, vehicle: VehicleConfig, step_s: float) -> FloatArray:
+    """Eqs (19)/(21): advance vehicle states ``(..., 4)`` by one period under controls ``(..., 2)``.
+
+    Controls outside the medium's box are clipped to it; the speed is kept in [0, v_max].
+    ``d_ref`` (m) broadcasts against the batch shape (a scalar, or one value per candidate).
+    """
+    s = np.asarray(state, dtype=float)
+    bounds = control_bounds(s, d_ref, terrain, vehicle)
+    c = clip_controls(control, bounds)
+    f, phi = c[..., 0], c[..., 1]
+    p, q, v, th = s[..., P], s[..., Q], s[..., V], s[..., THETA]
+    T = step_s
+    L, W = vehicle.wheelbase_m, vehicle.track_m
+    cur = current_velocity(terrain, river, p, q, d_ref)
+    out = np.empty(np.broadcast_shapes(s.shape, c.shape[:-1] + (4,)), dtype=float)
+    out[..., P] = p + v * T * np.cos(th) + cur[..., 0] * T
+    out[..., Q] = q + v * T * np.sin(th) + cur[..., 1] * T
+    out[..., V] = np.clip(v + f * T * np.cos(phi), 0.0, bounds[..., 2])
+    out[..., THETA] = th - 2.0 * f * T * T * L * np.sin(phi) / (W * W + L * L)
+    return out
+
+
+def target_transition(step_s: float) -> FloatArray:
+    """F of eq (5) for the state (p, ṗ, q, q̇)."""
+    a = np.array([[1.0, step_s], [0.0, 1.0]])
+    return np.kron(np.eye(2), a)
+
+
+def target_process_noise(step_s: float, accel_noise_m2ps3: float) -> FloatArray:
+    """U_targ of eq (5): white-noise acceleration with spectral density q_a (m²/s³)."""
+    T = step_s
+    b = np.array([[T**3 / 3.0, T**2 / 2.0], [T**2 / 2.0, T]])
+    return accel_noise_m2ps3 * np.kron(np.eye(2), b)
+
+
+def target_step(state: ArrayLike, step_s: float, accel_noise_m2ps3: float,
+                rng: np.random.Generator | None = None) -> FloatArray:
+    """Eq (5): advance target states ``(..., 4)``; zero noise (eq 16) when ``rng`` is None."""
+    x = np.asarray(state, dtype=float)
+    out = x @ target_transition(step_s).T
+    if rng is not None and accel_noise_m2ps3 > 0.0:
+        cov = target_process_noise(step_s, accel_noise_m2ps3)
+        out = out + rng.multivariate_normal(np.zeros(4), cov, size=x.shape[:-1])
+    return out
+
+
+def initial_target_states(s: Scenario, d_ref: float | None = None) -> FloatArray:
+    """Targets at their start positions moving with the local river velocity, shape (M, 4)."""
+    d0 = s.river.depth_ref_m if d_ref is None else d_ref
+    pos = np.array([[t.p_m, t.q_m] for t in s.targets], dtype=float)
+    cur = current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], d0)
+    return np.column_stack([pos[:, 0], cur[:, 0], pos[:, 1], cur[:, 1]])
+
+
+def initial_vehicle_states(s: Scenario) -> FloatArray:
+    """Vehicles at their start poses with zero speed, shape (N, 4) = (p, q, v, θ)."""
+    return np.array([[v.p_m, v.q_m, 0.0, v.heading_rad] for v in s.vehicles], dtype=float)
+
+
+def target_positions(target_states: ArrayLike) -> FloatArray:
+    """(p, q) columns of target states (..., 4) → (..., 2)."""
+    x = np.asarray(target_states, dtype=float)
+    return x[..., [TP, TQ]]

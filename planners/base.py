@@ -1,0 +1,132 @@
+"""The planner interface: a :class:`Belief` in, a :class:`Plan` out, planners found by name.
+
+A planner sees the task only through the belief and the kinematic :class:`~aavsim.world.WorldModel`
+it carries (the planner's view of the world, which may differ from the truth under model
+mismatch). It never sees MuJoCo, the true state, or the recorder.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from aavsim.errors import UnknownNameError
+from aavsim.world import WorldModel
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Belief:
+    """What the planner knows at one step (built from the trackers, never from the truth).
+
+    Attributes:
+        vehicles: (N, 4) vehicle states (p_m, q_m, v_mps, θ_rad); fully observed (section 3.2).
+        target_means: (M, 4) track means (p_m, ṗ_mps, q_m, q̇_mps) of the *remaining* targets.
+        target_covs: (M, 4, 4) track covariances.
+        target_ids: (M,) scenario index of each remaining target.
+        depth_ref_m: river-depth estimate ξ^riv at the reference point.
+        depth_ref_var_m2: its variance P^riv.
+        model: the kinematic world as the planner models it.
+        rescue_radius_m: d_thresh.
+        step: the episode step k.
+    """
+
+    vehicles: FloatArray
+    target_means: FloatArray
+    target_covs: FloatArray
+    target_ids: NDArray[np.int64]
+    depth_ref_m: float
+    depth_ref_var_m2: float
+    model: WorldModel
+    rescue_radius_m: float
+    step: int = 0
+
+    @property
+    def n_vehicles(self) -> int:
+        return int(self.vehicles.shape[0])
+
+    @property
+    def n_targets(self) -> int:
+        return int(self.target_means.shape[0])
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planner's decision for one step.
+
+    Attributes:
+        controls: (N, 2) this step's (f_mps2, φ_rad) per vehicle, inside the medium's box.
+        assignment: (N,) index into the belief's remaining targets for each vehicle.
+        nominal_paths: (N, H+1, 2) predicted (p, q) of each vehicle from now to the horizon.
+        target_paths: (M, H+1, 2) nominal (zero-noise) target positions over the same horizon.
+        objective: the planner's own objective value for this plan (eq 18 for NBO, eq 22 greedy).
+        info: anything else worth logging (timings, iterations).
+    """
+
+    controls: FloatArray
+    assignment: NDArray[np.int64]
+    nominal_paths: FloatArray
+    target_paths: FloatArray
+    objective: float
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+class Planner(Protocol):
+    """What every planner implements."""
+
+    name: str
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Start a new episode; ``rng`` is the planner's own stream (its only randomness)."""
+
+    def plan(self, belief: Belief) -> Plan:
+        """Return this step's plan for ``belief``."""
+        ...
+
+
+PlannerFactory = Callable[..., Planner]
+_REGISTRY: dict[str, PlannerFactory] = {}
+
+
+def register(name: str) -> Callable[[PlannerFactory], PlannerFactory]:
+    """Class decorator: make a planner constructible by ``make_planner(name, **options)``."""
+
+    def deco(factory: PlannerFactory) -> PlannerFactory:
+        _REGISTRY[name] = factory
+        return factory
+
+    return deco
+
+
+def planner_names() -> list[str]:
+    """Registered planner names."""
+    _load_builtins()
+    return sorted(_REGISTRY)
+
+
+def make_planner(name: str, **options: Any) -> Planner:
+    """Construct the planner registered as ``name``; options go to its config dataclass.
+
+    Raises:
+        UnknownNameError: no planner of that name.
+    """
+    _load_builtins()
+    if name not in _REGISTRY:
+        raise UnknownNameError("planner", name, sorted(_REGISTRY))
+    return _REGISTRY[name](**options)
+
+
+def _load_builtins() -> None:
+    import importlib
+
+    for mod in ("planners.greedy", "planners.nbo"):
+        try:
+            importlib.import_module(mod)
+        except ModuleNotFoundError as exc:  # a planner module not written yet
+            if exc.name != mod:
+                raise
