@@ -219,7 +219,7 @@ def _build(cls: type, data: Any, base: Any, where: str, prefix: str) -> Any:
 def _convert(typ: Any, value: Any, base: Any, meta: Mapping[str, Any], where: str, fld: str,
              name: str) -> Any:
     origin = typing.get_origin(typ)
-    if dataclasses.is_dataclass(typ):
+    if isinstance(typ, type) and dataclasses.is_dataclass(typ):
         return _build(typ, value, base, where, f"{fld}.")
     if origin is tuple:
         args = typing.get_args(typ)
@@ -262,7 +262,9 @@ def _check_consistency(s: Scenario) -> None:
         raise ConfigError(where, "targets",
                           f"expected at most as many targets as vehicles ({len(s.vehicles)}), "
                           f"got {len(s.targets)}")
-    for kind, items in (("vehicles", s.vehicles), ("targets", s.targets)):
+    starts: tuple[tuple[str, tuple[VehicleStart | TargetStart, ...]], ...] = (
+        ("vehicles", s.vehicles), ("targets", s.targets))
+    for kind, items in starts:
         for i, it in enumerate(items):
             if not p0 <= it.p_m <= p1:
                 raise ConfigError(where, f"{kind}[{i}].p_m",

@@ -315,7 +315,7 @@ def run_episode(
             rec = StepRecord(
                 step=k, sim_time_s=truth.sim_time_s, vehicles=vehicles,
                 vehicle_poses=truth.vehicle_poses(), targets=targets, active=active.copy(),
-                rescued_by=rescued_by.copy(), sunk=sunk, observed=visible.any(axis=0),
+                rescued_by=rescued_by.copy(), sunk=sunk, observed=np.asarray(visible.any(axis=0), dtype=bool),
                 fixes=fixes, track_means=tracker.means(), track_covs=tracker.covs(),
                 depth_ref_true_m=truth.depth_ref(), depth_ref_est_m=tracker.river.mean,
                 depth_ref_var_m2=tracker.river.var, plan=plan, plan_target_ids=ids,

@@ -144,5 +144,5 @@ def make_truth(fidelity: str, scenario: Scenario, rng: np.random.Generator, **op
     if fidelity == "mujoco":
         from aavsim.physics import MujocoTruth  # imported only when asked for
 
-        return MujocoTruth(scenario, rng, **options)  # type: ignore[arg-type]
+        return MujocoTruth(scenario, rng, **options)
     raise UnknownNameError("fidelity", fidelity, FIDELITIES)

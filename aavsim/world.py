@@ -170,7 +170,7 @@ def vehicle_step(state: ArrayLike, control: ArrayLike, d_ref: ArrayLike, terrain
     T = step_s
     L, W = vehicle.wheelbase_m, vehicle.track_m
     cur = current_velocity(terrain, river, p, q, d_ref)
-    out = np.empty(np.broadcast_shapes(s.shape, c.shape[:-1] + (4,)), dtype=float)
+    out = np.empty(np.broadcast_shapes(s.shape, (*c.shape[:-1], 4)), dtype=float)
     out[..., P] = p + v * T * np.cos(th) + cur[..., 0] * T
     out[..., Q] = q + v * T * np.sin(th) + cur[..., 1] * T
     out[..., V] = np.clip(v + f * T * np.cos(phi), 0.0, bounds[..., 2])
