@@ -1,0 +1,287 @@
+"""Where campaign episodes run: in this process, in local worker processes, or on Ray.
+
+Every backend takes a list of :class:`EpisodeSpec` and calls ``on_row(row)`` in the parent
+process once per spec, as each episode finishes (in completion order). Workers only compute;
+they never write files, so the parent is the only writer of ``results.csv``.
+
+One episode is a pure function of its spec (scenario, planner, fidelity, seed, options), so
+the rows do not depend on the backend or the number of workers; only the timing columns do.
+
+Failure handling:
+
+- an exception inside an episode becomes a row with ``status="error"`` (:func:`run_spec`);
+- local processes: a dead worker breaks a :class:`~concurrent.futures.ProcessPoolExecutor`.
+  The episodes that were in flight are then re-run one at a time in a fresh single-worker
+  pool, so the one that kills its worker is found; it gets ``status="error"`` after
+  :data:`ISOLATED_ATTEMPTS` deaths. The rest of the campaign continues in a new pool;
+- Ray: tasks are retried on worker loss (``max_retries``); a task that still fails becomes an
+  error row.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import signal
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from aavsim.config import Scenario
+from aavsim.errors import AavsimError, ConfigError
+
+#: Times an episode may kill its worker when run alone before it is recorded as an error.
+ISOLATED_ATTEMPTS = 2
+#: Ray retries of a task whose worker died.
+RAY_MAX_RETRIES = 3
+
+Row = dict[str, Any]
+OnRow = Callable[[Row], None]
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode of a campaign, everything a worker needs (picklable).
+
+    Attributes:
+        key: the row key (sweep values as written in the CSV, scenario, planner, fidelity, seed).
+        sweep: dotted field -> value applied on top of the scenario (already in ``scenario``).
+        scenario_label: the scenario as the user named it (``"I"`` or a TOML path).
+        scenario: the validated scenario with the sweep applied.
+        planner: registered planner name.
+        fidelity: ``"kinematic"`` or ``"mujoco"``.
+        seed: the episode seed.
+        max_steps: episode limit override (``None``: the scenario's).
+        planner_options: keyword options of the planner's config.
+        plugins: Python files or modules to import before running (they register planners).
+    """
+
+    key: tuple[str, ...]
+    sweep: tuple[tuple[str, Any], ...]
+    scenario_label: str
+    scenario: Scenario
+    planner: str
+    fidelity: str
+    seed: int
+    max_steps: int | None = None
+    planner_options: Mapping[str, Any] = field(default_factory=dict)
+    plugins: tuple[str, ...] = ()
+
+
+def load_plugins(plugins: Sequence[str]) -> None:
+    """Import plugin modules (``pkg.mod``) or files (``path/to/file.py``) once per process.
+
+    Raises:
+        ConfigError: a file that does not exist or a module that cannot be imported.
+    """
+    for plugin in plugins:
+        if plugin.endswith(".py"):
+            path = Path(plugin).resolve()
+            # A stable name (not hash(): it differs between processes) so each loads once.
+            name = "aavsim_plugin_" + "".join(c if c.isalnum() else "_" for c in str(path))
+            if name in sys.modules:
+                continue
+            if not path.is_file():
+                raise ConfigError("--plugin", plugin, "no such file")
+            spec = importlib.util.spec_from_file_location(name, path)
+            if spec is None or spec.loader is None:  # pragma: no cover - a .py file always has one
+                raise ConfigError("--plugin", plugin, "cannot be imported")
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            try:
+                spec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[name]
+                raise
+        else:
+            try:
+                importlib.import_module(plugin)
+            except ModuleNotFoundError as exc:
+                raise ConfigError("--plugin", plugin, f"no such module ({exc})") from None
+
+
+def base_row(spec: EpisodeSpec) -> Row:
+    """The identifying columns of a spec's row."""
+    row: Row = {f: v for f, v in spec.sweep}
+    row.update(scenario=spec.scenario_label, planner=spec.planner, fidelity=spec.fidelity,
+               seed=spec.seed)
+    return row
+
+
+def error_row(spec: EpisodeSpec, reason: str, wall_s: float = 0.0) -> Row:
+    """The row of an episode that did not produce a result."""
+    row = base_row(spec)
+    row.update(avg_rescue_time=None, rescued=None, n_targets=spec.scenario.n_targets, steps=None,
+               planner_ms_median=None, wall_s=round(wall_s, 3), status="error", reason=reason)
+    return row
+
+
+def run_spec(spec: EpisodeSpec) -> Row:
+    """Run one episode and return its row; any exception becomes an error row (never raises)."""
+    from aavsim.episode import run_episode
+
+    t0 = time.perf_counter()
+    try:
+        load_plugins(spec.plugins)
+        result = run_episode(spec.scenario, spec.planner, spec.fidelity, spec.seed,
+                             planner_options=dict(spec.planner_options), max_steps=spec.max_steps)
+        s = result.summary()
+    except Exception as exc:  # the campaign records every failure and goes on
+        last = traceback.extract_tb(exc.__traceback__)[-1:]
+        where = f" (at {Path(last[0].filename).name}:{last[0].lineno})" if last else ""
+        return error_row(spec, f"{type(exc).__name__}: {exc}{where}", time.perf_counter() - t0)
+    row = base_row(spec)
+    row.update(avg_rescue_time=s["avg_rescue_time"], rescued=s["rescued"], n_targets=s["n_targets"],
+               steps=s["steps"], planner_ms_median=s["planner_ms"]["median"], wall_s=s["wall_s"],
+               status=s["status"], reason=s["reason"])
+    return row
+
+
+def run_serial(specs: Sequence[EpisodeSpec], on_row: OnRow) -> None:
+    """Run every spec in this process (``--workers 1``)."""
+    for spec in specs:
+        on_row(run_spec(spec))
+
+
+def _init_worker(plugins: tuple[str, ...]) -> None:
+    # Ctrl-C goes to the whole process group: only the parent handles it.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    load_plugins(plugins)
+
+
+class _Pool:
+    """A process pool with at most ``workers`` episodes in flight (so a crash has few suspects)."""
+
+    def __init__(self, workers: int, plugins: tuple[str, ...]) -> None:
+        self.workers = workers
+        self.executor = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(plugins,))
+        self.in_flight: dict[Future[Row], EpisodeSpec] = {}
+
+    def submit(self, spec: EpisodeSpec) -> None:
+        self.in_flight[self.executor.submit(run_spec, spec)] = spec
+
+    def completed(self) -> Iterator[tuple[EpisodeSpec, Row | None]]:
+        """Yield finished specs with their row, or ``None`` for each one lost to a broken pool."""
+        done, _ = wait(list(self.in_flight), return_when=FIRST_COMPLETED)
+        for fut in done:
+            spec = self.in_flight.pop(fut)
+            try:
+                yield spec, fut.result()
+            except BrokenProcessPool:
+                yield spec, None
+
+    def close(self, *, kill: bool = False) -> None:
+        if kill:
+            # No public API stops running tasks: terminate the processes this pool started.
+            for proc in list((getattr(self.executor, "_processes", None) or {}).values()):
+                proc.terminate()
+        self.executor.shutdown(wait=not kill, cancel_futures=True)
+
+
+def run_local(specs: Sequence[EpisodeSpec], workers: int, on_row: OnRow,
+              plugins: tuple[str, ...] = ()) -> None:
+    """Run specs on ``workers`` local processes, surviving dead workers (see module docstring)."""
+    queue = list(reversed(specs))  # pop() from the end keeps the given order
+    pool = _Pool(workers, plugins)
+    try:
+        while queue or pool.in_flight:
+            while queue and len(pool.in_flight) < workers:
+                pool.submit(queue.pop())
+            lost: list[EpisodeSpec] = []
+            for spec, row in pool.completed():
+                if row is None:
+                    lost.append(spec)
+                else:
+                    on_row(row)
+            if lost:
+                lost.extend(pool.in_flight.values())
+                pool.close(kill=True)
+                for spec in lost:
+                    on_row(_run_isolated(spec, plugins))
+                pool = _Pool(workers, plugins)
+    except BaseException:
+        pool.close(kill=True)
+        raise
+    pool.close()
+
+
+def _run_isolated(spec: EpisodeSpec, plugins: tuple[str, ...]) -> Row:
+    """Run one spec alone in fresh single-worker pools until it finishes or kills them all."""
+    t0 = time.perf_counter()
+    for _ in range(ISOLATED_ATTEMPTS):
+        pool = _Pool(1, plugins)
+        pool.submit(spec)
+        rows = [row for _spec, row in pool.completed()]
+        pool.close(kill=rows[0] is None)
+        if rows[0] is not None:
+            return rows[0]
+    return error_row(spec, f"worker process died {ISOLATED_ATTEMPTS} times running this episode",
+                     time.perf_counter() - t0)
+
+
+def require_ray() -> None:
+    """Import Ray (slow: only when ``--backend ray`` is asked for).
+
+    Raises:
+        AavsimError: Ray is not installed (the ``ray`` extra).
+    """
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        raise AavsimError("--backend ray needs the optional 'ray' extra: "
+                          "pip install 'aavsim[ray]'") from None
+
+
+def run_ray(specs: Sequence[EpisodeSpec], workers: int, on_row: OnRow, address: str | None,
+            plugins: tuple[str, ...] = ()) -> None:
+    """Run specs as Ray tasks (one CPU each), retried on worker loss.
+
+    Args:
+        specs: the episodes.
+        workers: CPUs of the local Ray started when ``address`` is ``None``.
+        on_row: called in this process with each finished row.
+        address: ``None`` starts a local Ray; ``"auto"`` or ``"HOST:PORT"`` joins a cluster.
+            A Ray already initialised in this process is used as it is.
+        plugins: imported inside each task before it runs.
+
+    Raises:
+        AavsimError: Ray is not installed (the ``ray`` extra).
+    """
+    require_ray()
+    import ray
+    from ray.exceptions import RayError
+
+    started = False
+    if not ray.is_initialized():
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
+        started = True
+    try:
+        task = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES)(run_spec)
+        refs: dict[Any, EpisodeSpec] = {task.remote(spec): spec for spec in specs}
+        try:
+            while refs:
+                ready, _ = ray.wait(list(refs), num_returns=1)
+                for ref in ready:
+                    spec = refs.pop(ref)
+                    try:
+                        row = ray.get(ref)
+                    except RayError as exc:
+                        row = error_row(spec, f"ray: {type(exc).__name__}: "
+                                              f"{str(exc).splitlines()[0] if str(exc) else ''}")
+                    on_row(row)
+        except BaseException:
+            for ref in refs:
+                ray.cancel(ref, force=True)
+            raise
+    finally:
+        if started:
+            ray.shutdown()

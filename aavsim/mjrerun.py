@@ -1,0 +1,199 @@
+"""A generic MuJoCo-model-to-Rerun bridge: every geom logged once as static, bodies per step.
+
+Entity layout under a root path (``world/physics`` by default)::
+
+    <root>/<body>               Transform3D: the body's world pose (xpos, xquat), per step
+    <root>/<body>/<geom>        static Transform3D (geom_pos, geom_quat in the body frame)
+                                + the shape (Boxes3D, Ellipsoids3D, Capsules3D, Cylinders3D,
+                                Mesh3D for meshes, heightfields and planes)
+
+Bodies are flattened (all direct children of the root) and carry *world* poses, so nesting in
+the kinematic tree never compounds transforms. PyMJCF names such as ``aav_0/chassis`` are
+escaped into one entity-path part. Bodies welded to the world (``body_weldid == 0``) get their
+pose once, as static; the others (mocap bodies included) on every :meth:`MujocoRerunBridge.log_bodies`
+call (or buffered with :meth:`~MujocoRerunBridge.buffer_bodies` and sent by :meth:`~MujocoRerunBridge.flush`).
+
+Shapes follow MuJoCo's ``geom_size`` conventions (metres): box half-sizes; sphere radius;
+capsule/cylinder radius and half-length along the geom's z axis (Rerun's capsule runs from
+0 to ``length`` along +z, so it is shifted by −half-length); ellipsoid semi-axes; plane half
+extents (0 = infinite, drawn as ``plane_extent_m``); heightfield ``(rx, ry, elev_z, base_z)``
+with ``z = data · elev_z`` over ``[−rx, rx] × [−ry, ry]``. Colours: ``geom_rgba`` unless the
+geom has a material and keeps MuJoCo's default rgba, then the material's rgba.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+import rerun as rr
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+_DEFAULT_RGBA = np.array([0.5, 0.5, 0.5, 1.0], dtype=np.float32)
+
+
+def _xyzw(wxyz: FloatArray) -> rr.Quaternion:
+    """MuJoCo quaternion (w, x, y, z) → Rerun's quaternion (stored x, y, z, w)."""
+    w, x, y, z = (float(c) for c in wxyz)
+    return rr.Quaternion(xyzw=[x, y, z, w])
+
+
+def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, idx: int, prefix: str) -> str:
+    raw = mujoco.mj_id2name(model, obj, idx) or f"{prefix}_{idx}"
+    return str(rr.escape_entity_path_part(raw.replace("/", ".")))
+
+
+def _grid_mesh(x: FloatArray, y: FloatArray, z: FloatArray) -> tuple[FloatArray, NDArray[np.uint32]]:
+    """Vertices (nx·ny, 3) and triangles of a grid ``z[iy, ix]`` over ``x`` (nx,), ``y`` (ny,)."""
+    nx, ny = x.size, y.size
+    xx, yy = np.meshgrid(x, y)
+    verts = np.column_stack([xx.ravel(), yy.ravel(), z.ravel()])
+    i = np.arange(ny - 1)[:, None] * nx + np.arange(nx - 1)[None, :]
+    a, b, c, d = i, i + 1, i + nx, i + nx + 1
+    tris = np.concatenate([np.stack([a, b, d], -1).reshape(-1, 3),
+                           np.stack([a, d, c], -1).reshape(-1, 3)]).astype(np.uint32)
+    return verts, tris
+
+
+class MujocoRerunBridge:
+    """Log a MuJoCo model's geoms to a Rerun recording once, and its body poses per step.
+
+    Args:
+        rec: the recording stream to log into (never the global one).
+        model: the compiled model.
+        root: entity path under which bodies are logged.
+        groups: geom groups to log (MuJoCo's viewer shows 0–2 by default; menagerie models put
+            collision geoms in group 3).
+        plane_extent_m: half extent used for infinite planes (size 0).
+        exclude_geoms: geom ids not to log (e.g. surfaces the caller draws itself).
+    """
+
+    def __init__(self, rec: rr.RecordingStream, model: mujoco.MjModel, *, root: str = "world/physics",
+                 groups: Sequence[int] = (0, 1, 2), plane_extent_m: float = 50.0,
+                 exclude_geoms: Sequence[int] = ()) -> None:
+        self.rec = rec
+        self.model = model
+        self.root = root.rstrip("/")
+        self.groups = tuple(groups)
+        self.plane_extent_m = plane_extent_m
+        self.exclude_geoms = {int(g) for g in exclude_geoms}
+        m = model
+        self.body_paths = [f"{self.root}/{_name(m, mujoco.mjtObj.mjOBJ_BODY, b, 'body')}"
+                           for b in range(m.nbody)]
+        # Mocap bodies are welded to the world yet move (set by the simulation).
+        moving = (np.asarray(m.body_weldid) != 0) | (np.asarray(m.body_mocapid) >= 0)
+        self.moving_bodies = np.flatnonzero(moving)
+        self.static_bodies = np.flatnonzero(~moving)
+        self.geom_paths: list[str] = []
+        self._buffer: list[tuple[int, float, FloatArray, FloatArray]] = []
+
+    def _rgba(self, g: int) -> NDArray[np.uint8]:
+        m = self.model
+        rgba = np.asarray(m.geom_rgba[g], dtype=np.float32)
+        mat = int(m.geom_matid[g])
+        if mat >= 0 and np.allclose(rgba, _DEFAULT_RGBA):
+            rgba = np.asarray(m.mat_rgba[mat], dtype=np.float32)
+        return np.clip(np.round(rgba * 255.0), 0, 255).astype(np.uint8)
+
+    def _shape(self, g: int) -> rr.AsComponents | None:
+        m = self.model
+        kind = int(m.geom_type[g])
+        size = np.asarray(m.geom_size[g], dtype=float)
+        rgba = self._rgba(g)
+        fill = rr.components.FillMode.Solid
+        t = mujoco.mjtGeom
+        if kind == t.mjGEOM_BOX:
+            return rr.Boxes3D(half_sizes=[size], colors=[rgba], fill_mode=fill)
+        if kind == t.mjGEOM_SPHERE:
+            return rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=[rgba], fill_mode=fill)
+        if kind == t.mjGEOM_ELLIPSOID:
+            return rr.Ellipsoids3D(half_sizes=[size], colors=[rgba], fill_mode=fill)
+        if kind == t.mjGEOM_CAPSULE:
+            return rr.Capsules3D(lengths=[2.0 * size[1]], radii=[size[0]],
+                                 translations=[[0.0, 0.0, -size[1]]], colors=[rgba])
+        if kind == t.mjGEOM_CYLINDER:
+            return rr.Cylinders3D(lengths=[2.0 * size[1]], radii=[size[0]], colors=[rgba],
+                                  fill_mode=fill)
+        if kind == t.mjGEOM_PLANE:
+            hx = size[0] if size[0] > 0 else self.plane_extent_m
+            hy = size[1] if size[1] > 0 else self.plane_extent_m
+            verts = np.array([[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]])
+            return rr.Mesh3D(vertex_positions=verts, triangle_indices=[[0, 1, 2], [0, 2, 3]],
+                             albedo_factor=rgba)
+        if kind == t.mjGEOM_HFIELD:
+            h = int(m.geom_dataid[g])
+            nrow, ncol = int(m.hfield_nrow[h]), int(m.hfield_ncol[h])
+            rx, ry, ez, _ = (float(v) for v in m.hfield_size[h])
+            adr = int(m.hfield_adr[h])
+            z = np.asarray(m.hfield_data[adr:adr + nrow * ncol], dtype=float).reshape(nrow, ncol) * ez
+            verts, tris = _grid_mesh(np.linspace(-rx, rx, ncol), np.linspace(-ry, ry, nrow), z)
+            return rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, albedo_factor=rgba)
+        if kind == t.mjGEOM_MESH:
+            k = int(m.geom_dataid[g])
+            va, vn = int(m.mesh_vertadr[k]), int(m.mesh_vertnum[k])
+            fa, fn = int(m.mesh_faceadr[k]), int(m.mesh_facenum[k])
+            return rr.Mesh3D(vertex_positions=np.asarray(m.mesh_vert[va:va + vn]),
+                             triangle_indices=np.asarray(m.mesh_face[fa:fa + fn], dtype=np.uint32),
+                             albedo_factor=rgba)
+        return None  # lines, arrows, SDF plugins: nothing sensible to draw
+
+    def log_static(self, data: mujoco.MjData | None = None) -> list[str]:
+        """Log every geom of the selected groups as static, and world-welded bodies' poses.
+
+        Args:
+            data: used for the poses of bodies welded to the world (``mj_forward`` must have
+                run); the model's reference pose (``body_pos``/``body_quat`` composed) if None.
+
+        Returns:
+            The geom entity paths logged (one per drawable geom).
+        """
+        m = self.model
+        if data is None:
+            data = mujoco.MjData(m)
+            mujoco.mj_kinematics(m, data)
+        for b in self.static_bodies:
+            self.rec.log(self.body_paths[b], rr.Transform3D(
+                translation=np.asarray(data.xpos[b]), quaternion=_xyzw(data.xquat[b])), static=True)
+        paths: list[str] = []
+        for g in range(m.ngeom):
+            if int(m.geom_group[g]) not in self.groups or g in self.exclude_geoms:
+                continue
+            shape = self._shape(g)
+            if shape is None:
+                continue
+            body = int(m.geom_bodyid[g])
+            path = f"{self.body_paths[body]}/{_name(m, mujoco.mjtObj.mjOBJ_GEOM, g, 'geom')}"
+            self.rec.log(path, rr.Transform3D(translation=np.asarray(m.geom_pos[g]),
+                                              quaternion=_xyzw(m.geom_quat[g])), shape, static=True)
+            paths.append(path)
+        self.geom_paths = paths
+        return paths
+
+    def log_bodies(self, data: mujoco.MjData) -> None:
+        """Log the world pose of every body not welded to the world, at the current time."""
+        for b in self.moving_bodies:
+            self.rec.log(self.body_paths[b], rr.Transform3D(
+                translation=np.asarray(data.xpos[b]), quaternion=_xyzw(data.xquat[b])))
+
+    def buffer_bodies(self, data: mujoco.MjData, step: int, sim_time_s: float) -> None:
+        """Keep the moving bodies' poses at (``step``, ``sim_time_s``) for :meth:`flush`."""
+        b = self.moving_bodies
+        self._buffer.append((step, sim_time_s, np.array(data.xpos[b]), np.array(data.xquat[b])))
+
+    def flush(self) -> None:
+        """Send the buffered poses column-wise (one ``send_columns`` per body) on the
+        ``step`` and ``sim_time`` timelines."""
+        if not self._buffer:
+            return
+        steps = np.array([r[0] for r in self._buffer], dtype=np.int64)
+        times = np.array([r[1] for r in self._buffer], dtype=float)
+        xpos = np.stack([r[2] for r in self._buffer], axis=1)  # (B, K, 3)
+        xquat = np.stack([r[3] for r in self._buffer], axis=1)[..., [1, 2, 3, 0]]
+        indexes = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=times)]
+        for k, b in enumerate(self.moving_bodies):
+            self.rec.send_columns(self.body_paths[b], indexes=indexes,
+                                  columns=rr.Transform3D.columns(translation=xpos[k], quaternion=xquat[k]))
+        self._buffer = []

@@ -1,0 +1,589 @@
+"""The MuJoCo arena of a scenario: valley heightfield, water plane, vehicles and victims.
+
+:func:`build_arena` composes ``models/aav/aav.xml`` (one copy per vehicle, name prefix
+``aav_<i>/``) and ``models/victim/victim.xml`` (prefix ``victim_<j>/``) into one model with
+dm_control's PyMJCF, compiles it, and returns the compiled model with the MuJoCo ids the rest of
+the physics needs (:class:`Arena`).
+
+Heightfield convention (MuJoCo 4.0.1, checked with ``mj_ray``). An ``hfield`` asset of
+``size = (r_x, r_y, h, b)`` with ``nrow × ncol`` samples, used by a geom at ``(x_0, y_0, z_0)``,
+is the surface::
+
+    z(x_c, y_r) = z_0 + h · data[r · ncol + c],   data ∈ [0, 1]
+    x_c = x_0 − r_x + 2 r_x · c / (ncol − 1),     y_r = y_0 − r_y + 2 r_y · r / (nrow − 1)
+
+(row 0 at the *south* edge −y when the data is written to ``model.hfield_data``; the XML
+``elevation`` attribute instead lists rows north to south and is renormalised to [0, 1] by the
+compiler, so it is not used), linearly interpolated on two triangles per cell, with a solid base
+of thickness ``b`` below ``z_0``. The terrain elevation ``aavsim.world.elevation`` is sampled on
+the map ``[p_0, p_1] × [q_0, q_1]`` every ``Δ_p = (p_1 − p_0)/round((p_1 − p_0)/Δ)`` in p and
+likewise in q (Δ = ``physics.heightfield_cell_m``), continued with the same spacing for
+``HFIELD_MARGIN_M`` = 10 m beyond every edge (so the map's own samples keep their places and a
+vehicle at the edge does not fall off the world), and written as
+``data = (z − z_min)/(z_max − z_min)`` with ``h = z_max − z_min`` and ``z_0 = z_min``.
+The V-valley is linear in p between samples, so the heightfield is exact except in the one cell
+that holds the valley-floor kink when p = 0 is not a sample: there the surface is the chord,
+at most Δ·(slope_west + slope_east)/4 above the V.
+
+Collision filtering (``contype``/``conaffinity`` bits): terrain 0/1, wheels 1/0, hulls 3/2,
+victims 1/2. So wheels touch only the terrain; hulls touch the terrain, other hulls and victims;
+victims touch the terrain and hulls but not each other. Geom groups: 0 terrain only (use
+``geomgroup = (1, 0, 0, 0, 0, 0)`` in ``mj_ray`` for line of sight), 1 the water plane,
+2 visual geoms, 3 collision geoms, 4 sites.
+
+Vehicle geometry: the axles and wheels are placed at the scenario's ``vehicle.wheelbase_m`` and
+``vehicle.track_m`` (the shipped model has L = 3.0 m, W = 1.8 m), so the physics vehicle and the
+planner's kinematic model share L and W; the hull box stays 3.6 × 1.8 × 1.0 m. The steering
+joint range and actuator ctrlrange are ±max(δ_land, δ_water) of the scenario (±0.6 rad).
+
+Vehicle placement: the chassis is tilted onto the least-squares plane through the terrain under
+its four wheels (heading kept about +z) and lowered until the lowest wheel clears the terrain by
+5 mm. Victims float at their equilibrium draft ``m / (ρ A)`` with the long axis along the river
+(+q), never below the terrain.
+
+Composition detail: MuJoCo only allows a free joint on a child of the world body, so each model's
+own ``root`` free joint is removed and a free joint is added to its PyMJCF attachment frame. The
+chassis (or victim) body is welded to that frame at the identity pose, so the frame's free joint
+is the chassis' pose: ``qpos[qpos_adr:qpos_adr+7]`` is the chassis position and quaternion.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import functools
+import importlib.resources
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+from numpy.typing import NDArray
+
+from aavsim.config import Scenario
+from aavsim.world import elevation
+
+FloatArray = NDArray[np.float64]
+
+#: Folder holding the shipped MJCF models (``aav/``, ``victim/``).
+MODELS_DIR = Path(str(importlib.resources.files("aavsim.models")))
+AAV_XML = MODELS_DIR / "aav" / "aav.xml"
+VICTIM_XML = MODELS_DIR / "victim" / "victim.xml"
+
+#: Thickness of the solid base under the heightfield's lowest point (m).
+HFIELD_BASE_M = 1.0
+#: Terrain beyond each edge of the map, so that a vehicle at the map's edge does not drive off
+#: the world (m).
+HFIELD_MARGIN_M = 10.0
+#: Gap left between the lowest wheel (or victim) and the terrain at the start (m).
+START_CLEARANCE_M = 0.005
+#: Offscreen framebuffer size, enough for 1080p video.
+OFFSCREEN_SIZE = (1920, 1080)
+
+_WHEELS = ("front_left", "front_right", "rear_left", "rear_right")
+
+
+@dataclass(frozen=True)
+class VehicleHandles:
+    """MuJoCo ids of one vehicle in the compiled arena.
+
+    Attributes:
+        body_id: chassis body (welded to the free-floating frame whose free joint is below).
+        qpos_adr: address of the free joint in ``qpos`` (7: position m, quaternion w x y z).
+        dof_adr: address of the free joint in ``qvel`` (6: linear m/s world, angular rad/s local).
+        hull_half_extents_m: buoyancy box half sizes in the chassis frame (x fwd, y left, z up).
+        hull_center_m: buoyancy box centre in the chassis frame (m).
+        mass_kg: total vehicle mass, chassis + knuckles + wheels (kg).
+        steer_actuators: (front_left, front_right) position actuators; ctrl = joint angle (rad),
+            positive turns the wheel to the left (counter-clockwise about +z).
+        drive_actuators: (front_left, front_right) wheel torque motors; ctrl = torque (N·m),
+            positive drives forward.
+        thrust_actuators: (front_left, front_right) water-jet force motors; ctrl = force (N)
+            along the knuckle's forward axis (so it turns with the steering).
+        wheel_joints: spin hinge joints (front_left, front_right, rear_left, rear_right).
+        steer_joints: steering hinge joints (front_left, front_right).
+        wheel_radius_m: wheel (collision sphere) radius (m).
+        sensor_site: roof site for line of sight.
+        chase_camera: camera ``aav_<i>/chase``.
+        brake_actuators: wheel brakes (front_left, front_right, rear_left, rear_right): dampers,
+            ctrl ∈ [0, 1] scales a 20 000 N·m·s/rad damping of the spin joint (1 = parked).
+        knuckle_bodies: steering knuckle bodies (front_left, front_right).
+        wheel_bodies: wheel bodies (front_left, front_right, rear_left, rear_right).
+        geom_ids: every geom of this vehicle (visual and collision).
+    """
+
+    body_id: int
+    qpos_adr: int
+    dof_adr: int
+    hull_half_extents_m: tuple[float, float, float]
+    hull_center_m: tuple[float, float, float]
+    mass_kg: float
+    steer_actuators: tuple[int, int]
+    drive_actuators: tuple[int, int]
+    thrust_actuators: tuple[int, int]
+    wheel_joints: tuple[int, int, int, int]
+    steer_joints: tuple[int, int]
+    wheel_radius_m: float
+    sensor_site: int
+    chase_camera: int
+    brake_actuators: tuple[int, int, int, int] = (-1, -1, -1, -1)
+    knuckle_bodies: tuple[int, int] = (-1, -1)
+    wheel_bodies: tuple[int, int, int, int] = (-1, -1, -1, -1)
+    geom_ids: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True)
+class VictimHandles:
+    """MuJoCo ids of one victim in the compiled arena.
+
+    Attributes:
+        body_id: victim body (welded to the free-floating frame whose free joint is below).
+        qpos_adr: address of the free joint in ``qpos`` (7).
+        dof_adr: address of the free joint in ``qvel`` (6).
+        half_extents_m: buoyancy box half sizes in the body frame (x along the body) (m).
+        mass_kg: victim mass (kg).
+        marker_site: site at the body centre (line-of-sight target).
+    """
+
+    body_id: int
+    qpos_adr: int
+    dof_adr: int
+    half_extents_m: tuple[float, float, float]
+    mass_kg: float
+    marker_site: int = -1
+
+
+@dataclass(frozen=True)
+class Arena:
+    """A compiled arena and the handles into it.
+
+    Attributes:
+        model: the compiled model (heightfield data already written).
+        vehicles: one :class:`VehicleHandles` per scenario vehicle, in order.
+        victims: one :class:`VictimHandles` per scenario target, in order.
+        water_mocap: mocap index of the water-plane body ``water`` (set
+            ``data.mocap_pos[water_mocap, 2] = d_ref`` to move the surface).
+        terrain_geom: the heightfield geom id (geom group 0, alone in it).
+        top_camera: the ``top`` camera id.
+        xml: the composed MJCF text (without the heightfield samples, which live in
+            ``model.hfield_data``).
+        hfield_id: the terrain heightfield asset id.
+    """
+
+    model: mujoco.MjModel
+    vehicles: tuple[VehicleHandles, ...]
+    victims: tuple[VictimHandles, ...]
+    water_mocap: int
+    terrain_geom: int
+    top_camera: int
+    xml: str
+    hfield_id: int = 0
+
+    def initial_data(self) -> mujoco.MjData:
+        """Fresh data at the scenario's initial state (poses from the arena, zero velocities
+        and controls, brakes released), with ``mj_forward`` already run."""
+        data = mujoco.MjData(self.model)
+        mujoco.mj_forward(self.model, data)
+        return data
+
+
+@dataclass(frozen=True)
+class _ModelInfo:
+    """Numbers read once from a compiled standalone model."""
+
+    text: str
+    total_mass_kg: float
+    box_half_extents_m: tuple[float, float, float]
+    box_center_m: tuple[float, float, float]
+    wheel_offsets_m: FloatArray  # (4, 3) wheel centres in the chassis frame (vehicle only)
+    wheel_radius_m: float
+
+
+@functools.cache
+def _aav_info() -> _ModelInfo:
+    text = AAV_XML.read_text(encoding="utf-8")
+    m = mujoco.MjModel.from_xml_string(text)
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    chassis = m.body("chassis").id
+    hull = m.geom("hull")
+    offsets = np.array([d.xpos[m.body(f"{w}_wheel").id] - d.xpos[chassis] for w in _WHEELS])
+    return _ModelInfo(
+        text=text,
+        total_mass_kg=float(m.body_subtreemass[chassis]),
+        box_half_extents_m=tuple(float(v) for v in hull.size),  # type: ignore[arg-type]
+        box_center_m=tuple(float(v) for v in hull.pos),  # type: ignore[arg-type]
+        wheel_offsets_m=offsets,
+        wheel_radius_m=float(m.geom("front_left_wheel").size[0]),
+    )
+
+
+@functools.cache
+def _victim_info() -> _ModelInfo:
+    text = VICTIM_XML.read_text(encoding="utf-8")
+    m = mujoco.MjModel.from_xml_string(text)
+    g = m.geom("body")
+    return _ModelInfo(
+        text=text,
+        total_mass_kg=float(m.body_subtreemass[m.body("victim").id]),
+        box_half_extents_m=tuple(float(v) for v in g.size),  # type: ignore[arg-type]
+        box_center_m=tuple(float(v) for v in g.pos),  # type: ignore[arg-type]
+        wheel_offsets_m=np.zeros((0, 3)),
+        wheel_radius_m=0.0,
+    )
+
+
+@dataclass(frozen=True)
+class HeightfieldGrid:
+    """The sampled terrain: sample coordinates, elevations and the MuJoCo ``size``.
+
+    Attributes:
+        p_m: (ncol,) sample east coordinates (m).
+        q_m: (nrow,) sample north coordinates (m).
+        z_m: (nrow, ncol) elevations (m).
+        z_min_m: lowest elevation = geom z position (m).
+        size: MuJoCo hfield size (r_x, r_y, h, b) (m).
+        center_m: geom position (x_0, y_0, z_0) (m).
+    """
+
+    p_m: FloatArray
+    q_m: FloatArray
+    z_m: FloatArray
+    z_min_m: float
+    size: tuple[float, float, float, float]
+    center_m: tuple[float, float, float]
+
+    @property
+    def normalized(self) -> FloatArray:
+        """Samples scaled to [0, 1] as MuJoCo stores them, row-major from the south edge."""
+        h = self.size[2]
+        return (self.z_m - self.z_min_m) / h
+
+
+def heightfield_grid(scenario: Scenario) -> HeightfieldGrid:
+    """Sample ``aavsim.world.elevation`` over the map plus a margin (see the module docstring)."""
+    (p0, p1), (q0, q1) = scenario.terrain.p_range_m, scenario.terrain.q_range_m
+    cell = scenario.physics.heightfield_cell_m
+    p = _axis(p0, p1, cell)
+    q = _axis(q0, q1, cell)
+    z_row = elevation(scenario.terrain, p)
+    z = np.broadcast_to(z_row, (len(q), len(p)))
+    z_min, z_max = float(z.min()), float(z.max())
+    h = max(z_max - z_min, 1e-3)
+    size = (0.5 * (p[-1] - p[0]), 0.5 * (q[-1] - q[0]), h, HFIELD_BASE_M)
+    center = (0.5 * (p[0] + p[-1]), 0.5 * (q[0] + q[-1]), z_min)
+    return HeightfieldGrid(p, q, z, z_min, size, center)
+
+
+def _axis(lo: float, hi: float, cell: float) -> FloatArray:
+    """Samples every ≈ ``cell`` metres from ``lo`` to ``hi``, extended by the margin."""
+    n = max(1, round((hi - lo) / cell))
+    step = (hi - lo) / n
+    extra = math.ceil(HFIELD_MARGIN_M / step - 1e-9)
+    return lo + step * np.arange(-extra, n + extra + 1, dtype=float)
+
+
+def _wheel_offsets(scenario: Scenario) -> FloatArray:
+    """Wheel centres (4, 3) in the chassis frame for the scenario's wheelbase and track (m)."""
+    half_l, half_w = 0.5 * scenario.vehicle.wheelbase_m, 0.5 * scenario.vehicle.track_m
+    off = _aav_info().wheel_offsets_m.copy()
+    off[:, 0] = np.sign(off[:, 0]) * half_l
+    off[:, 1] = np.sign(off[:, 1]) * half_w
+    return off
+
+
+def _terrain_fit_pose(scenario: Scenario, p: float, q: float,
+                      heading: float) -> tuple[FloatArray, FloatArray]:
+    """Chassis position and quaternion resting the four wheels on the terrain (see docstring)."""
+    info = _aav_info()
+    off = _wheel_offsets(scenario)
+    c, s = math.cos(heading), math.sin(heading)
+    xy = np.array([p, q]) + off[:, :2] @ np.array([[c, s], [-s, c]])
+    z = elevation(scenario.terrain, xy[:, 0])
+    a = np.column_stack([np.ones(4), xy[:, 0] - p, xy[:, 1] - q])
+    _, bx, by = np.linalg.lstsq(a, z, rcond=None)[0]
+    n = np.array([-bx, -by, 1.0]) / math.sqrt(bx * bx + by * by + 1.0)
+    fwd = np.array([c, s, 0.0])
+    x_ax = fwd - (fwd @ n) * n
+    x_ax /= np.linalg.norm(x_ax)
+    rot = np.column_stack([x_ax, np.cross(n, x_ax), n])
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, rot.ravel())
+    centres = off @ rot.T  # wheel centres relative to the chassis origin, world axes
+    xy_w = centres[:, :2] + np.array([p, q])
+    need = elevation(scenario.terrain, xy_w[:, 0]) + info.wheel_radius_m / n[2] - centres[:, 2]
+    pos = np.array([p, q, float(need.max()) + START_CLEARANCE_M])
+    return pos, quat
+
+
+def _victim_pose(scenario: Scenario, p: float, q: float) -> tuple[FloatArray, FloatArray]:
+    """Victim centre at its floating draft, long axis along +q, not below the terrain."""
+    hx, hy, hz = _victim_info().box_half_extents_m
+    rho = scenario.physics.water_density_kgpm3
+    draft = min(scenario.physics.victim_mass_kg / (rho * 4.0 * hx * hy), 2.0 * hz)
+    z_float = scenario.river.depth_ref_m - draft + hz
+    # Long axis along q: the box spans p ± hy.
+    ground = float(np.max(elevation(scenario.terrain, np.array([p - hy, p + hy]))))
+    z = max(z_float, ground + hz + START_CLEARANCE_M)
+    quat = np.array([math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)])
+    return np.array([p, q, z]), quat
+
+
+def _scale_masses(model: mjcf.RootElement, factor: float) -> None:
+    """Scale every explicit body mass and inertia of ``model`` by ``factor`` (same geometry)."""
+    for body in model.find_all("body"):
+        inertial = body.inertial
+        if inertial is None:
+            continue
+        inertial.mass = float(inertial.mass) * factor
+        if inertial.diaginertia is not None:
+            inertial.diaginertia = np.asarray(inertial.diaginertia, dtype=float) * factor
+        if inertial.fullinertia is not None:
+            inertial.fullinertia = np.asarray(inertial.fullinertia, dtype=float) * factor
+
+
+def _place_wheels(model: mjcf.RootElement, scenario: Scenario) -> None:
+    """Move the knuckles and rear wheels to the scenario's wheelbase and track, and set the
+    steering range (joint and actuator) to the larger of the land and water limits."""
+    off = _wheel_offsets(scenario)
+    names = ("front_left_knuckle", "front_right_knuckle", "rear_left_wheel", "rear_right_wheel")
+    for name, o in zip(names, off, strict=True):
+        model.find("body", name).pos = o
+    v = scenario.vehicle
+    delta = max(v.land.max_steer_rad, v.water.max_steer_rad)
+    steer = model.find("default", "steer")
+    steer.joint.range = (-delta, delta)
+    steer.position.ctrlrange = (-delta, delta)
+
+
+def _attach_free(root: mjcf.RootElement, child: mjcf.RootElement, body_name: str,
+                 pos: FloatArray, quat: FloatArray) -> None:
+    """Attach ``child`` with a free joint on its attachment frame at ``pos``/``quat``."""
+    body = child.find("body", body_name)
+    if body.freejoint is not None:
+        body.freejoint.remove()
+    body.pos = None
+    body.quat = None
+    frame = root.worldbody.attach(child)
+    frame.pos = pos
+    frame.quat = quat
+    frame.add("freejoint")
+
+
+def _compose(scenario: Scenario, grid: HeightfieldGrid) -> mjcf.RootElement:
+    """Build the PyMJCF tree of the arena (no heightfield samples yet)."""
+    root = mjcf.RootElement(model=f"aavsim_{scenario.name}")
+    root.compiler.autolimits = True
+    root.compiler.angle = "radian"
+
+    (p0, p1), (q0, q1) = scenario.terrain.p_range_m, scenario.terrain.q_range_m
+    extent = 0.5 * math.hypot(p1 - p0, q1 - q0)
+    root.statistic.center = grid.center_m
+    root.statistic.extent = extent
+    root.visual.headlight.ambient = (0.35, 0.35, 0.35)
+    root.visual.headlight.diffuse = (0.5, 0.5, 0.5)
+    root.visual.headlight.specular = (0.0, 0.0, 0.0)
+    root.visual.map.znear = 0.1 / extent
+    root.visual.map.zfar = 4.0
+    root.visual.quality.shadowsize = 4096
+    root.visual.__getattr__("global").offwidth = OFFSCREEN_SIZE[0]
+    root.visual.__getattr__("global").offheight = OFFSCREEN_SIZE[1]
+    root.visual.rgba.haze = (0.6, 0.7, 0.8, 1.0)
+
+    root.asset.add("texture", name="sky", type="skybox", builtin="gradient",
+                   rgb1=(0.45, 0.6, 0.8), rgb2=(0.05, 0.1, 0.2), width=512, height=3072)
+    root.asset.add("texture", name="terrain", type="2d", builtin="checker",
+                   rgb1=(0.42, 0.36, 0.25), rgb2=(0.38, 0.42, 0.26), width=512, height=512)
+    root.asset.add("material", name="terrain", texture="terrain", texrepeat=(1, 1),
+                   texuniform=True, reflectance=0.0)
+    root.asset.add("material", name="water", rgba=(0.15, 0.4, 0.65, 0.55), reflectance=0.2)
+    root.asset.add("hfield", name="terrain", nrow=grid.z_m.shape[0], ncol=grid.z_m.shape[1],
+                   size=grid.size)
+
+    wb = root.worldbody
+    wb.add("light", name="sun", directional=True, pos=(0, 0, 200), dir=(0.3, 0.2, -1.0),
+           diffuse=(0.7, 0.7, 0.7), castshadow=True)
+    wb.add("light", name="fill", directional=True, pos=(0, 0, 200), dir=(-0.3, -0.2, -1.0),
+           diffuse=(0.25, 0.25, 0.25), castshadow=False)
+    wb.add("geom", name="terrain", type="hfield", hfield="terrain", pos=grid.center_m,
+           material="terrain", group=0, contype=0, conaffinity=1, condim=3,
+           friction=(1.0, 0.005, 0.0001))
+    water = wb.add("body", name="water", mocap=True,
+                   pos=(grid.center_m[0], grid.center_m[1], scenario.river.depth_ref_m))
+    water.add("geom", name="water_surface", type="plane",
+              size=(grid.size[0], grid.size[1], 5.0), material="water", group=1,
+              contype=0, conaffinity=0)
+
+    # Top camera: straight down, east to the right, north up; the map's width fills a
+    # 16:9 frame (fovy 45°), centred on the scenario's vehicles and victims.
+    starts_q = [v.q_m for v in scenario.vehicles] + [t.q_m for t in scenario.targets]
+    half_w = 0.55 * (p1 - p0)
+    tan_h = (16.0 / 9.0) * math.tan(math.radians(22.5))
+    wb.add("camera", name="top", mode="fixed", fovy=45,
+           pos=(0.5 * (p0 + p1), 0.5 * (min(starts_q) + max(starts_q)), half_w / tan_h),
+           xyaxes=(1, 0, 0, 0, 1, 0))
+
+    aav = _aav_info()
+    factor = scenario.physics.vehicle_mass_kg / aav.total_mass_kg
+    for i, v in enumerate(scenario.vehicles):
+        child = mjcf.from_xml_string(aav.text)
+        child.model = f"aav_{i}"
+        if factor != 1.0:
+            _scale_masses(child, factor)
+        _place_wheels(child, scenario)
+        pos, quat = _terrain_fit_pose(scenario, v.p_m, v.q_m, v.heading_rad)
+        _attach_free(root, child, "chassis", pos, quat)
+
+    vic = _victim_info()
+    vfactor = scenario.physics.victim_mass_kg / vic.total_mass_kg
+    for j, t in enumerate(scenario.targets):
+        child = mjcf.from_xml_string(vic.text)
+        child.model = f"victim_{j}"
+        if vfactor != 1.0:
+            _scale_masses(child, vfactor)
+        pos, quat = _victim_pose(scenario, t.p_m, t.q_m)
+        _attach_free(root, child, "victim", pos, quat)
+    # After the attachments: PyMJCF merges each child's <option> into the root.
+    root.option.timestep = scenario.physics.timestep_s
+    root.option.integrator = "implicitfast"
+    return root
+
+
+def _free_joint_of(model: mujoco.MjModel, body_id: int) -> tuple[int, int]:
+    """(qpos_adr, dof_adr) of the free joint carried by ``body_id`` or its frame parent."""
+    b = body_id
+    while b > 0:
+        if model.body_jntnum[b] > 0:
+            j = int(model.body_jntadr[b])
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+                return int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j])
+        b = int(model.body_parentid[b])
+    raise AssertionError(f"body {body_id} has no free joint")  # pragma: no cover
+
+
+def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+    i = int(mujoco.mj_name2id(model, kind, name))
+    if i < 0:  # pragma: no cover - the shipped models define every name
+        raise AssertionError(f"arena has no {kind.name} named {name!r}")
+    return i
+
+
+def _vehicle_handles(model: mujoco.MjModel, i: int) -> VehicleHandles:
+    aav = _aav_info()
+    o = mujoco.mjtObj
+    ns = f"aav_{i}/"
+    body = _id(model, o.mjOBJ_BODY, ns + "chassis")
+    qadr, dadr = _free_joint_of(model, body)
+    frame = int(model.body_parentid[body])
+    bodies = [b for b in range(model.nbody) if b in (frame, body)
+              or _is_descendant(model, b, frame)]
+    geoms = tuple(g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in bodies)
+    return VehicleHandles(
+        body_id=body,
+        qpos_adr=qadr,
+        dof_adr=dadr,
+        hull_half_extents_m=aav.box_half_extents_m,
+        hull_center_m=aav.box_center_m,
+        mass_kg=float(model.body_subtreemass[frame]),
+        steer_actuators=(_id(model, o.mjOBJ_ACTUATOR, ns + "front_left_steer"),
+                         _id(model, o.mjOBJ_ACTUATOR, ns + "front_right_steer")),
+        drive_actuators=(_id(model, o.mjOBJ_ACTUATOR, ns + "front_left_drive"),
+                         _id(model, o.mjOBJ_ACTUATOR, ns + "front_right_drive")),
+        thrust_actuators=(_id(model, o.mjOBJ_ACTUATOR, ns + "front_left_jet"),
+                          _id(model, o.mjOBJ_ACTUATOR, ns + "front_right_jet")),
+        wheel_joints=tuple(_id(model, o.mjOBJ_JOINT, f"{ns}{w}_spin")  # type: ignore[arg-type]
+                           for w in _WHEELS),
+        steer_joints=(_id(model, o.mjOBJ_JOINT, ns + "front_left_steer"),
+                      _id(model, o.mjOBJ_JOINT, ns + "front_right_steer")),
+        wheel_radius_m=aav.wheel_radius_m,
+        sensor_site=_id(model, o.mjOBJ_SITE, ns + "sensor"),
+        chase_camera=_id(model, o.mjOBJ_CAMERA, ns + "chase"),
+        brake_actuators=tuple(_id(model, o.mjOBJ_ACTUATOR,  # type: ignore[arg-type]
+                                  f"{ns}{w}_brake") for w in _WHEELS),
+        knuckle_bodies=(_id(model, o.mjOBJ_BODY, ns + "front_left_knuckle"),
+                        _id(model, o.mjOBJ_BODY, ns + "front_right_knuckle")),
+        wheel_bodies=tuple(_id(model, o.mjOBJ_BODY, f"{ns}{w}_wheel")  # type: ignore[arg-type]
+                           for w in _WHEELS),
+        geom_ids=geoms,
+    )
+
+
+def _is_descendant(model: mujoco.MjModel, b: int, ancestor: int) -> bool:
+    while b > 0:
+        b = int(model.body_parentid[b])
+        if b == ancestor:
+            return True
+    return False
+
+
+def _victim_handles(model: mujoco.MjModel, j: int) -> VictimHandles:
+    o = mujoco.mjtObj
+    ns = f"victim_{j}/"
+    body = _id(model, o.mjOBJ_BODY, ns + "victim")
+    qadr, dadr = _free_joint_of(model, body)
+    return VictimHandles(
+        body_id=body,
+        qpos_adr=qadr,
+        dof_adr=dadr,
+        half_extents_m=_victim_info().box_half_extents_m,
+        mass_kg=float(model.body_subtreemass[int(model.body_parentid[body])]),
+        marker_site=_id(model, o.mjOBJ_SITE, ns + "marker"),
+    )
+
+
+def build_arena(scenario: Scenario) -> Arena:
+    """Compose and compile the MuJoCo arena of ``scenario``.
+
+    The compiled arena of the last few scenarios is cached (a campaign builds the same scenario
+    once per episode); every call returns its own copy of the model, so callers may change it.
+
+    Args:
+        scenario: the scenario (terrain, river level, vehicle poses, victim positions,
+            ``physics`` settings: timestep, masses, water density, heightfield cell).
+
+    Returns:
+        The compiled :class:`Arena`; ``arena.initial_data()`` gives the initial state.
+    """
+    key = _arena_key(scenario)
+    cached = _CACHE.pop(key, None)
+    if cached is None:
+        cached = _build(scenario)
+    _CACHE[key] = cached
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return dataclasses.replace(cached, model=copy.copy(cached.model))
+
+
+#: Compiled arenas of the last few scenarios, keyed by what the arena depends on.
+_CACHE: OrderedDict[tuple[object, ...], Arena] = OrderedDict()
+_CACHE_SIZE = 4
+
+
+def _arena_key(s: Scenario) -> tuple[object, ...]:
+    """Everything :func:`build_arena` reads from a scenario (a sweep over river speed or the
+    planner's model reuses the arena)."""
+    return (s.name, s.terrain, s.river.depth_ref_m, s.physics, s.vehicle, s.vehicles, s.targets)
+
+
+def _build(scenario: Scenario) -> Arena:
+    grid = heightfield_grid(scenario)
+    root = _compose(scenario, grid)
+    xml = root.to_xml_string()
+    model = mujoco.MjModel.from_xml_string(xml)
+    hid = _id(model, mujoco.mjtObj.mjOBJ_HFIELD, "terrain")
+    adr = int(model.hfield_adr[hid])
+    n = grid.z_m.size
+    model.hfield_data[adr:adr + n] = grid.normalized.ravel()
+    return Arena(
+        model=model,
+        vehicles=tuple(_vehicle_handles(model, i) for i in range(scenario.n_vehicles)),
+        victims=tuple(_victim_handles(model, j) for j in range(scenario.n_targets)),
+        water_mocap=int(model.body_mocapid[_id(model, mujoco.mjtObj.mjOBJ_BODY, "water")]),
+        terrain_geom=_id(model, mujoco.mjtObj.mjOBJ_GEOM, "terrain"),
+        top_camera=_id(model, mujoco.mjtObj.mjOBJ_CAMERA, "top"),
+        xml=xml,
+        hfield_id=hid,
+    )

@@ -1,0 +1,271 @@
+"""Low-level control: the planner's (f, φ) per vehicle → steering targets, wheel torques, thrust.
+
+The planner commands one (f, φ) per vehicle and period T on the kinematic model (eqs 19/21).
+Over the period the controller tracks what that model predicts, for all vehicles at once:
+
+- speed reference, eq (19)/(21): ``v_ref(t) = clip(v_k + f cos φ · t, 0, v_max)`` for
+  ``t ∈ [0, T]``, with ``(f, φ)`` first clipped to the medium's box (land or water, as the
+  planner does) and ``v_k`` the measured speed at the start of the period;
+- heading reference: ``θ_ref(t) = θ_k + r t`` with the kinematic turn rate
+  ``r = −2 f T L sin φ / (W² + L²)`` (θ CCW from +p, so φ > 0 turns right when f > 0).
+
+A PI loop on speed gives the longitudinal force demand (vehicle mass m)::
+
+    F = m (f cos φ + k_p e_v) + I + F_res,   İ = m k_i e_v   (I clamped),   e_v = v_ref − v
+
+with the known resistance fed forward, ``F_res = m g sin(pitch) + f_sub (b_x v + ½ρC_d A_x v|v|)``
+(slope gravity along the heading and the water model's hull drag at the measured speed; the
+integral only mops up the rest: wheel drag, rolling resistance, contact losses)
+
+which goes to the two front-wheel drive motors on land (τ = F r_wheel / 2 each) and, in water,
+also to the two jets (F / 2 each). ``v`` is the speed over ground along the heading on land and
+the speed through the water along the heading in the river (the kinematic model adds the current
+separately). The steering angle follows the bicycle model with heading feedback::
+
+    r_cmd = r + k_θ wrap(θ_ref − θ),   δ = atan(L r_cmd / max(v, v_min))
+
+split into Ackermann angles for the two front wheels and clipped to the medium's steering limit
+(in water the same angle vectors the jets). In water a differential jet thrust
+``±k_yaw (r_cmd − r)`` (left −, right +) adds a yaw moment without net thrust, so a vehicle
+can turn while slow through the water, as the kinematic model lets it. ``steer_mode="direct"`` instead sets δ = −φ (the
+paper's φ taken literally as the wheel angle; turning radius L / tan φ). Every command is
+clipped to the actuator ``ctrlrange`` of the compiled model. Brakes hold a (nearly) stopped
+vehicle on land that is not commanded to accelerate.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from aavsim.config import Scenario
+from aavsim.errors import ConfigError
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
+
+STEER_MODES = ("track", "direct")
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    """Gains of the low-level controller.
+
+    Attributes:
+        speed_kp_per_s: proportional gain on the speed error (acceleration per m/s of error).
+        speed_ki_per_s2: integral gain on the speed error.
+        integral_limit_n: clamp of the integral force term.
+        heading_k_per_s: heading feedback (turn rate per radian of heading error).
+        min_speed_mps: speed floor in the steering law (avoids δ → ±90° at standstill).
+        steer_mode: ``"track"`` (follow the kinematic heading change) or ``"direct"`` (δ = −φ).
+        brake_speed_mps: below this speed, with a speed reference below it and no positive
+            acceleration command, the brakes hold the vehicle on land.
+        yaw_thrust_n_per_radps: in water, differential jet thrust per rad/s of yaw-rate error
+            (left jet −D, right jet +D: a yaw moment W·D without net thrust, so the vehicle can
+            turn at low speed through the water).
+        max_yaw_thrust_n: clamp of D.
+    """
+
+    speed_kp_per_s: float = 2.0
+    speed_ki_per_s2: float = 0.5
+    integral_limit_n: float = 3000.0
+    heading_k_per_s: float = 1.0
+    min_speed_mps: float = 1.0
+    steer_mode: str = "track"
+    brake_speed_mps: float = 0.3
+    yaw_thrust_n_per_radps: float = 4000.0
+    max_yaw_thrust_n: float = 500.0
+
+    def __post_init__(self) -> None:
+        if self.steer_mode not in STEER_MODES:
+            raise ConfigError("controller", "steer_mode", f"expected one of {', '.join(STEER_MODES)}, "
+                                                          f"got {self.steer_mode!r}")
+
+
+@dataclass(frozen=True)
+class ActuatorMap:
+    """Actuator ids of every vehicle in the compiled model (rows: vehicles).
+
+    Attributes:
+        steer: (N, 2) front-left, front-right steering position actuators (rad).
+        drive: (N, 2) front-left, front-right drive torque actuators (N·m).
+        thrust: (N, 2) front-left, front-right jet force actuators (N).
+        brakes: (N, k) brake actuators (ctrl in [0, 1]); may have k = 0.
+        mass_kg: (N,) total vehicle mass.
+        wheel_radius_m: wheel radius.
+    """
+
+    steer: IntArray
+    drive: IntArray
+    thrust: IntArray
+    brakes: IntArray
+    mass_kg: FloatArray
+    wheel_radius_m: float
+
+
+def actuator_map(model: Any, vehicles: Sequence[Any]) -> ActuatorMap:
+    """Build the :class:`ActuatorMap` from an arena's vehicle handles.
+
+    ``vehicles`` are objects with ``steer_actuators``, ``drive_actuators``,
+    ``thrust_actuators``, ``mass_kg``, ``wheel_radius_m`` and optionally ``brake_actuators``.
+    """
+    def ids(name: str) -> IntArray:
+        rows = [list(getattr(v, name, ())) for v in vehicles]
+        width = max((len(r) for r in rows), default=0)
+        return np.array([r if len(r) == width else [] for r in rows], dtype=np.int64).reshape(len(rows), width)
+
+    return ActuatorMap(
+        steer=ids("steer_actuators"), drive=ids("drive_actuators"), thrust=ids("thrust_actuators"),
+        brakes=ids("brake_actuators"), mass_kg=np.array([v.mass_kg for v in vehicles], dtype=float),
+        wheel_radius_m=float(vehicles[0].wheel_radius_m) if vehicles else 0.4,
+    )
+
+
+def _clip(x: Any, lo: Any, hi: Any) -> FloatArray:
+    """``np.clip`` without its Python-level dispatch (it dominates for arrays of a few values)."""
+    return np.asarray(np.minimum(np.maximum(x, lo), hi))
+
+
+def wrap_angle(a: FloatArray) -> FloatArray:
+    """Wrap angles to (−π, π]."""
+    return np.asarray(np.pi - np.mod(np.pi - a, 2.0 * np.pi), dtype=float)
+
+
+class Controller:
+    """Vectorised low-level controller for N vehicles.
+
+    Args:
+        scenario: vehicle geometry, medium limits and the period T.
+        actuators: actuator ids (see :func:`actuator_map`).
+        ctrlrange: (nu, 2) actuator control ranges of the compiled model.
+        gains: controller gains.
+    """
+
+    def __init__(self, scenario: Scenario, actuators: ActuatorMap, ctrlrange: FloatArray,
+                 gains: ControllerGains | None = None) -> None:
+        self.gains = gains or ControllerGains()
+        self.scenario = scenario
+        self.act = actuators
+        self._range = np.asarray(ctrlrange, dtype=float)
+        n = actuators.mass_kg.shape[0]
+        veh = scenario.vehicle
+        self._L, self._W = veh.wheelbase_m, veh.track_m
+        self._land = np.array([veh.land.max_accel_mps2, veh.land.max_steer_rad, veh.land.max_speed_mps])
+        self._water = np.array([veh.water.max_accel_mps2, veh.water.max_steer_rad,
+                                veh.water.max_speed_mps])
+        self._integral = np.zeros(n)
+        self._a_ff = np.zeros(n)
+        self._v0 = np.zeros(n)
+        self._vmax = np.full(n, veh.land.max_speed_mps)
+        self._steer_max = np.full(n, veh.land.max_steer_rad)
+        self._rate = np.zeros(n)
+        self._theta0 = np.zeros(n)
+        self._phi = np.zeros(n)
+        self._wet = np.zeros(n, dtype=bool)
+        self._may_hold = np.zeros(n, dtype=bool)
+        self._delta_direct = np.zeros(n)
+        self._zeros = np.zeros(n)
+        self._ackermann = np.array([[0.5 * self._W, -0.5 * self._W]])
+        self._diff_sign = np.array([[-1.0, 1.0]])
+        self._lo = {k: self._range[getattr(actuators, k), 0] for k in ("steer", "drive", "thrust")}
+        self._hi = {k: self._range[getattr(actuators, k), 1] for k in ("steer", "drive", "thrust")}
+
+    def set_command(self, controls: FloatArray, speed_mps: FloatArray, heading_rad: FloatArray,
+                    wet: BoolArray) -> None:
+        """Start a period: clip (f, φ) to each vehicle's medium and fix the references.
+
+        Args:
+            controls: (N, 2) planner commands (f_mps2, φ_rad).
+            speed_mps: (N,) measured speed along the heading (through water when wet).
+            heading_rad: (N,) measured heading θ.
+            wet: (N,) vehicle in the river (depth under it > 0, the kinematic rule).
+        """
+        c = np.asarray(controls, dtype=float).reshape(-1, 2)
+        bounds = np.where(wet[:, None], self._water, self._land)
+        f = np.clip(c[:, 0], -bounds[:, 0], bounds[:, 0])
+        phi = np.clip(c[:, 1], -bounds[:, 1], bounds[:, 1])
+        T = self.scenario.episode.step_s
+        self._a_ff = f * np.cos(phi)
+        self._v0 = np.clip(np.asarray(speed_mps, dtype=float), 0.0, bounds[:, 2])
+        self._vmax = bounds[:, 2]
+        self._steer_max = bounds[:, 1]
+        self._rate = -2.0 * f * T * self._L * np.sin(phi) / (self._W**2 + self._L**2)
+        self._theta0 = np.asarray(heading_rad, dtype=float).copy()
+        self._phi = phi
+        self._wet = np.asarray(wet, dtype=bool).copy()
+        self._may_hold = (self._a_ff <= 0.0) & ~self._wet
+        self._delta_direct = -phi
+
+    def update(self, ctrl: FloatArray, t_s: float, dt_s: float, speed_mps: FloatArray,
+               heading_rad: FloatArray, yaw_rate_radps: FloatArray | None = None,
+               resist_n: FloatArray | None = None) -> None:
+        """Write actuator commands into ``ctrl`` (``data.ctrl``) at time ``t_s`` into the period.
+
+        Args:
+            ctrl: the model's control vector, modified in place.
+            t_s: time since the start of the period (s).
+            dt_s: time until the next update (s), for the integral.
+            speed_mps: (N,) measured speed along the heading (through water when wet).
+            heading_rad: (N,) measured heading.
+            yaw_rate_radps: (N,) measured yaw rate (for the differential thrust in water).
+            resist_n: (N,) known resisting force along the heading (N): slope gravity and the
+                water model's hull drag at the measured speed; fed forward.
+        """
+        g, a = self.gains, self.act
+        v_ref_raw = self._v0 + self._a_ff * t_s
+        v_ref = _clip(v_ref_raw, 0.0, self._vmax)
+        # At a speed limit the feed-forward stops pushing.
+        a_ff = self._a_ff * (v_ref_raw == v_ref)
+        err = v_ref - speed_mps
+        m = a.mass_kg
+        holding = (v_ref < g.brake_speed_mps) & (np.abs(speed_mps) < g.brake_speed_mps) & self._may_hold
+        moving = ~holding
+        self._integral = _clip(self._integral + (g.speed_ki_per_s2 * dt_s) * m * err,
+                                 -g.integral_limit_n, g.integral_limit_n) * moving
+        force = m * (a_ff + g.speed_kp_per_s * err) + self._integral
+        if resist_n is not None:
+            force = force + resist_n
+        force = force * moving
+
+        if g.steer_mode == "direct":
+            delta = self._delta_direct
+            r_cmd = self._zeros
+        else:
+            r_cmd = self._rate + g.heading_k_per_s * wrap_angle(self._theta0 + self._rate * t_s - heading_rad)
+            delta = np.arctan(self._L * r_cmd / np.maximum(speed_mps, g.min_speed_mps))
+        # Ackermann: the inner wheel turns more; δ > 0 turns left, so the left wheel is inner.
+        tan_d = np.tan(_clip(delta, -self._steer_max, self._steer_max))[:, None]
+        steer = np.arctan2(self._L * tan_d, self._L - self._ackermann * tan_d)  # (N, 2): left, right
+        ctrl[a.steer] = _clip(steer, self._lo["steer"], self._hi["steer"])
+        ctrl[a.drive] = _clip((0.5 * a.wheel_radius_m * force)[:, None], self._lo["drive"], self._hi["drive"])
+        base = (0.5 * force * self._wet)[:, None]
+        if yaw_rate_radps is not None and g.steer_mode != "direct" and a.thrust.shape[1] == 2:
+            diff = _clip(g.yaw_thrust_n_per_radps * (r_cmd - yaw_rate_radps),
+                           -g.max_yaw_thrust_n, g.max_yaw_thrust_n) * self._wet
+            base = base + diff[:, None] * self._diff_sign
+        ctrl[a.thrust] = _clip(base, self._lo["thrust"], self._hi["thrust"])
+        if a.brakes.size:
+            ctrl[a.brakes] = holding[:, None]
+
+
+def measured_speed(lin_vel: FloatArray, heading_rad: FloatArray, current: FloatArray,
+                   wet: BoolArray) -> FloatArray:
+    """Speed along the heading: over ground on land, through the water when ``wet``.
+
+    Args:
+        lin_vel: (N, ≥2) world linear velocity (m/s).
+        heading_rad: (N,) heading.
+        current: (N, 2) true surface current at the vehicles.
+        wet: (N,) in the river.
+    """
+    v = lin_vel[:, :2] - np.where(wet[:, None], current, 0.0)
+    return np.asarray(v[:, 0] * np.cos(heading_rad) + v[:, 1] * np.sin(heading_rad), dtype=float)
+
+
+__all__ = ["STEER_MODES", "ActuatorMap", "Controller", "ControllerGains", "actuator_map",
+           "measured_speed", "wrap_angle"]

@@ -1,0 +1,336 @@
+"""Water forces on floating box hulls: buoyancy, drag relative to the river, rotational damping.
+
+MuJoCo has no buoyancy, no partial submersion and one global medium velocity only, so the river
+is ours. Every floating body (vehicle chassis, victim) carries one box hull (half extents
+``h``, centre ``c`` in the body frame). Before a physics step :meth:`WaterForces.apply` writes,
+for all bodies at once (numpy, preallocated buffers), a world-frame force and a torque about the
+body's centre of mass into ``data.xfrc_applied``.
+
+**Submerged volume (exact, closed form).** In box coordinates shifted to ``y ∈ [0, 2h]`` and
+axes flipped so that the water-plane normal ``n`` (world +z expressed in the box frame) has
+``n_i ≥ 0``, the submerged part is ``{y ∈ box : n·y ≤ c}``. By inclusion–exclusion over the 8
+vertices ``v`` (sign ``(−1)^{#upper coordinates}``) it is a signed sum of corner simplices
+``{y ≥ v, n·y ≤ c}`` with ``t_v = max(0, c − n·v)``::
+
+    V_sub = Σ_v s_v t_v³ / (6 n1 n2 n3)
+    M_sub = Σ_v s_v t_v³ / (6 n1 n2 n3) · (v + t_v / (4 n))      (first moment; centroid M/V)
+
+This is exact for any tilt (the same volume gz-sim's Buoyancy system integrates per shape), not
+a sub-volume grid. A normal component below ``1e-4`` is raised to ``1e-4`` (the formula divides
+by n1 n2 n3) with the plane pivoted about the box centre: the volume changes only at second
+order and the centroid moves by at most ``1e-4 · I_wp / V`` (≈ 0.5 mm sideways for the AAV hull
+at its draft, a ~6 N·m parasitic moment against a ~11 kN·m/rad roll stiffness). Against a
+midpoint grid the closed form agrees to the grid's own resolution (``tests/test_water.py``,
+``benchmarks/physics.py validate``). Fully submerged / dry boxes take the exact box volume /
+zero without the sum (no cancellation at depth).
+
+**Held forces.** The MuJoCo fidelity computes these forces every few physics steps and holds
+them (zero-order hold). A hold delays the buoyancy "spring" by half an interval, which acts as
+negative damping; :meth:`WaterForces.compute` therefore evaluates the submerged volume at the
+hull's height and tilt extrapolated ``lead_s`` (half the hold) ahead. Measured (benchmarks):
+heave decay ratio per cycle 0.29 with no hold, 0.67 with an uncompensated 48 ms hold, 0.26 with
+a compensated one; the draft and period stay within 1.5 %.
+
+**Forces** (ρ water density, g gravity, ``f = V_sub / V_box`` submersion fraction)::
+
+    buoyancy   F_b = ρ g V_sub ẑ                        at the submerged centroid
+    drag       F_i = −f (b_i u_i + ½ ρ C_d,i A_i |u_i| u_i)  per hull axis i, at the same point,
+               u = R^T (v_hull − w(p, q)),  w = (0, −w(p,q), 0) the true river surface current
+               (eq (1) of :func:`aavsim.world.current_velocity` with the true d_ref and river
+               constants; :meth:`WaterForces.surface_speed` is the same formula in fewer numpy
+               calls, tested equal)
+    rotation   τ_i = −f (k_i ω_i + κ_i |ω_i| ω_i)         per hull axis, ω in the hull frame
+
+``A_i`` is the hull's full cross-section normal to axis ``i``; ``b_i = β_i A_i`` with linear
+coefficients β_i (N·s/m³). The rotational coefficients integrate the same drag laws over the four
+faces that sweep water when the box turns about axis ``i`` (a face of height ``H`` along ``i``
+and span ``ℓ``: ``κ = ρ C_d H ℓ⁴ / 64``, ``k = β H ℓ³ / 12``).
+
+Torques are taken about the body's centre of mass (``data.xipos``), as MuJoCo applies
+``xfrc_applied`` there: ``τ = (P − x_com) × F``.
+
+Only the hull box floats and feels drag: the wheels (four 0.4 m spheres) add no buoyancy or drag
+(flooded wheel wells); the draft is that of the hull carrying the whole vehicle mass.
+
+**Sinking victims.** The line-of-sight model says when a victim is under water; such a body
+then feels buoyancy against a virtual plane ``sink_depth_m`` below the true surface, so it ducks
+under, and floats back up when released. Drag still uses the true plane.
+
+Coefficients and sources (:class:`WaterParams`):
+
+- ρ = 1000 kg/m³ (fresh water), g = 9.81 m/s².
+- Vehicle hull ``C_d = (0.9, 1.0, 1.2)`` (fwd, side, vertical): Hoerner, *Fluid-Dynamic Drag*
+  (1965), ch. 3 — blunt flat-faced bodies 0.8–1.0, flat plate normal to the flow 1.17.
+- Victim ``C_d = 1.0`` all axes: a person-sized bluff body; order-one drag coefficients for
+  bluff shapes normal to the flow (Hoerner, ch. 3).
+- Linear coefficients β (N·s/m³ of cross-section): skin friction and wave-radiation damping
+  lumped as a linear term (Fossen, *Handbook of Marine Craft Hydrodynamics and Motion Control*,
+  2011: linear damping dominates at low speed, quadratic at high speed; potential (radiation)
+  damping is large in heave, roll and pitch of a barge-like hull). Vehicle β = (150, 150, 1300):
+  the vertical value gives the 1500 kg, 6.48 m² hull a heave damping ratio ζ ≈ 0.1 at its
+  0.23 m draft (c = 2ζ√(ρgA_w m)).
+  Victim β = 150 on all axes (ζ ≈ 0.08 in heave; a near-neutral body would otherwise take tens of
+  seconds to resurface).
+- ``sink_depth_m`` = 0.5 m: a sinking victim's top ends about half a metre under the surface.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from aavsim.config import RiverConfig, TerrainConfig
+
+FloatArray = NDArray[np.float64]
+
+#: Smallest normal component used by the closed-form volume (see the module docstring).
+_N_EPS = 1e-4
+#: Box vertices in {0,1}³ and their inclusion–exclusion signs.
+_VERTS = np.array([[(i >> 0) & 1, (i >> 1) & 1, (i >> 2) & 1] for i in range(8)], dtype=float)
+_SIGNS = np.where(_VERTS.sum(axis=1) % 2 == 0, 1.0, -1.0)
+
+
+@dataclass(frozen=True)
+class WaterParams:
+    """Water constants and drag coefficients (sources in the module docstring).
+
+    Attributes:
+        density_kgpm3: water density ρ.
+        gravity_mps2: g (positive).
+        vehicle_cd: quadratic drag coefficients of a vehicle hull along (x fwd, y left, z up).
+        victim_cd: the same for a victim.
+        vehicle_linear_nspm3: β per hull axis, linear drag per unit cross-section area.
+        victim_linear_nspm3: the same for a victim.
+        sink_depth_m: how far below the surface a sinking victim's buoyancy plane is.
+    """
+
+    density_kgpm3: float = 1000.0
+    gravity_mps2: float = 9.81
+    vehicle_cd: tuple[float, float, float] = (0.9, 1.0, 1.2)
+    victim_cd: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    vehicle_linear_nspm3: tuple[float, float, float] = (150.0, 150.0, 1300.0)
+    victim_linear_nspm3: tuple[float, float, float] = (150.0, 150.0, 150.0)
+    sink_depth_m: float = 0.5
+
+
+@dataclass(frozen=True)
+class FloatingBody:
+    """One free body with a box hull.
+
+    Attributes:
+        body_id: MuJoCo body id.
+        dof_adr: address of its free joint in ``qvel`` (linear world velocity, then angular
+            velocity in the body frame).
+        half_extents_m: box half sizes (x, y, z) in the body frame.
+        center_m: box centre in the body frame (from the body origin).
+        cd: quadratic drag coefficients along the hull axes.
+        linear_nspm3: linear drag coefficients β per unit cross-section area along the axes.
+    """
+
+    body_id: int
+    dof_adr: int
+    half_extents_m: tuple[float, float, float]
+    center_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    cd: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    linear_nspm3: tuple[float, float, float] = (150.0, 150.0, 150.0)
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise cross product of (B, 3) arrays (cheaper than ``np.cross`` for small B)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    out = np.empty_like(a)
+    out[:, 0] = a1 * b2 - a2 * b1
+    out[:, 1] = a2 * b0 - a0 * b2
+    out[:, 2] = a0 * b1 - a1 * b0
+    return out
+
+
+#: Rows 0–2: the vertices' coordinates (in units of 2h); row 3: ones (sums over vertices).
+_VERT_SUM = np.vstack([_VERTS.T, np.ones(8)])
+
+
+def submerged_box(half: FloatArray, n_local: FloatArray, c_depth: FloatArray
+                  ) -> tuple[FloatArray, FloatArray]:
+    """Exact submerged volume and centroid of boxes cut by a horizontal water plane.
+
+    Args:
+        half: (B, 3) half extents (m).
+        n_local: (B, 3) world +z expressed in each box frame (unit vectors).
+        c_depth: (B,) water level minus box-centre height (m): > 0 means the centre is wet.
+
+    Returns:
+        ``(volume_m3 (B,), centroid_m (B, 3))``, the centroid in the box frame from its centre
+        (the box centre where the volume is 0).
+    """
+    s = np.copysign(1.0, n_local)
+    na = np.maximum(np.abs(n_local), _N_EPS)
+    # Plane in shifted coordinates y = s·x + h ∈ [0, 2h], pivoted about the box centre.
+    nh2 = 2.0 * na * half
+    reach = nh2[:, 0] + nh2[:, 1] + nh2[:, 2]  # n·(2h): the top vertex
+    c = c_depth + 0.5 * reach
+    t = c - _VERTS @ nh2.T  # (8, B)
+    np.maximum(t, 0.0, out=t)
+    vol_v = (_SIGNS[:, None] / (6.0 * na[:, 0] * na[:, 1] * na[:, 2])) * (t * t * t)
+    sums = _VERT_SUM @ vol_v  # (4, B): Σ v·vol (units of 2h), Σ vol
+    tsum = _VERT_SUM[3] @ (vol_v * t)
+    vol = sums[3]
+    mom = sums[:3].T * (2.0 * half) + tsum[:, None] / (4.0 * na)
+    box = 8.0 * half[:, 0] * half[:, 1] * half[:, 2]
+    full = c >= reach
+    ok = (vol > 1e-9 * box) & ~full
+    vol = np.minimum(vol, box) * ok + box * full
+    y = np.where(ok[:, None], mom / (vol + ~ok)[:, None], half)
+    return vol, s * (y - half)
+
+
+class WaterForces:
+    """Buoyancy, drag and rotational damping for a fixed set of floating bodies.
+
+    Args:
+        bodies: the floating bodies (vehicles first, then victims, in any order).
+        terrain: true terrain (for the current's depth).
+        river: true river constants.
+        params: water constants.
+    """
+
+    def __init__(self, bodies: Sequence[FloatingBody], terrain: TerrainConfig, river: RiverConfig,
+                 params: WaterParams | None = None) -> None:
+        self.params = params or WaterParams()
+        self.terrain = terrain
+        self.river = river
+        p = self.params
+        self.body_ids = np.array([b.body_id for b in bodies], dtype=np.int64)
+        dof = np.array([b.dof_adr for b in bodies], dtype=np.int64)
+        self._lin_idx = dof[:, None] + np.arange(3)[None, :]
+        self._ang_idx = dof[:, None] + np.arange(3, 6)[None, :]
+        self.half = np.array([b.half_extents_m for b in bodies], dtype=float).reshape(-1, 3)
+        self.center = np.array([b.center_m for b in bodies], dtype=float).reshape(-1, 3)
+        cd = np.array([b.cd for b in bodies], dtype=float).reshape(-1, 3)
+        beta = np.array([b.linear_nspm3 for b in bodies], dtype=float).reshape(-1, 3)
+        self.box_volume_m3 = 8.0 * np.prod(self.half, axis=1)
+        size = 2.0 * self.half
+        area = np.stack([size[:, 1] * size[:, 2], size[:, 0] * size[:, 2], size[:, 0] * size[:, 1]],
+                        axis=1)  # cross-section normal to x, y, z
+        self.lin = beta * area
+        self.quad = 0.5 * p.density_kgpm3 * cd * area
+        rot_quad = np.zeros_like(size)
+        rot_lin = np.zeros_like(size)
+        for i in range(3):  # turning about axis i: faces normal to j sweep water along span k
+            for j in range(3):
+                if j == i:
+                    continue
+                k = 3 - i - j
+                height, span = size[:, i], size[:, k]
+                rot_quad[:, i] += p.density_kgpm3 * cd[:, j] * height * span**4 / 64.0
+                rot_lin[:, i] += beta[:, j] * height * span**3 / 12.0
+        self.rot_quad = rot_quad
+        self.rot_lin = rot_lin
+        n = len(bodies)
+        #: Per-body offset (m) of the buoyancy plane below the surface (victims sinking); change
+        #: it with :meth:`set_level_offsets`.
+        self.level_offset_m = np.zeros(n)
+        self.sinking = False
+        #: Per-body switch; a disabled body gets no water force.
+        self.enabled = np.ones(n, dtype=bool)
+        #: Last computed submersion fraction per body (for state queries and tests).
+        self.fraction = np.zeros(n)
+        self._rhog = p.density_kgpm3 * p.gravity_mps2
+        self._inv_box = 1.0 / self.box_volume_m3
+        self._stack_a = np.zeros((n, 3, 2))
+        self._stack_a[:, :, 0] = self.center
+        self._stack_b = np.zeros((n, 3, 3))
+        self._out = np.zeros((n, 6))
+        self._ones3 = np.ones(3)
+        self._centred = not np.any(self.center)
+
+    @property
+    def _inv_box_enabled(self) -> FloatArray:
+        return self._inv_box * self.enabled
+
+    def set_level_offsets(self, offsets_m: FloatArray) -> None:
+        """Set each body's buoyancy-plane offset below the surface (m; 0 = the true surface)."""
+        self.level_offset_m[:] = offsets_m
+        self.sinking = bool(np.any(self.level_offset_m))
+
+    def compute(self, xpos: FloatArray, xmat: FloatArray, xipos: FloatArray, qvel: FloatArray,
+                depth_ref_m: float, lead_s: float = 0.0) -> FloatArray:
+        """The (B, 6) world force and torque about each body's CoM.
+
+        Args:
+            xpos: (nbody, 3) body origins (``data.xpos``).
+            xmat: (nbody, 9) body orientations (``data.xmat``).
+            xipos: (nbody, 3) body centres of mass (``data.xipos``).
+            qvel: (nv,) generalised velocities (``data.qvel``).
+            depth_ref_m: the true river level d_ref (the water plane is z = d_ref).
+            lead_s: evaluate the submerged volume with each hull moved and tilted ahead by its
+                linear and angular velocity over this time (half the hold interval when the forces
+                are held over several steps: it cancels the half-interval lag of the zero-order
+                hold, which would otherwise eat the heave, roll and pitch damping).
+        """
+        ids = self.body_ids
+        rot = xmat[ids].reshape(-1, 3, 3)
+        w_loc = qvel[self._ang_idx]
+        if self._centred:  # hull centres at the body origins (the shipped models)
+            hull = xpos[ids]
+            v_hull = qvel[self._lin_idx]
+        else:
+            self._stack_a[:, :, 1] = w_loc
+            m1 = rot @ self._stack_a  # columns: hull centre offset, angular velocity (world)
+            r_c, w_world = m1[:, :, 0], m1[:, :, 1]
+            hull = xpos[ids] + r_c
+            v_hull = qvel[self._lin_idx] + _cross(w_world, r_c)
+        if lead_s:
+            # Extrapolate height and tilt: d/dt (R^T e_z) = −ω_local × (R^T e_z).
+            z = hull[:, 2] + lead_s * v_hull[:, 2]
+            n_up = rot[:, 2, :] - lead_s * _cross(w_loc, rot[:, 2, :])
+            n_up = n_up / np.sqrt((n_up * n_up) @ self._ones3)[:, None]
+        else:
+            z, n_up = hull[:, 2], rot[:, 2, :]
+        if self.sinking:
+            vol, cen_local = submerged_box(self.half, n_up, depth_ref_m - self.level_offset_m - z)
+            true_vol = submerged_box(self.half, n_up, depth_ref_m - z)[0]
+        else:
+            vol, cen_local = submerged_box(self.half, n_up, depth_ref_m - z)
+            true_vol = vol
+        frac = true_vol * self._inv_box_enabled
+        self.fraction = frac
+        # Velocity of the hull centre relative to the true surface current there.
+        v_hull[:, 1] += self.surface_speed(hull[:, 0], depth_ref_m)  # current is (0, −w)
+        u = (v_hull[:, None, :] @ rot)[:, 0, :]  # R^T v
+        fr = frac[:, None]
+        self._stack_b[:, :, 0] = cen_local
+        self._stack_b[:, :, 1] = -fr * (self.lin * u + self.quad * np.abs(u) * u)
+        self._stack_b[:, :, 2] = -fr * (self.rot_lin * w_loc + self.rot_quad * np.abs(w_loc) * w_loc)
+        m2 = rot @ self._stack_b  # columns: centroid offset, drag force, damping torque (world)
+        f = m2[:, :, 1]
+        f[:, 2] += (self._rhog * self.enabled) * vol
+        arm = hull + m2[:, :, 0] - xipos[ids]
+        out = self._out
+        out[:, :3] = f
+        out[:, 3:] = _cross(arm, f) + m2[:, :, 2]
+        return out.copy()
+
+    def surface_speed(self, p: FloatArray, depth_ref_m: float) -> FloatArray:
+        """Eq (1) surface speed w (m/s) at east positions ``p`` on the true river; the same values
+        as :func:`aavsim.world.current_velocity` (whose y component is −w), with fewer operations."""
+        t = self.terrain
+        depth = depth_ref_m - np.maximum(-t.slope_west * p, t.slope_east * p)
+        w = self.river.c1_mps * (np.log(np.maximum(depth, 1e-300)) + self.river.c2)
+        return np.where(depth > 0.0, np.maximum(w, 0.0), 0.0)
+
+    def apply(self, data: object, depth_ref_m: float, lead_s: float = 0.0) -> FloatArray:
+        """Compute the water forces from ``data`` (an ``mujoco.MjData``) and write them into
+        ``data.xfrc_applied`` for the floating bodies; returns the (B, 6) wrench.
+        ``lead_s``: see :meth:`compute`."""
+        d = data
+        wrench = self.compute(d.xpos, d.xmat, d.xipos, d.qvel, depth_ref_m, lead_s)  # type: ignore[attr-defined]
+        d.xfrc_applied[self.body_ids] = wrench  # type: ignore[attr-defined]
+        return wrench
+
+
+__all__ = ["FloatingBody", "WaterForces", "WaterParams", "submerged_box"]
+

@@ -1,0 +1,563 @@
+"""Rerun log of an episode (``episode.rrd``) and ``aavsim view``.
+
+:class:`RerunRecorder` is an episode observer. It writes into its own
+``rr.RecordingStream`` (never the global recording, so episodes never leak into each other)
+and only reads what the episode hands it: it draws no random numbers and changes nothing.
+
+World frame: x = p (east), y = q (north), z up (m), ``RIGHT_HAND_Z_UP``. Timelines: ``sim_time``
+(a duration in seconds) and ``step`` (a sequence, k). Entity paths::
+
+    scenario                      static TextDocument: name, description, vehicles, victims
+    world                         static ViewCoordinates
+    world/terrain                 static Mesh3D of z(p, q), vertices coloured by height
+    world/river/extent            static LineStrips3D: river banks at d_ref(0)
+    world/river/surface           Mesh3D: water plane at z = d_ref(k), between the banks
+    world/aav/<i>                 Boxes3D: vehicle i, L × W × VEHICLE_HEIGHT_M, oriented by the
+                                  pose quaternion (heading; roll and pitch too at mujoco)
+    world/aav/<i>/path            LineStrips3D: the vehicle's true path so far
+    world/target/<j>/truth        Points3D: the victim's true position (green once rescued)
+    world/target/<j>/track        Points3D: the Kalman estimate (cleared once out of the problem)
+    world/target/<j>/track/ellipse  LineStrips3D: 2-sigma ellipse of the position covariance
+    world/target/<j>/track/no_fix   Points3D: a marker on steps without an observation
+    world/plan/<i>/nominal        LineStrips3D: the planner's nominal path over the horizon
+    world/plan/<i>/assignment     LineStrips3D: vehicle → its assigned target's estimate
+    world/physics/...             mujoco fidelity: the model's geoms and body poses
+                                  (:mod:`aavsim.mjrerun`), except the terrain heightfield and
+                                  the water plane, which world/terrain and world/river/surface
+                                  already draw
+    map/...                       the same in 2D for the top-down view (aav, aav_path, target,
+                                  track, ellipse, plan, river)
+    metrics/distance/<i>          Scalars: vehicle i to its assigned target's true position (m)
+    metrics/planner_ms            Scalars: planner time of the step (ms)
+    metrics/rescued               Scalars: victims rescued so far
+    metrics/objective             Scalars: the planner's objective (eq 18 NBO, eq 22 greedy)
+    metrics/depth_ref/true        Scalars: d_ref truth (m)
+    metrics/depth_ref/estimate    Scalars: d_ref estimate (m), with ±2σ in .../upper, .../lower
+    events                        TextLog: rescues and losses
+
+The 2-sigma ellipse of a 2×2 position covariance ``Σ = V diag(λ) Vᵀ`` is
+``μ + 2 V diag(√λ) (cos t, sin t)``, t ∈ [0, 2π).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+import sys
+import uuid
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+from numpy.typing import NDArray
+
+from aavsim import world
+from aavsim.config import Scenario
+from aavsim.episode import EpisodeResult, EpisodeStart, StepRecord
+from aavsim.errors import ConfigError, RenderError
+from aavsim.truth import Truth
+
+FloatArray = NDArray[np.float64]
+
+#: Box height drawn for a vehicle (the scenario gives only wheelbase and track), m.
+VEHICLE_HEIGHT_M = 1.2
+RRD_NAME = "episode.rrd"
+_ELLIPSE_POINTS = 48
+_PALETTE = np.array([[230, 90, 40], [40, 120, 230], [250, 200, 30], [150, 70, 200],
+                     [30, 180, 120], [200, 50, 120]], dtype=np.uint8)
+_WATER = np.array([40, 110, 220, 110], dtype=np.uint8)
+_VICTIM = np.array([220, 30, 30], dtype=np.uint8)
+_RESCUED = np.array([40, 200, 60], dtype=np.uint8)
+_TRACK = np.array([255, 255, 255], dtype=np.uint8)
+
+
+def _colour(i: int) -> NDArray[np.uint8]:
+    return _PALETTE[i % len(_PALETTE)]
+
+
+def _xyzw(wxyz: FloatArray) -> FloatArray:
+    """(…, 4) quaternions (w, x, y, z) → (x, y, z, w)."""
+    return np.asarray(wxyz, dtype=float)[..., [1, 2, 3, 0]]
+
+
+def ellipses_2sigma(means: FloatArray, covs: FloatArray, n_points: int = _ELLIPSE_POINTS) -> FloatArray:
+    """2-sigma ellipses of 2D Gaussians, closed strips of shape (M, n_points + 1, 2) in m.
+
+    Vectorised: one batched ``eigh`` for all M covariances.
+
+    Args:
+        means: (M, 2) centres (m).
+        covs: (M, 2, 2) covariances (m²).
+        n_points: points per ellipse (the strip repeats the first to close it).
+    """
+    lam, vec = np.linalg.eigh(np.asarray(covs, dtype=float))
+    t = np.linspace(0.0, 2.0 * math.pi, n_points + 1)
+    circle = np.stack([np.cos(t), np.sin(t)], axis=-1)  # (P, 2)
+    axes = vec * (2.0 * np.sqrt(np.maximum(lam, 0.0)))[:, None, :]  # columns scaled by 2√λ
+    return np.asarray(means, dtype=float)[:, None, :] + circle @ axes.transpose(0, 2, 1)
+
+
+def terrain_mesh(scenario: Scenario, n_p: int = 41, n_q: int = 23) -> tuple[FloatArray, NDArray[np.uint32],
+                                                                            NDArray[np.uint8]]:
+    """The valley as a triangle mesh: vertices (V, 3) m, triangles (T, 3), colours (V, 3).
+
+    The valley floor p = 0 is always a vertex so the V crease is exact.
+    """
+    t = scenario.terrain
+    p = np.unique(np.concatenate([np.linspace(t.p_range_m[0], 0.0, n_p // 2 + 1),
+                                  np.linspace(0.0, t.p_range_m[1], n_p // 2 + 1)]))
+    q = np.linspace(t.q_range_m[0], t.q_range_m[1], n_q)
+    pp, qq = np.meshgrid(p, q)
+    zz = world.elevation(t, pp, qq)
+    verts = np.column_stack([pp.ravel(), qq.ravel(), zz.ravel()])
+    i = np.arange(q.size - 1)[:, None] * p.size + np.arange(p.size - 1)[None, :]
+    a, b, c, d = i, i + 1, i + p.size, i + p.size + 1
+    tris = np.concatenate([np.stack([a, b, d], -1).reshape(-1, 3),
+                           np.stack([a, d, c], -1).reshape(-1, 3)]).astype(np.uint32)
+    # Height colouring: a ramp from valley green (z = 0) to ridge brown (z = max).
+    h = (verts[:, 2] / max(float(zz.max()), 1e-9))[:, None]
+    low, high = np.array([60.0, 130.0, 60.0]), np.array([150.0, 115.0, 80.0])
+    return verts, tris, np.round(low + h * (high - low)).astype(np.uint8)
+
+
+def river_banks_array(scenario: Scenario, d_ref_m: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """East positions (m) of the west and east banks, where d_ref − z(p) = 0, for depths (K,)."""
+    t = scenario.terrain
+    d = np.asarray(d_ref_m, dtype=float)
+    west = -d / t.slope_west if t.slope_west > 0 else np.full_like(d, t.p_range_m[0])
+    east = d / t.slope_east if t.slope_east > 0 else np.full_like(d, t.p_range_m[1])
+    return np.maximum(west, t.p_range_m[0]), np.minimum(east, t.p_range_m[1])
+
+
+def river_banks(scenario: Scenario, d_ref_m: float) -> tuple[float, float]:
+    """East positions (m) of the west and east banks at one depth d_ref (m)."""
+    west, east = river_banks_array(scenario, np.array([d_ref_m]))
+    return float(west[0]), float(east[0])
+
+
+def describe(start: EpisodeStart) -> str:
+    """The scenario text document (markdown)."""
+    s = start.scenario
+    lines = [f"# Scenario {s.name}", "", s.description or "(no description)", "",
+             f"- planner: **{start.planner}**, fidelity: **{start.fidelity}**, seed: {start.seed}",
+             f"- step T = {s.episode.step_s:g} s, at most {s.episode.max_steps} steps, "
+             f"rescue radius {s.episode.rescue_radius_m:g} m",
+             f"- river: d_ref(0) = {s.river.depth_ref_m:g} m, C1 = {s.river.c1_mps:g} m/s, "
+             f"C2 = {s.river.c2:g}, U_riv = {s.river.depth_walk_var_m2:g} m²",
+             "", "| vehicle | p (m) | q (m) | heading (rad) |", "| --- | --- | --- | --- |"]
+    lines += [f"| {i} | {v.p_m:g} | {v.q_m:g} | {v.heading_rad:.3f} |" for i, v in enumerate(s.vehicles)]
+    lines += ["", "| victim | p (m) | q (m) |", "| --- | --- | --- |"]
+    lines += [f"| {j} | {t.p_m:g} | {t.q_m:g} |" for j, t in enumerate(s.targets)]
+    return "\n".join(lines)
+
+
+def default_blueprint(n_vehicles: int) -> rrb.Blueprint:
+    """3D world, top-down map, scalar time series and the event log."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(name="3D world", origin="world"),
+                rrb.TextLogView(name="events", origin="events"),
+                row_shares=[4, 1],
+            ),
+            rrb.Vertical(
+                rrb.Spatial2DView(name="top-down", origin="map"),
+                rrb.Tabs(
+                    rrb.TimeSeriesView(name="distance to target (m)", origin="metrics/distance"),
+                    rrb.TimeSeriesView(name="d_ref (m)", origin="metrics/depth_ref"),
+                    rrb.TimeSeriesView(name="rescued", origin="metrics/rescued"),
+                    rrb.TimeSeriesView(name="planner ms", origin="metrics/planner_ms"),
+                    rrb.TimeSeriesView(name="objective", origin="metrics/objective"),
+                ),
+                rrb.TextDocumentView(name="scenario", origin="scenario"),
+                row_shares=[3, 2, 1],
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+class RerunRecorder:
+    """Episode observer writing a Rerun recording.
+
+    ``on_step`` only keeps references to the step's (immutable) record; every
+    ``flush_every_steps`` steps and at the end the buffered steps are turned into columns with
+    numpy, vectorised over steps, and sent with ``send_columns`` (one call per entity). This
+    keeps the logging cost to a small fraction of an episode; a live viewer therefore updates in
+    batches of that many steps.
+
+    Args:
+        path: ``.rrd`` file to write (None: no file, e.g. only a live viewer).
+        spawn: also spawn a native viewer and stream to it.
+        connect: also stream to a running viewer at this gRPC address
+            (``rerun+http://127.0.0.1:9876/proxy``).
+        physics: at mujoco fidelity, log the physics bodies through :mod:`aavsim.mjrerun`.
+        flush_every_steps: steps buffered between sends.
+
+    Raises:
+        ConfigError: nowhere to send the log, or ``flush_every_steps`` < 1.
+    """
+
+    def __init__(self, path: Path | None, *, spawn: bool = False, connect: str | None = None,
+                 physics: bool = True, flush_every_steps: int = 50) -> None:
+        if path is None and not spawn and connect is None:
+            raise ConfigError("RerunRecorder", "path", "give a file path, spawn=True or connect=ADDR")
+        if flush_every_steps < 1:
+            raise ConfigError("RerunRecorder", "flush_every_steps",
+                              f"expected an integer >= 1, got {flush_every_steps!r}")
+        self.path = None if path is None else Path(path)
+        self.spawn = spawn
+        self.connect = connect
+        self.physics = physics
+        self.flush_every_steps = flush_every_steps
+        self.rec: rr.RecordingStream | None = None
+        self._bridge: Any = None
+
+    # -- lifecycle -------------------------------------------------------------------------
+    def on_start(self, start: EpisodeStart) -> None:
+        s = start.scenario
+        self._scenario = s
+        self._n, self._m = s.n_vehicles, s.n_targets
+        self._half = np.array([s.vehicle.wheelbase_m, s.vehicle.track_m, VEHICLE_HEIGHT_M]) / 2.0
+        self._lift = 0.0 if start.fidelity == "mujoco" else float(self._half[2])
+        self._bridge = None
+        # State rows (step 0 and every step): (step, t, poses, targets, rescued_by, d_ref true).
+        self._states: list[tuple[int, float, FloatArray, FloatArray, NDArray[np.int64], float]] = []
+        self._history: list[FloatArray] = []  # every vehicle position so far, for the paths
+        self._steps: list[StepRecord] = []
+        rec = rr.RecordingStream("aavsim", recording_id=uuid.uuid4())
+        self.rec = rec
+        sinks: list[Any] = []
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            sinks.append(rr.FileSink(str(self.path)))
+        if self.spawn:
+            rr.spawn(connect=False)
+            sinks.append(rr.GrpcSink())
+        if self.connect is not None:
+            sinks.append(rr.GrpcSink(self.connect))
+        rec.set_sinks(*sinks, default_blueprint=default_blueprint(self._n))
+        rec.send_recording_name(f"{s.name} {start.planner} {start.fidelity} seed {start.seed}")
+        self._log_static(start)
+        self._states.append((0, 0.0, np.asarray(start.vehicle_poses, dtype=float),
+                             np.asarray(start.targets, dtype=float), np.full(self._m, -1, dtype=np.int64),
+                             float(start.depth_ref_true_m)))
+        if self.physics and start.fidelity == "mujoco":
+            self._start_bridge(start.truth)
+
+    def on_step(self, record: StepRecord, truth: Truth) -> None:
+        self._states.append((record.step, record.sim_time_s, record.vehicle_poses, record.targets,
+                             record.rescued_by, record.depth_ref_true_m))
+        self._steps.append(record)
+        if record.events:
+            rec = self._rec()
+            rec.set_time("step", sequence=record.step)
+            rec.set_time("sim_time", duration=record.sim_time_s)
+            for text in record.events:
+                rec.log("events", rr.TextLog(text, level=rr.TextLogLevel.INFO))
+        if self._bridge is not None:
+            self._bridge.buffer_bodies(truth.data, record.step, record.sim_time_s)  # type: ignore[attr-defined]
+        if record.step % self.flush_every_steps == 0:
+            self._flush()
+
+    def on_end(self, result: EpisodeResult) -> None:
+        rec = self._rec()
+        self._flush()
+        rec.set_time("step", sequence=result.steps)
+        rec.set_time("sim_time", duration=self._last_time)
+        level = rr.TextLogLevel.INFO if result.status == "ok" else rr.TextLogLevel.ERROR
+        rec.log("events", rr.TextLog(
+            f"episode {result.status}: {result.rescued}/{result.n_targets} rescued in "
+            f"{result.steps} steps" + (f" ({result.reason})" if result.reason else ""), level=level))
+        rec.flush()
+        rec.disconnect()
+        self.rec = None
+
+    # -- sending ---------------------------------------------------------------------------
+    def _rec(self) -> rr.RecordingStream:
+        if self.rec is None:
+            raise RenderError("RerunRecorder used outside an episode (on_start not called)")
+        return self.rec
+
+    def _send(self, entity: str, steps: NDArray[np.int64], times: FloatArray, columns: Any) -> None:
+        if steps.size:
+            self._rec().send_columns(entity, indexes=[rr.TimeColumn("step", sequence=steps),
+                                                      rr.TimeColumn("sim_time", duration=times)],
+                                     columns=columns)
+
+    def _strips(self, entity: str, archetype: Any, steps: NDArray[np.int64], times: FloatArray,
+                strips: list[FloatArray], lengths: NDArray[np.int64]) -> None:
+        """Line strips with ``lengths[k]`` strips at row k (0 clears the entity at that time)."""
+        data: Any = strips
+        if strips and all(np.shape(x) == np.shape(strips[0]) for x in strips):
+            data = np.stack(strips)  # equal lengths: Rerun's one-shot numpy conversion
+        self._send(entity, steps, times, archetype.columns(strips=data).partition(lengths))
+
+    def _points(self, entity: str, archetype: Any, steps: NDArray[np.int64], times: FloatArray,
+                positions: FloatArray, lengths: NDArray[np.int64], **extra: Any) -> None:
+        """Points with ``lengths[k]`` points at row k (0 clears the entity at that time)."""
+        cols = archetype.columns(positions=positions.reshape(-1, positions.shape[-1]), **extra)
+        self._send(entity, steps, times, cols.partition(lengths))
+
+    def _flush(self) -> None:
+        if self._states:
+            self._flush_states()
+        if self._steps:
+            self._flush_steps()
+        if self._bridge is not None:
+            self._bridge.flush()
+
+    def _flush_states(self) -> None:
+        st = self._states
+        self._states = []
+        n, m = self._n, self._m
+        steps = np.array([r[0] for r in st], dtype=np.int64)
+        times = np.array([r[1] for r in st], dtype=float)
+        self._last_time = float(times[-1])
+        poses = np.stack([np.asarray(r[2], dtype=float) for r in st])  # (K, N, 7)
+        targets = np.stack([np.asarray(r[3], dtype=float) for r in st])  # (K, M, 4)
+        rescued = np.stack([np.asarray(r[4]) for r in st]) >= 0  # (K, M)
+        d_true = np.array([r[5] for r in st], dtype=float)
+        k = steps.size
+        ones = np.ones(k, dtype=np.int64)
+        start = len(self._history)
+        self._history.extend(poses[:, :, :3])
+        hist = np.stack(self._history)  # (K_all, N, 3)
+        centres = poses[:, :, :3] + np.array([0.0, 0.0, self._lift])
+        quats = _xyzw(poses[:, :, 3:7])
+        for i in range(n):
+            self._send(f"world/aav/{i}", steps, times,
+                       rr.Boxes3D.columns(centers=centres[:, i], quaternions=quats[:, i]))
+            paths = [hist[: start + r + 1, i] for r in range(k)]
+            self._strips(f"world/aav/{i}/path", rr.LineStrips3D, steps, times, paths, ones)
+        # 2D footprints: the box's corners rotated by the yaw of the pose quaternion.
+        w, x, y, z = (poses[..., c] for c in range(3, 7))
+        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))  # (K, N)
+        corners = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1], [1, 1]], dtype=float) * self._half[:2]
+        c, s_ = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
+        outline = np.stack([c * corners[:, 0] - s_ * corners[:, 1],
+                            s_ * corners[:, 0] + c * corners[:, 1]], axis=-1) + poses[:, :, None, :2]
+        n_rows = np.full(k, n, dtype=np.int64)
+        self._strips("map/aav", rr.LineStrips2D, steps, times, list(outline.reshape(k * n, 5, 2)), n_rows)
+        self._strips("map/aav_path", rr.LineStrips2D, steps, times,
+                     [hist[: start + r + 1, i, :2] for r in range(k) for i in range(n)], n_rows)
+        # Water plane between the banks of each step's depth.
+        s = self._scenario
+        q0, q1 = s.terrain.q_range_m
+        west, east = river_banks_array(s, d_true)
+        quad = np.stack([np.column_stack([west, np.full(k, q0), d_true]),
+                         np.column_stack([east, np.full(k, q0), d_true]),
+                         np.column_stack([east, np.full(k, q1), d_true]),
+                         np.column_stack([west, np.full(k, q1), d_true])], axis=1)  # (K, 4, 3)
+        self._send("world/river/surface", steps, times,
+                   rr.Mesh3D.columns(vertex_positions=quad.reshape(-1, 3)).partition(np.full(k, 4)))
+        self._send("map/river", steps, times, rr.Boxes2D.columns(
+            centers=np.column_stack([0.5 * (west + east), np.full(k, 0.5 * (q0 + q1))]),
+            half_sizes=np.column_stack([0.5 * (east - west), np.full(k, 0.5 * (q1 - q0))])))
+        # Victims' true positions, on the water surface; green once rescued.
+        pos = targets[:, :, [world.TP, world.TQ]]
+        cols = np.where(rescued[..., None], _RESCUED, _VICTIM).astype(np.uint8)  # (K, M, 3)
+        for j in range(m):
+            p3 = np.column_stack([pos[:, j], d_true])
+            self._points(f"world/target/{j}/truth", rr.Points3D, steps, times, p3, ones,
+                         colors=cols[:, j])
+        self._points("map/target", rr.Points2D, steps, times, pos.reshape(-1, 2), np.full(k, m),
+                     colors=cols.reshape(-1, 3))
+        self._send("metrics/depth_ref/true", steps, times, rr.Scalars.columns(scalars=d_true))
+        self._send("metrics/rescued", steps, times,
+                   rr.Scalars.columns(scalars=rescued.sum(axis=1).astype(float)))
+
+    def _flush_steps(self) -> None:
+        recs = self._steps
+        self._steps = []
+        n, m = self._n, self._m
+        steps = np.array([r.step for r in recs], dtype=np.int64)
+        times = np.array([r.sim_time_s for r in recs], dtype=float)
+        k = steps.size
+        z = np.array([r.depth_ref_true_m for r in recs], dtype=float)
+        active = np.stack([r.active for r in recs])  # (K, M)
+        observed = np.stack([r.observed for r in recs])
+        means = np.stack([r.track_means for r in recs])[:, :, [world.TP, world.TQ]]  # (K, M, 2)
+        covs = np.stack([r.track_covs for r in recs])[:, :, [world.TP, world.TQ]][..., [world.TP, world.TQ]]
+        ell = ellipses_2sigma(means.reshape(-1, 2), covs.reshape(-1, 2, 2)).reshape(k, m, -1, 2)
+        n_pts = ell.shape[2]
+        for j in range(m):
+            on = active[:, j]
+            base = f"world/target/{j}/track"
+            mean3 = np.column_stack([means[:, j], z])
+            self._points(base, rr.Points3D, steps, times, mean3[on], on.astype(np.int64))
+            strips = [np.column_stack([ell[r, j], np.full(n_pts, z[r])]) for r in np.flatnonzero(on)]
+            self._strips(f"{base}/ellipse", rr.LineStrips3D, steps, times, strips, on.astype(np.int64))
+            lost = on & ~observed[:, j]
+            marker = mean3[lost] + np.array([0.0, 0.0, 2.0])
+            self._points(f"{base}/no_fix", rr.Points3D, steps, times, marker, lost.astype(np.int64))
+        n_on = active.sum(axis=1)
+        self._points("map/track", rr.Points2D, steps, times, means[active], n_on)
+        self._strips("map/ellipse", rr.LineStrips2D, steps, times, list(ell[active]), n_on)
+        # The plan: nominal paths, and each vehicle's assigned target (scenario index, -1 none).
+        poses = np.stack([r.vehicle_poses for r in recs])  # (K, N, 7)
+        truth_pos = np.stack([r.targets for r in recs])[:, :, [world.TP, world.TQ]]
+        assigned = np.full((k, n), -1, dtype=np.int64)
+        nominal: list[FloatArray | None] = []
+        for r, rec_ in enumerate(recs):
+            ids = np.asarray(rec_.plan_target_ids)
+            a = np.asarray(rec_.plan.assignment)
+            if ids.size and a.size:
+                assigned[r, : min(n, a.size)] = ids[a[:n]]
+            nom = np.asarray(rec_.plan.nominal_paths, dtype=float)
+            nominal.append(nom if nom.ndim == 3 and nom.shape[0] == n else None)
+        has_nom = np.array([x is not None for x in nominal])
+        rows = np.arange(k)
+        zi = poses[:, :, 2] + self._lift  # (K, N)
+        for i in range(n):
+            strips = [np.column_stack([nom[i], np.full(nom.shape[1], zi[r, i])])
+                      for r, nom in enumerate(nominal) if nom is not None]
+            self._strips(f"world/plan/{i}/nominal", rr.LineStrips3D, steps, times, strips,
+                         has_nom.astype(np.int64))
+            got = assigned[:, i] >= 0
+            tgt = np.where(got, assigned[:, i], 0)
+            links = np.stack([np.column_stack([poses[:, i, 0], poses[:, i, 1], zi[:, i]]),
+                              np.column_stack([means[rows, tgt], z])], axis=1)  # (K, 2, 3)
+            self._strips(f"world/plan/{i}/assignment", rr.LineStrips3D, steps, times, list(links[got]),
+                         got.astype(np.int64))
+            dist = np.hypot(*(truth_pos[rows, tgt] - poses[:, i, :2]).T)
+            self._send(f"metrics/distance/{i}", steps[got], times[got],
+                       rr.Scalars.columns(scalars=dist[got]))
+        self._strips("map/plan", rr.LineStrips2D, steps, times,
+                     [nom[i] for nom in nominal if nom is not None for i in range(n)],
+                     np.where(has_nom, n, 0).astype(np.int64))
+        links2d = [np.array([poses[r, i, :2], means[r, assigned[r, i]]])
+                   for r in range(k) for i in range(n) if assigned[r, i] >= 0]
+        self._strips("map/assignment", rr.LineStrips2D, steps, times, links2d,
+                     (assigned >= 0).sum(axis=1).astype(np.int64))
+        scalars = {
+            "metrics/planner_ms": [r.planner_ms for r in recs],
+            "metrics/objective": [float(r.plan.objective) for r in recs],
+            "metrics/depth_ref/estimate": [r.depth_ref_est_m for r in recs],
+        }
+        sd2 = 2.0 * np.sqrt(np.maximum([r.depth_ref_var_m2 for r in recs], 0.0))
+        est = np.asarray(scalars["metrics/depth_ref/estimate"], dtype=float)
+        for entity, values in [*scalars.items(), ("metrics/depth_ref/estimate/upper", est + sd2),
+                               ("metrics/depth_ref/estimate/lower", est - sd2)]:
+            self._send(entity, steps, times, rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
+
+    # -- static ----------------------------------------------------------------------------
+    def _start_bridge(self, truth: Truth) -> None:
+        from aavsim.mjrerun import MujocoRerunBridge
+
+        model, data = getattr(truth, "model", None), getattr(truth, "data", None)
+        if model is None or data is None:
+            return
+        # The terrain heightfield and the water plane are drawn by world/terrain and
+        # world/river/surface (the same surfaces); logging the 10⁵-cell heightfield again would
+        # cost more than the rest of the recording.
+        arena = getattr(truth, "arena", None)
+        exclude: list[int] = []
+        if arena is not None:
+            exclude.append(int(arena.terrain_geom))
+            water_body = [b for b in range(model.nbody) if int(model.body_mocapid[b]) == arena.water_mocap]
+            exclude += [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in water_body]
+        self._bridge = MujocoRerunBridge(self._rec(), model, exclude_geoms=exclude)
+        self._bridge.log_static(data)
+        self._bridge.buffer_bodies(data, 0, 0.0)
+
+    def _static(self, entity: str, archetype: Any, **fields: Any) -> None:
+        self._rec().log(entity, archetype.from_fields(**fields), static=True)
+
+    def _log_static(self, start: EpisodeStart) -> None:
+        rec, s = self._rec(), start.scenario
+        rec.log("scenario", rr.TextDocument(describe(start), media_type=rr.MediaType.MARKDOWN),
+                static=True)
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        verts, tris, cols = terrain_mesh(s)
+        rec.log("world/terrain", rr.Mesh3D(vertex_positions=verts, triangle_indices=tris,
+                                           vertex_colors=cols), static=True)
+        d0 = s.river.depth_ref_m
+        west, east = river_banks(s, d0)
+        q0, q1 = s.terrain.q_range_m
+        banks = [[[west, q0, d0], [west, q1, d0]], [[east, q0, d0], [east, q1, d0]]]
+        rec.log("world/river/extent", rr.LineStrips3D(banks, colors=[_WATER[:3]], radii=0.3,
+                                                      labels=["west bank", "east bank"]), static=True)
+        rec.log("map/river/extent", rr.LineStrips2D([[b[0][:2], b[1][:2]] for b in banks],
+                                                    colors=[_WATER[:3]]), static=True)
+        self._static("world/river/surface", rr.Mesh3D, triangle_indices=[[0, 1, 2], [0, 2, 3]],
+                     albedo_factor=_WATER)
+        self._static("map/river", rr.Boxes2D, colors=[_WATER], draw_order=0.0)
+        cols_n = np.array([_colour(i) for i in range(self._n)])
+        labels_n = [f"aav {i}" for i in range(self._n)]
+        for i in range(self._n):
+            col = [cols_n[i]]
+            self._static(f"world/aav/{i}", rr.Boxes3D, half_sizes=[self._half], colors=col,
+                         fill_mode=rr.components.FillMode.Solid, labels=[labels_n[i]])
+            self._static(f"world/aav/{i}/path", rr.LineStrips3D, colors=col, radii=[0.25])
+            self._static(f"world/plan/{i}/nominal", rr.LineStrips3D, colors=col, radii=[0.12])
+            self._static(f"world/plan/{i}/assignment", rr.LineStrips3D, colors=col, radii=[0.08])
+            rec.log(f"metrics/distance/{i}", rr.SeriesLines(colors=col, names=[labels_n[i]]), static=True)
+        for j in range(self._m):
+            base = f"world/target/{j}"
+            self._static(f"{base}/truth", rr.Points3D, radii=[0.8], labels=[f"victim {j}"])
+            self._static(f"{base}/track", rr.Points3D, radii=[0.5], colors=[_TRACK])
+            self._static(f"{base}/track/ellipse", rr.LineStrips3D, radii=[0.15], colors=[_TRACK])
+            self._static(f"{base}/track/no_fix", rr.Points3D, radii=[1.2], colors=[[160, 160, 160]],
+                         labels=["no fix"])
+        self._static("map/aav", rr.LineStrips2D, colors=cols_n, radii=[0.4], labels=labels_n,
+                     draw_order=30.0)
+        self._static("map/aav_path", rr.LineStrips2D, colors=cols_n, radii=[0.2], draw_order=20.0)
+        self._static("map/target", rr.Points2D, radii=[1.0], labels=[f"victim {j}" for j in range(self._m)],
+                     draw_order=40.0)
+        self._static("map/track", rr.Points2D, radii=[0.6], colors=[_TRACK], draw_order=45.0)
+        self._static("map/ellipse", rr.LineStrips2D, radii=[0.2], colors=[_TRACK], draw_order=44.0)
+        self._static("map/plan", rr.LineStrips2D, colors=cols_n, radii=[0.3], draw_order=25.0)
+        self._static("map/assignment", rr.LineStrips2D, radii=[0.1], colors=[[200, 200, 200]],
+                     draw_order=24.0)
+
+
+def _rerun_cli() -> list[str]:
+    exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    if Path(exe).exists():
+        return [exe]
+    return [sys.executable, "-m", "rerun"]
+
+
+def _has_display() -> bool:
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def view(run_dir: Path, web: bool = False, *, web_port: int = 9090) -> int:
+    """Open a run's ``episode.rrd`` in the Rerun viewer (``aavsim view DIR [--web]``).
+
+    Native viewer where there is a display; ``web=True`` serves Rerun's web viewer on localhost
+    and prints its address, then blocks until interrupted.
+
+    Returns:
+        The viewer's exit code.
+
+    Raises:
+        ConfigError: no ``episode.rrd`` in ``run_dir``, or no display and ``web`` not set.
+    """
+    run_dir = Path(run_dir)
+    rrd = run_dir / RRD_NAME if run_dir.is_dir() else run_dir
+    if not rrd.is_file():
+        raise ConfigError(str(run_dir), RRD_NAME,
+                          "no Rerun log here (run `aavsim run --out DIR` without --no-rerun)")
+    if web:
+        cmd = [*_rerun_cli(), "--web-viewer", "--web-viewer-port", str(web_port), str(rrd)]
+        url = f"http://localhost:{web_port}/?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A9876%2Fproxy"
+        print(f"serving the Rerun web viewer for {rrd} at {url} (Ctrl-C to stop)", flush=True)
+    else:
+        if not _has_display():
+            raise ConfigError("aavsim view", "--web",
+                              "no display (DISPLAY/WAYLAND_DISPLAY unset); use --web to serve the "
+                              "web viewer on localhost")
+        cmd = [*_rerun_cli(), str(rrd)]
+    try:
+        return subprocess.call(cmd)
+    except KeyboardInterrupt:
+        return 0

@@ -1,0 +1,202 @@
+"""Benchmark: offscreen rendering speed, the cost of video, and the cost of Rerun logging.
+
+Measures, in one process (so ratios compare like with like):
+
+1. frames per second of ``VideoRecorder`` frames at 1280×720 (render + caption + H.264 encode)
+   on the arena of scenario I, chase camera, for the ``full`` and ``fast`` qualities;
+2. the wall time of episodes with the Rerun recorder vs without: the full kinematic episode
+   and the full mujoco episode (medians of ``--repeats``);
+3. the wall time of a mujoco episode (``--steps`` steps) with video vs without.
+
+Usage::
+
+    python benchmarks/render.py [--steps 10] [--repeats 3] [--planner nbo]
+                                [--out benchmarks/results/render.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import aavsim.render as render  # sets MUJOCO_GL=egl; mujoco itself is imported after it
+from aavsim.config import load_scenario
+from aavsim.episode import EpisodeStart, run_episode
+from aavsim.record import RerunRecorder
+
+
+class _ArenaTruth:
+    fidelity = "mujoco"
+
+    def __init__(self, arena: Any) -> None:
+        self.arena, self.model, self.data = arena, arena.model, arena.initial_data()
+        self.sim_time_s = 0.0
+
+
+def frames_per_second(quality: str, n_frames: int, tmp: Path) -> tuple[float, str]:
+    """Frames/s of the recorder at 1280×720 (chase camera, scenario I), and the GL renderer."""
+    import mujoco
+
+    from aavsim.physics.arena import build_arena
+
+    s = load_scenario("I")
+    truth = _ArenaTruth(build_arena(s))
+    video = render.VideoRecorder(tmp / f"fps_{quality}.mp4", quality=quality, fps=1000)
+    start = EpisodeStart(s, "bench", "mujoco", 0, truth, np.zeros((2, 4)), np.zeros((2, 7)),  # type: ignore[arg-type]
+                         np.zeros((2, 4)), s.river.depth_ref_m)
+    video.on_start(start)  # renders frame 0 (warm-up)
+    t0 = time.perf_counter()
+    for k in range(1, n_frames + 1):
+        mujoco.mj_step(truth.model, truth.data)
+        video.on_substep(k / 1000.0, truth)  # type: ignore[arg-type]
+    dt = time.perf_counter() - t0
+    assert video.frames == n_frames + 1
+    video.close()
+    return n_frames / dt, video.gl_renderer
+
+
+class _Timed:
+    """Forwards observer calls and sums the wall time spent inside them (s)."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner, self.seconds = inner, 0.0
+
+    def _call(self, name: str, *args: Any) -> None:
+        t0 = time.perf_counter()
+        getattr(self.inner, name)(*args)
+        self.seconds += time.perf_counter() - t0
+
+    def on_start(self, start: Any) -> None:
+        self._call("on_start", start)
+
+    def on_step(self, record: Any, truth: Any) -> None:
+        self._call("on_step", record, truth)
+
+    def on_end(self, result: Any) -> None:
+        self._call("on_end", result)
+
+
+def logging_overhead(s: Any, planner: str, fidelity: str, repeats: int, tmp: Path
+                     ) -> dict[str, float]:
+    """Medians over interleaved repeats, without and with the recorder: wall time (s), process
+    CPU time (s, all threads, so Rerun's encoder threads count), the share of the logged
+    episode's wall time spent inside the recorder's calls, and the episode's steps."""
+    rows: dict[str, list[float]] = {k: [] for k in ("wall0", "wall1", "cpu0", "cpu1", "inside")}
+    steps = 0
+    for r in range(repeats):
+        w0, c0 = time.perf_counter(), time.process_time()
+        run_episode(s, planner, fidelity, 0)
+        rows["wall0"].append(time.perf_counter() - w0)
+        rows["cpu0"].append(time.process_time() - c0)
+        ob = _Timed(RerunRecorder(tmp / f"{fidelity}{r}.rrd"))
+        w0, c0 = time.perf_counter(), time.process_time()
+        steps = run_episode(s, planner, fidelity, 0, observers=[ob]).steps
+        rows["wall1"].append(time.perf_counter() - w0)
+        rows["cpu1"].append(time.process_time() - c0)
+        rows["inside"].append(ob.seconds / rows["wall1"][-1])
+    out = {k: statistics.median(v) for k, v in rows.items()}
+    out["steps"] = steps
+    return out
+
+
+def timed(fn: Any) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=10, help="mujoco episode length (steps of 1 s)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--frames", type=int, default=8, help="frames per fps measurement")
+    ap.add_argument("--planner", default="nbo")
+    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "render.md")
+    args = ap.parse_args()
+    import mujoco
+
+    tmp = Path(tempfile.mkdtemp(prefix="aavsim_bench_render_"))
+    s = load_scenario("I")
+    lines: list[str] = []
+
+    fps = {}
+    for quality in ("fast", "full"):
+        fps[quality], gl = frames_per_second(quality, args.frames, tmp)
+        print(f"fps {quality}: {fps[quality]:.2f} ({gl})", flush=True)
+
+    # Rerun logging overhead: whole episodes, interleaved, medians of repeats.
+    run_episode(s, args.planner, "kinematic", 0)  # warm-up (imports, caches)
+    cost = {f: logging_overhead(s, args.planner, f, args.repeats, tmp) for f in ("kinematic", "mujoco")}
+    for f, c in cost.items():
+        print(f"{f}: {c}", flush=True)
+
+    # Video: a mujoco episode of --steps steps with and without (chase, 1280x720, 20 fps, auto).
+    n = args.steps
+    plain_m = timed(lambda: run_episode(s, args.planner, "mujoco", 0, max_steps=n))
+    video = render.VideoRecorder(tmp / "m.mp4")
+    video_m = timed(lambda: run_episode(s, args.planner, "mujoco", 0, max_steps=n, observers=[video]))
+    print(f"mujoco {n} steps: plain {plain_m:.2f} s, video {video_m:.2f} s ({video.frames} frames)",
+          flush=True)
+
+    lines += [
+        "# Rendering and logging benchmark",
+        "",
+        f"Command: `python benchmarks/render.py --steps {n} --repeats {args.repeats} "
+        f"--frames {args.frames} --planner {args.planner}`",
+        "",
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores (shared with "
+        f"other jobs while measured), GL renderer `{gl or 'unknown'}`, "
+        f"MUJOCO_GL={os.environ.get('MUJOCO_GL', '')}, mujoco {mujoco.__version__}; load average "
+        f"at the end {os.getloadavg()[0]:.1f}.",
+        "",
+        "## Offscreen frames at 1280×720 (render + caption + H.264 encode, chase camera, scenario I)",
+        "",
+        "| quality | frames/s | s/frame |",
+        "| --- | --- | --- |",
+        *[f"| {q} | {fps[q]:.2f} | {1 / fps[q]:.3f} |" for q in ("fast", "full")],
+        "",
+        "`auto` (the default) picks `fast` on a software rasteriser such as llvmpipe, `full` on a GPU.",
+        "",
+        f"## Episode with video vs without (mujoco, {args.planner}, scenario I, {n} steps, 20 fps)",
+        "",
+        "| run | wall s | ratio |",
+        "| --- | --- | --- |",
+        f"| no observers | {plain_m:.2f} | 1.00 |",
+        f"| video, auto quality ({video.frames} frames) | {video_m:.2f} | {video_m / plain_m:.2f} |",
+        "",
+        f"Video cost per simulated second: {(video_m - plain_m) / n:.1f} s of wall time.",
+        "",
+        "## Rerun logging overhead",
+        "",
+        "| episode | wall s, plain → logged | CPU s, plain → logged | CPU overhead | wall overhead "
+        "| time inside the recorder |",
+        "| --- | --- | --- | --- | --- | --- |",
+        *[f"| {f}, {args.planner}, scenario I, full episode ({int(c['steps'])} steps) | "
+          f"{c['wall0']:.3f} → {c['wall1']:.3f} | {c['cpu0']:.3f} → {c['cpu1']:.3f} | "
+          f"{100 * (c['cpu1'] / c['cpu0'] - 1):+.1f} % | {100 * (c['wall1'] / c['wall0'] - 1):+.1f} % | "
+          f"{100 * c['inside']:.1f} % |" for f, c in cost.items()],
+        "",
+        f"Medians of {args.repeats} interleaved repeats. CPU time is the process's (all threads, "
+        "Rerun's encoder and file threads included) and is the figure to trust here: other jobs "
+        "shared the 2 cores, so wall times mostly measure waiting for a core. \"Time inside the "
+        "recorder\" is the share of the logged episode's wall time spent in its "
+        "`on_start`/`on_step`/`on_end`.",
+        "",
+        "The recorder buffers each step's rows in numpy and sends them column-wise "
+        "(`send_columns`) every 50 steps and at the end.",
+    ]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,105 @@
+"""The MuJoCo-to-Rerun bridge: one static entity per drawable geom, poses per step."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import rerun as rr
+from rerun.chunk import RrdReader
+
+from aavsim.mjrerun import MujocoRerunBridge
+
+XML = """
+<mujoco>
+  <asset>
+    <mesh name="tet" vertex="0 0 0  1 0 0  0 1 0  0 0 1"/>
+    <hfield name="hf" nrow="3" ncol="4" size="2 1 0.5 0.1"/>
+  </asset>
+  <worldbody>
+    <geom name="floor" type="plane" size="0 0 1"/>
+    <geom name="hill" type="hfield" hfield="hf" pos="5 0 0"/>
+    <body name="post" pos="0 3 0">
+      <geom name="pole" type="cylinder" size="0.1 1"/>
+    </body>
+    <body name="aav_0/chassis" pos="0 0 1">
+      <freejoint/>
+      <geom name="hull" type="box" size="1.5 0.9 0.5" rgba="1 0 0 1"/>
+      <geom name="ball" type="sphere" size="0.3" pos="0 0 1"/>
+      <geom name="egg" type="ellipsoid" size="0.2 0.3 0.4" pos="1 0 1"/>
+      <geom name="rod" type="capsule" size="0.1 0.5" pos="-1 0 1"/>
+      <geom name="tet" type="mesh" mesh="tet" pos="0 1 1"/>
+      <geom name="collision_only" type="box" size="1 1 1" group="3"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def _chunks(path: Path) -> dict[str, list[Any]]:
+    out: dict[str, list[Any]] = defaultdict(list)
+    for c in RrdReader(path).stream().collect().stream():
+        out[c.entity_path].append(c)
+    return out
+
+
+def _log(tmp_path: Path, steps: int) -> tuple[Path, list[str], mujoco.MjModel]:
+    model = mujoco.MjModel.from_xml_string(XML)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    path = tmp_path / "bridge.rrd"
+    rec = rr.RecordingStream("test_mjrerun")
+    rec.save(path)
+    bridge = MujocoRerunBridge(rec, model)
+    geoms = bridge.log_static(data)
+    for k in range(steps):
+        mujoco.mj_step(model, data)
+        bridge.buffer_bodies(data, k, float(data.time))
+    bridge.flush()
+    rec.flush()
+    rec.disconnect()
+    return path, geoms, model
+
+
+def test_one_static_entity_per_drawable_geom(tmp_path: Path) -> None:
+    path, geoms, model = _log(tmp_path, 3)
+    chunks = _chunks(path)
+    expected = {
+        "/world/physics/world/floor": "Mesh3D", "/world/physics/world/hill": "Mesh3D",
+        "/world/physics/post/pole": "Cylinders3D",
+        "/world/physics/aav_0.chassis/hull": "Boxes3D", "/world/physics/aav_0.chassis/ball": "Ellipsoids3D",
+        "/world/physics/aav_0.chassis/egg": "Ellipsoids3D", "/world/physics/aav_0.chassis/rod": "Capsules3D",
+        "/world/physics/aav_0.chassis/tet": "Mesh3D",
+    }
+    assert sorted("/" + g for g in geoms) == sorted(expected)
+    assert model.ngeom == len(expected) + 1  # the group-3 collision box is not drawn
+    for entity, archetype in expected.items():
+        static = [c for c in chunks[entity] if c.is_static]
+        assert len(static) == 1, entity
+        cols = static[0].to_record_batch().schema.names
+        assert any(n.startswith(f"{archetype}:") for n in cols), (entity, cols)
+        assert "Transform3D:translation" in cols
+        assert not [c for c in chunks[entity] if not c.is_static]
+    assert "/world/physics/aav_0.chassis/collision_only" not in chunks
+
+
+def test_moving_bodies_get_one_pose_per_step_and_welded_bodies_one_static(tmp_path: Path) -> None:
+    path, _, _ = _log(tmp_path, 4)
+    chunks = _chunks(path)
+    moving = [c for c in chunks["/world/physics/aav_0.chassis"] if not c.is_static]
+    steps = [s for c in moving for s in c.to_record_batch().column("step").to_pylist()]
+    assert steps == [0, 1, 2, 3]
+    post = chunks["/world/physics/post"]
+    assert [c.is_static for c in post] == [True]
+    pos = post[0].to_record_batch().column("Transform3D:translation").to_pylist()[0]
+    assert np.allclose(pos, [0.0, 3.0, 0.0])
+
+
+def test_geom_colour_and_size_follow_the_model(tmp_path: Path) -> None:
+    path, _, _ = _log(tmp_path, 1)
+    hull = _chunks(path)["/world/physics/aav_0.chassis/hull"][0].to_record_batch()
+    assert np.allclose(hull.column("Boxes3D:half_sizes").to_pylist()[0][0], [1.5, 0.9, 0.5])
+    assert hull.column("Boxes3D:colors").to_pylist()[0][0] == 0xFF0000FF  # RGBA red

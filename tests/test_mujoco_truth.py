@@ -1,0 +1,173 @@
+"""The MuJoCo fidelity's true world: bank → river → bank, determinism, divergence, sensing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aavsim import world
+from aavsim.config import Scenario, scenario_from_dict
+from aavsim.errors import ConfigError, PhysicsError
+from aavsim.physics import MujocoTruth
+from aavsim.truth import KinematicTruth, make_truth
+
+#: A narrow valley (d_ref = 2 m: the river spans p ∈ (−20, 20) m) on a small map, to stay fast.
+SMALL = {
+    "name": "small",
+    "terrain": {"p_range_m": [-45.0, 45.0], "q_range_m": [-120.0, 40.0]},
+    "river": {"depth_ref_m": 2.0},
+    "vehicles": [{"p_m": -30.0, "q_m": 0.0, "heading_rad": 0.0}],
+    "targets": [{"p_m": 5.0, "q_m": 20.0}],
+}
+
+
+def _small(**changes: object) -> Scenario:
+    data = {**SMALL, **changes}
+    return scenario_from_dict(data, "<test>")
+
+
+def _run(truth: MujocoTruth, controls: list[tuple[float, float]], *, active: bool = True,
+         sunk: bool = False) -> np.ndarray:
+    rows = []
+    for c in controls:
+        truth.step(np.array([c]), np.array([active]), np.array([sunk]))
+        rows.append(truth.vehicle_states()[0])
+    return np.array(rows)
+
+
+def test_make_truth_builds_the_mujoco_world() -> None:
+    t = make_truth("mujoco", _small(), np.random.default_rng(0))
+    assert isinstance(t, MujocoTruth) and t.fidelity == "mujoco"
+    assert t.vehicle_states().shape == (1, 4) and t.vehicle_poses().shape == (1, 7)
+    assert t.target_states().shape == (1, 4)
+    np.testing.assert_allclose(t.vehicle_states()[0, [0, 1, 3]], [-30.0, 0.0, 0.0], atol=0.05)
+    t.close()
+
+
+def test_vehicle_drives_from_a_bank_through_the_river_onto_the_far_bank() -> None:
+    s = _small(river={"depth_ref_m": 2.0, "depth_walk_var_m2": 0.0})  # a steady river level
+    t = MujocoTruth(s, np.random.default_rng(0))
+    geoms = set(t.arena.vehicles[0].geom_ids)
+    draft = s.physics.vehicle_mass_kg / (1000.0 * 3.6 * 1.8)
+    floating, touching = [], []
+    for _ in range(70):
+        t.step(np.array([[1.0, 0.0]]), np.array([True]), np.array([False]))
+        p, q, v, th = t.vehicle_states()[0]
+        z = t.data.xpos[t.arena.vehicles[0].body_id][2]
+        depth = float(world.river_depth(s.terrain, p, q, t.depth_ref()))
+        if depth > 1.2:  # deep water: the wheels hang 0.53 m under the surface, clear of the bed
+            floating.append(abs(z - (t.depth_ref() - draft + 0.5)))
+            con = t.data.contact
+            touching.append(any({int(a), int(b)} & geoms and t.arena.terrain_geom in (a, b)
+                                for a, b in zip(con.geom1, con.geom2, strict=True)))
+        if p > 28.0:
+            break
+    assert len(floating) >= 5 and not any(touching)  # afloat: no contact with the river bed
+    assert float(np.median(floating)) < 0.05  # at the draft m/(ρA) (bow waves aside), within 5 cm
+    assert p > 28.0  # climbed out: the far bank is 0.8 m above the water there
+    assert float(world.river_depth(s.terrain, p, q, t.depth_ref())) == 0.0
+    assert t.water.fraction[0] == 0.0 and v > 1.0
+    assert abs(th) < 0.5  # kept its heading across the current
+
+
+def test_same_seed_gives_identical_trajectories() -> None:
+    controls = [(1.0, 0.2)] * 4 + [(0.5, -0.3)] * 3
+    a = MujocoTruth(_small(), np.random.default_rng(7))
+    b = MujocoTruth(_small(), np.random.default_rng(7))
+    ra, rb = _run(a, controls), _run(b, controls)
+    np.testing.assert_array_equal(ra, rb)
+    np.testing.assert_array_equal(a.target_states(), b.target_states())
+    np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+    assert a.depth_ref() == b.depth_ref()
+
+
+def test_river_walk_matches_the_kinematic_world_draw_for_draw() -> None:
+    s = _small()
+    k = KinematicTruth(s, np.random.default_rng(3))
+    m = MujocoTruth(s, np.random.default_rng(3))
+    for _ in range(4):
+        c, act, sunk = np.zeros((1, 2)), np.array([True]), np.array([False])
+        k.step(c, act, sunk)
+        m.step(c, act, sunk)
+        assert m.depth_ref() == k.depth_ref()
+        assert m.data.mocap_pos[m.arena.water_mocap, 2] == m.depth_ref()
+    assert m.sim_time_s == pytest.approx(4.0)
+
+
+def test_passive_victim_drifts_with_the_true_current() -> None:
+    s = _small(river={"depth_ref_m": 2.0, "depth_walk_var_m2": 0.0})
+    t = MujocoTruth(s, np.random.default_rng(0))
+    _run(t, [(0.0, 0.0)] * 8)  # the vehicle stays parked on the bank
+    p, pd, q, qd = t.target_states()[0]
+    w = world.current_velocity(s.terrain, s.river, p, q, t.depth_ref())
+    assert qd == pytest.approx(float(w[1]), rel=0.05) and abs(pd) < 0.05
+    assert abs(t.vehicle_states()[0, 0] + 30.0) < 0.5  # brakes held it on the slope
+
+
+def test_sunk_victim_ducks_under_the_surface() -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0))
+    _run(t, [(0.0, 0.0)] * 3, sunk=True)
+    h = t.arena.victims[0]
+    top = t.data.xpos[h.body_id][2] + h.half_extents_m[2]
+    assert top < t.depth_ref() - 0.2
+
+
+def test_removed_victims_are_parked_and_keep_their_last_state() -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0))
+    _run(t, [(0.0, 0.0)])
+    last = t.target_states().copy()
+    _run(t, [(0.0, 0.0)] * 2, active=False)
+    np.testing.assert_array_equal(t.target_states(), last)
+    h = t.arena.victims[0]
+    assert t.data.xpos[h.body_id][0] > 1e3 and abs(t.data.qvel[h.dof_adr + 2]) < 1e-3
+    assert not t.water.enabled[1]
+
+
+def test_line_of_sight_is_blocked_by_the_terrain_only() -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0))
+    assert t.line_of_sight(0, np.array([0])).tolist() == [True]  # across the open valley
+    h = t.arena.victims[0]
+    t.data.qpos[h.qpos_adr:h.qpos_adr + 3] = (30.0, 20.0, 1.0)  # buried in the east bank
+    import mujoco
+
+    mujoco.mj_forward(t.model, t.data)
+    assert t.line_of_sight(0, np.array([0])).tolist() == [False]
+
+
+def test_forced_divergence_is_a_physics_error() -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0))
+    wheel = t.arena.vehicles[0].wheel_bodies[0]
+    t.data.xfrc_applied[wheel, :3] = 1e300  # an absurd force
+    with pytest.raises(PhysicsError, match=r"^MuJoCo warning BADQACC \(index \d+\) at t = 0\.040 s \(update 1 of 25"):
+        t.step(np.zeros((1, 2)), np.array([True]), np.array([False]))
+
+
+def test_bad_options_are_config_errors() -> None:
+    with pytest.raises(ConfigError, match="fidelity options: speed: expected one of"):
+        MujocoTruth(_small(), np.random.default_rng(0), speed=3)
+    with pytest.raises(ConfigError, match=r"fidelity options: timestep_s: expected a number in \(0, 0.02\]"):
+        MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.5)
+    with pytest.raises(ConfigError, match="fidelity options: control_substeps: timestep × substeps must divide"):
+        MujocoTruth(_small(), np.random.default_rng(0), control_substeps=7)
+    with pytest.raises(ConfigError, match=r"fidelity options: gains\.kp: expected one of"):
+        MujocoTruth(_small(), np.random.default_rng(0), gains={"kp": 1.0})
+
+
+def test_timestep_and_substep_options() -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.005, control_substeps=2)
+    assert t.model.opt.timestep == 0.005 and t.control_substeps == 2
+    seen: list[float] = []
+    t.step(np.zeros((1, 2)), np.array([True]), np.array([False]), seen.append)
+    assert len(seen) == 100 and seen[-1] == pytest.approx(1.0)
+
+
+def test_in_water_a_constant_acceleration_command_tracks_the_kinematic_speed() -> None:
+    s = _small(river={"depth_ref_m": 2.0, "depth_walk_var_m2": 0.0},
+               vehicles=[{"p_m": 0.0, "q_m": 0.0, "heading_rad": 1.5707963}])  # afloat, heading upstream
+    t = MujocoTruth(s, np.random.default_rng(0))
+    _run(t, [(0.0, 0.0)] * 3)
+    v0 = t.vehicle_states()[0, 2]  # speed through the water
+    rows = _run(t, [(0.4, 0.0)] * 2)
+    assert rows[-1, 2] == pytest.approx(min(v0 + 0.8, 2.5), rel=0.10)  # eq (21), within 10 %
+    rows = _run(t, [(0.4, 0.0)] * 4)
+    assert rows[-1, 2] == pytest.approx(s.vehicle.water.max_speed_mps, rel=0.05)  # held at the water cap

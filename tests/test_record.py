@@ -1,0 +1,194 @@
+"""The Rerun recorder: the .rrd opens with Rerun's reader, holds the documented entities at the
+right time points, and never changes the episode."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+
+from aavsim import record
+from aavsim.config import load_scenario, with_overrides
+from aavsim.episode import TIMING_KEYS, EpisodeResult, EpisodeStart, StepRecord, run_episode
+from aavsim.errors import ConfigError
+from aavsim.record import RerunRecorder, ellipses_2sigma
+from aavsim.truth import Truth
+
+STEPS = 5
+
+
+class _Spy:
+    """Keeps what the episode showed the observers."""
+
+    def __init__(self) -> None:
+        self.records: list[StepRecord] = []
+
+    def on_start(self, start: EpisodeStart) -> None:
+        pass
+
+    def on_step(self, record: StepRecord, truth: Truth) -> None:
+        self.records.append(record)
+
+    def on_end(self, result: EpisodeResult) -> None:
+        pass
+
+
+def _chunks(path: Path) -> dict[str, list[Any]]:
+    out: dict[str, list[Any]] = defaultdict(list)
+    for c in RrdReader(path).stream().collect().stream():
+        out[c.entity_path].append(c)
+    return out
+
+
+def _column(chunks: list[Any], name: str) -> list[Any]:
+    return [v for c in chunks if not c.is_static for v in c.to_record_batch().column(name).to_pylist()]
+
+
+def _short_run(tmp_path: Path, steps: int = STEPS, **overrides: Any) -> tuple[Path, _Spy, EpisodeResult]:
+    scenario = with_overrides(load_scenario("I"), overrides) if overrides else load_scenario("I")
+    path = tmp_path / "episode.rrd"
+    spy = _Spy()
+    result = run_episode(scenario, "greedy", "kinematic", 3, observers=[RerunRecorder(path), spy],
+                         max_steps=steps)
+    return path, spy, result
+
+
+def _plain(summary: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in summary.items() if k not in TIMING_KEYS}
+
+
+def test_rrd_verifies_with_the_rerun_cli(tmp_path: Path) -> None:
+    path, _, _ = _short_run(tmp_path)
+    exe = Path(sys.executable).with_name("rerun")
+    out = subprocess.run([str(exe), "rrd", "verify", str(path)], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stderr
+    reader = RrdReader(path)
+    assert len(reader.recordings()) == 1
+    assert len(reader.blueprints()) == 1  # the default blueprint travels with the file
+
+
+def test_entities_and_time_points_of_a_short_episode(tmp_path: Path) -> None:
+    path, _, result = _short_run(tmp_path)
+    assert result.steps == STEPS
+    chunks = _chunks(path)
+    static = ["/scenario", "/world", "/world/terrain", "/world/river/extent"]
+    for entity in static:
+        assert chunks[entity] and all(c.is_static for c in chunks[entity]), entity
+    # (entity, number of time points): poses from k = 0, per-step data from k = 1.
+    expected = {"/world/aav/0": STEPS + 1, "/world/aav/1": STEPS + 1, "/world/aav/0/path": STEPS + 1,
+                "/world/target/0/truth": STEPS + 1, "/world/target/1/truth": STEPS + 1,
+                "/world/river/surface": STEPS + 1, "/metrics/depth_ref/true": STEPS + 1,
+                "/world/target/0/track": STEPS, "/world/target/1/track/ellipse": STEPS,
+                "/world/target/1/track/no_fix": STEPS, "/world/plan/0/nominal": STEPS,
+                "/world/plan/1/assignment": STEPS, "/metrics/distance/0": STEPS,
+                "/metrics/planner_ms": STEPS, "/metrics/rescued": STEPS + 1,
+                "/metrics/objective": STEPS, "/metrics/depth_ref/estimate": STEPS,
+                "/map/aav": STEPS + 1, "/map/track": STEPS, "/map/plan": STEPS}
+    for entity, n in expected.items():
+        steps = _column(chunks[entity], "step")
+        assert sorted(steps) == list(range(STEPS + 1 - n, STEPS + 1)), entity
+    times = _column(chunks["/world/aav/0"], "sim_time")
+    assert [t.total_seconds() for t in sorted(times)] == [float(k) for k in range(STEPS + 1)]
+    text = chunks["/scenario"][0].to_record_batch().column("TextDocument:text").to_pylist()[0][0]
+    assert "two vehicles on opposite banks" in text
+
+
+def test_vehicle_boxes_have_real_dimensions_and_follow_the_true_path(tmp_path: Path) -> None:
+    path, _, result = _short_run(tmp_path)
+    chunks = _chunks(path)
+    box = next(c for c in chunks["/world/aav/1"] if c.is_static).to_record_batch()
+    assert np.allclose(box.column("Boxes3D:half_sizes").to_pylist()[0][0],
+                       [1.5, 0.9, record.VEHICLE_HEIGHT_M / 2])
+    centres = np.array([row[0] for row in _column(chunks["/world/aav/1"], "Boxes3D:centers")])
+    assert np.allclose(centres[:, :2], result.vehicle_paths[:, 1, :2], atol=1e-4)
+    quats = np.array([row[0] for row in _column(chunks["/world/aav/1"], "Boxes3D:quaternions")])
+    yaw = 2.0 * np.arctan2(quats[:, 2], quats[:, 3])  # (x, y, z, w), rotation about z only
+    assert np.allclose(np.cos(yaw), np.cos(result.vehicle_paths[:, 1, 3]), atol=1e-5)
+    last_path = _column(chunks["/world/aav/1/path"], "LineStrips3D:strips")[-1][0]
+    assert len(last_path) == STEPS + 1
+
+
+def test_no_fix_marker_exactly_on_steps_without_observation(tmp_path: Path) -> None:
+    path, spy, _ = _short_run(tmp_path, steps=12, **{"sensor.sink_prob": 0.6})
+    chunks = _chunks(path)
+    for j in range(2):
+        rows = chunks[f"/world/target/{j}/track/no_fix"]
+        marked = [len(p) == 1 for p in _column(rows, "Points3D:positions")]
+        expected = [bool(r.active[j] and not r.observed[j]) for r in spy.records]
+        assert marked == expected
+    assert any(not r.observed.all() for r in spy.records)  # the override made some
+
+
+def test_rescues_are_text_log_events_and_tracks_clear_after_rescue(tmp_path: Path) -> None:
+    path, spy, result = _short_run(tmp_path, steps=300)
+    assert result.rescued == 2
+    chunks = _chunks(path)
+    texts = [row[0] for row in _column(chunks["/events"], "TextLog:text")]
+    assert [t for t in texts if "rescued by" in t] == [e for r in spy.records for e in r.events]
+    assert texts[-1].startswith("episode ok: 2/2 rescued")
+    j = result.rescue_points[0]["target"]
+    k = result.rescue_points[0]["step"]
+    tracks = _column(chunks[f"/world/target/{j}/track"], "Points3D:positions")
+    assert [len(p) for p in tracks] == [1] * (k - 1) + [0] * (result.steps - k + 1)
+    rescued = _column(chunks["/metrics/rescued"], "Scalars:scalars")
+    assert rescued[-1] == [2.0]
+
+
+def test_summary_identical_with_and_without_the_recorder(tmp_path: Path) -> None:
+    scenario = load_scenario("III")
+    plain = run_episode(scenario, "greedy", "kinematic", 11, max_steps=40)
+    logged = run_episode(scenario, "greedy", "kinematic", 11, max_steps=40,
+                         observers=[RerunRecorder(tmp_path / "e.rrd", flush_every_steps=7)])
+    assert _plain(plain.summary()) == _plain(logged.summary())
+    assert np.array_equal(plain.vehicle_paths, logged.vehicle_paths)
+
+
+def test_ellipse_is_two_sigma_along_the_principal_axes() -> None:
+    ell = ellipses_2sigma(np.array([[10.0, -5.0]]), np.array([[[4.0, 0.0], [0.0, 1.0]]]))
+    assert ell.shape == (1, 49, 2)
+    assert np.allclose(ell[0, 0], ell[0, -1])  # closed
+    assert np.isclose(ell[0, :, 0].max(), 14.0) and np.isclose(ell[0, :, 0].min(), 6.0)
+    assert np.isclose(ell[0, :, 1].max(), -3.0, atol=1e-2) and np.isclose(ell[0, :, 1].min(), -7.0, atol=1e-2)
+
+
+def test_recorder_needs_somewhere_to_send() -> None:
+    with pytest.raises(ConfigError, match=r"^RerunRecorder: path: give a file path, spawn=True or "
+                                          r"connect=ADDR$"):
+        RerunRecorder(None)
+
+
+def test_view_errors(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(ConfigError, match=r"episode.rrd: no Rerun log here"):
+        record.view(tmp_path, web=False)
+    (tmp_path / "episode.rrd").write_bytes(b"")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    with pytest.raises(ConfigError, match=r"^aavsim view: --web: no display"):
+        record.view(tmp_path, web=False)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("aavsim.physics.mujoco_truth") is None,
+                    reason="MujocoTruth not available yet")
+def test_mujoco_fidelity_logs_the_physics_bodies(tmp_path: Path) -> None:
+    path = tmp_path / "episode.rrd"
+    result = run_episode(load_scenario("I"), "greedy", "mujoco", 0, max_steps=2,
+                         observers=[RerunRecorder(path)])
+    chunks = _chunks(path)
+    chassis = chunks["/world/physics/aav_0.chassis"]
+    assert sorted(_column(chassis, "step")) == [0, 1, 2]
+    geoms = [e for e in chunks if e.startswith("/world/physics/aav_0.chassis/")]
+    assert geoms and all(all(c.is_static for c in chunks[e]) for e in geoms)
+    # The heightfield and water plane are drawn by world/terrain and world/river/surface.
+    assert "/world/physics/world/terrain" not in chunks
+    assert not [e for e in chunks if e.startswith("/world/physics/water/")]
+    centres = np.array([row[0] for row in _column(chunks["/world/aav/0"], "Boxes3D:centers")])
+    assert np.allclose(centres[:, :2], result.vehicle_paths[:, 0, :2], atol=1e-4)
