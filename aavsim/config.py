@@ -190,17 +190,17 @@ def _check_number(value: Any, typ: type, meta: Mapping[str, Any], where: str, fl
         rng = f"> {lo:g}" if lo_open else f">= {lo:g}"
         if hi is not None:
             rng += f" and <= {hi:g}"
-        raise ConfigError(where, fld, f"expected a number {rng}, got {value!r}")
+        raise ConfigError(where, fld, f"expected {_type_name(typ)} {rng}, got {value!r}")
     if hi is not None and value > hi:
         rng = f"<= {hi:g}" if lo is None else (f"in ({lo:g}, {hi:g}]" if lo_open else f"in [{lo:g}, {hi:g}]")
-        raise ConfigError(where, fld, f"expected a number {rng}, got {value!r}")
+        raise ConfigError(where, fld, f"expected {_type_name(typ)} {rng}, got {value!r}")
     return typ(value)
 
 
 def _build(cls: type, data: Any, base: Any, where: str, prefix: str) -> Any:
     """Build dataclass ``cls`` from mapping ``data`` on top of instance ``base``."""
     if not isinstance(data, Mapping):
-        raise ConfigError(where, prefix or "<root>", f"expected a table, got {data!r}")
+        raise ConfigError(where, prefix.rstrip(".") or "<root>", f"expected a table, got {data!r}")
     hints = typing.get_type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls) if f.name not in _NOT_KEYS]
     unknown = sorted(set(data) - set(names))
@@ -313,7 +313,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise UnknownNameError("scenario", text_name, [*names, "<path to a .toml file>"])
     if not path.is_file():
         raise ConfigError(text_name, "<file>", "no such file")
-    return _parse(path.read_text(encoding="utf-8"), text_name)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(text_name, "<file>", f"cannot be read as UTF-8 text ({exc})") from None
+    return _parse(text, text_name)
 
 
 def _parse(text: str, source: str) -> Scenario:

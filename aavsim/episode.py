@@ -7,7 +7,7 @@ One step k (T seconds)::
     sunk_k     <- line-of-sight model                    (sensor stream)
     truth      <- one period under plan_k.controls       (world stream; physics at mujoco)
     rescues    <- true vehicle within d_thresh of a true remaining victim (time k+1)
-    lost       <- a victim past the map's south edge
+    lost       <- a victim off the map (past the south edge, in practice)
     z_k+1      <- eqs (2), (3) at the new true state     (sensor stream)
     tracks     <- Kalman predict (+ update where observed)
 
@@ -234,7 +234,8 @@ def run_episode(
     truth = make_truth(fidelity, scenario, rngs["world"], **dict(fidelity_options or {}))
     model = world.WorldModel.planner_view(scenario)
     n, m = scenario.n_vehicles, scenario.n_targets
-    q_south = scenario.terrain.q_range_m[0]
+    q_south, q_north = scenario.terrain.q_range_m
+    p_west, p_east = scenario.terrain.p_range_m
     radius = scenario.episode.rescue_radius_m
     try:
         sink = sensing.SinkProcess(m, scenario.sensor, rngs["sensor"])
@@ -293,10 +294,10 @@ def run_episode(
                     rescue_points.append({"target": int(j), "vehicle": i, "step": k,
                                           "p_m": float(p_j), "q_m": float(q_j)})
                     events.append(f"target {j} rescued by vehicle {i} at step {k}")
-                elif targets[j, world.TQ] < q_south:
+                elif not (q_south <= targets[j, world.TQ] <= q_north and p_west <= targets[j, world.TP] <= p_east):
                     active[j] = False
                     lost.append(int(j))
-                    events.append(f"target {j} lost past the south edge at step {k}")
+                    events.append(f"target {j} lost off the map at step {k}")
             visible = _visibility(truth, sunk, active, n)
             fixes = sensing.observe_targets(targets, visible, scenario.sensor, rngs["sensor"])
             depth_obs = sensing.observe_depth(vehicles, truth.depth_ref(), scenario.terrain,

@@ -79,7 +79,8 @@ class Truth(Protocol):
 class KinematicTruth:
     """The paper's world: eq (4) river walk, eq (5) targets, eqs (19)/(21) vehicles.
 
-    Vehicles move under the *true* river (the planner uses its estimate).
+    Vehicles move under the *true* river (the planner uses its estimate). Victims strand on
+    dry land (:func:`strand_on_land`) instead of walking out of the valley.
     """
 
     fidelity = "kinematic"
@@ -118,6 +119,7 @@ class KinematicTruth:
         # sequence of draws never depends on what the planner did.
         moved = world.target_step(self._targets, s.episode.step_s, s.target_motion.accel_noise_m2ps3,
                                   self._rng)
+        moved = strand_on_land(self.model, self._targets, moved, self._d_ref)
         self._targets = np.where(np.asarray(active)[:, None], moved, self._targets)
         self._d_ref = world.depth_ref_walk(self._d_ref, s.river.depth_walk_var_m2, self._rng)
         self.sim_time_s += s.episode.step_s
@@ -129,6 +131,26 @@ class KinematicTruth:
 
     def close(self) -> None:
         pass
+
+
+def strand_on_land(model: world.WorldModel, before: FloatArray, after: FloatArray,
+                   d_ref: float) -> FloatArray:
+    """Victims do not walk on land: eq (5) moves a victim only while it is in the water.
+
+    The constant-velocity model (5) lets a drifting victim's velocity random-walk until it
+    leaves the river sideways and keeps going over dry ground. Physically it strands at the bank:
+    a victim whose new position is dry keeps that position with zero velocity, and one that is
+    already on dry land stays put (it floats off again if the river rises over it). The MuJoCo
+    world does the same through bed contact.
+    """
+    dry_before = ~world.in_river(model.terrain, before[:, world.TP], before[:, world.TQ], d_ref)
+    dry_after = ~world.in_river(model.terrain, after[:, world.TP], after[:, world.TQ], d_ref)
+    out = after.copy()
+    out[dry_after, world.TPD] = 0.0
+    out[dry_after, world.TQD] = 0.0
+    stay = before.copy()
+    stay[:, [world.TPD, world.TQD]] = 0.0
+    return np.where(dry_before[:, None], stay, out)
 
 
 def make_truth(fidelity: str, scenario: Scenario, rng: np.random.Generator, **options: object) -> Truth:

@@ -37,3 +37,17 @@ def test_kinematic_poses_are_unit_quaternions_about_z() -> None:
     np.testing.assert_allclose(np.linalg.norm(poses[:, 3:], axis=1), 1.0)
     yaw = 2 * np.arctan2(poses[:, 6], poses[:, 3])
     np.testing.assert_allclose(np.cos(yaw), np.cos(t.vehicle_states()[:, 3]), atol=1e-12)
+
+
+def test_a_victim_strands_on_dry_land_instead_of_walking_out_of_the_valley() -> None:
+    from aavsim.truth import strand_on_land
+
+    m = world.WorldModel.truth(load_scenario("I"))
+    before = np.array([[-49.0, -2.0, 10.0, -1.0],   # wet, about to leave the river westward
+                       [-60.0, 0.0, 10.0, 0.0],     # already on the bank
+                       [-10.0, 0.1, 10.0, -1.4]])   # mid-river
+    after = world.target_step(before, 1.0, 0.0)
+    out = strand_on_land(m, before, after, 5.0)
+    np.testing.assert_allclose(out[0], [-51.0, 0.0, 9.0, 0.0])  # moved onto the bank, stopped
+    np.testing.assert_allclose(out[1], before[1])  # stays put
+    np.testing.assert_allclose(out[2], after[2])  # water: eq (5) unchanged
