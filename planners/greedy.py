@@ -1,0 +1,176 @@
+"""The paper's greedy baseline, eq (22), optimised properly over each vehicle's control box.
+
+Symmetric-distance cost of the nominal positions (eq 22, the second sum over the M targets)::
+
+    J(a) = Σ_i min_j ‖ŝ^i − ξ̂^j‖ + Σ_j min_i ‖ŝ^i − ξ̂^j‖
+
+By eq (19) the position at k+1 does not depend on a_k, so (DESIGN.md) the scored positions are
+the first ones the control moves: ŝ^i = position at k+2 under a_k then a zero control, against
+the nominal targets ξ̂^j = F² ξ^j (eq 16). With the river current of eq (21) at the fixed
+position s^i_{k+1}, ŝ^i = s^i_{k+1} + T v_{k+1}(a)(cos θ_{k+1}(a), sin θ_{k+1}(a)) + T w(s^i_{k+1}).
+
+Optimisation (the min-terms couple the vehicles):
+
+1. a dense grid of normalised controls (u_f, u_φ) ∈ [−1, 1]² per vehicle, scaled to the box
+   of the medium the vehicle is in, all vehicles × grid points in one array;
+2. coordinate descent over vehicles on the grid (each vehicle's best response to the others'
+   current choices, exact), from two starts (nearest-target and stand-alone optimum);
+3. local refinement: a finer grid around each vehicle's choice, coordinate descent again,
+   repeated with the cell halving.
+
+The result is never worse than any point of the grid with the other vehicles held fixed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planners._options import build_config
+from planners._rollout import nominal_targets, rollout, scale_controls
+from planners.base import Belief, Plan, register
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class GreedyConfig:
+    """Settings of the greedy optimiser.
+
+    Attributes:
+        grid_accel: grid points over the normalised acceleration u_f ∈ [−1, 1].
+        grid_steer: grid points over the normalised steering u_φ ∈ [−1, 1].
+        refine_levels: local refinement rounds (the search cell halves each round).
+        refine_points: points per axis of each local refinement grid.
+        sweeps: maximum coordinate-descent sweeps over the vehicles per round.
+    """
+
+    grid_accel: int = 25
+    grid_steer: int = 25
+    refine_levels: int = 4
+    refine_points: int = 7
+    sweeps: int = 8
+
+
+def symmetric_distance(positions: FloatArray, targets: FloatArray) -> float:
+    """Eq (22) for vehicle positions (N, 2) and target positions (M, 2), metres."""
+    if targets.shape[0] == 0 or positions.shape[0] == 0:
+        return 0.0
+    d = np.linalg.norm(positions[:, None, :] - targets[None, :, :], axis=-1)
+    return float(d.min(axis=1).sum() + d.min(axis=0).sum())
+
+
+def _coordinate_descent(D: FloatArray, idx: IntArray, sweeps: int) -> tuple[IntArray, float]:
+    """Minimise eq (22) over one candidate per vehicle.
+
+    Args:
+        D: (N, G, M) distance of vehicle i's candidate g to target j.
+        idx: (N,) starting choice.
+        sweeps: maximum sweeps.
+
+    Returns:
+        The choice and its eq (22) value.
+    """
+    n = D.shape[0]
+    idx = idx.copy()
+    rows = np.arange(n)
+    for _ in range(sweeps):
+        changed = False
+        for i in range(n):
+            cur = D[rows, idx]  # (N, M)
+            others = np.delete(cur, i, axis=0)
+            if others.shape[0]:
+                m_oth = others.min(axis=0)
+                const = others.min(axis=1).sum()
+            else:
+                m_oth = np.full(D.shape[2], np.inf)
+                const = 0.0
+            Di = D[i]
+            obj = Di.min(axis=1) + np.minimum(Di, m_oth).sum(axis=1) + const
+            best = int(np.argmin(obj))
+            if obj[best] < obj[idx[i]] - 1e-12:
+                idx[i] = best
+                changed = True
+        if not changed:
+            break
+    cur = D[rows, idx]
+    return idx, float(cur.min(axis=1).sum() + cur.min(axis=0).sum())
+
+
+@register("greedy")
+class GreedyPlanner:
+    """Greedy one-step planner of eq (22); see the module docstring."""
+
+    name = "greedy"
+
+    def __init__(self, **options: Any) -> None:
+        self.config = build_config(GreedyConfig, options, self.name)
+        c = self.config
+        uf, up = np.meshgrid(np.linspace(-1.0, 1.0, c.grid_accel),
+                             np.linspace(-1.0, 1.0, c.grid_steer), indexing="ij")
+        self._grid = np.stack([uf.ravel(), up.ravel()], axis=-1)  # (G, 2)
+        r = np.linspace(-1.0, 1.0, c.refine_points)
+        lf, lp = np.meshgrid(r, r, indexing="ij")
+        self._local = np.stack([lf.ravel(), lp.ravel()], axis=-1)  # (R, 2)
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Greedy is deterministic; the stream is unused."""
+
+    def _positions(self, belief: Belief, u: FloatArray) -> FloatArray:
+        """Positions at k+2 (N, G, 2) under normalised controls u (N, G, 2) then zero."""
+        seq = np.concatenate([u[:, :, None, :], np.zeros_like(u)[:, :, None, :]], axis=2)
+        traj = rollout(belief.model, belief.vehicles[:, None, :], seq, belief.depth_ref_m)
+        return traj[:, :, 2, :2]
+
+    def optimise(self, belief: Belief) -> tuple[FloatArray, float]:
+        """Normalised controls (N, 2) minimising eq (22) and the value reached."""
+        n = belief.n_vehicles
+        c = self.config
+        tgt = nominal_targets(belief.model, belief.target_means, 2)[:, 2]  # (M, 2)
+        u = np.broadcast_to(self._grid, (n, *self._grid.shape)).copy()
+        D = np.linalg.norm(self._positions(belief, u)[:, :, None, :] - tgt[None, None], axis=-1)
+        starts = [np.argmin(D.min(axis=2), axis=1),
+                  np.argmin(D.min(axis=2) + D.sum(axis=2), axis=1)]
+        best_idx, best_val = None, np.inf
+        for s in starts:
+            idx, val = _coordinate_descent(D, s.astype(np.int64), c.sweeps)
+            if val < best_val:
+                best_idx, best_val = idx, val
+        assert best_idx is not None
+        u_best = u[np.arange(n), best_idx]  # (N, 2)
+        half = 1.0 / max(c.grid_accel - 1, c.grid_steer - 1, 1)
+        for _ in range(c.refine_levels):
+            cand = np.clip(u_best[:, None, :] + half * self._local[None], -1.0, 1.0)
+            D = np.linalg.norm(self._positions(belief, cand)[:, :, None, :] - tgt[None, None],
+                               axis=-1)
+            centre = np.full(n, self._local.shape[0] // 2, dtype=np.int64)
+            idx, val = _coordinate_descent(D, centre, c.sweeps)
+            if val <= best_val:
+                u_best, best_val = cand[np.arange(n), idx], val
+            half *= 0.5
+        return u_best, best_val
+
+    def plan(self, belief: Belief) -> Plan:
+        """This step's greedy controls, with the nearest-target assignment at k+1."""
+        n, m = belief.n_vehicles, belief.n_targets
+        model, d_ref = belief.model, belief.depth_ref_m
+        if m == 0:
+            u = np.zeros((n, 2))
+            value = 0.0
+        else:
+            u, value = self.optimise(belief)
+        controls = scale_controls(model, belief.vehicles, u, d_ref)
+        seq = np.stack([u, np.zeros_like(u)], axis=1)  # (N, 2, 2)
+        traj = rollout(model, belief.vehicles, seq, d_ref)
+        tpaths = nominal_targets(model, belief.target_means, 2)
+        if m:
+            d1 = np.linalg.norm(traj[:, 1, None, :2] - tpaths[None, :, 1], axis=-1)
+            assignment = np.argmin(d1, axis=1).astype(np.int64)
+        else:
+            assignment = np.zeros(n, dtype=np.int64)
+        return Plan(controls=controls, assignment=assignment, nominal_paths=traj[..., :2].copy(),
+                    target_paths=tpaths, objective=value, info={"normalised_controls": u})

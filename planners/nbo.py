@@ -1,0 +1,372 @@
+"""Nominal belief-state optimisation (NBO), section 4.1 of the paper, fast.
+
+Nominal belief. Targets evolve with zero noise, eq (16): ``ξ̂_{t+1} = F ξ̂_t``; the river
+reference depth keeps its estimate (zero-noise eq 4); the vehicles move by the kinematic model
+(19)/(21) under that nominal river, giving the nominal positions ŝ_t.
+
+Objective. For an assignment g (vehicle i → remaining target g(i)) and normalised controls
+u^i_0 … u^i_{H−1} ∈ [−1, 1]² (scaled at each step to the box of the vehicle's medium, so every
+plan is feasible), eq (18) is::
+
+    J(g, u) = Σ_i J_i(g(i), u^i)
+    J_i(j, u) = Σ_{k=1}^{H} 1{‖ŝ^i_{k+1} − ξ̂^j_{k+1}‖ > d_thresh}  +  ‖ŝ^i_{H+1} − ξ̂^j_{H+1}‖
+
+that is, the paper's indicator sum (15) over the horizon plus the distance cost-to-go (17), with
+the scored positions taken one step later than printed: by eq (19) ŝ_{k+1} does not depend on
+a_k, so (DESIGN.md) each optimised control a_k is scored at the first position it moves, ŝ_{k+2}
+(the constant term for ŝ_1 is dropped). H = 6 by default.
+
+Exact joint optimum. For fixed g, J is a sum of independent per-vehicle terms, so
+
+    min_{g,u} J = min_g Σ_i c[i, g(i)],   c[i, j] = min_u J_i(j, u),
+
+the pair table c is filled by optimising every vehicle–target pair on its own (all pairs at
+once), and g is chosen on the table: ``linear_sum_assignment`` when N ≤ M (distinct targets),
+and when N > M the covering variant (every remaining target gets a distinct vehicle, the other
+N − M vehicles take their cheapest target), solved exactly as one square assignment on the table
+augmented with N − M "free" columns of cost ``min_j c[i, j]``.
+
+Optimiser per pair. The indicator has zero gradient almost everywhere, so the controls are found
+by sampling, every candidate scored with the exact J_i:
+
+1. a first population shared by all pairs: motion primitives (constant controls;
+   turn-then-straight manoeuvres) and each pair's previous plan shifted by one step (warm start);
+2. pruning: a pair whose forced-assignment regret on the table of step 1 (the optimal table cost
+   with that pair forced, minus the optimum) exceeds ``prune_margin`` cannot realistically enter
+   the optimal assignment and keeps its step-1 plan;
+3. cross-entropy iterations (CEM) on the remaining pairs: Gaussian samples around the elite
+   mean, the best-so-far always kept;
+4. polish: a projected-gradient step on the smooth cost-to-go (forward differences, all 2H
+   points in one rollout) with a line search whose step lengths are scored by the exact J_i, so
+   the exact objective never gets worse.
+
+Every rollout is one numpy array over pairs × candidates, stepped H+1 times; there is no Python
+loop over candidates or pairs. (The loop in :func:`assignment_regret` is over the N·M entries of
+the small cost table, not over candidates.)
+
+Receding horizon: only the first control of the chosen plan is applied; the next step re-plans.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
+
+from aavsim.errors import ConfigError, PlannerError
+from planners._options import build_config
+from planners._rollout import model_constants, nominal_targets, rollout, scale_controls, step_fast
+from planners.base import Belief, Plan, register
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class NBOConfig:
+    """NBO settings (the randomness comes only from the generator given to ``reset``).
+
+    Attributes:
+        horizon: H, number of optimised controls (steps of T seconds).
+        samples: Gaussian candidates per pair per CEM iteration.
+        iterations: CEM iterations after the first (primitive + warm-start) population.
+        elites: candidates per pair kept to refit the sampling distribution.
+        init_std: initial standard deviation of the normalised controls.
+        min_std: floor of the standard deviation.
+        smoothing: weight of the new elite statistics in the CEM update (0..1].
+        warm_start: reuse the previous plan shifted by one step.
+        prune_margin: after the first population, a pair whose forced-assignment regret
+            (:func:`assignment_regret`) exceeds this (objective units) is not refined further.
+        polish_iterations: projected-gradient + line-search steps after the CEM (exact scoring).
+    """
+
+    horizon: int = 6
+    samples: int = 128
+    iterations: int = field(default=1, metadata={"min": 0})
+    elites: int = 12
+    init_std: float = 0.6
+    min_std: float = 0.05
+    smoothing: float = 0.8
+    warm_start: bool = True
+    prune_margin: float = 8.0
+    polish_iterations: int = field(default=1, metadata={"min": 0})
+
+
+def pair_distances(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray,
+                   u: FloatArray) -> FloatArray:
+    """Nominal vehicle–target distances ‖ŝ_{k+1} − ξ̂_{k+1}‖, k = 1 … H, of candidate plans.
+
+    Args:
+        belief: the current belief (vehicle states, river estimate, world model).
+        vehicle_idx: (P,) vehicle of each pair.
+        target_paths: (P, H+2, 2) nominal target positions ξ̂_0 … ξ̂_{H+1} of each pair's target.
+        u: (P, C, H, 2) normalised control sequences u_0 … u_{H−1}.
+
+    Returns:
+        (P, C, H) distances in metres (the last one is the cost-to-go of eq 17).
+    """
+    s0 = belief.vehicles[vehicle_idx]
+    h = u.shape[2]
+    model, d_ref = belief.model, belief.depth_ref_m
+    shape = u.shape[:2]
+    consts = model_constants(model)
+    p, q, v, th = (s0[:, None, c] for c in range(4))
+    # s_1 does not depend on u_0: step once, then score s_2 … s_{H+1}.
+    p, q, v, th = step_fast(consts, p, q, v, th, u[:, :, 0, 0], u[:, :, 0, 1], d_ref)
+    out = np.empty((*shape, h))
+    tx, ty = target_paths[:, :, 0, None], target_paths[:, :, 1, None]  # (P, H+2, 1)
+    for k in range(1, h + 1):
+        uf = u[:, :, k, 0] if k < h else 0.0
+        uphi = u[:, :, k, 1] if k < h else 0.0
+        p, q, v, th = step_fast(consts, p, q, v, th, uf, uphi, d_ref)
+        out[:, :, k - 1] = np.hypot(p - tx[:, k + 1], q - ty[:, k + 1])
+    return out
+
+
+def pair_objective(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray,
+                   u: FloatArray) -> FloatArray:
+    """Exact J_i(j, u) (indicator count + cost-to-go in metres), shape (P, C).
+
+    Arguments as :func:`pair_distances`.
+    """
+    d = pair_distances(belief, vehicle_idx, target_paths, u)
+    return (d > belief.rescue_radius_m).sum(axis=-1) + d[..., -1]
+
+
+def _primitives(h: int) -> FloatArray:
+    """Motion primitives (K, H, 2): constant controls and turn-for-t-steps-then-straight."""
+    prims = []
+    for uf in (-1.0, 0.0, 0.5, 1.0):
+        for up in (-1.0, -0.5, 0.0, 0.5, 1.0):
+            prims.append(np.tile([uf, up], (h, 1)))
+    for t in range(1, h):
+        for up in (-1.0, 1.0):
+            seq = np.tile([1.0, 0.0], (h, 1))
+            seq[:t] = [1.0, up]
+            prims.append(seq)
+            seq = np.tile([1.0, 0.0], (h, 1))
+            seq[:t] = [-1.0, up]
+            prims.append(seq)
+    return np.array(prims, dtype=float)
+
+
+#: Enumerate the feasible assignments when there are at most this many candidate maps (M^N).
+_ENUMERATE_MAX = 4096
+
+
+@lru_cache(maxsize=32)
+def feasible_assignments(n: int, m: int) -> IntArray:
+    """All feasible assignments (K, N) for N vehicles and M targets (see :func:`choose_assignment`).
+
+    N ≤ M: injective maps (distinct targets); N > M: surjective maps (every target covered).
+    """
+    maps = np.array(list(itertools.product(range(m), repeat=n)), dtype=np.int64).reshape(-1, n)
+    if n <= m:
+        ok = np.array([len(set(r)) == n for r in maps.tolist()], dtype=bool)
+    else:
+        ok = np.array([len(set(r)) == m for r in maps.tolist()], dtype=bool)
+    out: IntArray = maps[ok]
+    out.setflags(write=False)
+    return out
+
+
+def _small(n: int, m: int) -> bool:
+    return m > 0 and m**n <= _ENUMERATE_MAX
+
+
+def choose_assignment(costs: FloatArray) -> IntArray:
+    """The assignment g minimising Σ_i costs[i, g(i)] (see the module docstring).
+
+    N ≤ M: distinct targets per vehicle. N > M: every target covered by a distinct vehicle and
+    the remaining vehicles on their cheapest target. Small tables are enumerated; larger ones
+    are solved with ``linear_sum_assignment`` (augmented with free columns when N > M).
+    """
+    n, m = costs.shape
+    if m == 0:
+        raise PlannerError("no remaining targets to assign")
+    if _small(n, m):
+        maps = feasible_assignments(n, m)
+        totals = costs[np.arange(n), maps].sum(axis=1)
+        return maps[int(np.argmin(totals))].copy()
+    if n <= m:
+        rows, cols = linear_sum_assignment(costs)
+        g = np.empty(n, dtype=np.int64)
+        g[rows] = cols
+        return g
+    free = np.repeat(costs.min(axis=1, keepdims=True), n - m, axis=1)
+    rows, cols = linear_sum_assignment(np.concatenate([costs, free], axis=1))
+    g = np.empty(n, dtype=np.int64)
+    g[rows] = cols
+    spare = g >= m
+    g[spare] = np.argmin(costs[spare], axis=1)
+    return g
+
+
+def assignment_regret(costs: FloatArray) -> FloatArray:
+    """For each pair (i, j): the optimal table cost with g(i) = j forced, minus the optimum.
+
+    A pair whose regret exceeds what its cost could still improve cannot enter the optimal
+    assignment; NBO spends its samples on the others.
+    """
+    n, m = costs.shape
+    if _small(n, m):
+        maps = feasible_assignments(n, m)
+        totals = costs[np.arange(n), maps].sum(axis=1)  # (K,)
+        forced = np.full((n, m), np.inf)
+        for i in range(n):
+            np.minimum.at(forced[i], maps[:, i], totals)
+        out: FloatArray = forced - totals.min()
+        return out
+    best = costs[np.arange(n), choose_assignment(costs)].sum()
+    big = costs.max() * (n + 1) + 1.0
+    out = np.empty((n, m))
+    for i in range(n):
+        for j in range(m):
+            trial = costs.copy()
+            trial[i] = big
+            trial[i, j] = costs[i, j]
+            out[i, j] = trial[np.arange(n), choose_assignment(trial)].sum() - best
+    return out
+
+
+#: Forward-difference step of the polish gradient (normalised control units).
+_FD_STEP = 1e-6
+#: Line-search step lengths of the polish (normalised control units, along the max-norm
+#: normalised descent direction).
+_LINE_STEPS = np.array([0.5, 0.25, 0.12, 0.06, 0.03, 0.015, 0.007, 0.003])
+
+
+@register("nbo")
+class NBOPlanner:
+    """The NBO planner; see the module docstring. Options are :class:`NBOConfig` fields."""
+
+    name = "nbo"
+
+    def __init__(self, **options: Any) -> None:
+        self.config = build_config(NBOConfig, options, self.name)
+        if self.config.elites > self.config.samples:
+            raise ConfigError(f"planner {self.name}", "elites",
+                              f"expected at most samples ({self.config.samples}), "
+                              f"got {self.config.elites}")
+        self._prims = _primitives(self.config.horizon)
+        h = self.config.horizon
+        self._fd_basis = np.vstack([np.zeros((1, 2 * h)), np.eye(2 * h)]).reshape(-1, h, 2)
+        self._rng = np.random.default_rng(0)
+        self._warm: dict[tuple[int, int], FloatArray] = {}
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Start an episode: take the planner stream and forget the warm start."""
+        self._rng = rng
+        self._warm = {}
+
+    def optimise_pairs(self, belief: Belief) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Optimise every vehicle–target pair.
+
+        Returns:
+            costs (N, M) exact pair objectives, controls (N, M, H, 2) normalised, and the nominal
+            target paths (M, H+2, 2).
+        """
+        c = self.config
+        h = c.horizon
+        n, m = belief.n_vehicles, belief.n_targets
+        tpaths = nominal_targets(belief.model, belief.target_means, h + 1)
+        vi = np.repeat(np.arange(n), m)
+        tj = np.tile(np.arange(m), n)
+        npair = n * m
+        tp = tpaths[tj]
+        ids = belief.target_ids
+        warm = np.zeros((npair, 1, h, 2))
+        has_warm = np.zeros(npair, dtype=bool)
+        if c.warm_start:
+            for k in range(npair):
+                prev = self._warm.get((int(vi[k]), int(ids[tj[k]])))
+                if prev is not None:
+                    warm[k, 0] = prev
+                    has_warm[k] = True
+        # First population: primitives + warm start, shared by all pairs.
+        first = np.concatenate([np.broadcast_to(self._prims, (npair, *self._prims.shape)), warm],
+                               axis=1)
+        score = pair_objective(belief, vi, tp, first)
+        best_i = np.argmin(score, axis=1)
+        best_u = first[np.arange(npair), best_i]
+        best_s = score[np.arange(npair), best_i]
+        # Refine only the pairs that could still enter the optimal assignment.
+        keep = np.flatnonzero(assignment_regret(best_s.reshape(n, m)).ravel() <= c.prune_margin)
+        kp = keep.size
+        rows = np.arange(kp)
+        k_vi, k_tp = vi[keep], tp[keep]
+        k_u, k_s = best_u[keep], best_s[keep]
+        mean = k_u.copy()
+        std = np.full((kp, h, 2), c.init_std)
+        for _ in range(c.iterations):
+            noise = self._rng.standard_normal((kp, c.samples, h, 2))
+            cand = np.clip(mean[:, None] + std[:, None] * noise, -1.0, 1.0)
+            cand[:, 0] = k_u
+            score = pair_objective(belief, k_vi, k_tp, cand)
+            elite = np.argpartition(score, c.elites - 1, axis=1)[:, : c.elites]
+            eu = cand[rows[:, None], elite]  # (P', E, H, 2)
+            mean = (1.0 - c.smoothing) * mean + c.smoothing * eu.mean(axis=1)
+            std = np.maximum((1.0 - c.smoothing) * std + c.smoothing * eu.std(axis=1), c.min_std)
+            bi = np.argmin(score, axis=1)
+            better = score[rows, bi] < k_s
+            k_u = np.where(better[:, None, None], cand[rows, bi], k_u)
+            k_s = np.where(better, score[rows, bi], k_s)
+        for _ in range(c.polish_iterations):
+            k_u, k_s = self._polish(belief, k_vi, k_tp, k_u, k_s)
+        best_u[keep], best_s[keep] = k_u, k_s
+        return best_s.reshape(n, m), best_u.reshape(n, m, h, 2), tpaths
+
+    def _polish(self, belief: Belief, vi: IntArray, tp: FloatArray, u: FloatArray,
+                score: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """One projected-gradient step with a line search, scored with the exact objective.
+
+        The gradient (forward differences, all 2H points in one rollout) only sees the smooth
+        cost-to-go; the line search picks the best of a few step lengths by the exact J_i, so a
+        step is taken only when it really improves.
+        """
+        kp, h = u.shape[0], u.shape[1]
+        probe = u[:, None] + _FD_STEP * self._fd_basis[None]  # (P, 2H+1, H, 2)
+        vals = pair_objective(belief, vi, tp, probe)
+        grad = ((vals[:, 1:] - vals[:, :1]) / _FD_STEP).reshape(kp, h, 2)
+        scale = np.maximum(np.abs(grad).max(axis=(1, 2)), 1e-12)
+        direction = -grad / scale[:, None, None]
+        cand = np.clip(u[:, None] + _LINE_STEPS[None, :, None, None] * direction[:, None],
+                       -1.0, 1.0)
+        vals = pair_objective(belief, vi, tp, cand)
+        bi = np.argmin(vals, axis=1)
+        rows = np.arange(kp)
+        better = vals[rows, bi] < score
+        return (np.where(better[:, None, None], cand[rows, bi], u),
+                np.where(better, vals[rows, bi], score))
+
+    def plan(self, belief: Belief) -> Plan:
+        """This step's NBO plan (receding horizon: apply ``controls``, re-plan next step)."""
+        c = self.config
+        h = c.horizon
+        n, m = belief.n_vehicles, belief.n_targets
+        model, d_ref = belief.model, belief.depth_ref_m
+        if m == 0:
+            u0 = np.zeros((n, 2))
+            traj = rollout(model, belief.vehicles, np.zeros((n, h + 1, 2)), d_ref)
+            return Plan(controls=scale_controls(model, belief.vehicles, u0, d_ref),
+                        assignment=np.zeros(n, dtype=np.int64), nominal_paths=traj[..., :2].copy(),
+                        target_paths=np.zeros((0, h + 2, 2)), objective=0.0)
+        costs, useq, tpaths = self.optimise_pairs(belief)
+        g = choose_assignment(costs)
+        rows = np.arange(n)
+        chosen = useq[rows, g]  # (N, H, 2)
+        if c.warm_start:
+            shifted = np.concatenate([useq[:, :, 1:], useq[:, :, -1:]], axis=2)
+            ids = belief.target_ids
+            self._warm = {(i, int(ids[j])): shifted[i, j] for i in range(n) for j in range(m)}
+        seq = np.concatenate([chosen, np.zeros((n, 1, 2))], axis=1)
+        traj = rollout(model, belief.vehicles, seq, d_ref)
+        controls = scale_controls(model, belief.vehicles, chosen[:, 0], d_ref)
+        return Plan(controls=controls, assignment=g, nominal_paths=traj[..., :2].copy(),
+                    target_paths=tpaths, objective=float(costs[rows, g].sum()),
+                    info={"pair_costs": costs, "normalised_controls": chosen})

@@ -1,0 +1,153 @@
+"""NBO planner: the exact objective (18), the joint assignment, bounds and determinism."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from aavsim.config import load_scenario
+from aavsim.errors import ConfigError
+from aavsim.world import WorldModel, control_bounds
+from planners import nbo
+from planners._rollout import rollout, scale_controls
+from planners.base import Belief, make_planner
+from planners.nbo import NBOPlanner, assignment_regret, choose_assignment, pair_objective
+
+SCEN = load_scenario("III")
+MODEL = WorldModel.planner_view(SCEN)
+
+
+def belief(vehicles: list[list[float]], targets: list[list[float]], d_ref: float = 5.0) -> Belief:
+    """A belief with vehicles (p, q, v, θ) and targets (p, ṗ, q, q̇)."""
+    m = len(targets)
+    return Belief(vehicles=np.array(vehicles, dtype=float),
+                  target_means=np.array(targets, dtype=float).reshape(m, 4),
+                  target_covs=np.tile(np.eye(4), (m, 1, 1)), target_ids=np.arange(m),
+                  depth_ref_m=d_ref, depth_ref_var_m2=0.01, model=MODEL, rescue_radius_m=5.0)
+
+
+def test_objective_equals_hand_computed_value() -> None:
+    # On land (z = 0.1·|p| > 5 m for |p| > 50), at 2 m/s due east under zero control: the
+    # vehicle is at p = −80 + 2k after k steps. Scored positions are k = 2 … 7 (H = 6).
+    b = belief([[-80.0, 0.0, 2.0, 0.0]], [[-60.0, 0.0, 0.0, 0.0], [-70.0, 0.0, 0.0, 0.0]])
+    tp = np.stack([np.tile([-60.0, 0.0], (8, 1)), np.tile([-70.0, 0.0], (8, 1))])
+    u = np.zeros((2, 1, 6, 2))
+    got = pair_objective(b, np.array([0, 0]), tp, u)[:, 0]
+    # target at −60: distances 16, 14, 12, 10, 8, 6 → 6 indicators + cost-to-go 6 = 12
+    # target at −70: distances 6, 4, 2, 0, 2, 4 → 1 indicator + cost-to-go 4 = 5
+    np.testing.assert_allclose(got, [12.0, 5.0])
+
+
+def test_plan_objective_is_the_exact_objective_of_its_controls() -> None:
+    b = belief([[-80.0, 0.0, 2.0, 0.0]], [[-60.0, 0.0, 0.0, 0.0]])
+    pl = NBOPlanner()
+    pl.reset(np.random.default_rng(0))
+    plan = pl.plan(b)
+    u = plan.info["normalised_controls"][None]  # (1, 1, H, 2) for the chosen pair
+    tp = np.tile([-60.0, 0.0], (1, 8, 1))
+    assert plan.objective == pytest.approx(pair_objective(b, np.array([0]), tp, u)[0, 0])
+    assert plan.objective < 12.0  # better than coasting (hand value above)
+    np.testing.assert_allclose(plan.nominal_paths[0, 0], [-80.0, 0.0])
+    assert plan.nominal_paths.shape == (1, 8, 2) and plan.target_paths.shape == (1, 8, 2)
+
+
+def test_rollout_equals_world_model_step() -> None:
+    rng = np.random.default_rng(1)
+    s0 = np.column_stack([rng.uniform(-90, 90, 50), rng.uniform(-50, 50, 50),
+                          rng.uniform(0, 5, 50), rng.uniform(-np.pi, np.pi, 50)])
+    u = rng.uniform(-1, 1, (50, 4, 2))
+    got = rollout(MODEL, s0, u, 4.7)
+    s = s0
+    for k in range(4):
+        s = MODEL.step_vehicles(s, scale_controls(MODEL, s, u[:, k], 4.7), 4.7)
+        np.testing.assert_allclose(got[:, k + 1], s, atol=1e-12)
+
+
+def test_obvious_assignment_is_chosen() -> None:
+    # Target 0 beside vehicle 2, target 1 beside vehicle 0, target 2 beside vehicle 1.
+    b = belief([[-80.0, 0.0, 0.0, 0.0], [-80.0, 100.0, 0.0, 0.0], [80.0, 50.0, 0.0, np.pi]],
+               [[78.0, 0.0, 50.0, 0.0], [-78.0, 0.0, 1.0, 0.0], [-78.0, 0.0, 99.0, 0.0]])
+    pl = make_planner("nbo")
+    pl.reset(np.random.default_rng(0))
+    np.testing.assert_array_equal(pl.plan(b).assignment, [1, 2, 0])
+
+
+def test_more_vehicles_than_targets_covers_every_target() -> None:
+    # Both targets are nearest to vehicle 0; the covering assignment still reaches both.
+    b = belief([[-80.0, 0.0, 0.0, 0.0], [-80.0, 30.0, 0.0, 0.0], [80.0, 0.0, 0.0, np.pi]],
+               [[-75.0, 0.0, 0.0, 0.0], [-75.0, 0.0, 8.0, 0.0]])
+    pl = make_planner("nbo")
+    pl.reset(np.random.default_rng(0))
+    assert set(pl.plan(b).assignment.tolist()) == {0, 1}
+
+
+@pytest.mark.parametrize("enumerate_max", [4096, 0])  # enumeration, then the lsa path
+@pytest.mark.parametrize(("n", "m"), [(3, 3), (4, 2), (2, 4), (5, 3)])
+def test_choose_assignment_is_the_exact_optimum(n: int, m: int, enumerate_max: int,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(nbo, "_ENUMERATE_MAX", enumerate_max)
+    rng = np.random.default_rng(n * 10 + m)
+    for _ in range(20):
+        costs = rng.uniform(0, 10, (n, m))
+        g = choose_assignment(costs)
+        feasible = [a for a in itertools.product(range(m), repeat=n)
+                    if (len(set(a)) == n if n <= m else set(a) == set(range(m)))]
+        best = min(costs[np.arange(n), list(a)].sum() for a in feasible)
+        assert tuple(g) in feasible
+        assert costs[np.arange(n), g].sum() == pytest.approx(best)
+        regret = assignment_regret(costs)
+        for i, j in itertools.product(range(n), range(m)):
+            forced = min(costs[np.arange(n), list(a)].sum() for a in feasible if a[i] == j)
+            assert regret[i, j] == pytest.approx(forced - best)
+
+
+def test_controls_inside_the_bounds_of_the_current_medium() -> None:
+    rng = np.random.default_rng(2)
+    pl = make_planner("nbo")
+    pl.reset(np.random.default_rng(0))
+    for _ in range(5):
+        veh = np.column_stack([rng.uniform(-90, 90, 3), rng.uniform(-50, 50, 3),
+                               rng.uniform(0, 3, 3), rng.uniform(-np.pi, np.pi, 3)])
+        tgt = np.column_stack([rng.uniform(-40, 40, 3), rng.normal(0, 1, 3),
+                               rng.uniform(-60, 60, 3), rng.normal(-1.5, 0.5, 3)])
+        b = belief(veh.tolist(), tgt.tolist())
+        ctl = pl.plan(b).controls
+        lim = control_bounds(veh, 5.0, SCEN.terrain, SCEN.vehicle)
+        assert np.all(np.abs(ctl) <= lim[:, :2] + 1e-12)
+    wet = control_bounds(np.array([[0.0, 0.0, 0.0, 0.0]]), 5.0, SCEN.terrain, SCEN.vehicle)
+    np.testing.assert_allclose(wet[0], [0.4, 0.3, 2.5])
+
+
+def test_deterministic_for_a_fixed_seed() -> None:
+    b = belief([[-60.0, 0.0, 0.0, 0.0], [60.0, 0.0, 0.0, np.pi]],
+               [[-25.0, 0.0, 80.0, -1.4], [-5.0, 0.0, 60.0, -1.6]])
+    plans = []
+    for _ in range(2):
+        pl = make_planner("nbo")
+        pl.reset(np.random.default_rng(7))
+        plans.append([pl.plan(b) for _ in range(3)])
+    for a, c in zip(*plans, strict=True):
+        np.testing.assert_array_equal(a.controls, c.controls)
+        assert a.objective == c.objective
+
+
+def test_options_are_checked() -> None:
+    assert make_planner("nbo", horizon=4).config.horizon == 4  # type: ignore[attr-defined]
+    with pytest.raises(ConfigError) as e:
+        make_planner("nbo", horizon=0)
+    assert str(e.value) == "planner nbo: horizon: expected an integer >= 1, got 0"
+    with pytest.raises(ConfigError) as e:
+        make_planner("nbo", speed=1)
+    assert str(e.value).startswith("planner nbo: speed: unknown option; allowed: horizon, ")
+    with pytest.raises(ConfigError) as e:
+        make_planner("nbo", samples=8, elites=9)
+    assert str(e.value) == "planner nbo: elites: expected at most samples (8), got 9"
+
+
+def test_no_targets_gives_a_zero_plan() -> None:
+    b = belief([[-60.0, 0.0, 1.0, 0.0]], [])
+    plan = make_planner("nbo").plan(b)
+    np.testing.assert_array_equal(plan.controls, [[0.0, 0.0]])
+    assert plan.objective == 0.0
