@@ -115,9 +115,13 @@ class PlannerModelConfig:
 
 @dataclass(frozen=True)
 class PhysicsConfig:
-    """MuJoCo-fidelity settings (ignored at kinematic fidelity)."""
+    """MuJoCo-fidelity settings (ignored at kinematic fidelity).
 
-    timestep_s: float = _f(0.004, lo=0.0, hi=0.02, lo_open=True)
+    ``timestep_s`` is the MuJoCo step: 10 ms by default (implicitfast; the validation tests pass
+    at it and heave damping is kept, while 20 ms loses it; benchmarks/results/physics.md).
+    """
+
+    timestep_s: float = _f(0.01, lo=0.0, hi=0.02, lo_open=True)
     vehicle_mass_kg: float = _f(1500.0, lo=0.0, lo_open=True)
     victim_mass_kg: float = _f(75.0, lo=0.0, lo_open=True)
     water_density_kgpm3: float = _f(1000.0, lo=0.0, lo_open=True)

@@ -2,17 +2,19 @@
 
 Usage::
 
-    python benchmarks/physics.py speed       [--periods 20] [--out benchmarks/results/physics.md]
+    python benchmarks/physics.py speed       [--periods 10] [--repeats 5] [--out benchmarks/results/physics.md]
     python benchmarks/physics.py validate
     python benchmarks/physics.py episodes    [--seeds 0 1 2] [--planners greedy nbo] [--scenarios I II III]
 
 ``speed`` runs Scenario III (3 vehicles, 3 victims) physics alone — low-level control and water
-forces included, no planner — for several (timestep, control_substeps) settings, all in one
-process, and compares with a baseline of ``mj_step`` alone from the same states: physics steps
-per wall second, real-time factor (simulated s per wall s), and the share of the wall time spent
-in our force code (water), the controller, and ``mj_step``. ``validate`` prints each validation
-quantity measured against its analytic value. ``episodes`` runs full episodes at mujoco fidelity
-and reports the average rescue time per scenario and planner.
+forces included, no planner — for several (timestep, control_substeps) settings and three
+simulated windows (on the banks, mixed, afloat), all in one process, and compares each with a
+baseline of ``mj_step`` alone replaying the same controls and water forces from the same state:
+physics steps per CPU second, real-time factor (simulated s per CPU s), and the share of the CPU
+time spent in our force code (water), the controller, and ``mj_step``; the fastest of
+``--repeats`` repeats (the machine is shared). ``validate`` prints each validation quantity
+measured against its analytic value. ``episodes`` runs full episodes at mujoco fidelity and
+reports the average rescue time per scenario and planner.
 
 Each mode appends its markdown section to ``--out`` when given (the results file is assembled
 from the three runs).
@@ -36,15 +38,15 @@ from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
 
 
 class _Timed:
-    """Wraps a callable and accumulates its wall time."""
+    """Wraps a callable and accumulates its CPU time."""
 
     def __init__(self, fn: Any) -> None:
         self.fn, self.total = fn, 0.0
 
     def __call__(self, *a: Any, **k: Any) -> Any:
-        t = time.thread_time()
+        t = time.process_time()
         out = self.fn(*a, **k)
-        self.total += time.thread_time() - t
+        self.total += time.process_time() - t
         return out
 
 
@@ -59,69 +61,130 @@ class _MujocoProxy:
         return self.step if name == "mj_step" else getattr(mujoco, name)
 
 
-def _speed_case(dt: float, hold: int, periods: int) -> dict[str, float]:
-    s = load_scenario("III")
-    truth = MujocoTruth(s, np.random.default_rng(0), timestep_s=dt, control_substeps=hold)
-    controls = np.array([[1.0, 0.0], [1.0, 0.1], [1.0, -0.1]])
-    active, sunk = np.ones(3, dtype=bool), np.zeros(3, dtype=bool)
-    for _ in range(3):  # warm up: vehicles moving, victims afloat
-        truth.step(controls, active, sunk)
-    water = _Timed(truth.water.apply)
-    ctrl = _Timed(truth.controller.update)
-    truth.water.apply = water  # type: ignore[method-assign]
-    truth.controller.update = ctrl  # type: ignore[method-assign]
-    import aavsim.physics.mujoco_truth as mt
+class _Recorder:
+    """Stands in for ``mujoco`` inside the truth module: records the inputs of every ``mj_step``
+    call (controls, applied forces, water mocap) so that the baseline can replay them."""
 
-    proxy = _MujocoProxy()
-    mt.mujoco = proxy
-    snapshot = (truth.data.qpos.copy(), truth.data.qvel.copy(), truth.data.act.copy(), truth.data.time)
-    t0 = time.thread_time()
-    for k in range(periods):
-        truth.step(controls, active, sunk)
-        if k == periods // 2:
-            sunk = np.array([True, False, False])
-    wall = time.thread_time() - t0
-    mt.mujoco = mujoco
+    def __init__(self) -> None:
+        self.inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]] = []
+
+    def _step(self, m: Any, d: Any, nstep: int = 1) -> None:
+        self.inputs.append((d.ctrl.copy(), d.xfrc_applied.copy(), d.mocap_pos.copy(), nstep))
+        mujoco.mj_step(m, d, nstep)
+
+    def __getattr__(self, name: str) -> Any:
+        return self._step if name == "mj_step" else getattr(mujoco, name)
+
+
+def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
+                truth_cls: Any = None) -> dict[str, Any]:
+    """Time ``periods`` periods of Scenario III physics (after ``warmup`` periods) ``repeats`` times
+    from the same start state, alternating with an ``mj_step``-only baseline that replays the same
+    controls and water forces from the same state (the same trajectory, nothing else); keeps the
+    fastest repeat of each (the least disturbed by other jobs on the shared machine).
+    ``truth_cls``: another ``MujocoTruth`` implementation (before/after comparisons)."""
+    import sys
+
+    truth_cls = truth_cls or MujocoTruth
+    mt: Any = sys.modules[truth_cls.__module__]
+    s = load_scenario("III")
+    truth = truth_cls(s, np.random.default_rng(0), timestep_s=dt, control_substeps=hold)
+    controls = np.array([[1.0, 0.0], [1.0, 0.1], [1.0, -0.1]])
+    active = np.ones(3, dtype=bool)
+    for _ in range(warmup):  # vehicles driving from the banks towards the river
+        truth.step(controls, active, np.zeros(3, dtype=bool))
+    m, d = truth.model, truth.data
+    snap = mujoco.MjData(m)
+    mujoco.mj_copyData(snap, m, d)
+    start = (truth.sim_time_s, truth._d_ref, truth.controller._integral.copy(),
+             truth._rng.bit_generator.state)
+
+    def run(proxy: Any, timed: bool) -> tuple[float, float, float]:
+        mujoco.mj_copyData(d, m, snap)
+        truth.sim_time_s, truth._d_ref = start[0], start[1]
+        truth.controller._integral = start[2].copy()
+        truth._rng.bit_generator.state = start[3]
+        water, ctrl = _Timed(truth.water.apply), _Timed(truth.controller.update)
+        if timed:
+            truth.water.apply, truth.controller.update = water, ctrl
+        mt.mujoco = proxy
+        sunk = np.zeros(3, dtype=bool)
+        t0 = time.process_time()
+        try:
+            for k in range(periods):
+                truth.step(controls, active, sunk)
+                if k == periods // 2:
+                    sunk = np.array([True, False, False])
+        finally:
+            wall = time.process_time() - t0
+            mt.mujoco = mujoco
+            if timed:
+                del truth.water.apply, truth.controller.update
+        return wall, water.total, ctrl.total
+
+    recorder = _Recorder()
+    run(recorder, timed=False)
     n_steps = round(periods * s.episode.step_s / dt)
-    # Baseline: mj_step alone from the same start state, same controls and applied forces held.
-    m, d = truth.model, mujoco.MjData(truth.model)
-    d.qpos[:], d.qvel[:], d.act[:] = snapshot[0], snapshot[1], snapshot[2]
-    d.ctrl[:] = truth.data.ctrl
-    d.xfrc_applied[:] = truth.data.xfrc_applied
-    mujoco.mj_forward(m, d)
-    t1 = time.thread_time()
-    for _ in range(n_steps // hold):
-        mujoco.mj_step(m, d, hold)
-    base = time.thread_time() - t1
     sim = periods * s.episode.step_s
+    best: dict[str, float] = {"wall_s": math.inf, "base_s": math.inf}
+    base_d = mujoco.MjData(m)
+    for _ in range(repeats):
+        proxy = _MujocoProxy()
+        wall, water_s, ctrl_s = run(proxy, timed=True)
+        if wall < best["wall_s"]:
+            best.update(wall_s=wall, water=water_s, control=ctrl_s, mjstep=proxy.step.total)
+        mujoco.mj_copyData(base_d, m, snap)
+        t1 = time.process_time()
+        for ctrl_in, xfrc_in, mocap_in, nstep in recorder.inputs:
+            base_d.ctrl[:], base_d.xfrc_applied[:], base_d.mocap_pos[:] = ctrl_in, xfrc_in, mocap_in
+            mujoco.mj_step(m, base_d, nstep)
+        best["base_s"] = min(best["base_s"], time.process_time() - t1)
+    wall, n_updates = best["wall_s"], n_steps // hold
     return {
-        "dt": dt, "hold": hold, "wall_s": wall, "steps_per_s": n_steps / wall, "rtf": sim / wall,
-        "water_share": water.total / wall, "control_share": ctrl.total / wall,
-        "mjstep_share": proxy.step.total / wall, "baseline_rtf": sim / base,
-        "baseline_steps_per_s": n_steps / base, "water_us": water.total / (n_steps // hold) * 1e6,
+        "dt": dt, "hold": hold, "window": f"{warmup}–{warmup + periods} s",
+        "steps_per_s": n_steps / wall, "rtf": sim / wall,
+        "water_share": best["water"] / wall, "control_share": best["control"] / wall,
+        "mjstep_share": best["mjstep"] / wall, "baseline_rtf": sim / best["base_s"],
+        "water_us": best["water"] / n_updates * 1e6, "control_us": best["control"] / n_updates * 1e6,
+        "mjstep_us": best["mjstep"] / n_updates * 1e6,
+        "python_us": (wall - best["mjstep"]) / n_updates * 1e6,
     }
 
 
-def speed(periods: int) -> str:
-    rows = [_speed_case(0.004, 10, periods), _speed_case(0.004, 5, periods),
-            _speed_case(0.004, 1, max(3, periods // 2)), _speed_case(0.01, 4, periods)]
+#: (timestep s, physics steps per control / water-force update) measured by ``speed``; the
+#: first is the default.
+SPEED_CASES = ((0.01, 4), (0.004, 10), (0.005, 8), (0.01, 10), (0.02, 2))
+#: (warm-up periods, timed periods): with the benchmark's commands the vehicles drive on the
+#: banks for the first ~6 s (12–16 wheel/terrain contacts) and float from ~7 s on (none); the
+#: middle window is the previous benchmark's.
+WINDOWS = ((0, 5), (3, 10), (8, 10))
+
+
+def speed(periods: int, repeats: int = 5) -> str:
+    """``periods`` only scales the windows (10 = the windows of :data:`WINDOWS`)."""
+    rows = [_speed_case(dt, hold, w, max(1, round(n * periods / 10)), repeats)
+            for dt, hold in SPEED_CASES for w, n in WINDOWS]
     load = os.getloadavg()
     lines = ["## Speed: Scenario III physics alone (3 AAVs + 3 victims, water forces and control)", "",
              f"Load average during the run: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on "
-             f"{os.cpu_count()} cores (shared machine). All times are the benchmark thread's CPU time "
-             "(``time.thread_time``), i.e. what one dedicated core would take; the wall clock on the "
-             "shared machine was 2–3× longer.", "",
-             "| timestep | substeps per update | steps/s | real-time factor | mj_step-alone RTF "
-             "| water force share | controller share | mj_step share | water µs/update |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    other = "other Python (state, checks, loop) = the rest"
+             f"{os.cpu_count()} cores (shared machine). All times are CPU time of this process "
+             f"(``time.process_time``), the fastest of {repeats} repeats from the same start state, each "
+             "alternating with its `mj_step`-only baseline. Windows: 0–5 s the vehicles drive on the "
+             "banks (12–16 wheel/terrain contacts), 8–18 s they float (no contacts), 3–13 s is the "
+             "previous benchmark's mixed window.", "",
+             "| timestep | substeps per update | simulated window | steps/s | real-time factor | mj_step-alone RTF "
+             "| water force share | controller share | mj_step share | water µs/update "
+             "| controller µs/update | mj_step µs/update | all Python µs/update |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
-        lines.append(f"| {r['dt'] * 1e3:g} ms | {r['hold']} | {r['steps_per_s']:.0f} | {r['rtf']:.1f}× "
+        lines.append(f"| {r['dt'] * 1e3:g} ms | {r['hold']} | {r['window']} | {r['steps_per_s']:.0f} | {r['rtf']:.1f}× "
                      f"| {r['baseline_rtf']:.1f}× | {100 * r['water_share']:.1f} % "
                      f"| {100 * r['control_share']:.1f} % | {100 * r['mjstep_share']:.1f} % "
-                     f"| {r['water_us']:.0f} |")
-    lines += ["", f"Shares are of the physics loop's CPU time; {other}. The first row is the default "
-              "(the scenario's 4 ms timestep, water forces and control updated every 40 ms). "
+                     f"| {r['water_us']:.0f} | {r['control_us']:.0f} | {r['mjstep_us']:.0f} "
+                     f"| {r['python_us']:.0f} |")
+    lines += ["", "Shares are of the physics loop's CPU time; other Python (vehicle state, checks, loop) = "
+              "the rest; \"all Python\" is everything but `mj_step`. The first row is the default "
+              "(`physics.timestep_s` = 10 ms, water forces and control updated every 40 ms). "
               "`mj_step`-alone RTF: the same model stepped from the same start state with nothing else."]
     return "\n".join(lines) + "\n"
 
@@ -198,7 +261,7 @@ def validate() -> str:
         cerr.append(float(np.max(np.abs(cen[0] - pts[wet].mean(axis=0)))))
     out.append(f"| closed-form V_sub vs 8·10⁶-point grid, 8 random tilts: max rel. diff / centroid diff | - "
                f"| {max(errs):.1e} / {max(cerr) * 1e3:.2f} mm | 0 | (grid resolution) |")
-    for dt, hold in ((0.004, 1), (0.004, 10), (0.01, 4)):
+    for dt, hold in ((0.004, 1), (0.004, 10), (0.01, 4), (0.02, 2)):
         tag = f"{dt * 1e3:g} ms × {hold}"
         m, d = _box(RHO * vol, HULL, -2.0, dt=dt)
         z = _sim(m, d, _water(m, HULL), 0.0, 5.0, hold)
@@ -226,15 +289,19 @@ def validate() -> str:
 
     from aavsim.physics.control import Controller, ControllerGains, actuator_map
 
-    for phi in (0.2, 0.4):
-        m, d, h = tc._vehicle()
-        ctl = Controller(tc.SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange, ControllerGains(steer_mode="direct"))
-        rows = tc._drive(m, d, ctl, [(1.0, 0.0)] * 3 + [(0.0, phi)] * 12)
-        row(f"turning radius, φ = {phi} (m)", "4 ms × 5", tc._circle_radius(rows[-400:, :2]), 3.0 / math.tan(phi))
-    m, d, h = tc._vehicle()
-    ctl = Controller(tc.SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange)
-    rows = tc._drive(m, d, ctl, [(0.8, 0.0)] * 5)
-    row("speed after 5 s of f = 0.8 m/s² (m/s)", "4 ms × 5", rows[-1, 2], 4.0)
+    for dt, hold in tc.STEPPING:
+        tag = f"{dt * 1e3:g} ms × {hold}"
+        for phi in (0.2, 0.4):
+            m, d, h = tc._vehicle(dt)
+            ctl = Controller(tc.SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange,
+                             ControllerGains(steer_mode="direct"))
+            rows = tc._drive(m, d, ctl, [(1.0, 0.0)] * 3 + [(0.0, phi)] * 12, hold)
+            row(f"turning radius, φ = {phi} (m)", tag, tc._circle_radius(rows[-round(8.0 / (dt * hold)):, :2]),
+                3.0 / math.tan(phi))
+        m, d, h = tc._vehicle(dt)
+        ctl = Controller(tc.SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange)
+        rows = tc._drive(m, d, ctl, [(0.8, 0.0)] * 5, hold)
+        row("speed after 5 s of f = 0.8 m/s² (m/s)", tag, rows[-1, 2], 4.0)
     return "\n".join(out) + "\n"
 
 
@@ -271,6 +338,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("mode", choices=["speed", "validate", "episodes"])
     ap.add_argument("--periods", type=int, default=20)
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--planners", nargs="+", default=["greedy"])
     ap.add_argument("--scenarios", nargs="+", default=["I", "II", "III"])
@@ -278,7 +346,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args()
     if a.mode == "speed":
-        text = speed(a.periods)
+        text = speed(a.periods, a.repeats)
     elif a.mode == "validate":
         text = validate()
     else:

@@ -19,8 +19,15 @@ SCENARIO = Scenario()
 L = SCENARIO.vehicle.wheelbase_m
 
 
-def _vehicle() -> tuple[mujoco.MjModel, mujoco.MjData, SimpleNamespace]:
+#: (timestep s, physics steps per control update): the model's own 4 ms with 20 ms updates, and
+#: the MuJoCo fidelity's default 10 ms timestep with 40 ms updates.
+STEPPING = [(0.004, 5), (0.01, 4), (0.02, 2)]
+
+
+def _vehicle(timestep_s: float | None = None) -> tuple[mujoco.MjModel, mujoco.MjData, SimpleNamespace]:
     m = mujoco.MjModel.from_xml_path(str(SCENE))
+    if timestep_s is not None:
+        m.opt.timestep = timestep_s
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
     a = lambda n: m.actuator(n).id  # noqa: E731
@@ -68,19 +75,21 @@ def _circle_radius(xy: np.ndarray) -> float:
 
 
 @pytest.mark.parametrize("phi", [0.2, 0.4])
-def test_constant_steering_turns_on_radius_l_over_tan_phi(phi: float) -> None:
-    m, d, h = _vehicle()
+@pytest.mark.parametrize(("timestep_s", "hold"), STEPPING)
+def test_constant_steering_turns_on_radius_l_over_tan_phi(phi: float, timestep_s: float, hold: int) -> None:
+    m, d, h = _vehicle(timestep_s)
     ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange, ControllerGains(steer_mode="direct"))
-    rows = _drive(m, d, ctl, [(1.0, 0.0)] * 3 + [(0.0, phi)] * 12)
-    turning = rows[-400:]  # the last 8 s, at a steady 3 m/s
+    rows = _drive(m, d, ctl, [(1.0, 0.0)] * 3 + [(0.0, phi)] * 12, hold)
+    turning = rows[-round(8.0 / (timestep_s * hold)):]  # the last 8 s, at a steady 3 m/s
     assert _circle_radius(turning[:, :2]) == pytest.approx(L / math.tan(phi), rel=0.15)
     assert np.all(np.diff(np.unwrap(turning[:, 3])) < 0)  # φ > 0 turns clockwise
 
 
-def test_constant_acceleration_reaches_the_commanded_speed_and_holds_it() -> None:
-    m, d, h = _vehicle()
+@pytest.mark.parametrize(("timestep_s", "hold"), STEPPING)
+def test_constant_acceleration_reaches_the_commanded_speed_and_holds_it(timestep_s: float, hold: int) -> None:
+    m, d, h = _vehicle(timestep_s)
     ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange)
-    rows = _drive(m, d, ctl, [(0.8, 0.0)] * 5 + [(0.0, 0.0)] * 3)
+    rows = _drive(m, d, ctl, [(0.8, 0.0)] * 5 + [(0.0, 0.0)] * 3, hold)
     per = len(rows) // 8
     # Kinematic prediction after 5 periods of f = 0.8 m/s²: v = 4 m/s (within 5 %).
     assert rows[5 * per - 1, 2] == pytest.approx(4.0, rel=0.05)
@@ -91,10 +100,11 @@ def test_constant_acceleration_reaches_the_commanded_speed_and_holds_it() -> Non
     assert abs(rows[-1, 1]) < 0.5  # and it drives straight
 
 
-def test_heading_tracks_the_kinematic_turn_rate() -> None:
-    m, d, h = _vehicle()
+@pytest.mark.parametrize(("timestep_s", "hold"), STEPPING)
+def test_heading_tracks_the_kinematic_turn_rate(timestep_s: float, hold: int) -> None:
+    m, d, h = _vehicle(timestep_s)
     ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange)
-    rows = _drive(m, d, ctl, [(1.0, 0.0)] * 3 + [(0.5, 0.5)] * 4)
+    rows = _drive(m, d, ctl, [(1.0, 0.0)] * 3 + [(0.5, 0.5)] * 4, hold)
     per = len(rows) // 7
     turn = np.unwrap(rows[:, 3])[-1] - np.unwrap(rows[:, 3])[3 * per - 1]
     W = SCENARIO.vehicle.track_m

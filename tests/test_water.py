@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from aavsim.config import RiverConfig, TerrainConfig
-from aavsim.physics.water import FloatingBody, WaterForces, WaterParams, submerged_box
+from aavsim.physics.water import FloatingBody, WaterForces, WaterParams, _submerged_one, submerged_box
 
 RHO, G = 1000.0, 9.81
 HULL = (1.8, 0.9, 0.5)  # the AAV hull's half extents (m)
@@ -202,14 +202,16 @@ def test_fast_surface_speed_equals_the_world_model_current() -> None:
                                    world.current_velocity(TERRAIN, RIVER, p, None, d_ref)[:, 1], rtol=1e-12)
 
 
-def test_held_forces_with_lead_keep_the_heave_damping() -> None:
-    # Forces held over 12 steps (48 ms), as the MuJoCo fidelity does: evaluated half a hold
-    # ahead, the heave still decays like the per-step forces (ratio ≈ 0.26–0.29 per cycle; an
-    # uncompensated hold gives ≈ 0.67) and the period stays within 10 %.
-    mass, hold = 1500.0, 12
+@pytest.mark.parametrize(("timestep_s", "hold"), [(0.004, 12), (0.01, 4), (0.02, 2)])
+def test_held_forces_with_lead_keep_the_heave_damping(timestep_s: float, hold: int) -> None:
+    # Forces held over 12 steps of 4 ms (48 ms), or 4 steps of the MuJoCo fidelity's default
+    # 10 ms: evaluated half a hold ahead, the heave still decays like the per-step forces (ratio
+    # ≈ 0.26–0.30 per cycle; an uncompensated hold gives ≈ 0.67) and the period stays within 10 %.
+    mass = 1500.0
     area = 4 * HULL[0] * HULL[1]
     eq = HULL[2] - mass / (RHO * area)
     m, d = _box_world(mass, HULL, z0=eq + 0.08)
+    m.opt.timestep = timestep_s
     w = _water(m, HULL)
     mujoco.mj_forward(m, d)
     z = []
@@ -248,3 +250,18 @@ def test_hull_centre_offset_from_the_body_origin_gives_the_same_wrench() -> None
         out.append(WaterForces([body], TERRAIN, RIVER).compute(d.xpos, d.xmat, d.xipos, np.zeros(m.nv), 0.0))
     np.testing.assert_allclose(out[1], out[0], rtol=1e-9, atol=1e-6)
     assert out[0][0, 2] > 0.0 and abs(out[0][0, 3]) > 1.0  # partly wet, with a righting moment
+
+
+def test_scalar_kernel_matches_the_vectorised_submerged_box() -> None:
+    # The hot path's plain-float volume/centroid is the same closed form as submerged_box.
+    rng = np.random.default_rng(5)
+    half = rng.uniform(0.05, 2.0, (400, 3))
+    n = rng.normal(size=(400, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    c = rng.uniform(-2.0, 2.0, 400)
+    vol, cen = submerged_box(half, n, c)
+    one = np.array([_submerged_one(h[0], h[1], h[2], u[0], u[1], u[2], ci)
+                    for h, u, ci in zip(half.tolist(), n.tolist(), c.tolist(), strict=True)])
+    np.testing.assert_allclose(one[:, 0], vol, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(one[:, 1:], cen, atol=1e-6)
+    assert 0.0 < np.mean(vol > 0) < 1.0 and np.any(vol == 8 * np.prod(half, axis=1))  # wet, dry, full

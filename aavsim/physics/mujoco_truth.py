@@ -13,6 +13,10 @@ One period T (the planner's step) is ``T / (Δt · n_hold)`` control updates; ea
    raises :class:`~aavsim.errors.PhysicsError` with the reason,
 6. calls ``on_substep(sim_time_s)``.
 
+Steps 1–3 run in plain Python floats over the few vehicles and bodies (one gather per MuJoCo
+array, views into ``mjData`` captured once): numpy call overhead on 3-element arrays, not
+arithmetic, was what they cost (``benchmarks/results/physics.md``).
+
 The river level walks by eq (4) from the world stream exactly like
 :class:`~aavsim.truth.KinematicTruth` (the same draws in the same order, including the eq (5)
 target noise draws, which the physics does not use — victims move by the current), so both
@@ -160,6 +164,14 @@ class MujocoTruth:
         self._vic_lin = np.array([[t.dof_adr + i for i in range(3)] for t in self._vic],
                                  dtype=np.int64).reshape(-1, 3)
         self._warn_ids = np.array([int(getattr(mujoco.mjtWarning, w)) for w in FATAL_WARNINGS])
+        # Views into mjData captured once (the hot loop reads them every update).
+        self._warn_number, self._qpos, self._qvel = d.warning.number, d.qpos, d.qvel
+        self._water_mocap = self.arena.water_mocap
+        self._veh_dof6 = np.array([[v.dof_adr + i for i in range(6)] for v in self._veh],
+                                  dtype=np.int64).reshape(-1, 6)
+        self._veh_weight_l = self._veh_weight.tolist()
+        self._veh_lin_drag_l = self._veh_lin_drag.tolist()
+        self._veh_quad_drag_l = self._veh_quad_drag.tolist()
         self._d_ref = scenario.river.depth_ref_m
         self.sim_time_s = 0.0
         self._active = np.ones(len(self._vic), dtype=bool)
@@ -236,16 +248,19 @@ class MujocoTruth:
         self._park_wrench[:, 2] = g * m.body_subtreemass[self._parked]
         mujoco.mj_forward(m, d)
 
-    def _check(self, where: str) -> None:
-        d = self.data
-        if d.warning.number[self._warn_ids].any():
+    def _check(self, update: int) -> None:
+        """Raise :class:`PhysicsError` after a fatal MuJoCo warning or a non-finite state."""
+        if self._warn_number[self._warn_ids].any():
+            where = f"(update {update} of {self._n_updates} in the period)"
+            d = self.data
             for name, w in zip(FATAL_WARNINGS, self._warn_ids, strict=True):
                 if d.warning[w].number > 0:
                     raise PhysicsError(f"MuJoCo warning {name[7:]} (index {d.warning[w].lastinfo}) "
                                        f"at t = {self.sim_time_s:.3f} s {where}")
         # One sum per vector: NaN or inf anywhere makes it non-finite.
-        if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):
-            raise PhysicsError(f"non-finite qpos/qvel at t = {self.sim_time_s:.3f} s {where}")
+        if not math.isfinite(float(self._qpos.sum()) + float(self._qvel.sum())):
+            raise PhysicsError(f"non-finite qpos/qvel at t = {self.sim_time_s:.3f} s "
+                               f"(update {update} of {self._n_updates} in the period)")
 
     def step(self, controls: FloatArray, active: BoolArray, sunk: BoolArray,
              on_substep: SubstepCallback | None = None) -> None:
@@ -264,36 +279,55 @@ class MujocoTruth:
         self.water.set_level_offsets(offsets)
         controls = np.asarray(controls, dtype=float).reshape(nveh, 2)
 
-        pos, heading, lin, yaw_rate = self._vehicle_arrays()
+        pos, heading, lin, _ = self._vehicle_arrays()
         wet = world.in_river(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
         cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
         self.controller.set_command(controls, measured_speed(lin, heading, cur, wet), heading, wet)
         t0 = self.sim_time_s
         dt_update = self._dt * self._hold
         # Same world-stream draws as KinematicTruth: eq (5) noise (unused here), then eq (4).
-        world.target_step(self._noise_shape, s.episode.step_s, s.target_motion.accel_noise_m2ps3, self._rng)
+        # (``world.target_step`` draws them through ``multivariate_normal``, which consumes
+        # exactly one standard normal per state component; the values are not needed here.)
+        if s.target_motion.accel_noise_m2ps3 > 0.0:
+            self._rng.standard_normal(self._noise_shape.shape)
         d_start = self._d_ref
         d_end = world.depth_ref_walk(d_start, s.river.depth_walk_var_m2, self._rng)
+        wet_l = wet.tolist()
+        weight, lin_drag, quad_drag = self._veh_weight_l, self._veh_lin_drag_l, self._veh_quad_drag_l
+        sw, se = s.terrain.slope_west, s.terrain.slope_east
+        c1, c2 = s.river.c1_mps, s.river.c2
         for u in range(self._n_updates):
             level = d_start + (d_end - d_start) * (u + 1) / self._n_updates
-            d.mocap_pos[self.arena.water_mocap, 2] = level
-            if u:
-                pos, heading, lin, yaw_rate = self._vehicle_arrays()
-            # Speed along the heading through the water (current (0, −w)) when wet.
-            w_wet = self.water.surface_speed(pos[:, 0], level) * wet
-            speed = lin[:, 0] * np.cos(heading) + (lin[:, 1] + w_wet) * np.sin(heading)
-            # Known resistance along the heading: slope gravity (R[2,0] = sin pitch, nose up > 0)
-            # and the water model's hull drag at this speed.
-            frac = self.water.fraction[:nveh]
-            resist = (self._veh_weight * d.xmat[self._veh_body, 6]
-                      + frac * (self._veh_lin_drag + self._veh_quad_drag * np.abs(speed)) * speed)
-            self.controller.update(d.ctrl, u * dt_update, dt_update, speed, heading, yaw_rate, resist)
+            d.mocap_pos[self._water_mocap, 2] = level
+            # Vehicle state in plain floats (a few vehicles: faster than numpy calls).
+            mats, ps, qv = (d.xmat[self._veh_body].tolist(), d.xpos[self._veh_body, 0].tolist(),
+                            d.qvel[self._veh_dof6].tolist())
+            frac = self.water.fraction.tolist()
+            headings, speeds, yaws, resists = [], [], [], []
+            for i in range(nveh):
+                r, (vx, vy, _, w0, w1, w2) = mats[i], qv[i]
+                th = math.atan2(r[3], r[0])  # chassis +x projected on the ground
+                # Speed along the heading through the water (current (0, −w), eq 1) when wet.
+                p = ps[i]
+                depth = level - (se * p if p > 0.0 else -sw * p)
+                if wet_l[i] and depth > 0.0:
+                    w = c1 * (math.log(depth) + c2)
+                    if w > 0.0:
+                        vy += w
+                v = vx * math.cos(th) + vy * math.sin(th)
+                headings.append(th)
+                speeds.append(v)
+                yaws.append(r[6] * w0 + r[7] * w1 + r[8] * w2)  # world z of the body-frame ω
+                # Known resistance along the heading: slope gravity (R[2,0] = sin pitch, nose up
+                # > 0) and the water model's hull drag at this speed.
+                resists.append(weight[i] * r[6] + frac[i] * (lin_drag[i] + quad_drag[i] * abs(v)) * v)
+            self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists)
             self.water.apply(d, level, self._lead_s)
             if self._parked.size:  # hold parked victims against gravity
                 d.xfrc_applied[self._parked] = self._park_wrench
             mujoco.mj_step(m, d, self._hold)
             self.sim_time_s = t0 + (u + 1) * dt_update
-            self._check(f"(update {u + 1} of {self._n_updates} in the period)")
+            self._check(u + 1)
             if on_substep is not None:
                 on_substep(self.sim_time_s)
         self.sim_time_s = t0 + s.episode.step_s
