@@ -46,6 +46,7 @@ terrain blocks when it is hit before the victim.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -60,6 +61,19 @@ from aavsim.errors import ConfigError, PhysicsError
 from aavsim.physics.control import Controller, ControllerGains, actuator_map, measured_speed
 from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
 from aavsim.truth import SubstepCallback
+
+_log = logging.getLogger("aavsim.physics")
+
+
+def _log_mujoco_warning(message: str) -> None:
+    _log.warning("MuJoCo: %s", message)
+
+
+# MuJoCo's default warning handler appends to MUJOCO_LOG.TXT in the working directory; route its
+# messages to Python logging instead (the per-step warning counters, which end an episode, are
+# unaffected). A handler the user installed first is kept.
+if mujoco.get_mju_user_warning() is None:
+    mujoco.set_mju_user_warning(_log_mujoco_warning)
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
