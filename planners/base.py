@@ -62,8 +62,9 @@ class Plan:
     Attributes:
         controls: (N, 2) this step's (f_mps2, φ_rad) per vehicle, inside the medium's box.
         assignment: (N,) index into the belief's remaining targets for each vehicle.
-        nominal_paths: (N, H+1, 2) predicted (p, q) of each vehicle from now to the horizon.
-        target_paths: (M, H+1, 2) nominal (zero-noise) target positions over the same horizon.
+        nominal_paths: (N, K, 2) predicted (p, q) of each vehicle from now (index 0) through every
+            position the plan scores (NBO: K = H + 2, s_0 … s_{H+1}; greedy: K = 3).
+        target_paths: (M, K, 2) nominal (zero-noise, eq 16) target positions at the same times.
         objective: the planner's own objective value for this plan (eq 18 for NBO, eq 22 greedy).
         info: anything else worth logging (timings, iterations).
     """
