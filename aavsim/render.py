@@ -18,9 +18,9 @@ imports ``mujoco``). When no GL context can be made, :class:`~aavsim.errors.Rend
 what is missing.
 
 Quality: ``full`` draws the physics scene as it is, with MuJoCo's shadows and reflections.
-``fast`` turns both off and draws the terrain heightfield (≈ 10⁵ cells, most of a software
-rasteriser's time) as its two exact planes instead: the valley z = slope_west·(−p) for p < 0,
-slope_east·p for p ≥ 0 is two inclined planes, each a thin box of half-length
+``fast`` turns both off, renders without multisampling, and draws the terrain heightfield
+(≈ 10⁵ cells, most of a software rasteriser's time) as its two exact planes instead: the valley
+z = slope_west·(−p) for p < 0, slope_east·p for p ≥ 0 is two inclined planes, each a thin box of half-length
 |p_edge|·√(1 + slope²)/2 tilted by atan(slope) about the q axis; the heightfield itself is hidden
 (geom group 0, where the arena keeps only the terrain). ``auto`` (default) picks ``fast`` when the
 GL renderer is a software one (llvmpipe, softpipe, SwiftShader) and ``full`` otherwise.
@@ -252,6 +252,13 @@ class VideoRecorder:
         self._renderer = make_renderer(model, self.width, self.height)
         self.gl_renderer = gl_renderer_name()
         fast = self.quality == "fast" or (self.quality == "auto" and is_software_gl(self.gl_renderer))
+        if fast and int(model.vis.quality.offsamples) != 0:
+            # Multisampling is a software rasteriser's largest cost after the heightfield (4x
+            # MSAA: 115 ms a 1280x720 frame on llvmpipe, none: 51 ms). It is a visual setting
+            # only (the physics never reads model.vis), so the episode is unchanged.
+            self._renderer.close()
+            model.vis.quality.offsamples = 0
+            self._renderer = make_renderer(model, self.width, self.height)
         flags = mujoco.mjtRndFlag
         self._flags_off = [flags.mjRND_SHADOW, flags.mjRND_REFLECTION] if fast else []
         self._option = mujoco.MjvOption()
