@@ -30,7 +30,9 @@ Optimiser per pair. The indicator has zero gradient almost everywhere, so the co
 by sampling, every candidate scored with the exact J_i:
 
 1. a first population shared by all pairs: motion primitives (constant controls;
-   turn-then-straight manoeuvres) and each pair's previous plan shifted by one step (warm start);
+   turn-then-straight and turn-then-brake manoeuvres) and each pair's previous plan shifted by
+   one step (warm start). By default (``iterations = polish_iterations = 0``) the search stops
+   here: the plan is the exact-(18) minimiser over this family (see :class:`NBOConfig`);
 2. pruning: a pair whose forced-assignment regret on the table of step 1 (the optimal table cost
    with that pair forced, minus the optimum) exceeds ``prune_margin`` cannot realistically enter
    the optimal assignment and keeps its step-1 plan;
@@ -43,6 +45,9 @@ by sampling, every candidate scored with the exact J_i:
 Every rollout is one numpy array over pairs × candidates, stepped H+1 times; there is no Python
 loop over candidates or pairs. (The loop in :func:`assignment_regret` is over the N·M entries of
 the small cost table, not over candidates.)
+
+Assignment tie-break: when last step's assignment (matched by target id) is still feasible and
+its table cost is within ``assignment_tie_tol`` of the optimum, it is kept.
 
 Receding horizon: only the first control of the chosen plan is applied; the next step re-plans.
 """
@@ -74,7 +79,13 @@ class NBOConfig:
     Attributes:
         horizon: H, number of optimised controls (steps of T seconds).
         samples: Gaussian candidates per pair per CEM iteration.
-        iterations: CEM iterations after the first (primitive + warm-start) population.
+        iterations: CEM iterations after the first (primitive + warm-start) population. The
+            default 0 searches the motion primitives and the warm start only: in the Monte Carlo
+            of ``benchmarks/paper.py`` every continuous refinement (CEM, polish) lowered the
+            per-step objective (18) but lengthened the rescue times (Scenario III, 50 seeds:
+            NBO/greedy 1.06 with ``iterations=1, polish_iterations=1``, 0.74 with 0/0), because
+            it trades full-rate turning and braking for small final-distance gains that the next
+            (noisy) step undoes. Set 1 and ``polish_iterations=1`` for the lower objective.
         elites: candidates per pair kept to refit the sampling distribution.
         init_std: initial standard deviation of the normalised controls.
         min_std: floor of the standard deviation.
@@ -82,19 +93,28 @@ class NBOConfig:
         warm_start: reuse the previous plan shifted by one step.
         prune_margin: after the first population, a pair whose forced-assignment regret
             (:func:`assignment_regret`) exceeds this (objective units) is not refined further.
-        polish_iterations: projected-gradient + line-search steps after the CEM (exact scoring).
+        polish_iterations: projected-gradient + line-search steps after the CEM (exact scoring;
+            default 0, see ``iterations``).
+        brake_primitives: add the turn-then-full-brake primitives (see :func:`_primitives`).
+        assignment_tie_tol: tie-break of the assignment (objective units, i.e. indicator steps
+            or metres): keep last step's assignment (by target id) while its table cost is within
+            this of the optimum, instead of flipping between near-equal assignments whose
+            vehicles then each have to turn (≤ 0.058 rad/step in water). The objective itself is
+            unchanged; a tiny value (1e-9) keeps only exact ties.
     """
 
     horizon: int = 6
     samples: int = 128
-    iterations: int = field(default=1, metadata={"min": 0})
+    iterations: int = field(default=0, metadata={"min": 0})
     elites: int = 12
     init_std: float = 0.6
     min_std: float = 0.05
     smoothing: float = 0.8
     warm_start: bool = True
     prune_margin: float = 8.0
-    polish_iterations: int = field(default=1, metadata={"min": 0})
+    polish_iterations: int = field(default=0, metadata={"min": 0})
+    brake_primitives: bool = True
+    assignment_tie_tol: float = 0.5
 
 
 def pair_distances(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray,
@@ -138,8 +158,13 @@ def pair_objective(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArr
     return (d > belief.rescue_radius_m).sum(axis=-1) + d[..., -1]
 
 
-def _primitives(h: int) -> FloatArray:
-    """Motion primitives (K, H, 2): constant controls and turn-for-t-steps-then-straight."""
+def _primitives(h: int, brake: bool = True) -> FloatArray:
+    """Motion primitives (K, H, 2): constant controls and turn-for-t-steps-then-straight.
+
+    With ``brake``, also turn-for-t-steps-then-full-brake (u_f = ±1, u_φ = ±1 for t = 1 … H−1
+    steps, then u = (−1, 0)): in water a vehicle turns only while accelerating or braking, so
+    these pivot toward the target and stop on its predicted path instead of overshooting it.
+    """
     prims = []
     for uf in (-1.0, 0.0, 0.5, 1.0):
         for up in (-1.0, -0.5, 0.0, 0.5, 1.0):
@@ -152,6 +177,11 @@ def _primitives(h: int) -> FloatArray:
             seq = np.tile([1.0, 0.0], (h, 1))
             seq[:t] = [-1.0, up]
             prims.append(seq)
+            if brake:
+                for uf in (1.0, -1.0):
+                    seq = np.tile([-1.0, 0.0], (h, 1))
+                    seq[:t] = [uf, up]
+                    prims.append(seq)
     return np.array(prims, dtype=float)
 
 
@@ -253,16 +283,18 @@ class NBOPlanner:
             raise ConfigError(f"planner {self.name}", "elites",
                               f"expected at most samples ({self.config.samples}), "
                               f"got {self.config.elites}")
-        self._prims = _primitives(self.config.horizon)
+        self._prims = _primitives(self.config.horizon, self.config.brake_primitives)
         h = self.config.horizon
         self._fd_basis = np.vstack([np.zeros((1, 2 * h)), np.eye(2 * h)]).reshape(-1, h, 2)
         self._rng = np.random.default_rng(0)
         self._warm: dict[tuple[int, int], FloatArray] = {}
+        self._prev_assignment: IntArray | None = None
 
     def reset(self, rng: np.random.Generator) -> None:
         """Start an episode: take the planner stream and forget the warm start."""
         self._rng = rng
         self._warm = {}
+        self._prev_assignment = None
 
     def optimise_pairs(self, belief: Belief) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Optimise every vehicle–target pair.
@@ -344,6 +376,24 @@ class NBOPlanner:
         return (np.where(better[:, None, None], cand[rows, bi], u),
                 np.where(better, vals[rows, bi], score))
 
+    def _keep_previous(self, belief: Belief, costs: FloatArray, g: IntArray) -> IntArray:
+        """Tie-break: keep last step's assignment when its table cost is within the tolerance."""
+        tol = self.config.assignment_tie_tol
+        prev = self._prev_assignment
+        if tol <= 0.0 or prev is None or prev.shape[0] != g.shape[0]:
+            return g
+        ids = belief.target_ids.tolist()
+        if any(int(t) not in ids for t in prev):
+            return g
+        cand = np.array([ids.index(int(t)) for t in prev], dtype=np.int64)
+        n, m = costs.shape
+        if len(set(cand.tolist())) != min(n, m):
+            return g
+        rows = np.arange(n)
+        if costs[rows, cand].sum() <= costs[rows, g].sum() + tol:
+            return cand
+        return g
+
     def plan(self, belief: Belief) -> Plan:
         """This step's NBO plan (receding horizon: apply ``controls``, re-plan next step)."""
         c = self.config
@@ -358,12 +408,14 @@ class NBOPlanner:
                         target_paths=np.zeros((0, h + 2, 2)), objective=0.0)
         costs, useq, tpaths = self.optimise_pairs(belief)
         g = choose_assignment(costs)
+        g = self._keep_previous(belief, costs, g)
         rows = np.arange(n)
         chosen = useq[rows, g]  # (N, H, 2)
         if c.warm_start:
             shifted = np.concatenate([useq[:, :, 1:], useq[:, :, -1:]], axis=2)
             ids = belief.target_ids
             self._warm = {(i, int(ids[j])): shifted[i, j] for i in range(n) for j in range(m)}
+        self._prev_assignment = belief.target_ids[g].astype(np.int64)
         seq = np.concatenate([chosen, np.zeros((n, 1, 2))], axis=1)
         traj = rollout(model, belief.vehicles, seq, d_ref)
         controls = scale_controls(model, belief.vehicles, chosen[:, 0], d_ref)

@@ -125,7 +125,7 @@ def test_deterministic_for_a_fixed_seed() -> None:
                [[-25.0, 0.0, 80.0, -1.4], [-5.0, 0.0, 60.0, -1.6]])
     plans = []
     for _ in range(2):
-        pl = make_planner("nbo")
+        pl = make_planner("nbo", iterations=1, polish_iterations=1)  # the sampled refinement
         pl.reset(np.random.default_rng(7))
         plans.append([pl.plan(b) for _ in range(3)])
     for a, c in zip(*plans, strict=True):
@@ -151,3 +151,41 @@ def test_no_targets_gives_a_zero_plan() -> None:
     plan = make_planner("nbo").plan(b)
     np.testing.assert_array_equal(plan.controls, [[0.0, 0.0]])
     assert plan.objective == 0.0
+
+
+def test_assignment_tie_break_keeps_the_previous_assignment_within_the_tolerance() -> None:
+    b = belief([[-60.0, 0.0, 0.0, 0.0], [60.0, 0.0, 0.0, np.pi]],
+               [[-25.0, 0.0, 80.0, 0.0], [-5.0, 0.0, 60.0, 0.0]])
+    b.target_ids[:] = [4, 7]
+    costs = np.array([[1.0, 1.2], [1.2, 1.0]])  # optimum [0, 1] = 2.0; swapped [1, 0] = 2.4
+    optimum = np.array([0, 1])
+    for tol, expected in [(0.5, [1, 0]), (0.3, [0, 1])]:
+        pl = NBOPlanner(assignment_tie_tol=tol)
+        pl._prev_assignment = np.array([7, 4])  # last step: vehicle 0 → id 7, vehicle 1 → id 4
+        np.testing.assert_array_equal(pl._keep_previous(b, costs, optimum), expected)
+    pl = NBOPlanner(assignment_tie_tol=0.5)
+    pl._prev_assignment = np.array([7, 9])  # target id 9 was rescued: take the optimum
+    np.testing.assert_array_equal(pl._keep_previous(b, costs, optimum), [0, 1])
+
+
+def test_plan_records_the_assignment_it_keeps_by_target_id() -> None:
+    b = belief([[-60.0, 0.0, 0.0, 0.0], [60.0, 0.0, 0.0, np.pi]],
+               [[-25.0, 0.0, 80.0, -1.4], [-5.0, 0.0, 60.0, -1.6]])
+    b.target_ids[:] = [3, 5]
+    pl = NBOPlanner()
+    pl.reset(np.random.default_rng(0))
+    g = pl.plan(b).assignment
+    assert pl._prev_assignment is not None
+    np.testing.assert_array_equal(pl._prev_assignment, b.target_ids[g])
+    pl.reset(np.random.default_rng(0))
+    assert pl._prev_assignment is None
+
+
+def test_turn_then_brake_primitives() -> None:
+    with_brake = nbo._primitives(6, brake=True)
+    without = nbo._primitives(6, brake=False)
+    assert with_brake.shape == (60, 6, 2) and without.shape == (40, 6, 2)
+    # turn left at full acceleration for two steps, then brake fully
+    seq = np.array([[1.0, -1.0]] * 2 + [[-1.0, 0.0]] * 4)
+    assert any(np.array_equal(p, seq) for p in with_brake)
+    assert not any(np.array_equal(p, seq) for p in without)
