@@ -320,15 +320,27 @@ class ResultStore:
 
 
 def _check_manifest(out: Path, manifest: Mapping[str, Any]) -> None:
+    """Refuse to mix results made with other settings into ``out``; record the settings.
+
+    ``max_steps`` must match, and so must the options of every planner both runs use; a planner
+    new to ``out`` is added to its record (so a campaign can grow by a planner or by seeds).
+    """
     path = out / "campaign.json"
-    if path.exists():
-        old = json.loads(path.read_text(encoding="utf-8"))
-        if old != json.loads(json.dumps(manifest)):
-            raise ConfigError(f"--out {out}", "campaign.json",
-                              f"was run with {json.dumps(old)}; this run has {json.dumps(manifest)}; "
-                              "use another --out")
-    else:
-        _write_atomic(path, json.dumps(manifest, indent=2) + "\n")
+    new = json.loads(json.dumps(manifest))
+    if not path.exists():
+        _write_atomic(path, json.dumps(new, indent=2) + "\n")
+        return
+    old = json.loads(path.read_text(encoding="utf-8"))
+    old_opts, new_opts = old.get("planner_options", {}), new["planner_options"]
+    clash = old.get("max_steps") != new["max_steps"] or any(
+        old_opts[p] != o for p, o in new_opts.items() if p in old_opts)
+    if clash:
+        raise ConfigError(f"--out {out}", "campaign.json",
+                          f"was run with {json.dumps(old)}; this run has {json.dumps(new)}; "
+                          "use another --out")
+    if set(new_opts) - set(old_opts):
+        merged = {**old, "planner_options": {**old_opts, **new_opts}}
+        _write_atomic(path, json.dumps(merged, indent=2) + "\n")
 
 
 def _write_atomic(path: Path, text: str) -> None:

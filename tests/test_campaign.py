@@ -167,6 +167,17 @@ def test_rerun_skips_finished_episodes(tmp_path: Path, plugin: Path,
     assert len(_rows(out)) == 6
 
 
+def test_a_campaign_grows_by_a_planner_but_refuses_other_settings(tmp_path: Path, plugin: Path) -> None:
+    out = tmp_path / "c"
+    assert _run(out, plugin, "--planners", "pursuit", "--workers", "1", "--runs", "1") == 0
+    assert _run(out, plugin, "--planners", "slow", "--workers", "1", "--runs", "1") == 0
+    assert sorted({r["planner"] for r in _rows(out)}) == ["pursuit", "slow"]
+    assert sorted(json.loads((out / "campaign.json").read_text())["planner_options"]) == ["pursuit", "slow"]
+    with pytest.raises(ConfigError, match=r"campaign\.json: was run with .*; use another --out$"):
+        campaign.main(_args("--scenarios", "I", "--runs", "1", "--max-steps", "10", "--quiet",
+                            "--plugin", plugin, "--out", out, "--planners", "pursuit"))
+
+
 def test_episode_raising_in_worker_is_an_error_row(tmp_path: Path, plugin: Path) -> None:
     out = tmp_path / "c"
     assert _run(out, plugin, "--planners", "boom,pursuit", "--workers", "2") == 0
