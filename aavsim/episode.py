@@ -97,7 +97,8 @@ class Observer(Protocol):
     """An episode observer (Rerun recorder, video writer). It must not change the episode.
 
     An observer may also define ``on_substep(sim_time_s: float, truth: Truth) -> None``,
-    called after every physics sub-step.
+    called after every physics sub-step, and ``close() -> None``, called instead of ``on_end``
+    when the episode raises.
     """
 
     def on_start(self, start: EpisodeStart) -> None: ...
@@ -336,5 +337,12 @@ def run_episode(
         for ob in observers:
             ob.on_end(result)
         return result
+    except BaseException:
+        # An episode that raises still releases what its observers hold (video writer, GL).
+        for ob in observers:
+            release = getattr(ob, "close", None)
+            if release is not None:
+                release()
+        raise
     finally:
         truth.close()

@@ -116,3 +116,25 @@ def test_belief_comes_from_tracks_not_truth() -> None:
     assert not np.allclose(est, true_pos)  # noisy fixes, not the truth
     assert np.all(np.abs(est - true_pos) < 5.0)
     assert b.target_covs.shape == (2, 4, 4)
+
+
+def test_observers_are_closed_when_the_episode_raises() -> None:
+    closed: list[str] = []
+
+    class Watcher:
+        def on_start(self, start: object) -> None: ...
+        def on_step(self, record: object, truth: object) -> None: ...
+        def on_end(self, result: object) -> None:
+            closed.append("end")
+        def close(self) -> None:
+            closed.append("close")
+
+    class Crash(Still):
+        def plan(self, b: Belief) -> Plan:
+            if b.step == 2:
+                raise RuntimeError("planner bug")
+            return super().plan(b)
+
+    with pytest.raises(RuntimeError, match="planner bug"):
+        run_episode(load_scenario("I"), Crash(), seed=0, observers=[Watcher()])
+    assert closed == ["close"]
