@@ -82,8 +82,8 @@ class NBOConfig:
         iterations: CEM iterations after the first (primitive + warm-start) population. The
             default 0 searches the motion primitives and the warm start only: in the Monte Carlo
             of ``benchmarks/paper.py`` every continuous refinement (CEM, polish) lowered the
-            per-step objective (18) but lengthened the rescue times (Scenario III, 50 seeds:
-            NBO/greedy 1.06 with ``iterations=1, polish_iterations=1``, 0.74 with 0/0), because
+            per-step objective (18) but lengthened the rescue times (Scenario III, seeds 0–99:
+            NBO/greedy 0.91 with ``iterations=1, polish_iterations=1``, 0.73 with 0/0), because
             it trades full-rate turning and braking for small final-distance gains that the next
             (noisy) step undoes. Set 1 and ``polish_iterations=1`` for the lower objective.
         elites: candidates per pair kept to refit the sampling distribution.
