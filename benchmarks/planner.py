@@ -42,6 +42,15 @@ RESULTS = Path(__file__).resolve().parent / "results"
 _FIELDS = ("vehicles", "target_means", "target_covs", "target_ids")
 
 
+#: NBO settings measured against the reference: the default (the exact-(18) minimum over motion
+#: primitives and the warm start, which rescues fastest) and the continuous refinement on top of
+#: it (CEM + gradient polish), which reaches a lower (18) per step but rescues slower.
+NBO_VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("nbo", {}),
+    ("nbo + CEM + polish", {"iterations": 1, "polish_iterations": 1}),
+)
+
+
 def scenario_8x8() -> Scenario:
     """8 vehicles (4 per bank) and 8 victims spread over the river, from Scenario III."""
     base = load_scenario("III")
@@ -193,43 +202,44 @@ def _run(args: argparse.Namespace, argv: Sequence[str] | None, pin: str) -> int:
              "| states | solver | n | wall median ms | wall p95 ms | CPU median ms | CPU p95 ms "
              "| mean objective |",
              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
-    summary = ["", "| states | speed-up wall (median ref / median NBO) | speed-up CPU "
+    summary = ["", "| states | NBO | speed-up wall (median ref / median NBO) | speed-up CPU "
                "| NBO objective ≤ ref (states) | mean objective NBO − ref |",
-               "| --- | --- | --- | --- | --- |"]
+               "| --- | --- | --- | --- | --- | --- |"]
     for name in [s for s in args.sets.split(",") if s]:
         fx = args.fixtures / f"belief_states_{name}.npz"
         if args.record or not fx.exists():
             fx.parent.mkdir(parents=True, exist_ok=True)
             record_states(name, range(args.record_seeds), args.record_steps, fx)
         beliefs, episodes = load_states(fx)
-        nbo = make_planner("nbo")
-        runs = [run_solver(nbo, beliefs, episodes) for _ in range(max(1, args.repeats))]
-        ms_nbo = np.min([r[0] for r in runs], axis=0)
-        cpu_nbo = np.min([r[1] for r in runs], axis=0)
-        obj_nbo = runs[0][2]
         ms_ref, cpu_ref, obj_ref = run_solver(ReferencePlanner(max_iterations=args.reference_max_iterations),
                                               beliefs[: args.reference_states],
                                               episodes[: args.reference_states],
                                               args.reference_budget_s)
         k = len(ms_ref)
-        for solver, ms, cpu, obj in (("nbo", ms_nbo, cpu_nbo, obj_nbo),
-                                     ("nbo (same states as ref)", ms_nbo[:k], cpu_nbo[:k],
-                                      obj_nbo[:k]),
-                                     ("reference", ms_ref, cpu_ref, obj_ref)):
+        rows = [("reference", ms_ref, cpu_ref, obj_ref)]
+        for label, options in NBO_VARIANTS:
+            nbo = make_planner("nbo", **options)
+            runs = [run_solver(nbo, beliefs, episodes) for _ in range(max(1, args.repeats))]
+            ms_nbo = np.min([r[0] for r in runs], axis=0)
+            cpu_nbo = np.min([r[1] for r in runs], axis=0)
+            obj_nbo = runs[0][2]
+            rows += [(label, ms_nbo, cpu_nbo, obj_nbo),
+                     (f"{label} (same states as ref)", ms_nbo[:k], cpu_nbo[:k], obj_nbo[:k])]
+            speed = float(np.median(ms_ref) / np.median(ms_nbo[:k]))
+            speed_cpu = float(np.median(cpu_ref) / np.median(cpu_nbo[:k]))
+            no_worse = int(np.sum(obj_nbo[:k] <= obj_ref + 1e-9))
+            diff = float(np.mean(obj_nbo[:k] - obj_ref))
+            print(f"{name:5} {label}: speed-up x{speed:.0f} wall, x{speed_cpu:.0f} cpu; objective <= "
+                  f"reference on {no_worse}/{k} states; mean difference NBO - ref {diff:+.3f}")
+            summary.append(f"| {name} | {label} | ×{speed:.0f} | ×{speed_cpu:.0f} | {no_worse}/{k} | "
+                           f"{diff:+.3f} |")
+        for solver, ms, cpu, obj in rows:
             med, p95 = float(np.median(ms)), float(np.percentile(ms, 95))
             cmed, cp95 = float(np.median(cpu)), float(np.percentile(cpu, 95))
-            print(f"{name:5} {solver:25} n={len(ms):3d} wall median {med:9.2f} ms p95 {p95:9.2f}"
+            print(f"{name:5} {solver:40} n={len(ms):3d} wall median {med:9.2f} ms p95 {p95:9.2f}"
                   f" | cpu median {cmed:9.2f} p95 {cp95:9.2f} | mean objective {obj.mean():8.3f}")
             lines.append(f"| {name} | {solver} | {len(ms)} | {med:.2f} | {p95:.2f} | {cmed:.2f} | "
                          f"{cp95:.2f} | {obj.mean():.3f} |")
-        speed = float(np.median(ms_ref) / np.median(ms_nbo[:k]))
-        speed_cpu = float(np.median(cpu_ref) / np.median(cpu_nbo[:k]))
-        no_worse = int(np.sum(obj_nbo[:k] <= obj_ref + 1e-9))
-        diff = float(np.mean(obj_nbo[:k] - obj_ref))
-        print(f"{name:5} speed-up x{speed:.0f} wall, x{speed_cpu:.0f} cpu; NBO objective <= "
-              f"reference on {no_worse}/{k} states; mean difference NBO - ref {diff:+.3f}")
-        summary.append(f"| {name} | ×{speed:.0f} | ×{speed_cpu:.0f} | {no_worse}/{k} | "
-                       f"{diff:+.3f} |")
     (args.out / "planner.md").write_text("\n".join(lines + summary) + "\n", encoding="utf-8")
     print(f"wrote {args.out / 'planner.md'}")
     return 0
