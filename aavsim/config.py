@@ -249,6 +249,7 @@ def _convert(typ: Any, value: Any, base: Any, meta: Mapping[str, Any], where: st
 
 def _check_consistency(s: Scenario) -> None:
     """Cross-field rules that a single field's range cannot express."""
+    from aavsim import world  # the world model imports this module's dataclasses
     where = s.source
     (p0, p1), (q0, q1) = s.terrain.p_range_m, s.terrain.q_range_m
     if not p0 < 0.0 < p1:
@@ -278,7 +279,7 @@ def _check_consistency(s: Scenario) -> None:
                                   f"expected a position inside the map [{q0:g}, {q1:g}] m, got {it.q_m:g}")
     d_ref = s.river.depth_ref_m
     for i, t in enumerate(s.targets):
-        z = s.terrain.slope_west * -t.p_m if t.p_m < 0 else s.terrain.slope_east * t.p_m
+        z = float(world.elevation(s.terrain, t.p_m))
         if z >= d_ref:
             raise ConfigError(where, f"targets[{i}].p_m",
                               f"expected a victim in the river (terrain below depth_ref_m = {d_ref:g} m), "

@@ -90,6 +90,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from aavsim import world
 from aavsim.config import RiverConfig, TerrainConfig
 
 FloatArray = NDArray[np.float64]
@@ -402,12 +403,9 @@ class WaterForces:
         return np.array(rows).reshape(-1, 6)
 
     def surface_speed(self, p: FloatArray, depth_ref_m: float) -> FloatArray:
-        """Eq (1) surface speed w (m/s) at east positions ``p`` on the true river; the same values
-        as :func:`aavsim.world.current_velocity` (whose y component is −w), with fewer operations."""
-        t = self.terrain
-        depth = depth_ref_m - np.maximum(-t.slope_west * p, t.slope_east * p)
-        w = self.river.c1_mps * (np.log(np.maximum(depth, 1e-300)) + self.river.c2)
-        return np.where(depth > 0.0, np.maximum(w, 0.0), 0.0)
+        """Eq (1) surface speed w (m/s) at east positions ``p`` on the true river
+        (:func:`aavsim.world.surface_speed`; the current is (0, −w))."""
+        return world.surface_speed(self.river, world.river_depth(self.terrain, p, None, depth_ref_m))
 
     def apply(self, data: object, depth_ref_m: float, lead_s: float = 0.0) -> FloatArray:
         """Compute the water forces from ``data`` (an ``mujoco.MjData``) and write them into
