@@ -134,14 +134,10 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     camp = sub.add_parser("campaign", help="many episodes: Monte Carlo and robustness sweeps",
                           description="Run a grid of scenarios x planners x seeds (x sweeps).")
     camp.set_defaults(func=cmd_campaign)
-    if list(argv)[:1] == ["campaign"]:  # import the campaign module only when it is used
-        try:
-            from aavsim import campaign
-        except ModuleNotFoundError as exc:
-            if exc.name != "aavsim.campaign":
-                raise
-        else:
-            campaign.add_arguments(camp)
+    if list(argv)[:1] == ["campaign"]:  # import the campaign package only when it is used
+        from aavsim import campaign
+
+        campaign.add_arguments(camp)
     return parser
 
 
@@ -178,7 +174,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         plot are written either way.
     """
     from aavsim.config import builtin_scenario_names, load_scenario
-    from aavsim.truth import FIDELITIES
+    from aavsim.sim.truth import FIDELITIES
     from planners.base import make_planner, planner_names
 
     if args.fidelity not in FIDELITIES:
@@ -215,7 +211,7 @@ def _run_into(args: argparse.Namespace, scenario: Any, planner: Any, out: Path) 
     observers: list[Any] = []
     files: list[Path] = [out / "summary.json", out / "trajectories.png"]
     if video:  # first: the recorder most likely to refuse (no GL)
-        from aavsim.render import VideoRecorder
+        from aavsim.output.video import VideoRecorder
 
         mp4 = out / "episode.mp4"
         observers.append(VideoRecorder(mp4, camera=args.camera, width=args.width,
@@ -223,15 +219,15 @@ def _run_into(args: argparse.Namespace, scenario: Any, planner: Any, out: Path) 
         files.append(mp4)
     live = args.rerun_spawn or args.rerun_connect is not None
     if not args.no_rerun or live:
-        from aavsim.record import RerunRecorder
+        from aavsim.output.recorder import RerunRecorder
 
         rrd = None if args.no_rerun else out / "episode.rrd"
         observers.append(RerunRecorder(rrd, spawn=args.rerun_spawn, connect=args.rerun_connect))
         if rrd is not None:
             files.append(rrd)
 
-    from aavsim.episode import run_episode
-    from aavsim.plots import plot_trajectories
+    from aavsim.output.plots import plot_trajectories
+    from aavsim.sim.episode import run_episode
 
     result = run_episode(scenario, planner, args.fidelity, args.seed, observers=observers,
                          max_steps=args.max_steps)
@@ -309,20 +305,15 @@ def cmd_view(args: argparse.Namespace) -> int:
     """``aavsim view DIR``: open the run's Rerun log."""
     if not args.dir.is_dir():
         raise ConfigError(str(args.dir), "DIR", "no such run folder (give an `aavsim run --out`)")
-    from aavsim.record import view
+    from aavsim.output.recorder import view
 
     return int(view(args.dir, web=args.web))
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
     """``aavsim campaign``: handed to :func:`aavsim.campaign.main`."""
-    try:
-        from aavsim import campaign
-    except ModuleNotFoundError as exc:
-        if exc.name != "aavsim.campaign":
-            raise
-        raise AavsimError("campaigns are not available in this build (no aavsim.campaign)") \
-            from None
+    from aavsim import campaign
+
     return int(campaign.main(args))
 
 

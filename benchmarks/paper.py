@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from aavsim.config import load_scenario
-from aavsim.episode import run_episode
+from aavsim.sim.episode import run_episode
 
 #: The paper's average rescue times of Figs 3–8 (steps).
 PAPER = {"I": {"nbo": 36.0, "greedy": 64.0}, "II": {"nbo": 45.0, "greedy": 62.0},
@@ -78,7 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows = [_one(j) for j in jobs]
     wall = time.perf_counter() - t0
 
-    from aavsim.plots import plot_cdf
+    from aavsim.output.plots import plot_cdf
 
     lines = [
         "# NBO vs greedy, kinematic Monte Carlo (paper section 5, Figs 9–11)",

@@ -308,7 +308,7 @@ def validate() -> str:
 # -- episodes -----------------------------------------------------------------------------
 
 def episodes(scenarios: list[str], planners: list[str], seeds: list[int], max_steps: int | None) -> str:
-    from aavsim.episode import run_episode
+    from aavsim.sim.episode import run_episode
 
     out = ["## Episodes at mujoco fidelity (average rescue time, steps; unrescued = 300)", "",
            "| scenario | planner | seeds | mean avg rescue time | per seed | rescued | status | "

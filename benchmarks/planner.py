@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from aavsim.config import Scenario, TargetStart, VehicleStart, load_scenario
-from aavsim.episode import run_episode
+from aavsim.sim.episode import run_episode
 from aavsim.world import WorldModel
 from planners.base import Belief, Plan, make_planner
 from planners.reference import ReferencePlanner

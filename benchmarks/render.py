@@ -27,10 +27,10 @@ from typing import Any
 
 import numpy as np
 
-import aavsim.render as render  # sets MUJOCO_GL=egl; mujoco itself is imported after it
+import aavsim.output.video as render  # sets MUJOCO_GL=egl; mujoco itself is imported after it
 from aavsim.config import load_scenario
-from aavsim.episode import EpisodeStart, run_episode
-from aavsim.record import RerunRecorder
+from aavsim.output.recorder import RerunRecorder
+from aavsim.sim.episode import EpisodeStart, run_episode
 
 
 class _ArenaTruth:

@@ -20,7 +20,8 @@ from pathlib import Path
 
 import pytest
 
-from aavsim import campaign, campaign_report
+from aavsim.campaign import grid as campaign
+from aavsim.campaign import report as campaign_report
 from aavsim.errors import AavsimError, ConfigError
 
 PLUGIN = '''

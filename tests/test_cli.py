@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from aavsim import cli
-from aavsim.episode import TIMING_KEYS
+from aavsim.sim.episode import TIMING_KEYS
 
 # Kinematic, greedy, no Rerun/video: the fast configuration of every episode test here.
 FAST = ("--fidelity", "kinematic", "--planner", "greedy", "--no-rerun", "--no-video")
@@ -199,7 +199,7 @@ def test_a_failed_episode_still_writes_its_summary_and_exits_1(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     import dataclasses
 
-    import aavsim.episode as episode
+    import aavsim.sim.episode as episode
 
     real = episode.run_episode
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from aavsim.config import TargetStart, load_scenario
-from aavsim.episode import TIMING_KEYS, run_episode, streams
+from aavsim.sim.episode import TIMING_KEYS, run_episode, streams
 from planners.base import Belief, Plan
 
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from aavsim.config import load_scenario
-from aavsim.episode import run_episode
 from aavsim.errors import ConfigError
+from aavsim.sim.episode import run_episode
 from aavsim.world import WorldModel, control_bounds, target_step
 from planners.base import Belief, make_planner
 from planners.greedy import GreedyPlanner, symmetric_distance

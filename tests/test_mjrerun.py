@@ -11,7 +11,7 @@ import numpy as np
 import rerun as rr
 from rerun.chunk import RrdReader
 
-from aavsim.mjrerun import MujocoRerunBridge
+from aavsim.output.mjrerun import MujocoRerunBridge
 
 XML = """
 <mujoco>

@@ -9,7 +9,7 @@ from aavsim import world
 from aavsim.config import Scenario, scenario_from_dict
 from aavsim.errors import ConfigError, PhysicsError
 from aavsim.physics import MujocoTruth
-from aavsim.truth import KinematicTruth, make_truth
+from aavsim.sim.truth import KinematicTruth, make_truth
 
 #: A narrow valley (d_ref = 2 m: the river spans p ∈ (−20, 20) m) on a small map, to stay fast.
 SMALL = {

@@ -10,8 +10,8 @@ from matplotlib.colors import to_rgb
 from matplotlib.image import imread
 
 from aavsim.config import load_scenario
-from aavsim.episode import EpisodeResult, run_episode
-from aavsim.plots import plot_cdf, plot_trajectories
+from aavsim.output.plots import plot_cdf, plot_trajectories
+from aavsim.sim.episode import EpisodeResult, run_episode
 
 
 def _colour_fraction(img: np.ndarray, colour: str, tol: float = 0.06) -> float:

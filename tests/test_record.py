@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
-from aavsim import record
 from aavsim.config import load_scenario, with_overrides
-from aavsim.episode import TIMING_KEYS, EpisodeResult, EpisodeStart, StepRecord, run_episode
 from aavsim.errors import ConfigError
-from aavsim.record import RerunRecorder, ellipses_2sigma
-from aavsim.truth import Truth
+from aavsim.output import recorder as record
+from aavsim.output.recorder import RerunRecorder, ellipses_2sigma
+from aavsim.sim.episode import TIMING_KEYS, EpisodeResult, EpisodeStart, StepRecord, run_episode
+from aavsim.sim.truth import Truth
 
 STEPS = 5
 

@@ -12,10 +12,10 @@ import mujoco
 import numpy as np
 import pytest
 
-import aavsim.render as render
+import aavsim.output.video as render
 from aavsim.config import load_scenario
-from aavsim.episode import TIMING_KEYS, EpisodeStart, run_episode
 from aavsim.errors import ConfigError, RenderError, UnknownNameError
+from aavsim.sim.episode import TIMING_KEYS, EpisodeStart, run_episode
 
 W, H = 320, 180
 
@@ -125,7 +125,7 @@ def test_caption_is_burned_in() -> None:
 @pytest.mark.skipif(importlib.util.find_spec("aavsim.physics.mujoco_truth") is None,
                     reason="MujocoTruth not available yet")
 def test_summary_identical_with_and_without_video(tmp_path: Path) -> None:
-    from aavsim.record import RerunRecorder
+    from aavsim.output.recorder import RerunRecorder
 
     scenario = load_scenario("I")
     plain = run_episode(scenario, "greedy", "mujoco", 5, max_steps=2)

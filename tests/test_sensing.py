@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from aavsim import sensing
 from aavsim.config import Scenario, SensorConfig
+from aavsim.sim import sensing
 
 S = Scenario()
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from aavsim import world
 from aavsim.config import Scenario
-from aavsim.tracking import Tracker
+from aavsim.sim.tracking import Tracker
 
 S = Scenario()
 

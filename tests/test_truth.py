@@ -8,7 +8,7 @@ import pytest
 from aavsim import world
 from aavsim.config import load_scenario
 from aavsim.errors import UnknownNameError
-from aavsim.truth import KinematicTruth, make_truth
+from aavsim.sim.truth import KinematicTruth, make_truth
 
 
 def test_unknown_fidelity_names_the_allowed_ones() -> None:
@@ -40,7 +40,7 @@ def test_kinematic_poses_are_unit_quaternions_about_z() -> None:
 
 
 def test_a_victim_strands_on_dry_land_instead_of_walking_out_of_the_valley() -> None:
-    from aavsim.truth import strand_on_land
+    from aavsim.sim.truth import strand_on_land
 
     m = world.WorldModel.truth(load_scenario("I"))
     before = np.array([[-49.0, -2.0, 10.0, -1.0],   # wet, about to leave the river westward

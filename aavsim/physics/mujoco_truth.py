@@ -1,4 +1,4 @@
-"""The MuJoCo fidelity's true world: :class:`MujocoTruth` implements :class:`aavsim.truth.Truth`.
+"""The MuJoCo fidelity's true world: :class:`MujocoTruth` implements :class:`aavsim.sim.truth.Truth`.
 
 One period T (the planner's step) is ``T / (Δt · n_hold)`` control updates; each update
 
@@ -18,7 +18,7 @@ array, views into ``mjData`` captured once): numpy call overhead on 3-element ar
 arithmetic, was what they cost (``benchmarks/results/physics.md``).
 
 The river level walks by eq (4) from the world stream exactly like
-:class:`~aavsim.truth.KinematicTruth` (the same draws in the same order, including the eq (5)
+:class:`~aavsim.sim.truth.KinematicTruth` (the same draws in the same order, including the eq (5)
 target noise draws, which the physics does not use — victims move by the current), so both
 fidelities see the same river for a seed: ``depth_ref()`` after step k is the same number. Inside
 the period the physical water level ramps linearly from d_ref[k] to d_ref[k+1] (a 0.1 m jump of
@@ -48,7 +48,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import mujoco
@@ -60,7 +60,9 @@ from aavsim.config import Scenario
 from aavsim.errors import ConfigError, PhysicsError
 from aavsim.physics.control import Controller, ControllerGains, actuator_map, measured_speed
 from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
-from aavsim.truth import SubstepCallback
+
+#: Called after each physics sub-step with the sim time in s (:class:`aavsim.sim.truth.Truth`).
+SubstepCallback = Callable[[float], None]
 
 _log = logging.getLogger("aavsim.physics")
 

@@ -3,7 +3,7 @@
 A campaign is the grid ``sweep points × scenarios × planners × fidelities × seeds`` with seeds
 ``0..runs−1`` shared by every planner, so planners are compared on the same worlds (the
 episode seed fixes the world and sensor noise independently of the planner, see
-:func:`aavsim.episode.streams`).
+:func:`aavsim.sim.episode.streams`).
 
 Sweep points:
 
@@ -37,9 +37,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
-from aavsim import campaign_backends as backends
-from aavsim import campaign_report as report
-from aavsim.campaign_backends import EpisodeSpec, Row
+from aavsim.campaign import backends, report
+from aavsim.campaign.backends import EpisodeSpec, Row
 from aavsim.config import Scenario, load_scenario, parse_value, with_overrides
 from aavsim.errors import AavsimError, ConfigError
 

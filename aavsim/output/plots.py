@@ -72,7 +72,7 @@ def plot_trajectories(result: Any, scenario: Scenario, path: str | Path) -> Path
     """Draw one episode in plan view (the paper's Figs 3–8) and write it as a PNG.
 
     Args:
-        result: an :class:`aavsim.episode.EpisodeResult` (its true paths, rescue points, lost
+        result: an :class:`aavsim.sim.episode.EpisodeResult` (its true paths, rescue points, lost
             targets and summary fields are used).
         scenario: the scenario the episode ran (terrain, vehicle size).
         path: output file (``.png``); parent folders must exist.

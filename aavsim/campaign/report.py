@@ -155,7 +155,7 @@ def _figure(ncols: int = 1) -> tuple[Any, Any]:
 
 def _plot_cdf_fallback(values_by_planner: Mapping[str, Sequence[float]], path: str | Path,
                        title: str, paper: Mapping[str, float] | None = None) -> Path:
-    """Used when :mod:`aavsim.plots` is missing (same signature as its ``plot_cdf``)."""
+    """Used when :mod:`aavsim.output.plots` is missing (same signature as its ``plot_cdf``)."""
     fig, (ax,) = _figure()
     for label, vals in values_by_planner.items():
         x = np.sort(np.asarray(vals, dtype=float))
@@ -177,7 +177,7 @@ def _plot_cdf_fallback(values_by_planner: Mapping[str, Sequence[float]], path: s
 def plot_cdfs(rows: Sequence[Mapping[str, str]], out: Path, pooled_over_sweep: bool) -> list[Path]:
     """``cdf_<scenario>.png``: the CDF of average rescue time per planner (Figs 9–11)."""
     try:
-        from aavsim.plots import plot_cdf
+        from aavsim.output.plots import plot_cdf
     except ImportError:
         plot_cdf = _plot_cdf_fallback
     fidelities = sorted({r["fidelity"] for r in rows})

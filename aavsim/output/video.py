@@ -48,9 +48,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from aavsim.episode import EpisodeResult, EpisodeStart, StepRecord
 from aavsim.errors import ConfigError, RenderError, UnknownNameError
-from aavsim.truth import Truth
+from aavsim.sim.episode import EpisodeResult, EpisodeStart, StepRecord
+from aavsim.sim.truth import Truth
 
 VIDEO_NAME = "episode.mp4"
 #: Smallest chase-camera distance (m).

@@ -22,7 +22,7 @@ World frame: x = p (east), y = q (north), z up (m), ``RIGHT_HAND_Z_UP``. Timelin
     world/plan/<i>/nominal        LineStrips3D: the planner's nominal path over the horizon
     world/plan/<i>/assignment     LineStrips3D: vehicle → its assigned target's estimate
     world/physics/...             mujoco fidelity: the model's geoms and body poses
-                                  (:mod:`aavsim.mjrerun`), except the terrain heightfield and
+                                  (:mod:`aavsim.output.mjrerun`), except the terrain heightfield and
                                   the water plane, which world/terrain and world/river/surface
                                   already draw
     map/...                       the same in 2D for the top-down view (aav, aav_path, target,
@@ -57,9 +57,9 @@ from numpy.typing import NDArray
 
 from aavsim import world
 from aavsim.config import Scenario
-from aavsim.episode import EpisodeResult, EpisodeStart, StepRecord
 from aavsim.errors import ConfigError, RenderError
-from aavsim.truth import Truth
+from aavsim.sim.episode import EpisodeResult, EpisodeStart, StepRecord
+from aavsim.sim.truth import Truth
 
 FloatArray = NDArray[np.float64]
 
@@ -196,7 +196,7 @@ class RerunRecorder:
         spawn: also spawn a native viewer and stream to it.
         connect: also stream to a running viewer at this gRPC address
             (``rerun+http://127.0.0.1:9876/proxy``).
-        physics: at mujoco fidelity, log the physics bodies through :mod:`aavsim.mjrerun`.
+        physics: at mujoco fidelity, log the physics bodies through :mod:`aavsim.output.mjrerun`.
         flush_every_steps: steps buffered between sends.
 
     Raises:
@@ -448,7 +448,7 @@ class RerunRecorder:
 
     # -- static ----------------------------------------------------------------------------
     def _start_bridge(self, truth: Truth) -> None:
-        from aavsim.mjrerun import MujocoRerunBridge
+        from aavsim.output.mjrerun import MujocoRerunBridge
 
         model, data = getattr(truth, "model", None), getattr(truth, "data", None)
         if model is None or data is None:

@@ -10,7 +10,7 @@ Targets, eq (3): a noisy position ``(p, q) + N(0, σ² I)`` when there is line o
 Line of sight: each target independently "sinks" with probability ``sink_prob`` per step and then
 stays down for a uniformly drawn 1–3 steps (``sink_steps``); a sunk target gives no measurement.
 At MuJoCo fidelity the ray from the vehicle's sensor to the victim must also miss the terrain
-(:meth:`aavsim.truth.Truth.line_of_sight`).
+(:meth:`aavsim.sim.truth.Truth.line_of_sight`).
 """
 
 from __future__ import annotations

@@ -29,11 +29,12 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from aavsim import sensing, world
+from aavsim import world
 from aavsim.config import Scenario
 from aavsim.errors import AavsimError
-from aavsim.tracking import Tracker
-from aavsim.truth import Truth, make_truth
+from aavsim.sim import sensing
+from aavsim.sim.tracking import Tracker
+from aavsim.sim.truth import Truth, make_truth
 from planners.base import Belief, Plan, Planner, make_planner
 
 FloatArray = NDArray[np.float64]

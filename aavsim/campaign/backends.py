@@ -124,7 +124,7 @@ def error_row(spec: EpisodeSpec, reason: str, wall_s: float = 0.0) -> Row:
 
 def run_spec(spec: EpisodeSpec) -> Row:
     """Run one episode and return its row; any exception becomes an error row (never raises)."""
-    from aavsim.episode import run_episode
+    from aavsim.sim.episode import run_episode
 
     t0 = time.perf_counter()
     try:

@@ -1,0 +1,59 @@
+"""Record or compare the ``summary.json`` of a fixed set of episodes, for refactors that must not
+change behaviour.
+
+    python benchmarks/identical_summaries.py record OUT.json [--max-steps N]
+    python benchmarks/identical_summaries.py compare OUT.json [--max-steps N]
+
+Runs scenarios I–III × planners nbo, greedy × fidelities kinematic, mujoco (seed 0 and 1) with no
+observers and drops the timing keys; ``compare`` exits 1 and prints the first differing episode
+when any summary differs from the recorded one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+try:
+    from aavsim.sim.episode import TIMING_KEYS, run_episode
+except ImportError:  # the layout before aavsim.sim
+    from aavsim.episode import TIMING_KEYS, run_episode  # type: ignore[no-redef]
+from aavsim.config import load_scenario
+
+CASES = [(s, p, f, seed) for s in ("I", "II", "III") for p in ("nbo", "greedy")
+         for f in ("kinematic", "mujoco") for seed in (0, 1)]
+
+
+def summaries(max_steps: int) -> dict[str, dict[str, object]]:
+    out: dict[str, dict[str, object]] = {}
+    for scenario, planner, fidelity, seed in CASES:
+        res = run_episode(load_scenario(scenario), planner, fidelity, seed, max_steps=max_steps)
+        summary = {k: v for k, v in res.summary().items() if k not in TIMING_KEYS}
+        out[f"{scenario}/{planner}/{fidelity}/{seed}"] = summary
+        print(scenario, planner, fidelity, seed, summary["avg_rescue_time"], file=sys.stderr)
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("mode", choices=("record", "compare"))
+    parser.add_argument("path", type=Path)
+    parser.add_argument("--max-steps", type=int, default=60)
+    args = parser.parse_args()
+    got = summaries(args.max_steps)
+    if args.mode == "record":
+        args.path.write_text(json.dumps(got, indent=1, sort_keys=True))
+        print(f"recorded {len(got)} summaries in {args.path}")
+        return 0
+    want = json.loads(args.path.read_text())
+    diffs = [k for k in want if want[k] != got.get(k)]
+    for k in diffs:
+        print(f"differs: {k}\n  recorded {want[k]}\n  now      {got.get(k)}")
+    print(f"{len(want) - len(diffs)}/{len(want)} summaries identical")
+    return 1 if diffs else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
