@@ -20,9 +20,11 @@ import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from aavsim.errors import ConfigError, UnknownNameError
+
+C = TypeVar("C")
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -30,10 +32,21 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 
-def _f(default: Any, *, lo: float | None = None, hi: float | None = None,
-       lo_open: bool = False, doc: str = "") -> Any:
-    """A dataclass field with a validated numeric range (``lo``/``hi`` inclusive unless open)."""
-    return field(default=default, metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "doc": doc})
+def spec(default: Any, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
+         choices: tuple[str, ...] | None = None, doc: str = "") -> Any:
+    """A dataclass field with its validation rule, the one mechanism for every configuration.
+
+    Scenario sections, planner configs, controller gains, MuJoCo and video options all declare
+    their fields with it and are validated by :func:`build_options` (or the scenario loader):
+
+    - numbers: ``lo``/``hi`` bounds (inclusive unless ``lo_open``), finite;
+    - strings: one of ``choices`` when given.
+    """
+    return field(default=default, metadata={"lo": lo, "hi": hi, "lo_open": lo_open,
+                                            "choices": choices, "doc": doc})
+
+
+_f = spec
 
 
 @dataclass(frozen=True)
@@ -236,9 +249,15 @@ def _convert(typ: Any, value: Any, base: Any, meta: Mapping[str, Any], where: st
         if not isinstance(value, list) or len(value) != len(args):
             raise ConfigError(where, fld, f"expected an array of {len(args)} numbers, got {value!r}")
         return tuple(_check_number(v, a, {}, where, fld) for v, a in zip(value, args, strict=True))
+    if typ is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(where, fld, f"expected true or false, got {value!r}")
+        return value
     if typ is str:
-        if not isinstance(value, str):
-            raise ConfigError(where, fld, f"expected a string, got {value!r}")
+        choices = meta.get("choices")
+        if not isinstance(value, str) or (choices and value not in choices):
+            allowed = f"one of {', '.join(choices)}" if choices else "a string"
+            raise ConfigError(where, fld, f"expected {allowed}, got {value!r}")
         return value
     if typ in (int, float):
         return _check_number(value, typ, meta, where, fld)
@@ -363,3 +382,29 @@ def scenario_to_dict(s: Scenario) -> dict[str, Any]:
     d = dataclasses.asdict(s)
     d.pop("source", None)
     return d
+
+
+def build_options(cls: type[C], options: Mapping[str, Any], source: str) -> C:
+    """Validate keyword ``options`` into the frozen dataclass ``cls`` (defaults for the rest).
+
+    The same rules as scenario files (:func:`spec` metadata). A number field without bounds of its
+    own must be positive: integers >= 1, floats > 0.
+
+    Raises:
+        ConfigError: ``"<source>: <field>: <what is allowed>"``, e.g.
+            ``"planner nbo: horizon: expected an integer >= 1, got 0"``.
+    """
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    values: dict[str, Any] = {}
+    for key, value in options.items():
+        if key not in fields:
+            raise ConfigError(source, key, f"unknown option; allowed: {', '.join(fields)}")
+        meta: Mapping[str, Any] = fields[key].metadata
+        typ = hints[key]
+        if "min" in meta:  # legacy spelling of an inclusive lower bound
+            meta = {**meta, "lo": meta["min"]}
+        if typ in (int, float) and meta.get("lo") is None and meta.get("hi") is None:
+            meta = {**meta, "lo": 1 if typ is int else 0, "lo_open": typ is float}
+        values[key] = _convert(typ, value, None, meta, source, key, key)
+    return cls(**values)
