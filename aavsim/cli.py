@@ -305,7 +305,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     """``aavsim view DIR``: open the run's Rerun log."""
     if not args.dir.is_dir():
         raise ConfigError(str(args.dir), "DIR", "no such run folder (give an `aavsim run --out`)")
-    from aavsim.output.recorder import view
+    from aavsim.output.viewer import view
 
     return int(view(args.dir, web=args.web))
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from aavsim.config import TargetStart, load_scenario
-from aavsim.sim.episode import TIMING_KEYS, run_episode, streams
+from aavsim.sim.episode import TIMING_KEYS, Observer, run_episode, streams
 from planners.base import Belief, Plan
 
 
@@ -121,7 +121,7 @@ def test_belief_comes_from_tracks_not_truth() -> None:
 def test_observers_are_closed_when_the_episode_raises() -> None:
     closed: list[str] = []
 
-    class Watcher:
+    class Watcher(Observer):
         def on_start(self, start: object) -> None: ...
         def on_step(self, record: object, truth: object) -> None: ...
         def on_end(self, result: object) -> None:

@@ -18,13 +18,13 @@ from aavsim.config import load_scenario, with_overrides
 from aavsim.errors import ConfigError
 from aavsim.output import recorder as record
 from aavsim.output.recorder import RerunRecorder, ellipses_2sigma
-from aavsim.sim.episode import TIMING_KEYS, EpisodeResult, EpisodeStart, StepRecord, run_episode
+from aavsim.sim.episode import TIMING_KEYS, EpisodeResult, EpisodeStart, Observer, StepRecord, run_episode
 from aavsim.sim.truth import Truth
 
 STEPS = 5
 
 
-class _Spy:
+class _Spy(Observer):
     """Keeps what the episode showed the observers."""
 
     def __init__(self) -> None:
@@ -163,17 +163,6 @@ def test_recorder_needs_somewhere_to_send() -> None:
     with pytest.raises(ConfigError, match=r"^RerunRecorder: path: give a file path, spawn=True or "
                                           r"connect=ADDR$"):
         RerunRecorder(None)
-
-
-def test_view_errors(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    with pytest.raises(ConfigError, match=r"episode.rrd: no Rerun log here"):
-        record.view(tmp_path, web=False)
-    (tmp_path / "episode.rrd").write_bytes(b"")
-    monkeypatch.delenv("DISPLAY", raising=False)
-    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    monkeypatch.setattr(sys, "platform", "linux")
-    with pytest.raises(ConfigError, match=r"^aavsim view: --web: no display"):
-        record.view(tmp_path, web=False)
 
 
 @pytest.mark.skipif(importlib.util.find_spec("aavsim.physics.mujoco_truth") is None,

@@ -31,6 +31,10 @@ class _ArenaTruth:
         self.data = arena.initial_data()
         self.sim_time_s = 0.0
 
+    @property
+    def scene(self) -> _ArenaTruth:
+        return self
+
 
 @pytest.fixture(scope="module")
 def arena() -> Any:

@@ -42,10 +42,6 @@ The 2-sigma ellipse of a 2×2 position covariance ``Σ = V diag(λ) Vᵀ`` is
 from __future__ import annotations
 
 import math
-import os
-import shutil
-import subprocess
-import sys
 import uuid
 from pathlib import Path
 from typing import Any
@@ -58,14 +54,13 @@ from numpy.typing import NDArray
 from aavsim import world
 from aavsim.config import Scenario
 from aavsim.errors import ConfigError, RenderError
-from aavsim.sim.episode import EpisodeResult, EpisodeStart, StepRecord
+from aavsim.sim.episode import EpisodeResult, EpisodeStart, Observer, StepRecord
 from aavsim.sim.truth import Truth
 
 FloatArray = NDArray[np.float64]
 
 #: Box height drawn for a vehicle (the scenario gives only wheelbase and track), m.
 VEHICLE_HEIGHT_M = 1.2
-RRD_NAME = "episode.rrd"
 _ELLIPSE_POINTS = 48
 _PALETTE = np.array([[230, 90, 40], [40, 120, 230], [250, 200, 30], [150, 70, 200],
                      [30, 180, 120], [200, 50, 120]], dtype=np.uint8)
@@ -182,7 +177,7 @@ def default_blueprint(n_vehicles: int) -> rrb.Blueprint:
     )
 
 
-class RerunRecorder:
+class RerunRecorder(Observer):
     """Episode observer writing a Rerun recording.
 
     ``on_step`` only keeps references to the step's (immutable) record; every
@@ -261,7 +256,9 @@ class RerunRecorder:
             for text in record.events:
                 rec.log("events", rr.TextLog(text, level=rr.TextLogLevel.INFO))
         if self._bridge is not None:
-            self._bridge.buffer_bodies(truth.data, record.step, record.sim_time_s)  # type: ignore[attr-defined]
+            scene = truth.scene
+            if scene is not None:
+                self._bridge.buffer_bodies(scene.data, record.step, record.sim_time_s)
         if record.step % self.flush_every_steps == 0:
             self._flush()
 
@@ -450,13 +447,14 @@ class RerunRecorder:
     def _start_bridge(self, truth: Truth) -> None:
         from aavsim.output.mjrerun import MujocoRerunBridge
 
-        model, data = getattr(truth, "model", None), getattr(truth, "data", None)
-        if model is None or data is None:
+        scene = truth.scene
+        if scene is None:
             return
+        model, data = scene.model, scene.data
         # The terrain heightfield and the water plane are drawn by world/terrain and
         # world/river/surface (the same surfaces); logging the 10⁵-cell heightfield again would
         # cost more than the rest of the recording.
-        arena = getattr(truth, "arena", None)
+        arena = scene.arena
         exclude: list[int] = []
         if arena is not None:
             exclude.append(int(arena.terrain_geom))
@@ -515,49 +513,3 @@ class RerunRecorder:
         self._static("map/plan", rr.LineStrips2D, colors=cols_n, radii=[0.3], draw_order=25.0)
         self._static("map/assignment", rr.LineStrips2D, radii=[0.1], colors=[[200, 200, 200]],
                      draw_order=24.0)
-
-
-def _rerun_cli() -> list[str]:
-    exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
-    if Path(exe).exists():
-        return [exe]
-    return [sys.executable, "-m", "rerun"]
-
-
-def _has_display() -> bool:
-    if sys.platform in ("darwin", "win32"):
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
-def view(run_dir: Path, web: bool = False, *, web_port: int = 9090) -> int:
-    """Open a run's ``episode.rrd`` in the Rerun viewer (``aavsim view DIR [--web]``).
-
-    Native viewer where there is a display; ``web=True`` serves Rerun's web viewer on localhost
-    and prints its address, then blocks until interrupted.
-
-    Returns:
-        The viewer's exit code.
-
-    Raises:
-        ConfigError: no ``episode.rrd`` in ``run_dir``, or no display and ``web`` not set.
-    """
-    run_dir = Path(run_dir)
-    rrd = run_dir / RRD_NAME if run_dir.is_dir() else run_dir
-    if not rrd.is_file():
-        raise ConfigError(str(run_dir), RRD_NAME,
-                          "no Rerun log here (run `aavsim run --out DIR` without --no-rerun)")
-    if web:
-        cmd = [*_rerun_cli(), "--web-viewer", "--web-viewer-port", str(web_port), str(rrd)]
-        url = f"http://localhost:{web_port}/?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A9876%2Fproxy"
-        print(f"serving the Rerun web viewer for {rrd} at {url} (Ctrl-C to stop)", flush=True)
-    else:
-        if not _has_display():
-            raise ConfigError("aavsim view", "--web",
-                              "no display (DISPLAY/WAYLAND_DISPLAY unset); use --web to serve the "
-                              "web viewer on localhost")
-        cmd = [*_rerun_cli(), str(rrd)]
-    try:
-        return subprocess.call(cmd)
-    except KeyboardInterrupt:
-        return 0

@@ -49,7 +49,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from aavsim.errors import ConfigError, RenderError, UnknownNameError
-from aavsim.sim.episode import EpisodeResult, EpisodeStart, StepRecord
+from aavsim.sim.episode import EpisodeResult, EpisodeStart, Observer, StepRecord
 from aavsim.sim.truth import Truth
 
 VIDEO_NAME = "episode.mp4"
@@ -191,7 +191,7 @@ def caption(frame: NDArray[np.uint8], text: str) -> NDArray[np.uint8]:
     return np.asarray(img)
 
 
-class VideoRecorder:
+class VideoRecorder(Observer):
     """Episode observer rendering offscreen frames at ``fps`` (sim time) into an MP4.
 
     Args:
@@ -206,6 +206,8 @@ class VideoRecorder:
         ConfigError: odd or non-positive size, non-positive fps.
         UnknownNameError: unknown quality.
     """
+
+    wants_substeps = True
 
     def __init__(self, path: Path, *, camera: str = "chase", width: int = 1280, height: int = 720,
                  fps: int = 20, show_caption: bool = True, quality: str = "auto") -> None:
@@ -230,11 +232,11 @@ class VideoRecorder:
     def on_start(self, start: EpisodeStart) -> None:
         import mujoco
 
-        truth = start.truth
-        if start.fidelity != "mujoco" or getattr(truth, "model", None) is None:
+        scene = start.truth.scene
+        if scene is None:
             raise RenderError(KINEMATIC_MESSAGE)
-        model = truth.model  # type: ignore[attr-defined]
-        self._model, self._data = model, truth.data  # type: ignore[attr-defined]
+        model = scene.model
+        self._model, self._data = model, scene.data
         names = camera_names(model)
         if self.camera not in names:
             raise UnknownNameError("camera", self.camera, names)
@@ -246,7 +248,7 @@ class VideoRecorder:
             self._cam.azimuth = CHASE_AZIMUTH_DEG
         else:
             self._cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, self.camera)
-        arena = getattr(truth, "arena", None)
+        arena = scene.arena
         self._vehicle_bodies = ([v.body_id for v in arena.vehicles] if arena is not None
                                 else None)
         self._renderer = make_renderer(model, self.width, self.height)

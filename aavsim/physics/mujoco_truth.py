@@ -128,6 +128,11 @@ class MujocoTruth:
 
     fidelity = "mujoco"
 
+    @property
+    def scene(self) -> MujocoTruth:
+        """This world is its own physics scene (``model``, ``data``, ``arena``)."""
+        return self
+
     def __init__(self, scenario: Scenario, rng: np.random.Generator, **options: Any) -> None:
         unknown = sorted(set(options) - set(_OPTIONS))
         if unknown:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -94,19 +94,32 @@ class EpisodeStart:
     depth_ref_true_m: float
 
 
-class Observer(Protocol):
-    """An episode observer (Rerun recorder, video writer). It must not change the episode.
+class Observer:
+    """Base class of episode observers (Rerun recorder, video writer); every hook is a no-op.
 
-    An observer may also define ``on_substep(sim_time_s: float, truth: Truth) -> None``,
-    called after every physics sub-step, and ``close() -> None``, called instead of ``on_end``
-    when the episode raises.
+    An observer must not change the episode: an episode run with and without observers gives
+    the same result. Hooks, in order: :meth:`on_start`, then per step :meth:`on_substep` (after
+    every physics sub-step, only when :attr:`wants_substeps`) and :meth:`on_step`, then
+    :meth:`on_end`; :meth:`close` instead of ``on_end`` when the episode raises.
     """
 
-    def on_start(self, start: EpisodeStart) -> None: ...
+    #: Whether :meth:`on_substep` is called (it costs a Python call per physics step).
+    wants_substeps: bool = False
 
-    def on_step(self, record: StepRecord, truth: Truth) -> None: ...
+    def on_start(self, start: EpisodeStart) -> None:
+        """Before the first step."""
 
-    def on_end(self, result: EpisodeResult) -> None: ...
+    def on_substep(self, sim_time_s: float, truth: Truth) -> None:
+        """After every physics sub-step (sim time in s)."""
+
+    def on_step(self, record: StepRecord, truth: Truth) -> None:
+        """After every planning step."""
+
+    def on_end(self, result: EpisodeResult) -> None:
+        """After the last step."""
+
+    def close(self) -> None:
+        """Release what the observer holds when the episode raises."""
 
 
 @dataclass
@@ -258,7 +271,7 @@ def run_episode(
                              vehicles, truth.vehicle_poses(), targets0, truth.depth_ref())
         for ob in observers:
             ob.on_start(start)
-        substep_hooks = [ob.on_substep for ob in observers if hasattr(ob, "on_substep")]
+        substep_hooks = [ob.on_substep for ob in observers if ob.wants_substeps]
 
         def on_substep(t: float) -> None:
             for hook in substep_hooks:
@@ -341,9 +354,7 @@ def run_episode(
     except BaseException:
         # An episode that raises still releases what its observers hold (video writer, GL).
         for ob in observers:
-            release = getattr(ob, "close", None)
-            if release is not None:
-                release()
+            ob.close()
         raise
     finally:
         truth.close()

@@ -9,7 +9,7 @@ the true river, one period of motion under the planner's commands, and geometric
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,16 +26,36 @@ SubstepCallback = Callable[[float], None]
 FIDELITIES = ("kinematic", "mujoco")
 
 
+class PhysicsScene(Protocol):
+    """What output (Rerun bridge, video) needs from a physics world: its MuJoCo model and data
+    (``mujoco.MjModel``/``mujoco.MjData``) and the arena that built them
+    (:class:`aavsim.physics.arena.Arena`: body names, cameras). Typed ``Any`` so that this layer
+    does not import mujoco."""
+
+    @property
+    def model(self) -> Any: ...
+
+    @property
+    def data(self) -> Any: ...
+
+    @property
+    def arena(self) -> Any: ...
+
+
 class Truth(Protocol):
     """One fidelity's true world.
 
     Attributes:
         fidelity: ``"kinematic"`` or ``"mujoco"``.
         sim_time_s: simulated time since the start, in seconds.
+        scene: the physics scene behind this world, or ``None`` when there is none.
     """
 
     fidelity: str
     sim_time_s: float
+
+    @property
+    def scene(self) -> PhysicsScene | None: ...
 
     def vehicle_states(self) -> FloatArray:
         """(N, 4) true (p_m, q_m, v_mps, θ_rad); v is the speed over ground along the heading."""
@@ -84,6 +104,7 @@ class KinematicTruth:
     """
 
     fidelity = "kinematic"
+    scene: PhysicsScene | None = None
 
     def __init__(self, scenario: Scenario, rng: np.random.Generator) -> None:
         self.scenario = scenario
