@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
+from aavsim import world
 from aavsim.errors import ConfigError, UnknownNameError
 
 C = TypeVar("C")
@@ -268,7 +269,6 @@ def _convert(typ: Any, value: Any, base: Any, meta: Mapping[str, Any], where: st
 
 def _check_consistency(s: Scenario) -> None:
     """Cross-field rules that a single field's range cannot express."""
-    from aavsim import world  # the world model imports this module's dataclasses
     where = s.source
     (p0, p1), (q0, q1) = s.terrain.p_range_m, s.terrain.q_range_m
     if not p0 < 0.0 < p1:

@@ -36,12 +36,16 @@ Targets, eq (5), constant velocity with state ``χ = (p, ṗ, q, q̇)``: ``χ' =
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
+from functools import lru_cache
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from aavsim.config import RiverConfig, Scenario, TerrainConfig, VehicleConfig
+if TYPE_CHECKING:  # config imports this module at run time; the dataclasses are only annotations
+    from aavsim.config import RiverConfig, Scenario, TerrainConfig, VehicleConfig
 
 FloatArray = NDArray[np.float64]
 
@@ -75,14 +79,17 @@ class WorldModel:
     @classmethod
     def planner_view(cls, s: Scenario) -> WorldModel:
         """The world as the planner models it: river constants scaled by ``planner_model``."""
-        import dataclasses
-
-        r = dataclasses.replace(
+        r = replace(
             s.river,
             c1_mps=s.river.c1_mps * s.planner_model.river_c1_factor,
             c2=s.river.c2 * s.planner_model.river_c2_factor,
         )
         return cls(s.terrain, r, s.vehicle, s.episode.step_s)
+
+    @property
+    def constants(self) -> KinematicConstants:
+        """The scalars of one step (cached per model)."""
+        return kinematic_constants(self.terrain, self.river, self.vehicle, self.step_s)
 
     def elevation(self, p: ArrayLike, q: ArrayLike | None = None) -> FloatArray:
         return elevation(self.terrain, p, q)
@@ -98,6 +105,78 @@ class WorldModel:
 
     def control_bounds(self, state: ArrayLike, d_ref: ArrayLike) -> FloatArray:
         return control_bounds(state, d_ref, self.terrain, self.vehicle)
+
+
+class KinematicConstants(NamedTuple):
+    """The scalars of one kinematic step (eqs 1, 19–21 and the control box), by name.
+
+    Attributes:
+        slope_west: terrain slope west of the floor (m/m).
+        slope_east: terrain slope east of the floor (m/m).
+        c1_mps: C1 of eq (1) (m/s).
+        c2: C2 of eq (1).
+        accel_land_mps2: f_max on land.
+        accel_water_mps2: f_max in water.
+        steer_land_rad: φ_max on land.
+        steer_water_rad: φ_max in water.
+        speed_land_mps: v_max on land.
+        speed_water_mps: v_max in water.
+        step_s: period T.
+        turn_gain_s2pm: 2 T² L / (W² + L²), so that eq (19)'s heading change is
+            ``gain · f · sin φ`` (s²/m).
+    """
+
+    slope_west: float
+    slope_east: float
+    c1_mps: float
+    c2: float
+    accel_land_mps2: float
+    accel_water_mps2: float
+    steer_land_rad: float
+    steer_water_rad: float
+    speed_land_mps: float
+    speed_water_mps: float
+    step_s: float
+    turn_gain_s2pm: float
+
+
+@lru_cache(maxsize=64)
+def kinematic_constants(terrain: TerrainConfig, river: RiverConfig, vehicle: VehicleConfig,
+                        step_s: float) -> KinematicConstants:
+    """:class:`KinematicConstants` of a world (cached: the configs are frozen and hashable)."""
+    lnd, wat = vehicle.land, vehicle.water
+    L, W = vehicle.wheelbase_m, vehicle.track_m
+    return KinematicConstants(
+        terrain.slope_west, terrain.slope_east, river.c1_mps, river.c2,
+        lnd.max_accel_mps2, wat.max_accel_mps2, lnd.max_steer_rad, wat.max_steer_rad,
+        lnd.max_speed_mps, wat.max_speed_mps, step_s, 2.0 * step_s * step_s * L / (W * W + L * L))
+
+
+def medium_limits(vehicle: VehicleConfig) -> FloatArray:
+    """The control box per medium, ``[[f_max, φ_max, v_max]_land, [..]_water]`` (m/s², rad, m/s)."""
+    lnd, wat = vehicle.land, vehicle.water
+    return np.array([[lnd.max_accel_mps2, lnd.max_steer_rad, lnd.max_speed_mps],
+                     [wat.max_accel_mps2, wat.max_steer_rad, wat.max_speed_mps]])
+
+
+def elevation_scalar(slope_west: float, slope_east: float, p: float) -> float:
+    """Scalar terrain height z (m) at east position ``p`` (m), see :func:`elevation`."""
+    return slope_east * p if p > 0.0 else -slope_west * p
+
+
+def surface_speed_scalar(c1_mps: float, c2: float, depth_m: float) -> float:
+    """Scalar eq (1): w = max(0, C1·(ln d + C2)) for d > 0, else 0 (m/s)."""
+    if depth_m <= 0.0:
+        return 0.0
+    w = c1_mps * (math.log(depth_m) + c2)
+    return w if w > 0.0 else 0.0
+
+
+def surface_speed_kernel(c1_mps: float, c2: float, depth_m: FloatArray) -> FloatArray:
+    """Vectorised eq (1) on an array of depths (any sign; 0 where the depth is ≤ 0), m/s."""
+    w = c1_mps * (np.log(np.maximum(depth_m, 1e-300)) + c2)
+    out: FloatArray = np.maximum(w, 0.0) * (depth_m > 0.0)
+    return out
 
 
 def elevation(terrain: TerrainConfig, p: ArrayLike, q: ArrayLike | None = None) -> FloatArray:
@@ -119,10 +198,7 @@ def in_river(terrain: TerrainConfig, p: ArrayLike, q: ArrayLike | None, d_ref: A
 
 def surface_speed(river: RiverConfig, depth: ArrayLike) -> FloatArray:
     """Eq (1): w = C1·(ln d + C2), clipped at 0, and 0 where the depth is 0 (m/s)."""
-    d = np.asarray(depth, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        w = river.c1_mps * (np.log(np.where(d > 0.0, d, 1.0)) + river.c2)
-    return np.where(d > 0.0, np.maximum(w, 0.0), 0.0)
+    return surface_speed_kernel(river.c1_mps, river.c2, np.asarray(depth, dtype=float))
 
 
 def current_velocity(terrain: TerrainConfig, river: RiverConfig, p: ArrayLike, q: ArrayLike | None,
@@ -142,10 +218,8 @@ def control_bounds(state: ArrayLike, d_ref: ArrayLike, terrain: TerrainConfig,
     """Per-vehicle ``(f_max, φ_max, v_max)`` of the medium at the vehicle's position, shape (..., 3)."""
     s = np.asarray(state, dtype=float)
     wet = in_river(terrain, s[..., P], s[..., Q], d_ref)
-    land = np.array([vehicle.land.max_accel_mps2, vehicle.land.max_steer_rad, vehicle.land.max_speed_mps])
-    water = np.array([vehicle.water.max_accel_mps2, vehicle.water.max_steer_rad,
-                      vehicle.water.max_speed_mps])
-    return np.where(wet[..., None], water, land)
+    lim = medium_limits(vehicle)
+    return np.where(wet[..., None], lim[1], lim[0])
 
 
 def clip_controls(control: ArrayLike, bounds: ArrayLike) -> FloatArray:
@@ -153,6 +227,50 @@ def clip_controls(control: ArrayLike, bounds: ArrayLike) -> FloatArray:
     c = np.asarray(control, dtype=float)
     b = np.asarray(bounds, dtype=float)
     return np.clip(c, -b[..., :2], b[..., :2])
+
+
+def medium_kernel(k: KinematicConstants, p: FloatArray, d_ref: FloatArray | float
+                  ) -> tuple[NDArray[np.bool_], FloatArray]:
+    """Whether each position is in the river and the surface speed w there (eq 1), m/s."""
+    sw, se = k.slope_west, k.slope_east
+    z = np.abs(p) * sw if sw == se else np.where(p < 0.0, -sw * p, se * p)
+    depth = d_ref - z
+    return depth > 0.0, surface_speed_kernel(k.c1_mps, k.c2, depth)
+
+
+def step_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArray, th: FloatArray,
+                f: FloatArray | float, phi: FloatArray | float, wet: NDArray[np.bool_], w: FloatArray
+                ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Eqs (19)/(21) on arrays: the next ``(p, q, v, θ)`` under controls inside the box.
+
+    Args:
+        k: the step's constants.
+        p, q: positions (m); v: speed (m/s); th: heading (rad); any common shape.
+        f, phi: acceleration (m/s²) and steering (rad), already inside the medium's box.
+        wet: whether each vehicle is in the river; w: the surface speed there (m/s).
+    """
+    T = k.step_s
+    vT = v * T
+    p1 = p + vT * np.cos(th)
+    q1 = q + vT * np.sin(th)
+    q1 -= w * T
+    v1 = v + f * T * np.cos(phi)
+    np.minimum(np.maximum(v1, 0.0, out=v1), np.where(wet, k.speed_water_mps, k.speed_land_mps), out=v1)
+    th1 = th - k.turn_gain_s2pm * f * np.sin(phi)
+    return p1, q1, v1, th1
+
+
+def step_normalised_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArray,
+                           th: FloatArray, uf: ArrayLike, uphi: ArrayLike, d_ref: FloatArray | float
+                           ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`step_kernel` under normalised controls ``u ∈ [−1, 1]²`` scaled to the medium's box.
+
+    ``f = u_f · f_max(medium)``, ``φ = u_φ · φ_max(medium)``: every control is feasible.
+    """
+    wet, w = medium_kernel(k, p, d_ref)
+    f = np.multiply(uf, np.where(wet, k.accel_water_mps2, k.accel_land_mps2))
+    phi = np.multiply(uphi, np.where(wet, k.steer_water_rad, k.steer_land_rad))
+    return step_kernel(k, p, q, v, th, f, phi, wet, w)
 
 
 def vehicle_step(state: ArrayLike, control: ArrayLike, d_ref: ArrayLike, terrain: TerrainConfig,
@@ -163,19 +281,17 @@ def vehicle_step(state: ArrayLike, control: ArrayLike, d_ref: ArrayLike, terrain
     ``d_ref`` (m) broadcasts against the batch shape (a scalar, or one value per candidate).
     """
     s = np.asarray(state, dtype=float)
+    k = kinematic_constants(terrain, river, vehicle, step_s)
     bounds = control_bounds(s, d_ref, terrain, vehicle)
     c = clip_controls(control, bounds)
-    f, phi = c[..., 0], c[..., 1]
-    p, q, v, th = s[..., P], s[..., Q], s[..., V], s[..., THETA]
-    T = step_s
-    L, W = vehicle.wheelbase_m, vehicle.track_m
-    cur = current_velocity(terrain, river, p, q, d_ref)
-    out = np.empty(np.broadcast_shapes(s.shape, (*c.shape[:-1], 4)), dtype=float)
-    out[..., P] = p + v * T * np.cos(th) + cur[..., 0] * T
-    out[..., Q] = q + v * T * np.sin(th) + cur[..., 1] * T
-    out[..., V] = np.clip(v + f * T * np.cos(phi), 0.0, bounds[..., 2])
-    out[..., THETA] = th - 2.0 * f * T * T * L * np.sin(phi) / (W * W + L * L)
-    return out
+    shape = np.broadcast_shapes(s.shape[:-1], c.shape[:-1], np.shape(d_ref))
+    def flat(x: ArrayLike) -> FloatArray:  # the kernels work in place on 1-d arrays
+        return np.broadcast_to(np.asarray(x, dtype=float), shape).reshape(-1)
+
+    p, q, v, th = (flat(s[..., i]) for i in range(4))
+    wet, w = medium_kernel(k, p, flat(d_ref))
+    nxt = step_kernel(k, p, q, v, th, flat(c[..., 0]), flat(c[..., 1]), wet, w)
+    return np.stack(nxt, axis=-1).reshape(*shape, 4)
 
 
 def target_transition(step_s: float) -> FloatArray:

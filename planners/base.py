@@ -1,5 +1,10 @@
 """The planner interface: a :class:`Belief` in, a :class:`Plan` out, planners found by name.
 
+The registry holds the built-in planners (registered by ``planners/__init__.py`` importing their
+modules, which use :func:`register`), plugins loaded with ``--plugin`` (which call
+:func:`register` too), and the planners of installed distributions, read from the
+``aavsim.planners`` entry-point group. This module imports no planner.
+
 A planner sees the task only through the belief and the kinematic :class:`~aavsim.world.WorldModel`
 it carries (the planner's view of the world, which may differ from the truth under model
 mismatch). It never sees MuJoCo, the true state, or the recorder.
@@ -91,6 +96,9 @@ class Planner(Protocol):
 
 
 PlannerFactory = Callable[..., Planner]
+#: Entry-point group through which an installed distribution adds planners
+#: (``[project.entry-points."aavsim.planners"]  name = "module:Factory"``).
+ENTRY_POINT_GROUP = "aavsim.planners"
 _REGISTRY: dict[str, PlannerFactory] = {}
 
 
@@ -104,30 +112,30 @@ def register(name: str) -> Callable[[PlannerFactory], PlannerFactory]:
     return deco
 
 
+def _entry_points() -> dict[str, Any]:
+    """The ``aavsim.planners`` entry points of the installed distributions, by name."""
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
 def planner_names() -> list[str]:
-    """Registered planner names."""
-    _load_builtins()
-    return sorted(_REGISTRY)
+    """Registered planner names: the built-ins, ``register``-ed plugins and entry points."""
+    return sorted(set(_REGISTRY) | set(_entry_points()))
 
 
 def make_planner(name: str, **options: Any) -> Planner:
     """Construct the planner registered as ``name``; options go to its config dataclass.
 
+    A name not registered in this process is looked up in the ``aavsim.planners`` entry-point
+    group and its factory loaded (and registered) on first use.
+
     Raises:
         UnknownNameError: no planner of that name.
     """
-    _load_builtins()
     if name not in _REGISTRY:
-        raise UnknownNameError("planner", name, sorted(_REGISTRY))
+        ep = _entry_points().get(name)
+        if ep is None:
+            raise UnknownNameError("planner", name, planner_names())
+        _REGISTRY[name] = ep.load()
     return _REGISTRY[name](**options)
-
-
-def _load_builtins() -> None:
-    import importlib
-
-    for mod in ("planners.greedy", "planners.nbo"):
-        try:
-            importlib.import_module(mod)
-        except ModuleNotFoundError as exc:  # a planner module not written yet
-            if exc.name != mod:
-                raise

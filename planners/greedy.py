@@ -30,8 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planners._options import build_config
-from planners._rollout import nominal_targets, rollout, scale_controls
 from planners.base import Belief, Plan, register
+from planners.rollout import nominal_targets, rollout, scale_controls
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -54,14 +54,6 @@ class GreedyConfig:
     refine_levels: int = 4
     refine_points: int = 7
     sweeps: int = 8
-
-
-def symmetric_distance(positions: FloatArray, targets: FloatArray) -> float:
-    """Eq (22) for vehicle positions (N, 2) and target positions (M, 2), metres."""
-    if targets.shape[0] == 0 or positions.shape[0] == 0:
-        return 0.0
-    d = np.linalg.norm(positions[:, None, :] - targets[None, :, :], axis=-1)
-    return float(d.min(axis=1).sum() + d.min(axis=0).sum())
 
 
 def _coordinate_descent(D: FloatArray, idx: IntArray, sweeps: int) -> tuple[IntArray, float]:

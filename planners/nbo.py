@@ -54,19 +54,18 @@ Receding horizon: only the first control of the chosen plan is applied; the next
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import linear_sum_assignment
 
-from aavsim.errors import ConfigError, PlannerError
+from aavsim.errors import ConfigError
 from planners._options import build_config
-from planners._rollout import model_constants, nominal_targets, rollout, scale_controls, step_fast
+from planners.assignment import assignment_regret, choose_assignment
 from planners.base import Belief, Plan, register
+from planners.objectives import pair_objective
+from planners.rollout import nominal_targets, rollout, scale_controls
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -117,47 +116,6 @@ class NBOConfig:
     assignment_tie_tol: float = 0.5
 
 
-def pair_distances(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray,
-                   u: FloatArray) -> FloatArray:
-    """Nominal vehicle–target distances ‖ŝ_{k+1} − ξ̂_{k+1}‖, k = 1 … H, of candidate plans.
-
-    Args:
-        belief: the current belief (vehicle states, river estimate, world model).
-        vehicle_idx: (P,) vehicle of each pair.
-        target_paths: (P, H+2, 2) nominal target positions ξ̂_0 … ξ̂_{H+1} of each pair's target.
-        u: (P, C, H, 2) normalised control sequences u_0 … u_{H−1}.
-
-    Returns:
-        (P, C, H) distances in metres (the last one is the cost-to-go of eq 17).
-    """
-    s0 = belief.vehicles[vehicle_idx]
-    h = u.shape[2]
-    model, d_ref = belief.model, belief.depth_ref_m
-    shape = u.shape[:2]
-    consts = model_constants(model)
-    p, q, v, th = (s0[:, None, c] for c in range(4))
-    # s_1 does not depend on u_0: step once, then score s_2 … s_{H+1}.
-    p, q, v, th = step_fast(consts, p, q, v, th, u[:, :, 0, 0], u[:, :, 0, 1], d_ref)
-    out = np.empty((*shape, h))
-    tx, ty = target_paths[:, :, 0, None], target_paths[:, :, 1, None]  # (P, H+2, 1)
-    for k in range(1, h + 1):
-        uf = u[:, :, k, 0] if k < h else 0.0
-        uphi = u[:, :, k, 1] if k < h else 0.0
-        p, q, v, th = step_fast(consts, p, q, v, th, uf, uphi, d_ref)
-        out[:, :, k - 1] = np.hypot(p - tx[:, k + 1], q - ty[:, k + 1])
-    return out
-
-
-def pair_objective(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray,
-                   u: FloatArray) -> FloatArray:
-    """Exact J_i(j, u) (indicator count + cost-to-go in metres), shape (P, C).
-
-    Arguments as :func:`pair_distances`.
-    """
-    d = pair_distances(belief, vehicle_idx, target_paths, u)
-    return (d > belief.rescue_radius_m).sum(axis=-1) + d[..., -1]
-
-
 def _primitives(h: int, brake: bool = True) -> FloatArray:
     """Motion primitives (K, H, 2): constant controls and turn-for-t-steps-then-straight.
 
@@ -183,85 +141,6 @@ def _primitives(h: int, brake: bool = True) -> FloatArray:
                     seq[:t] = [uf, up]
                     prims.append(seq)
     return np.array(prims, dtype=float)
-
-
-#: Enumerate the feasible assignments when there are at most this many candidate maps (M^N).
-_ENUMERATE_MAX = 4096
-
-
-@lru_cache(maxsize=32)
-def feasible_assignments(n: int, m: int) -> IntArray:
-    """All feasible assignments (K, N) for N vehicles and M targets (see :func:`choose_assignment`).
-
-    N ≤ M: injective maps (distinct targets); N > M: surjective maps (every target covered).
-    """
-    maps = np.array(list(itertools.product(range(m), repeat=n)), dtype=np.int64).reshape(-1, n)
-    if n <= m:
-        ok = np.array([len(set(r)) == n for r in maps.tolist()], dtype=bool)
-    else:
-        ok = np.array([len(set(r)) == m for r in maps.tolist()], dtype=bool)
-    out: IntArray = maps[ok]
-    out.setflags(write=False)
-    return out
-
-
-def _small(n: int, m: int) -> bool:
-    return m > 0 and m**n <= _ENUMERATE_MAX
-
-
-def choose_assignment(costs: FloatArray) -> IntArray:
-    """The assignment g minimising Σ_i costs[i, g(i)] (see the module docstring).
-
-    N ≤ M: distinct targets per vehicle. N > M: every target covered by a distinct vehicle and
-    the remaining vehicles on their cheapest target. Small tables are enumerated; larger ones
-    are solved with ``linear_sum_assignment`` (augmented with free columns when N > M).
-    """
-    n, m = costs.shape
-    if m == 0:
-        raise PlannerError("no remaining targets to assign")
-    if _small(n, m):
-        maps = feasible_assignments(n, m)
-        totals = costs[np.arange(n), maps].sum(axis=1)
-        return maps[int(np.argmin(totals))].copy()
-    if n <= m:
-        rows, cols = linear_sum_assignment(costs)
-        g = np.empty(n, dtype=np.int64)
-        g[rows] = cols
-        return g
-    free = np.repeat(costs.min(axis=1, keepdims=True), n - m, axis=1)
-    rows, cols = linear_sum_assignment(np.concatenate([costs, free], axis=1))
-    g = np.empty(n, dtype=np.int64)
-    g[rows] = cols
-    spare = g >= m
-    g[spare] = np.argmin(costs[spare], axis=1)
-    return g
-
-
-def assignment_regret(costs: FloatArray) -> FloatArray:
-    """For each pair (i, j): the optimal table cost with g(i) = j forced, minus the optimum.
-
-    A pair whose regret exceeds what its cost could still improve cannot enter the optimal
-    assignment; NBO spends its samples on the others.
-    """
-    n, m = costs.shape
-    if _small(n, m):
-        maps = feasible_assignments(n, m)
-        totals = costs[np.arange(n), maps].sum(axis=1)  # (K,)
-        forced = np.full((n, m), np.inf)
-        for i in range(n):
-            np.minimum.at(forced[i], maps[:, i], totals)
-        out: FloatArray = forced - totals.min()
-        return out
-    best = costs[np.arange(n), choose_assignment(costs)].sum()
-    big = costs.max() * (n + 1) + 1.0
-    out = np.empty((n, m))
-    for i in range(n):
-        for j in range(m):
-            trial = costs.copy()
-            trial[i] = big
-            trial[i, j] = costs[i, j]
-            out[i, j] = trial[np.arange(n), choose_assignment(trial)].sum() - best
-    return out
 
 
 #: Forward-difference step of the polish gradient (normalised control units).

@@ -28,9 +28,10 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize
 
 from planners._options import build_config
-from planners._rollout import nominal_targets, rollout, scale_controls
+from planners.assignment import choose_assignment
 from planners.base import Belief, Plan
-from planners.nbo import choose_assignment, pair_distances, pair_objective
+from planners.objectives import pair_distances, pair_objective
+from planners.rollout import nominal_targets, rollout, scale_controls
 
 FloatArray = NDArray[np.float64]
 

@@ -10,7 +10,8 @@ from aavsim.errors import ConfigError
 from aavsim.sim.episode import run_episode
 from aavsim.world import WorldModel, control_bounds, target_step
 from planners.base import Belief, make_planner
-from planners.greedy import GreedyPlanner, symmetric_distance
+from planners.greedy import GreedyPlanner
+from planners.objectives import symmetric_distance
 
 SCEN = load_scenario("III")
 MODEL = WorldModel.planner_view(SCEN)

@@ -10,10 +10,12 @@ import pytest
 from aavsim.config import load_scenario
 from aavsim.errors import ConfigError
 from aavsim.world import WorldModel, control_bounds
-from planners import nbo
-from planners._rollout import rollout, scale_controls
+from planners import assignment, nbo
+from planners.assignment import assignment_regret, choose_assignment
 from planners.base import Belief, make_planner
-from planners.nbo import NBOPlanner, assignment_regret, choose_assignment, pair_objective
+from planners.nbo import NBOPlanner
+from planners.objectives import pair_objective
+from planners.rollout import rollout, scale_controls
 
 SCEN = load_scenario("III")
 MODEL = WorldModel.planner_view(SCEN)
@@ -87,7 +89,7 @@ def test_more_vehicles_than_targets_covers_every_target() -> None:
 @pytest.mark.parametrize(("n", "m"), [(3, 3), (4, 2), (2, 4), (5, 3)])
 def test_choose_assignment_is_the_exact_optimum(n: int, m: int, enumerate_max: int,
                                                 monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(nbo, "_ENUMERATE_MAX", enumerate_max)
+    monkeypatch.setattr(assignment, "_ENUMERATE_MAX", enumerate_max)
     rng = np.random.default_rng(n * 10 + m)
     for _ in range(20):
         costs = rng.uniform(0, 10, (n, m))

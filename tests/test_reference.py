@@ -9,7 +9,7 @@ from aavsim.config import load_scenario
 from aavsim.errors import ConfigError
 from aavsim.world import WorldModel, control_bounds
 from planners.base import Belief
-from planners.nbo import pair_objective
+from planners.objectives import pair_objective
 from planners.reference import ReferencePlanner
 
 SCEN = load_scenario("III")

@@ -1,0 +1,105 @@
+"""The joint assignment g of vehicles to remaining targets, chosen on a pair-cost table.
+
+For a fixed assignment the NBO objective (18) is a sum of independent per-vehicle terms, so
+
+    min_{g,u} J = min_g Σ_i c[i, g(i)],   c[i, j] = min_u J_i(j, u),
+
+and g is chosen exactly on the pair table c. When N ≤ M every vehicle gets a distinct target
+(``linear_sum_assignment``). When N > M the covering variant: every remaining target gets a
+distinct vehicle and the other N − M (spare) vehicles take their cheapest target, solved exactly
+as one square assignment on the table augmented with N − M "free" columns of cost
+``min_j c[i, j]``. Small tables are enumerated.
+"""
+
+from __future__ import annotations
+
+import itertools
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
+
+from aavsim.errors import PlannerError
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+#: Enumerate the feasible assignments when there are at most this many candidate maps (M^N).
+_ENUMERATE_MAX = 4096
+
+
+@lru_cache(maxsize=32)
+def feasible_assignments(n: int, m: int) -> IntArray:
+    """All feasible assignments (K, N) for N vehicles and M targets (see :func:`choose_assignment`).
+
+    N ≤ M: injective maps (distinct targets); N > M: surjective maps (every target covered).
+    """
+    maps = np.array(list(itertools.product(range(m), repeat=n)), dtype=np.int64).reshape(-1, n)
+    if n <= m:
+        ok = np.array([len(set(r)) == n for r in maps.tolist()], dtype=bool)
+    else:
+        ok = np.array([len(set(r)) == m for r in maps.tolist()], dtype=bool)
+    out: IntArray = maps[ok]
+    out.setflags(write=False)
+    return out
+
+
+def _small(n: int, m: int) -> bool:
+    return m > 0 and m**n <= _ENUMERATE_MAX
+
+
+def choose_assignment(costs: FloatArray) -> IntArray:
+    """The assignment g minimising Σ_i costs[i, g(i)] (see the module docstring).
+
+    N ≤ M: distinct targets per vehicle. N > M: every target covered by a distinct vehicle and
+    the remaining vehicles on their cheapest target. Small tables are enumerated; larger ones
+    are solved with ``linear_sum_assignment`` (augmented with free columns when N > M).
+    """
+    n, m = costs.shape
+    if m == 0:
+        raise PlannerError("no remaining targets to assign")
+    if _small(n, m):
+        maps = feasible_assignments(n, m)
+        totals = costs[np.arange(n), maps].sum(axis=1)
+        return maps[int(np.argmin(totals))].copy()
+    if n <= m:
+        rows, cols = linear_sum_assignment(costs)
+        g = np.empty(n, dtype=np.int64)
+        g[rows] = cols
+        return g
+    free = np.repeat(costs.min(axis=1, keepdims=True), n - m, axis=1)
+    rows, cols = linear_sum_assignment(np.concatenate([costs, free], axis=1))
+    g = np.empty(n, dtype=np.int64)
+    g[rows] = cols
+    spare = g >= m
+    g[spare] = np.argmin(costs[spare], axis=1)
+    return g
+
+
+def assignment_regret(costs: FloatArray) -> FloatArray:
+    """For each pair (i, j): the optimal table cost with g(i) = j forced, minus the optimum.
+
+    A pair whose regret exceeds what its cost could still improve cannot enter the optimal
+    assignment; NBO spends its samples on the others.
+    """
+    n, m = costs.shape
+    if _small(n, m):
+        maps = feasible_assignments(n, m)
+        totals = costs[np.arange(n), maps].sum(axis=1)  # (K,)
+        forced = np.full((n, m), np.inf)
+        for i in range(n):
+            np.minimum.at(forced[i], maps[:, i], totals)
+        out: FloatArray = forced - totals.min()
+        return out
+    best = costs[np.arange(n), choose_assignment(costs)].sum()
+    big = costs.max() * (n + 1) + 1.0
+    out = np.empty((n, m))
+    for i in range(n):
+        for j in range(m):
+            trial = costs.copy()
+            trial[i] = big
+            trial[i, j] = costs[i, j]
+            out[i, j] = trial[np.arange(n), choose_assignment(trial)].sum() - best
+    return out

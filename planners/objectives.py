@@ -1,0 +1,75 @@
+"""The objectives the planners minimise, apart from the optimisers (eqs 15, 17, 18 and 22).
+
+NBO, eq (18), per vehicle–target pair (vehicle i on target j, normalised controls u)::
+
+    J_i(j, u) = Σ_{k=1}^{H} 1{‖ŝ^i_{k+1} − ξ̂^j_{k+1}‖ > d_thresh}  +  ‖ŝ^i_{H+1} − ξ̂^j_{H+1}‖
+
+the indicator sum (15) over the horizon plus the distance cost-to-go (17), with the scored
+positions taken one step later than printed: by eq (19) ŝ_{k+1} does not depend on a_k, so each
+optimised control a_k is scored at the first position it moves, ŝ_{k+2} (the constant term for
+ŝ_1 is dropped). For an assignment g the objective is ``Σ_i J_i(g(i), u^i)``.
+
+Greedy, eq (22): the symmetric distance of the nominal positions one move ahead::
+
+    J(a) = Σ_i min_j ‖ŝ^i − ξ̂^j‖ + Σ_j min_i ‖ŝ^i − ξ̂^j‖
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from aavsim.world import step_normalised_kernel
+from planners.base import Belief
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+def pair_distances(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray,
+                   u: FloatArray) -> FloatArray:
+    """Nominal vehicle–target distances ‖ŝ_{k+1} − ξ̂_{k+1}‖, k = 1 … H, of candidate plans.
+
+    Args:
+        belief: the current belief (vehicle states, river estimate, world model).
+        vehicle_idx: (P,) vehicle of each pair.
+        target_paths: (P, H+2, 2) nominal target positions ξ̂_0 … ξ̂_{H+1} of each pair's target.
+        u: (P, C, H, 2) normalised control sequences u_0 … u_{H−1}.
+
+    Returns:
+        (P, C, H) distances in metres (the last one is the cost-to-go of eq 17).
+    """
+    s0 = belief.vehicles[vehicle_idx]
+    h = u.shape[2]
+    model, d_ref = belief.model, belief.depth_ref_m
+    shape = u.shape[:2]
+    consts = model.constants
+    p, q, v, th = (s0[:, None, c] for c in range(4))
+    # s_1 does not depend on u_0: step once, then score s_2 … s_{H+1}.
+    p, q, v, th = step_normalised_kernel(consts, p, q, v, th, u[:, :, 0, 0], u[:, :, 0, 1], d_ref)
+    out = np.empty((*shape, h))
+    tx, ty = target_paths[:, :, 0, None], target_paths[:, :, 1, None]  # (P, H+2, 1)
+    for k in range(1, h + 1):
+        uf = u[:, :, k, 0] if k < h else 0.0
+        uphi = u[:, :, k, 1] if k < h else 0.0
+        p, q, v, th = step_normalised_kernel(consts, p, q, v, th, uf, uphi, d_ref)
+        out[:, :, k - 1] = np.hypot(p - tx[:, k + 1], q - ty[:, k + 1])
+    return out
+
+
+def pair_objective(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray,
+                   u: FloatArray) -> FloatArray:
+    """Exact J_i(j, u) (indicator count + cost-to-go in metres), shape (P, C).
+
+    Arguments as :func:`pair_distances`.
+    """
+    d = pair_distances(belief, vehicle_idx, target_paths, u)
+    return (d > belief.rescue_radius_m).sum(axis=-1) + d[..., -1]
+
+
+def symmetric_distance(positions: FloatArray, targets: FloatArray) -> float:
+    """Eq (22) for vehicle positions (N, 2) and target positions (M, 2), metres."""
+    if targets.shape[0] == 0 or positions.shape[0] == 0:
+        return 0.0
+    d = np.linalg.norm(positions[:, None, :] - targets[None, :, :], axis=-1)
+    return float(d.min(axis=1).sum() + d.min(axis=0).sum())
