@@ -22,7 +22,10 @@ Vehicle state ``s = (p, q, v, θ)``, control ``a = (f, φ)``, eqs (19)–(21)::
     p' = p + v T cos θ (+ w^x T in the river)
     q' = q + v T sin θ (+ w^y T in the river)
     v' = clip(v + f T cos φ, 0, v_max)
-    θ' = θ − 2 f T² L sin φ / (W² + L²)
+    θ' = θ − 2 f' T² L sin φ / (W² + L²),   f' = (v' − v) / (T cos φ)
+
+where f' is the acceleration actually applied: f' = f unless the speed clip binds (a deviation
+from the paper, which has no clip; see :func:`applied_speed`).
 
 The control box ``|f| ≤ f_max, |φ| ≤ δ_max`` and the speed cap ``v_max`` are those of the medium
 at the current position (water when the depth under the vehicle is > 0, else land).
@@ -254,10 +257,47 @@ def step_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArr
     p1 = p + vT * np.cos(th)
     q1 = q + vT * np.sin(th)
     q1 -= w * T
-    v1 = v + f * T * np.cos(phi)
-    np.minimum(np.maximum(v1, 0.0, out=v1), np.where(wet, k.speed_water_mps, k.speed_land_mps), out=v1)
-    th1 = th - k.turn_gain_s2pm * f * np.sin(phi)
+    v1, f_applied = applied_speed(v, f, phi, np.where(wet, k.speed_water_mps, k.speed_land_mps), T)
+    th1 = th - k.turn_gain_s2pm * f_applied * np.sin(phi)
     return p1, q1, v1, th1
+
+
+def applied_speed(v: FloatArray, f: FloatArray | float, phi: FloatArray | float,
+                  v_max: FloatArray | float, step_s: float) -> tuple[FloatArray, FloatArray]:
+    """Eq (19)'s speed kept in [0, v_max], and the acceleration that speed change really applied.
+
+    ``v' = clip(v + f T cos φ, 0, v_max)``. Where the clip does not bind the applied acceleration
+    is ``f``; where it binds it is ``f · λ`` with ``λ = clip((v' − v) / (f T cos φ), 0, 1)``, the
+    part of the commanded speed change the clip lets through (``(v' − v) / (T cos φ)`` when the
+    vehicle was inside [0, v_max]; 0 when a vehicle above a new medium's cap is slowed against
+    the command). The heading change of eq (19)
+    uses this applied acceleration, so a vehicle at rest that "brakes" while steered does not
+    turn (a model deviation: the paper has no speed clip, and with the clip but the commanded
+    ``f`` the model would pivot a stopped vehicle in place, which a grounded car cannot do).
+
+    Returns:
+        ``(v', f_applied)`` in m/s and m/s².
+    """
+    dv = np.multiply(f, step_s * np.cos(phi))
+    raw = v + dv
+    v1 = np.minimum(np.maximum(raw, 0.0), v_max)
+    bound = v1 != raw
+    if not np.any(bound):
+        return v1, np.broadcast_to(np.asarray(f, dtype=float), v1.shape)
+    safe = np.where(bound & (dv != 0.0), dv, 1.0)
+    fraction = np.where(bound, np.clip((v1 - v) / safe, 0.0, 1.0) * (dv != 0.0), 1.0)
+    return v1, np.multiply(f, fraction)
+
+
+def heading_change(v: FloatArray, f: FloatArray | float, phi: FloatArray | float,
+                   v_max: FloatArray | float, k: KinematicConstants) -> FloatArray:
+    """Eq (19)'s heading change θ' − θ (rad) over one period, with the applied acceleration.
+
+    ``Δθ = −2 f_applied T² L sin φ / (W² + L²)``, see :func:`applied_speed`.
+    """
+    _, f_applied = applied_speed(v, f, phi, v_max, k.step_s)
+    out: FloatArray = -k.turn_gain_s2pm * f_applied * np.sin(phi)
+    return out
 
 
 def step_normalised_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArray,

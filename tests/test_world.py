@@ -93,8 +93,10 @@ def test_controls_clip_to_the_medium_box_and_speed_caps() -> None:
     out = M.step_vehicles(np.stack([land, water]), np.array([[5.0, 2.0], [5.0, -2.0]]), 5.0)
     # f clipped to 1.0 / 0.4 and φ to ±0.6 / ∓0.3; speed capped at 6.0 / 2.5.
     assert out[0, 2] == pytest.approx(6.0) and out[1, 2] == pytest.approx(2.5)
-    assert out[0, 3] == pytest.approx(-2 * 1.0 * 3.0 * math.sin(0.6) / (1.8**2 + 9.0))
-    assert out[1, 3] == pytest.approx(2 * 0.4 * 3.0 * math.sin(0.3) / (1.8**2 + 9.0))
+    # The caps bind, so the turn uses the acceleration let through: (6.0 − 5.5) / cos 0.6 of the
+    # 1.0 commanded on land, (2.5 − 2.4) / (0.4 cos 0.3) of the 0.4 in water.
+    assert out[0, 3] == pytest.approx(-2 * (0.5 / math.cos(0.6)) * 3.0 * math.sin(0.6) / (1.8**2 + 9.0))
+    assert out[1, 3] == pytest.approx(2 * (0.1 / math.cos(0.3)) * 3.0 * math.sin(0.3) / (1.8**2 + 9.0))
     # Braking never reverses: the speed stays >= 0.
     stop = M.step_vehicles(np.array([-60.0, 0.0, 0.5, 0.0]), np.array([-1.0, 0.0]), 5.0)
     assert stop[2] == 0.0
@@ -131,3 +133,107 @@ def test_planner_view_scales_the_river_constants() -> None:
     s = dataclasses.replace(S, planner_model=dataclasses.replace(S.planner_model, river_c1_factor=1.3))
     assert world.WorldModel.planner_view(s).river.c1_mps == pytest.approx(0.78)
     assert world.WorldModel.truth(s).river.c1_mps == pytest.approx(0.6)
+
+
+def test_scalar_and_vectorised_eq1_agree() -> None:
+    d = np.array([0.0, 0.1, 1.0 / math.e, 0.5, 1.0, 3.0, 5.0])
+    vec = world.surface_speed(S.river, d)
+    sca = [world.surface_speed_scalar(S.river.c1_mps, S.river.c2, float(x)) for x in d]
+    np.testing.assert_allclose(vec, sca, rtol=0, atol=1e-15)
+    assert [world.elevation_scalar(0.1, 0.2, p) for p in (-10.0, 0.0, 10.0)] == pytest.approx(
+        [1.0, 0.0, 2.0])
+
+
+def test_kinematic_constants_are_named() -> None:
+    k = M.constants
+    v = S.vehicle
+    assert k.speed_water_mps == v.water.max_speed_mps and k.steer_land_rad == v.land.max_steer_rad
+    T, L, W = S.episode.step_s, v.wheelbase_m, v.track_m
+    assert k.turn_gain_s2pm == pytest.approx(2.0 * T * T * L / (W * W + L * L))
+
+
+def test_a_stopped_vehicle_braking_while_steered_does_not_pivot() -> None:
+    # On land at rest, full brake and full steering: the speed clip keeps v = 0, so no
+    # acceleration is applied and the heading does not change (eq 19 with the commanded f would
+    # turn it by 2 f T² L sin φ / (W² + L²)).
+    lim = world.medium_limits(S.vehicle)[0]
+    s0 = np.array([-80.0, 0.0, 0.0, 0.3])
+    s1 = M.step_vehicles(s0, [-lim[0], lim[1]], 5.0)
+    np.testing.assert_allclose(s1, s0)
+    # Partly clipped: from 0.4 m/s a −1 m/s² brake (T = 1 s) only removes 0.4 m/s, so the
+    # heading changes by 0.4 of the unclipped turn.
+    s0 = np.array([-80.0, 0.0, 0.4, 0.3])
+    s1 = M.step_vehicles(s0, [-1.0, 0.2], 5.0)
+    k = M.constants
+    full = k.turn_gain_s2pm * 1.0 * math.sin(0.2)
+    assert s1[2] == 0.0
+    assert s1[3] - 0.3 == pytest.approx(0.4 / math.cos(0.2) * full)
+
+
+def test_speed_cap_scales_the_turn_by_the_speed_change_let_through() -> None:
+    k = M.constants
+    vmax = S.vehicle.land.max_speed_mps
+    v, f, phi = np.array([vmax - 0.25, vmax]), 1.0, 0.1
+    dth = world.heading_change(v, f, phi, vmax, k)
+    full = -k.turn_gain_s2pm * f * math.sin(phi)
+    np.testing.assert_allclose(dth, [full * 0.25 / math.cos(phi), 0.0])
+    # Inside [0, v_max] eq (19) is unchanged.
+    assert float(world.heading_change(np.array([1.0]), f, phi, vmax, k)[0]) == pytest.approx(full)
+
+
+def _physics_heading_changes(p0_m: float, commands: list[tuple[float, float]]
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-period heading change of the MuJoCo vehicle and of the model under the same commands.
+
+    ``commands`` are normalised (u_f, u_φ) scaled to the box of the medium at ``p0_m``. Returns
+    (physics Δθ, model Δθ from the measured speed at the start of each period, those speeds).
+    """
+    from aavsim.config import scenario_from_dict
+    from aavsim.physics import MujocoTruth
+
+    s = scenario_from_dict({
+        "name": "turn", "terrain": {"p_range_m": [-45.0, 45.0], "q_range_m": [-120.0, 60.0]},
+        "river": {"depth_ref_m": 2.0, "depth_walk_var_m2": 0.0},
+        "vehicles": [{"p_m": p0_m, "q_m": 0.0, "heading_rad": 1.5707963}],
+        "targets": [{"p_m": 5.0, "q_m": 20.0}]}, "<test>")
+    truth = MujocoTruth(s, np.random.default_rng(0))
+    k = world.kinematic_constants(s.terrain, s.river, s.vehicle, s.episode.step_s)
+    got, want, speeds = [], [], []
+    for uf, up in commands:
+        st = truth.vehicle_states()[0]
+        b = world.control_bounds(st, truth.depth_ref(), s.terrain, s.vehicle)
+        f, phi = uf * b[0], up * b[1]
+        want.append(float(np.ravel(world.heading_change(np.array([st[2]]), f, phi, b[2], k))[0]))
+        truth.step(np.array([[f, phi]]), np.array([True]), np.array([False]))
+        got.append((truth.vehicle_states()[0, 3] - st[3] + math.pi) % (2.0 * math.pi) - math.pi)
+        speeds.append(st[2])
+    truth.close()
+    return np.array(got), np.array(want), np.array(speeds)
+
+
+#: Tolerance of the physics-vs-model heading change per period (rad): 0.04 rad is 15 % of the
+#: land turn at full steering (0.28 rad per 1 s period) and 70 % of the water turn (0.058 rad).
+HEADING_TOL_RAD = 0.04
+
+
+def test_physics_and_model_agree_on_the_heading_change_on_land() -> None:
+    # At rest: brake while steered (the model does not pivot, nor does the grounded car), then
+    # drive off and turn both ways while accelerating and braking.
+    cmds = [(-1.0, 1.0)] * 2 + [(1.0, 0.0)] * 2 + [(1.0, 1.0)] * 2 + [(1.0, -1.0)] * 2 + [(-1.0, 1.0)] * 2
+    got, want, speeds = _physics_heading_changes(-35.0, cmds)
+    np.testing.assert_allclose(want[:2], 0.0)
+    np.testing.assert_allclose(got[:2], 0.0, atol=0.005)
+    moving = speeds >= 1.5  # below that the physical steering limit caps the turn rate
+    assert moving[4:].all()
+    np.testing.assert_allclose(got[moving], want[moving], atol=HEADING_TOL_RAD)
+    assert abs(got[4:].sum() - want[4:].sum()) <= HEADING_TOL_RAD
+
+
+def test_physics_and_model_agree_on_the_heading_change_afloat() -> None:
+    cmds = [(0.0, 0.0)] * 2 + [(-1.0, 1.0)] * 2 + [(1.0, 1.0)] * 2 + [(1.0, -1.0)] * 2 + [(-1.0, 1.0)] * 3
+    got, want, _ = _physics_heading_changes(0.0, cmds)
+    np.testing.assert_allclose(got, want, atol=HEADING_TOL_RAD)
+    turns = np.abs(want) > 0.03
+    assert np.all(np.sign(got[turns]) == np.sign(want[turns]))
+    # Over the manoeuvre the physics vehicle turns within 25 % of the model's total.
+    assert abs(got[2:].sum() - want[2:].sum()) <= 0.25 * abs(want[2:].sum())

@@ -7,7 +7,8 @@ Over the period the controller tracks what that model predicts, for all vehicles
   ``t ∈ [0, T]``, with ``(f, φ)`` first clipped to the medium's box (land or water, as the
   planner does) and ``v_k`` the measured speed at the start of the period;
 - heading reference: ``θ_ref(t) = θ_k + r t`` with the kinematic turn rate
-  ``r = −2 f T L sin φ / (W² + L²)`` (θ CCW from +p, so φ > 0 turns right when f > 0).
+  ``r = −2 f T L sin φ / (W² + L²)`` (θ CCW from +p, so φ > 0 turns right when f > 0), f the
+  acceleration the speed clip lets through (:func:`aavsim.world.heading_change`: no turn at rest).
 
 A PI loop on speed gives the longitudinal force demand (vehicle mass m)::
 
@@ -48,6 +49,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from aavsim import world
 from aavsim.config import Scenario
 from aavsim.errors import ConfigError
 
@@ -210,7 +212,8 @@ class Controller:
         self._v0 = np.clip(np.asarray(speed_mps, dtype=float), 0.0, bounds[:, 2])
         self._vmax = bounds[:, 2]
         self._steer_max = bounds[:, 1]
-        self._rate = -2.0 * f * T * self._L * np.sin(phi) / (self._W**2 + self._L**2)
+        k = world.kinematic_constants(self.scenario.terrain, self.scenario.river, self.scenario.vehicle, T)
+        self._rate = world.heading_change(self._v0, f, phi, self._vmax, k) / T
         self._theta0 = np.asarray(heading_rad, dtype=float).copy()
         self._phi = phi
         self._wet = np.asarray(wet, dtype=bool).copy()
