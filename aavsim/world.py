@@ -22,10 +22,11 @@ Vehicle state ``s = (p, q, v, θ)``, control ``a = (f, φ)``, eqs (19)–(21)::
     p' = p + v T cos θ (+ w^x T in the river)
     q' = q + v T sin θ (+ w^y T in the river)
     v' = clip(v + f T cos φ, 0, v_max)
-    θ' = θ − 2 f' T² L sin φ / (W² + L²),   f' = (v' − v) / (T cos φ)
+    θ' = θ − 2 f' T² L sin φ / (W² + L²)
 
-where f' is the acceleration actually applied: f' = f unless the speed clip binds (a deviation
-from the paper, which has no clip; see :func:`applied_speed`).
+where f' is the acceleration actually applied: f' = f unless the clip at 0 binds, then
+f' = (v' − v) / (T cos φ) (a brake stops the vehicle and no more; a deviation from the paper,
+which has no clip; see :func:`applied_speed`).
 
 The control box ``|f| ≤ f_max, |φ| ≤ δ_max`` and the speed cap ``v_max`` are those of the medium
 at the current position (water when the depth under the vehicle is > 0, else land).
@@ -264,28 +265,27 @@ def step_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArr
 
 def applied_speed(v: FloatArray, f: FloatArray | float, phi: FloatArray | float,
                   v_max: FloatArray | float, step_s: float) -> tuple[FloatArray, FloatArray]:
-    """Eq (19)'s speed kept in [0, v_max], and the acceleration that speed change really applied.
+    """Eq (19)'s speed kept in [0, v_max], and the acceleration that turns the vehicle.
 
-    ``v' = clip(v + f T cos φ, 0, v_max)``. Where the clip does not bind the applied acceleration
-    is ``f``; where it binds it is ``f · λ`` with ``λ = clip((v' − v) / (f T cos φ), 0, 1)``, the
-    part of the commanded speed change the clip lets through (``(v' − v) / (T cos φ)`` when the
-    vehicle was inside [0, v_max]; 0 when a vehicle above a new medium's cap is slowed against
-    the command). The heading change of eq (19)
-    uses this applied acceleration, so a vehicle at rest that "brakes" while steered does not
-    turn (a model deviation: the paper has no speed clip, and with the clip but the commanded
-    ``f`` the model would pivot a stopped vehicle in place, which a grounded car cannot do).
+    ``v' = clip(v + f T cos φ, 0, v_max)``. Where the clip at 0 binds (a brake that would
+    reverse the vehicle), only the part of the braking that stops it is applied,
+    ``f' = f · v / (−f T cos φ)``: a stopped vehicle that "brakes" while steered does not turn,
+    and one that stops within the period turns by that fraction of eq (19)'s turn. Elsewhere,
+    including at the speed cap (where the drive force is still applied and balanced by drag, as
+    in the physics), ``f' = f`` and eq (19) is unchanged. A model deviation: the paper has no
+    speed clip, and with the clip but the commanded f the model would pivot a stopped vehicle
+    in place, which a grounded car cannot do.
 
     Returns:
-        ``(v', f_applied)`` in m/s and m/s².
+        ``(v', f')`` in m/s and m/s².
     """
     dv = np.multiply(f, step_s * np.cos(phi))
     raw = v + dv
     v1 = np.minimum(np.maximum(raw, 0.0), v_max)
-    bound = v1 != raw
-    if not np.any(bound):
+    stopped = raw < 0.0
+    if not np.any(stopped):
         return v1, np.broadcast_to(np.asarray(f, dtype=float), v1.shape)
-    safe = np.where(bound & (dv != 0.0), dv, 1.0)
-    fraction = np.where(bound, np.clip((v1 - v) / safe, 0.0, 1.0) * (dv != 0.0), 1.0)
+    fraction = np.where(stopped, np.clip(v / np.where(stopped, -dv, 1.0), 0.0, 1.0), 1.0)
     return v1, np.multiply(f, fraction)
 
 

@@ -50,16 +50,31 @@ def _small(n: int, m: int) -> bool:
     return m > 0 and m**n <= _ENUMERATE_MAX
 
 
-def choose_assignment(costs: FloatArray) -> IntArray:
+#: How vehicles beyond one per remaining target are used (see :func:`choose_assignment`).
+SPARE_RULES = ("cheapest", "hardest")
+
+
+def choose_assignment(costs: FloatArray, spare: str = "cheapest") -> IntArray:
     """The assignment g minimising Σ_i costs[i, g(i)] (see the module docstring).
 
-    N ≤ M: distinct targets per vehicle. N > M: every target covered by a distinct vehicle and
-    the remaining vehicles on their cheapest target. Small tables are enumerated; larger ones
-    are solved with ``linear_sum_assignment`` (augmented with free columns when N > M).
+    N ≤ M: distinct targets per vehicle. N > M: every target covered by a distinct vehicle, and
+    the N − M spare vehicles placed by ``spare``:
+
+    - ``"cheapest"``: each spare on its cheapest target (the exact minimum of the sum, eq 18);
+    - ``"hardest"``: the covering vehicles as for ``"cheapest"``, then the spares doubled up on
+      the hardest victims: the targets are taken in decreasing order of their covering vehicle's
+      cost (the victim the plan expects to reach last first), cyclically, and each takes the
+      remaining spare with the lowest cost to it. A second vehicle on the victim that is
+      reached last shortens the average rescue time most when one vehicle's plan fails.
+
+    Small tables are enumerated; larger ones are solved with ``linear_sum_assignment``
+    (augmented with free columns when N > M).
     """
     n, m = costs.shape
     if m == 0:
         raise PlannerError("no remaining targets to assign")
+    if n > m and spare == "hardest":
+        return _hardest(costs, _covering(costs))
     if _small(n, m):
         maps = feasible_assignments(n, m)
         totals = costs[np.arange(n), maps].sum(axis=1)
@@ -69,12 +84,37 @@ def choose_assignment(costs: FloatArray) -> IntArray:
         g = np.empty(n, dtype=np.int64)
         g[rows] = cols
         return g
+    g = _covering(costs)
+    spare_rows = g < 0
+    g[spare_rows] = np.argmin(costs[spare_rows], axis=1)
+    return g
+
+
+def _covering(costs: FloatArray) -> IntArray:
+    """N > M: the exact covering assignment with spares free (−1 for the spare vehicles)."""
+    n, m = costs.shape
     free = np.repeat(costs.min(axis=1, keepdims=True), n - m, axis=1)
     rows, cols = linear_sum_assignment(np.concatenate([costs, free], axis=1))
     g = np.empty(n, dtype=np.int64)
     g[rows] = cols
-    spare = g >= m
-    g[spare] = np.argmin(costs[spare], axis=1)
+    g[g >= m] = -1
+    return g
+
+
+def _hardest(costs: FloatArray, g: IntArray) -> IntArray:
+    """Place the spare vehicles (g = −1) on the hardest victims, see :func:`choose_assignment`."""
+    m = costs.shape[1]
+    cover = np.empty(m, dtype=np.int64)
+    cover[g[g >= 0]] = np.flatnonzero(g >= 0)
+    order = np.argsort(-costs[cover, np.arange(m)], kind="stable")
+    spares = list(np.flatnonzero(g < 0))
+    k = 0
+    while spares:
+        j = int(order[k % m])
+        best = min(spares, key=lambda i: (costs[i, j], i))
+        g[best] = j
+        spares.remove(best)
+        k += 1
     return g
 
 

@@ -15,6 +15,9 @@ Optimisation (the min-terms couple the vehicles):
    of the medium the vehicle is in, all vehicles × grid points in one array;
 2. coordinate descent over vehicles on the grid (each vehicle's best response to the others'
    current choices, exact), from two starts (nearest-target and stand-alone optimum);
+   exact ties (e.g. every braking control of a stopped vehicle scores the same) are broken
+   toward the target: the smallest heading error toward the vehicle's nearest target after the
+   step, then the smallest |steering| (:func:`heading_tie_key`);
 3. local refinement: a finer grid around each vehicle's choice, coordinate descent again,
    repeated with the cell halving.
 
@@ -29,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from aavsim.config import spec
 from planners._options import build_config
 from planners.base import Belief, Plan, register
 from planners.rollout import nominal_targets, rollout, scale_controls
@@ -49,18 +53,30 @@ class GreedyConfig:
         sweeps: maximum coordinate-descent sweeps over the vehicles per round.
     """
 
-    grid_accel: int = 25
-    grid_steer: int = 25
-    refine_levels: int = 4
-    refine_points: int = 7
-    sweeps: int = 8
+    grid_accel: int = spec(25, lo=2)
+    grid_steer: int = spec(25, lo=2)
+    refine_levels: int = spec(4, lo=0)
+    refine_points: int = spec(7, lo=3)
+    sweeps: int = spec(8, lo=1)
 
 
-def _coordinate_descent(D: FloatArray, idx: IntArray, sweeps: int) -> tuple[IntArray, float]:
+#: Objective values within this (m) of each other are ties, broken by :func:`heading_tie_key`.
+TIE_TOL_M = 1e-9
+
+
+def _argmin_tie(obj: FloatArray, tie: FloatArray) -> int:
+    """Index of the minimum of ``obj``; among ties (within :data:`TIE_TOL_M`), the least ``tie``."""
+    near = obj <= obj.min() + TIE_TOL_M
+    return int(np.argmin(np.where(near, tie, np.inf)))
+
+
+def _coordinate_descent(D: FloatArray, tie: FloatArray, idx: IntArray, sweeps: int
+                        ) -> tuple[IntArray, float]:
     """Minimise eq (22) over one candidate per vehicle.
 
     Args:
         D: (N, G, M) distance of vehicle i's candidate g to target j.
+        tie: (N, G) tie-break key of each candidate (lower preferred among equal objectives).
         idx: (N,) starting choice.
         sweeps: maximum sweeps.
 
@@ -83,8 +99,10 @@ def _coordinate_descent(D: FloatArray, idx: IntArray, sweeps: int) -> tuple[IntA
                 const = 0.0
             Di = D[i]
             obj = Di.min(axis=1) + np.minimum(Di, m_oth).sum(axis=1) + const
-            best = int(np.argmin(obj))
-            if obj[best] < obj[idx[i]] - 1e-12:
+            best = _argmin_tie(obj, tie[i])
+            now = idx[i]
+            if obj[best] < obj[now] - TIE_TOL_M or (obj[best] <= obj[now] + TIE_TOL_M
+                                                     and tie[i, best] < tie[i, now] - 1e-12):
                 idx[i] = best
                 changed = True
         if not changed:
@@ -93,7 +111,29 @@ def _coordinate_descent(D: FloatArray, idx: IntArray, sweeps: int) -> tuple[IntA
     return idx, float(cur.min(axis=1).sum() + cur.min(axis=0).sum())
 
 
-@register("greedy")
+def heading_tie_key(traj: FloatArray, targets: FloatArray, u: FloatArray) -> FloatArray:
+    """Tie-break key of candidates: heading error toward the nearest target, then |steering|.
+
+    ``|wrap(β − θ_{k+1})| + 10⁻³ |u_φ|`` with β the bearing from the candidate's scored position
+    (k+2) to its nearest nominal target: among controls with the same eq (22) value (e.g. every
+    braking control of a stopped vehicle), the one that leaves the vehicle facing its target,
+    and among those the straightest. (Without it the first grid point, full brake with full
+    right steering, wins every tie.)
+
+    Args:
+        traj: (N, G, 3, 4) states k … k+2 of each candidate.
+        targets: (M, 2) nominal target positions at k+2.
+        u: (N, G, 2) the normalised candidates.
+    """
+    pos = traj[:, :, 2, :2]
+    d = np.linalg.norm(pos[:, :, None, :] - targets[None, None], axis=-1)
+    near = targets[np.argmin(d, axis=2)]  # (N, G, 2)
+    bearing = np.arctan2(near[..., 1] - pos[..., 1], near[..., 0] - pos[..., 0])
+    err = np.abs((bearing - traj[:, :, 1, 3] + np.pi) % (2.0 * np.pi) - np.pi)
+    out: FloatArray = err + 1e-3 * np.abs(u[..., 1])
+    return out
+
+
 class GreedyPlanner:
     """Greedy one-step planner of eq (22); see the module docstring."""
 
@@ -112,11 +152,13 @@ class GreedyPlanner:
     def reset(self, rng: np.random.Generator) -> None:
         """Greedy is deterministic; the stream is unused."""
 
-    def _positions(self, belief: Belief, u: FloatArray) -> FloatArray:
-        """Positions at k+2 (N, G, 2) under normalised controls u (N, G, 2) then zero."""
+    def _candidates(self, belief: Belief, u: FloatArray, tgt: FloatArray
+                    ) -> tuple[FloatArray, FloatArray]:
+        """Distances (N, G, M) of the k+2 positions under u (N, G, 2) then zero, and tie keys."""
         seq = np.concatenate([u[:, :, None, :], np.zeros_like(u)[:, :, None, :]], axis=2)
         traj = rollout(belief.model, belief.vehicles[:, None, :], seq, belief.depth_ref_m)
-        return traj[:, :, 2, :2]
+        D = np.linalg.norm(traj[:, :, 2, None, :2] - tgt[None, None], axis=-1)
+        return D, heading_tie_key(traj, tgt, u)
 
     def optimise(self, belief: Belief) -> tuple[FloatArray, float]:
         """Normalised controls (N, 2) minimising eq (22) and the value reached."""
@@ -124,12 +166,12 @@ class GreedyPlanner:
         c = self.config
         tgt = nominal_targets(belief.model, belief.target_means, 2)[:, 2]  # (M, 2)
         u = np.broadcast_to(self._grid, (n, *self._grid.shape)).copy()
-        D = np.linalg.norm(self._positions(belief, u)[:, :, None, :] - tgt[None, None], axis=-1)
-        starts = [np.argmin(D.min(axis=2), axis=1),
-                  np.argmin(D.min(axis=2) + D.sum(axis=2), axis=1)]
+        D, tie = self._candidates(belief, u, tgt)
+        starts = [D.min(axis=2), D.min(axis=2) + D.sum(axis=2)]
         best_idx, best_val = None, np.inf
         for s in starts:
-            idx, val = _coordinate_descent(D, s.astype(np.int64), c.sweeps)
+            s0 = np.array([_argmin_tie(s[i], tie[i]) for i in range(n)], dtype=np.int64)
+            idx, val = _coordinate_descent(D, tie, s0, c.sweeps)
             if val < best_val:
                 best_idx, best_val = idx, val
         assert best_idx is not None
@@ -137,10 +179,9 @@ class GreedyPlanner:
         half = 1.0 / max(c.grid_accel - 1, c.grid_steer - 1, 1)
         for _ in range(c.refine_levels):
             cand = np.clip(u_best[:, None, :] + half * self._local[None], -1.0, 1.0)
-            D = np.linalg.norm(self._positions(belief, cand)[:, :, None, :] - tgt[None, None],
-                               axis=-1)
+            D, tie = self._candidates(belief, cand, tgt)
             centre = np.full(n, self._local.shape[0] // 2, dtype=np.int64)
-            idx, val = _coordinate_descent(D, centre, c.sweeps)
+            idx, val = _coordinate_descent(D, tie, centre, c.sweeps)
             if val <= best_val:
                 u_best, best_val = cand[np.arange(n), idx], val
             half *= 0.5
@@ -166,3 +207,6 @@ class GreedyPlanner:
             assignment = np.zeros(n, dtype=np.int64)
         return Plan(controls=controls, assignment=assignment, nominal_paths=traj[..., :2].copy(),
                     target_paths=tpaths, objective=value, info={"normalised_controls": u})
+
+
+register("greedy")(GreedyPlanner)

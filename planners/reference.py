@@ -27,10 +27,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
+from aavsim.config import spec
 from planners._options import build_config
 from planners.assignment import choose_assignment
 from planners.base import Belief, Plan
-from planners.objectives import pair_distances, pair_objective
+from planners.objectives import ECTG_CHOICES, intercept_time, pair_objective, pair_rollout
 from planners.rollout import nominal_targets, rollout, scale_controls
 
 FloatArray = NDArray[np.float64]
@@ -54,14 +55,16 @@ class ReferenceConfig:
         max_iterations: SLSQP iteration limit per start.
         tolerance: SLSQP ``ftol``.
         warm_start: also start from the previous step's plan shifted by one step.
+        ectg: the cost-to-go (as :class:`planners.nbo.NBOConfig`).
     """
 
-    horizon: int = 6
-    starts: int = 4
-    temperature_m: float = 1.0
-    max_iterations: int = 100
-    tolerance: float = 1e-6
+    horizon: int = spec(6, lo=1)
+    starts: int = spec(4, lo=1, hi=4)
+    temperature_m: float = spec(1.0, lo=0.0, lo_open=True)
+    max_iterations: int = spec(100, lo=1)
+    tolerance: float = spec(1e-6, lo=0.0, lo_open=True)
     warm_start: bool = True
+    ectg: str = spec("distance", choices=ECTG_CHOICES)
 
 
 class ReferencePlanner:
@@ -88,9 +91,10 @@ class ReferencePlanner:
         eye = np.vstack([np.zeros(2 * h), _FD_STEP * np.eye(2 * h)])
 
         def surrogate_batch(x: FloatArray) -> FloatArray:
-            d = pair_distances(belief, vi, tp, x.reshape(1, -1, h, 2))[0]
-            z = np.clip((d - radius) / tau, -50.0, 50.0)
-            out: FloatArray = np.sum(1.0 / (1.0 + np.exp(-z)), axis=-1) + d[..., -1]
+            d, th, off = pair_rollout(belief, vi, tp, x.reshape(1, -1, h, 2))
+            z = np.clip((d[0] - radius) / tau, -50.0, 50.0)
+            ctg = d[0, :, -1] if c.ectg == "distance" else intercept_time(belief, d[0, :, -1], th[0], off[0])
+            out: FloatArray = np.sum(1.0 / (1.0 + np.exp(-z)), axis=-1) + ctg
             return out
 
         def fun(x: FloatArray) -> tuple[float, FloatArray]:
@@ -106,7 +110,7 @@ class ReferencePlanner:
             res = minimize(fun, x0.ravel(), jac=True, method="SLSQP", bounds=[(-1.0, 1.0)] * (2 * h),
                            options={"maxiter": c.max_iterations, "ftol": c.tolerance})
             u = np.clip(res.x, -1.0, 1.0).reshape(h, 2)
-            val = float(pair_objective(belief, vi, tp, u[None, None])[0, 0])
+            val = float(pair_objective(belief, vi, tp, u[None, None], c.ectg)[0, 0])
             if val < best_val:
                 best_val, best_u = val, u
         return best_val, best_u

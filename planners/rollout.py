@@ -17,11 +17,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from aavsim.world import KinematicConstants, WorldModel, step_normalised_kernel, target_transition
+from aavsim.world import KinematicConstants, WorldModel, medium_kernel, step_normalised_kernel, target_transition
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["KinematicConstants", "nominal_targets", "rollout", "scale_controls", "step_fast",
+__all__ = ["TARGET_MOTIONS", "KinematicConstants", "nominal_targets", "rollout", "scale_controls", "step_fast",
            "step_normalised"]
 
 
@@ -78,14 +78,35 @@ def rollout(model: WorldModel, state0: ArrayLike, u: ArrayLike, d_ref: float) ->
     return out
 
 
-def nominal_targets(model: WorldModel, means: ArrayLike, steps: int) -> FloatArray:
-    """Eq (16): zero-noise target positions ξ̂_0 … ξ̂_steps, shape (M, steps+1, 2) in metres."""
+#: The victims' nominal motion choices of :func:`nominal_targets`.
+TARGET_MOTIONS = ("constant-velocity", "current")
+
+
+def nominal_targets(model: WorldModel, means: ArrayLike, steps: int, motion: str = "constant-velocity",
+                    d_ref: float | None = None) -> FloatArray:
+    """Nominal (zero-noise) target positions ξ̂_0 … ξ̂_steps, shape (M, steps+1, 2) in metres.
+
+    ``motion="constant-velocity"`` is eq (16) with eq (5)'s F: ``ξ̂_{k+1} = F ξ̂_k`` (the paper's).
+    ``"current"`` advects each victim by the planner's river model at the estimated reference depth
+    ``d_ref``: ``(p, q)_{k+1} = (p, q)_k + T · (w^x, w^y)(p_k, q_k)`` with eq (1)'s current
+    ``(0, −w)`` (a victim on dry ground stays put).
+    """
     x = np.asarray(means, dtype=float)
-    F = target_transition(model.step_s)
     out = np.empty((x.shape[0], steps + 1, 2))
+    out[:, 0] = x[:, [0, 2]]
+    if motion == "current":
+        if d_ref is None:
+            raise ValueError("target motion 'current' needs the reference depth d_ref")
+        k = model.constants
+        pos = out[:, 0].copy()
+        for s in range(steps):
+            _, w = medium_kernel(k, pos[:, 0], d_ref)
+            pos[:, 1] -= w * k.step_s
+            out[:, s + 1] = pos
+        return out
+    F = target_transition(model.step_s)
     cur = x
-    out[:, 0] = cur[:, [0, 2]]
-    for k in range(steps):
+    for s in range(steps):
         cur = cur @ F.T
-        out[:, k + 1] = cur[:, [0, 2]]
+        out[:, s + 1] = cur[:, [0, 2]]
     return out

@@ -38,7 +38,7 @@ def assert_one_line_error(proc: subprocess.CompletedProcess[str], message: str) 
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (("run", "--planner", "foo"), "unknown planner 'foo'; allowed: greedy, nbo"),
+    (("run", "--planner", "foo"), "unknown planner 'foo'; allowed: greedy, nbo, nbo-decentralised, nbo-primitives"),
     (("run", "--fidelity", "fast"), "unknown fidelity 'fast'; allowed: kinematic, mujoco"),
     (("run", "--scenario", "IV"),
      "unknown scenario 'IV'; allowed: I, II, III, <path to a .toml file>"),
@@ -97,7 +97,7 @@ def test_planners_lists_the_registered_planners() -> None:
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     names = [line.split()[0] for line in out.splitlines() if not line.startswith(" ")]
-    assert names == ["greedy", "nbo"]
+    assert names == ["greedy", "nbo", "nbo-decentralised", "nbo-primitives"]
     assert "horizon=6" in out  # the NBO default of DESIGN.md, settable by --horizon
 
 

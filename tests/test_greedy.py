@@ -88,3 +88,25 @@ def test_unknown_option_is_a_config_error() -> None:
     with pytest.raises(ConfigError) as e:
         make_planner("greedy", horizon=6)
     assert str(e.value).startswith("planner greedy: horizon: unknown option; allowed: grid_accel")
+
+
+def test_stopped_vehicle_tie_is_broken_toward_the_target_not_the_first_grid_point() -> None:
+    # At rest with the target behind: every braking control leaves the vehicle where it is (eq 22
+    # ties exactly). The tie-break takes the straight brake, not full-right-steering (−1, −1).
+    s = load_scenario("I")
+    b = Belief(vehicles=np.array([[-80.0, 0.0, 0.0, 0.0]]), target_means=np.array([[-95.0, 0.0, 0.0, 0.0]]),
+               target_covs=np.eye(4)[None], target_ids=np.array([0]), depth_ref_m=5.0,
+               depth_ref_var_m2=0.01, model=WorldModel.planner_view(s), rescue_radius_m=5.0)
+    plan = make_planner("greedy").plan(b)
+    u = plan.info["normalised_controls"][0]
+    assert u[0] <= 0.0 and u[1] == 0.0
+
+
+def test_tie_key_prefers_the_heading_toward_the_nearest_target() -> None:
+    from planners.greedy import heading_tie_key
+
+    # two candidates ending at the same place, one facing the target (θ = 0), one away (θ = π)
+    traj = np.zeros((1, 2, 3, 4))
+    traj[0, 1, :, 3] = np.pi
+    key = heading_tie_key(traj, np.array([[10.0, 0.0], [-50.0, 50.0]]), np.zeros((1, 2, 2)))
+    assert key[0, 0] == pytest.approx(0.0) and key[0, 1] == pytest.approx(np.pi)

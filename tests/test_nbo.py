@@ -155,39 +155,82 @@ def test_no_targets_gives_a_zero_plan() -> None:
     assert plan.objective == 0.0
 
 
-def test_assignment_tie_break_keeps_the_previous_assignment_within_the_tolerance() -> None:
-    b = belief([[-60.0, 0.0, 0.0, 0.0], [60.0, 0.0, 0.0, np.pi]],
-               [[-25.0, 0.0, 80.0, 0.0], [-5.0, 0.0, 60.0, 0.0]])
-    b.target_ids[:] = [4, 7]
-    costs = np.array([[1.0, 1.2], [1.2, 1.0]])  # optimum [0, 1] = 2.0; swapped [1, 0] = 2.4
-    optimum = np.array([0, 1])
-    for tol, expected in [(0.5, [1, 0]), (0.3, [0, 1])]:
-        pl = NBOPlanner(assignment_tie_tol=tol)
-        pl._prev_assignment = np.array([7, 4])  # last step: vehicle 0 → id 7, vehicle 1 → id 4
-        np.testing.assert_array_equal(pl._keep_previous(b, costs, optimum), expected)
-    pl = NBOPlanner(assignment_tie_tol=0.5)
-    pl._prev_assignment = np.array([7, 9])  # target id 9 was rescued: take the optimum
-    np.testing.assert_array_equal(pl._keep_previous(b, costs, optimum), [0, 1])
-
-
-def test_plan_records_the_assignment_it_keeps_by_target_id() -> None:
-    b = belief([[-60.0, 0.0, 0.0, 0.0], [60.0, 0.0, 0.0, np.pi]],
-               [[-25.0, 0.0, 80.0, -1.4], [-5.0, 0.0, 60.0, -1.6]])
-    b.target_ids[:] = [3, 5]
-    pl = NBOPlanner()
-    pl.reset(np.random.default_rng(0))
-    g = pl.plan(b).assignment
-    assert pl._prev_assignment is not None
-    np.testing.assert_array_equal(pl._prev_assignment, b.target_ids[g])
-    pl.reset(np.random.default_rng(0))
-    assert pl._prev_assignment is None
-
-
 def test_turn_then_brake_primitives() -> None:
-    with_brake = nbo._primitives(6, brake=True)
-    without = nbo._primitives(6, brake=False)
+    with_brake = nbo.primitives(6, brake=True)
+    without = nbo.primitives(6, brake=False)
     assert with_brake.shape == (60, 6, 2) and without.shape == (40, 6, 2)
     # turn left at full acceleration for two steps, then brake fully
     seq = np.array([[1.0, -1.0]] * 2 + [[-1.0, 0.0]] * 4)
     assert any(np.array_equal(p, seq) for p in with_brake)
     assert not any(np.array_equal(p, seq) for p in without)
+
+
+def _two_pair_belief() -> Belief:
+    return belief([[-60.0, 0.0, 1.0, 0.3], [60.0, 10.0, 0.5, np.pi]],
+                  [[-25.0, 0.0, 80.0, -1.4], [-5.0, 0.0, 60.0, -1.6]])
+
+
+def test_nbo_is_the_argmin_on_its_pair_table_and_no_worse_than_the_primitives() -> None:
+    b = _two_pair_belief()
+    cont, prim = make_planner("nbo"), make_planner("nbo-primitives")
+    cont.reset(np.random.default_rng(0))
+    prim.reset(np.random.default_rng(0))
+    pc, pp = cont.plan(b), prim.plan(b)
+    costs = pc.info["pair_costs"]
+    np.testing.assert_array_equal(pc.assignment, choose_assignment(costs))
+    assert pc.objective == pytest.approx(costs[np.arange(2), pc.assignment].sum())
+    # the continuous search starts from the primitives and keeps the best-so-far
+    assert np.all(costs <= pp.info["pair_costs"] + 1e-12)
+    assert pc.objective <= pp.objective + 1e-12
+
+
+def test_intercept_time_cost_to_go_hand_value() -> None:
+    # One vehicle on land heading east at rest, target 40 m due north of its scored end state:
+    # closing time (40 − 5) / (v_max,water T) plus a quarter turn at the water turn rate.
+    b = belief([[-80.0, 0.0, 0.0, 0.0]], [[-80.0, 0.0, 40.0, 0.0]])
+    k = MODEL.constants
+    tp = np.tile([-80.0, 40.0], (1, 8, 1))
+    u = np.zeros((1, 1, 6, 2))
+    got = float(pair_objective(b, np.array([0]), tp, u, "intercept-time")[0, 0])
+    omega = k.turn_gain_s2pm * k.accel_water_mps2 * np.sin(k.steer_water_rad)
+    assert got == pytest.approx(6 + 35.0 / (k.speed_water_mps * k.step_s) + (np.pi / 2) / omega)
+    assert float(pair_objective(b, np.array([0]), tp, u)[0, 0]) == pytest.approx(6 + 40.0)
+
+
+def test_target_motion_current_advects_victims_with_the_river() -> None:
+    from planners.rollout import nominal_targets
+
+    means = np.array([[0.0, 0.3, 50.0, 0.2], [-70.0, 0.0, 10.0, 0.0]])  # in the river; on dry land
+    cv = nominal_targets(MODEL, means, 3)
+    np.testing.assert_allclose(cv[0, 3], [0.9, 50.6])  # eq (16): the tracked velocity
+    cur = nominal_targets(MODEL, means, 3, "current", 5.0)
+    w = float(MODEL.current(0.0, None, 5.0)[1])  # (0, −w) at the floor
+    np.testing.assert_allclose(cur[0, 3], [0.0, 50.0 + 3 * w])
+    np.testing.assert_allclose(cur[1, 3], [-70.0, 10.0])  # stays on dry ground
+    pl = make_planner("nbo", target_motion="current")
+    b = _two_pair_belief()
+    np.testing.assert_allclose(pl.plan(b).target_paths[:, -1, 0], b.target_means[:, 0])
+
+
+def test_spare_vehicles_double_up_on_the_hardest_victim() -> None:
+    # Three vehicles, two victims: covering vehicles 0 → target 0 (cost 2) and 1 → target 1
+    # (cost 9); the spare vehicle 2 is cheapest on target 0 but goes to the hardest, target 1.
+    costs = np.array([[2.0, 20.0], [30.0, 9.0], [3.0, 12.0]])
+    np.testing.assert_array_equal(choose_assignment(costs, "cheapest"), [0, 1, 0])
+    np.testing.assert_array_equal(choose_assignment(costs, "hardest"), [0, 1, 1])
+    # two spares: the hardest victim first, then cyclically the next hardest
+    costs = np.array([[2.0, 20.0], [30.0, 9.0], [3.0, 12.0], [4.0, 11.0]])
+    g = choose_assignment(costs, "hardest")
+    assert sorted(g.tolist()) == [0, 0, 1, 1]
+    assert g[1] == 1 and g[3] == 1  # the cheapest spare on the hardest victim is vehicle 3
+
+
+def test_options_are_reported_and_checked() -> None:
+    pl = make_planner("nbo", ectg="intercept-time", target_motion="current", horizon=8)
+    assert (pl.config.ectg, pl.config.target_motion, pl.config.horizon) == ("intercept-time", "current", 8)
+    defaults = make_planner("nbo").config
+    assert (defaults.ectg, defaults.target_motion) == ("distance", "constant-velocity")
+    with pytest.raises(ConfigError) as e:
+        make_planner("nbo", ectg="time")
+    assert str(e.value) == ("planner nbo: ectg: expected one of distance, intercept-time, "
+                            "got 'time'")

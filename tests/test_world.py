@@ -93,10 +93,9 @@ def test_controls_clip_to_the_medium_box_and_speed_caps() -> None:
     out = M.step_vehicles(np.stack([land, water]), np.array([[5.0, 2.0], [5.0, -2.0]]), 5.0)
     # f clipped to 1.0 / 0.4 and φ to ±0.6 / ∓0.3; speed capped at 6.0 / 2.5.
     assert out[0, 2] == pytest.approx(6.0) and out[1, 2] == pytest.approx(2.5)
-    # The caps bind, so the turn uses the acceleration let through: (6.0 − 5.5) / cos 0.6 of the
-    # 1.0 commanded on land, (2.5 − 2.4) / (0.4 cos 0.3) of the 0.4 in water.
-    assert out[0, 3] == pytest.approx(-2 * (0.5 / math.cos(0.6)) * 3.0 * math.sin(0.6) / (1.8**2 + 9.0))
-    assert out[1, 3] == pytest.approx(2 * (0.1 / math.cos(0.3)) * 3.0 * math.sin(0.3) / (1.8**2 + 9.0))
+    # At the speed cap the drive is still applied: eq (19)'s turn with the clipped f.
+    assert out[0, 3] == pytest.approx(-2 * 1.0 * 3.0 * math.sin(0.6) / (1.8**2 + 9.0))
+    assert out[1, 3] == pytest.approx(2 * 0.4 * 3.0 * math.sin(0.3) / (1.8**2 + 9.0))
     # Braking never reverses: the speed stays >= 0.
     stop = M.step_vehicles(np.array([-60.0, 0.0, 0.5, 0.0]), np.array([-1.0, 0.0]), 5.0)
     assert stop[2] == 0.0
@@ -170,15 +169,16 @@ def test_a_stopped_vehicle_braking_while_steered_does_not_pivot() -> None:
     assert s1[3] - 0.3 == pytest.approx(0.4 / math.cos(0.2) * full)
 
 
-def test_speed_cap_scales_the_turn_by_the_speed_change_let_through() -> None:
+def test_only_the_clip_at_zero_changes_the_turn() -> None:
     k = M.constants
     vmax = S.vehicle.land.max_speed_mps
-    v, f, phi = np.array([vmax - 0.25, vmax]), 1.0, 0.1
-    dth = world.heading_change(v, f, phi, vmax, k)
+    f, phi = 1.0, 0.1
     full = -k.turn_gain_s2pm * f * math.sin(phi)
-    np.testing.assert_allclose(dth, [full * 0.25 / math.cos(phi), 0.0])
-    # Inside [0, v_max] eq (19) is unchanged.
-    assert float(world.heading_change(np.array([1.0]), f, phi, vmax, k)[0]) == pytest.approx(full)
+    # at (and just below) the speed cap, and inside [0, v_max]: eq (19) unchanged
+    np.testing.assert_allclose(world.heading_change(np.array([vmax, vmax - 0.25, 1.0]), f, phi, vmax, k), full)
+    # braking to a stop from 0.3 m/s with f = −1: the turn of the 0.3 / cos φ that was applied
+    got = world.heading_change(np.array([0.3, 0.0]), -f, phi, vmax, k)
+    np.testing.assert_allclose(got, [-full * 0.3 / math.cos(phi), 0.0])
 
 
 def _physics_heading_changes(p0_m: float, commands: list[tuple[float, float]]
