@@ -35,6 +35,7 @@ import numpy as np
 from aavsim.config import Scenario, TargetStart, VehicleStart, load_scenario
 from aavsim.sim.episode import run_episode
 from aavsim.world import WorldModel
+from planners.assignment import choose_assignment
 from planners.base import Belief, Plan, make_planner
 from planners.reference import ReferencePlanner
 
@@ -42,12 +43,12 @@ RESULTS = Path(__file__).resolve().parent / "results"
 _FIELDS = ("vehicles", "target_means", "target_covs", "target_ids")
 
 
-#: NBO settings measured against the reference: the default (the exact-(18) minimum over motion
-#: primitives and the warm start, which rescues fastest) and the continuous refinement on top of
-#: it (CEM + gradient polish), which reaches a lower (18) per step but rescues slower.
-NBO_VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
-    ("nbo", {}),
-    ("nbo + CEM + polish", {"iterations": 1, "polish_iterations": 1}),
+#: Planners measured against the reference (name, registered planner, options): the paper's
+#: method (``nbo``: continuous minimisation of eq 18) and the primitive-search variant.
+NBO_VARIANTS: tuple[tuple[str, str, dict[str, Any]], ...] = (
+    ("nbo", "nbo", {}),
+    ("nbo-primitives", "nbo-primitives", {}),
+    ("nbo-decentralised", "nbo-decentralised", {}),
 )
 
 
@@ -63,8 +64,31 @@ def scenario_8x8() -> Scenario:
                                source="<benchmark 8x8>")
 
 
+def scenario_grid(n: int, m: int) -> Scenario:
+    """n vehicles (alternating banks) and m victims spread over the river, from Scenario III."""
+    base = load_scenario("III")
+    vehicles = tuple(VehicleStart(60.0 * (1 if k % 2 else -1), -10.0 * (k // 2), np.pi if k % 2 else 0.0)
+                     for k in range(n))
+    rng = np.random.default_rng(7)
+    targets = tuple(TargetStart(float(p), float(q)) for p, q in
+                    zip(rng.uniform(-35.0, 35.0, m), rng.uniform(40.0, 140.0, m), strict=True))
+    return dataclasses.replace(base, name=f"{n}x{m}", vehicles=vehicles, targets=targets,
+                               source=f"<benchmark {n}x{m}>")
+
+
 def make_scenario(name: str) -> Scenario:
-    return scenario_8x8() if name == "8x8" else load_scenario(name)
+    """I–III, ``spare`` (``benchmarks/paper.py``), ``8x8`` and ``<n>x<m>`` grids."""
+    if name == "8x8":
+        return scenario_8x8()
+    if name == "spare":
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from paper import scenario_spare  # benchmarks/ is not a package
+
+        return scenario_spare()
+    if "x" in name:
+        n, m = (int(x) for x in name.split("x"))
+        return scenario_grid(n, m)
+    return load_scenario(name)
 
 
 class _Recorder:
@@ -169,9 +193,11 @@ def _pin_one_core() -> tuple[str, set[int] | None]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark; returns 0 when it ran (targets are reported, not enforced)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sets", default="III,8x8", help="state sets (III, 8x8, I, II)")
+    ap.add_argument("--sets", default="III,8x8", help="state sets (I, II, III, spare, 8x8, <n>x<m>)")
+    ap.add_argument("--scaling", default="", help="decentralised scaling: team sizes, e.g. 3,8,16,32")
     ap.add_argument("--record", action="store_true", help="re-record the fixtures")
     ap.add_argument("--record-seeds", type=int, default=3)
+    ap.add_argument("--record-first-seed", type=int, default=0, help="first recorded seed")
     ap.add_argument("--record-steps", type=int, default=30)
     ap.add_argument("--reference-states", type=int, default=30,
                     help="states per set solved by the slow reference (the first ones)")
@@ -191,56 +217,100 @@ def main(argv: Sequence[str] | None = None) -> int:
             os.sched_setaffinity(0, before)
 
 
+def _row(name: str, solver: str, ms: np.ndarray, cpu: np.ndarray, obj: np.ndarray) -> str:
+    med, p95 = float(np.median(ms)), float(np.percentile(ms, 95))
+    cmed, cp95 = float(np.median(cpu)), float(np.percentile(cpu, 95))
+    print(f"{name:5} {solver:40} n={len(ms):3d} wall median {med:9.2f} ms p95 {p95:9.2f}"
+          f" | cpu median {cmed:9.2f} p95 {cp95:9.2f} | mean objective {obj.mean():8.3f}")
+    return f"| {name} | {solver} | {len(ms)} | {med:.2f} | {p95:.2f} | {cmed:.2f} | {cp95:.2f} | {obj.mean():.3f} |"
+
+
+def _run_set(name: str, args: argparse.Namespace) -> tuple[list[str], list[str]]:
+    """Table rows and reference-comparison rows of one state set."""
+    fx = args.fixtures / f"belief_states_{name}.npz"
+    if args.record or not fx.exists():
+        fx.parent.mkdir(parents=True, exist_ok=True)
+        first = args.record_first_seed
+        record_states(name, range(first, first + args.record_seeds), args.record_steps, fx)
+    beliefs, episodes = load_states(fx)
+    lines, summary = [], []
+    k = min(args.reference_states, len(beliefs))
+    if k:
+        ref = run_solver(ReferencePlanner(max_iterations=args.reference_max_iterations), beliefs[:k],
+                         episodes[:k], args.reference_budget_s)
+        k = len(ref[0])
+        lines.append(_row(name, "reference", *ref))
+    for label, planner, options in NBO_VARIANTS:
+        nbo = make_planner(planner, **options)
+        runs = [run_solver(nbo, beliefs, episodes) for _ in range(max(1, args.repeats))]
+        ms, cpu, obj = np.min([r[0] for r in runs], axis=0), np.min([r[1] for r in runs], axis=0), runs[0][2]
+        lines.append(_row(name, label, ms, cpu, obj))
+        if not k:
+            continue
+        lines.append(_row(name, f"{label} (same states as ref)", ms[:k], cpu[:k], obj[:k]))
+        speed = float(np.median(ref[0]) / np.median(ms[:k]))
+        speed_cpu = float(np.median(ref[1]) / np.median(cpu[:k]))
+        no_worse = int(np.sum(obj[:k] <= ref[2] + 1e-9))
+        diff = float(np.mean(obj[:k] - ref[2]))
+        print(f"{name:5} {label}: speed-up x{speed:.0f} wall, x{speed_cpu:.0f} cpu; objective <= "
+              f"reference on {no_worse}/{k} states; mean difference - ref {diff:+.3f}")
+        summary.append(f"| {name} | {label} | ×{speed:.0f} | ×{speed_cpu:.0f} | {no_worse}/{k} | {diff:+.3f} |")
+    return lines, summary
+
+
+def scaling(sizes: Sequence[int], steps: int = 4) -> list[str]:
+    """Joint ``nbo`` against ``nbo-decentralised`` on n × n teams: CPU time per step, agreement.
+
+    The beliefs are recorded from ``steps`` steps of an ``nbo`` episode (seed 0) of
+    :func:`scenario_grid` ``(n, n)``; each solver then plans every state with a fresh warm start.
+    Agreement = share of vehicles whose decentralised target is the one the joint assignment
+    gives on the same pair table (the decentralised choice may put two vehicles on one victim,
+    so its (18) sum is not comparable with the joint optimum's).
+    """
+    out = ["", "| team (vehicles × victims) | nbo CPU median ms/step | nbo-decentralised per-vehicle CPU "
+           "median ms | nbo-decentralised total CPU median ms | agreement with the joint assignment |",
+           "| --- | --- | --- | --- | --- |"]
+    for n in sizes:
+        rec = _Recorder(make_planner("nbo"))
+        run_episode(scenario_grid(n, n), rec, "kinematic", 0, max_steps=steps)
+        joint = run_solver(make_planner("nbo"), rec.beliefs, [0] * len(rec.beliefs))
+        dec = make_planner("nbo-decentralised")
+        dec.reset(np.random.default_rng(0))
+        per, tot, agree = [], [], []
+        for b in rec.beliefs:
+            c0 = time.process_time()
+            plan = dec.plan(b)
+            tot.append((time.process_time() - c0) * 1e3)
+            per += plan.info["vehicle_cpu_ms"]
+            agree.append(np.mean(plan.assignment == choose_assignment(plan.info["pair_costs"])))
+        print(f"scaling {n}x{n}: nbo {np.median(joint[1]):.1f} ms; decentralised {np.median(per):.2f} ms "
+              f"per vehicle, {np.median(tot):.1f} ms total; agreement {np.mean(agree):.2f}")
+        out.append(f"| {n} × {n} | {np.median(joint[1]):.1f} | {np.median(per):.2f} | {np.median(tot):.1f} "
+                   f"| {np.mean(agree):.2f} |")
+    return out
+
+
 def _run(args: argparse.Namespace, argv: Sequence[str] | None, pin: str) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
-    lines = ["# Planning-step benchmark: NBO vs the SLSQP reference", "",
+    lines = ["# Planning-step benchmark: NBO planners vs the SLSQP reference", "",
              f"One process, {pin}; `OMP_NUM_THREADS=1`. Wall = perf_counter per planning step; "
              "CPU = this process's CPU time (less sensitive to the other work on the core). "
-             "Objective = exact eq (18) of the plan each solver returns (lower is better). Both "
+             "Objective = exact eq (18) of the plan each solver returns (lower is better). All "
              "warm-start along each recorded stretch; NBO timings are the minimum over repeats.", "",
              "Command: `python benchmarks/planner.py " + " ".join(argv or []) + "`", "",
              "| states | solver | n | wall median ms | wall p95 ms | CPU median ms | CPU p95 ms "
              "| mean objective |",
              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
-    summary = ["", "| states | NBO | speed-up wall (median ref / median NBO) | speed-up CPU "
-               "| NBO objective ≤ ref (states) | mean objective NBO − ref |",
+    summary = ["", "| states | planner | speed-up wall (median ref / median planner) | speed-up CPU "
+               "| objective ≤ ref (states) | mean objective planner − ref |",
                "| --- | --- | --- | --- | --- | --- |"]
     for name in [s for s in args.sets.split(",") if s]:
-        fx = args.fixtures / f"belief_states_{name}.npz"
-        if args.record or not fx.exists():
-            fx.parent.mkdir(parents=True, exist_ok=True)
-            record_states(name, range(args.record_seeds), args.record_steps, fx)
-        beliefs, episodes = load_states(fx)
-        ms_ref, cpu_ref, obj_ref = run_solver(ReferencePlanner(max_iterations=args.reference_max_iterations),
-                                              beliefs[: args.reference_states],
-                                              episodes[: args.reference_states],
-                                              args.reference_budget_s)
-        k = len(ms_ref)
-        rows = [("reference", ms_ref, cpu_ref, obj_ref)]
-        for label, options in NBO_VARIANTS:
-            nbo = make_planner("nbo", **options)
-            runs = [run_solver(nbo, beliefs, episodes) for _ in range(max(1, args.repeats))]
-            ms_nbo = np.min([r[0] for r in runs], axis=0)
-            cpu_nbo = np.min([r[1] for r in runs], axis=0)
-            obj_nbo = runs[0][2]
-            rows += [(label, ms_nbo, cpu_nbo, obj_nbo),
-                     (f"{label} (same states as ref)", ms_nbo[:k], cpu_nbo[:k], obj_nbo[:k])]
-            speed = float(np.median(ms_ref) / np.median(ms_nbo[:k]))
-            speed_cpu = float(np.median(cpu_ref) / np.median(cpu_nbo[:k]))
-            no_worse = int(np.sum(obj_nbo[:k] <= obj_ref + 1e-9))
-            diff = float(np.mean(obj_nbo[:k] - obj_ref))
-            print(f"{name:5} {label}: speed-up x{speed:.0f} wall, x{speed_cpu:.0f} cpu; objective <= "
-                  f"reference on {no_worse}/{k} states; mean difference NBO - ref {diff:+.3f}")
-            summary.append(f"| {name} | {label} | ×{speed:.0f} | ×{speed_cpu:.0f} | {no_worse}/{k} | "
-                           f"{diff:+.3f} |")
-        for solver, ms, cpu, obj in rows:
-            med, p95 = float(np.median(ms)), float(np.percentile(ms, 95))
-            cmed, cp95 = float(np.median(cpu)), float(np.percentile(cpu, 95))
-            print(f"{name:5} {solver:40} n={len(ms):3d} wall median {med:9.2f} ms p95 {p95:9.2f}"
-                  f" | cpu median {cmed:9.2f} p95 {cp95:9.2f} | mean objective {obj.mean():8.3f}")
-            lines.append(f"| {name} | {solver} | {len(ms)} | {med:.2f} | {p95:.2f} | {cmed:.2f} | "
-                         f"{cp95:.2f} | {obj.mean():.3f} |")
-    (args.out / "planner.md").write_text("\n".join(lines + summary) + "\n", encoding="utf-8")
+        rows, comp = _run_set(name, args)
+        lines += rows
+        summary += comp
+    sizes = [int(x) for x in args.scaling.split(",") if x]
+    extra = scaling(sizes) if sizes else []
+    (args.out / "planner.md").write_text("\n".join(lines + summary + extra) + "\n", encoding="utf-8")
     print(f"wrote {args.out / 'planner.md'}")
     return 0
 

@@ -15,8 +15,8 @@ moves on (a one-round auction per step). At the first step nothing is announced,
 vehicle starts on its own cheapest target.
 
 The vehicles' rows are computed one after another here (one process), and timed separately:
-``Plan.info["vehicle_ms"]`` is each vehicle's own planning time, what it would spend on board;
-the step's time on a real team is their maximum.
+``Plan.info["vehicle_ms"]`` (wall) and ``["vehicle_cpu_ms"]`` (CPU) are each vehicle's own
+planning time, what it would spend on board; the step's time on a real team is their maximum.
 """
 
 from __future__ import annotations
@@ -78,20 +78,21 @@ class DecentralisedNBOPlanner(NBOPlanner):
             return idle_plan(belief, h)
         costs = np.empty((n, m))
         useq = np.empty((n, m, h, 2))
-        vehicle_ms = []
+        vehicle_ms, vehicle_cpu_ms = [], []
         tpaths = self.target_paths(belief)
         for i in range(n):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             row = np.array([i], dtype=np.int64)
             c_i, u_i, tpaths = self.optimise_pairs(belief, row)
             costs[i], useq[i] = c_i[0], u_i[0]
             self.remember(belief, u_i, row)
             vehicle_ms.append((time.perf_counter() - t0) * 1e3)
+            vehicle_cpu_ms.append((time.process_time() - c0) * 1e3)
         g = decentralised_choice(costs, self._announced, belief.target_ids)
         rows = np.arange(n)
         self._announced = {i: (int(belief.target_ids[g[i]]), float(costs[i, g[i]])) for i in range(n)}
         return make_plan(belief, useq[rows, g], g, tpaths, float(costs[rows, g].sum()),
-                         {"pair_costs": costs, "vehicle_ms": vehicle_ms})
+                         {"pair_costs": costs, "vehicle_ms": vehicle_ms, "vehicle_cpu_ms": vehicle_cpu_ms})
 
 
 register("nbo-decentralised")(DecentralisedNBOPlanner)

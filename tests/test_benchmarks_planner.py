@@ -7,6 +7,7 @@ from pathlib import Path
 from types import ModuleType
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "benchmarks"
 
@@ -43,8 +44,16 @@ def test_shipped_fixtures_load() -> None:
 
 def test_paper_benchmark_smoke(tmp_path: Path) -> None:
     bench = load("paper")
-    assert bench.main(["--seeds", "1", "--scenarios", "I", "--max-steps", "25",
-                       "--out", str(tmp_path)]) == 0
-    text = (tmp_path / "paper.md").read_text()
-    assert "| I | nbo |" in text and "| I | greedy |" in text
-    assert (tmp_path / "cdf_I.png").stat().st_size > 1000
+    assert bench.main(["--seeds", "2", "--mujoco-seeds", "0", "--scenarios", "I", "--max-steps", "25",
+                       "--planners", "nbo-primitives,greedy", "--plots", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "planners_mc.md").read_text()
+    assert "| I | kinematic | nbo-primitives | 2 |" in text and "| I | kinematic | greedy | 2 |" in text
+    assert (tmp_path / "cdf_kinematic_I.png").stat().st_size > 1000
+
+
+def test_confidence_intervals() -> None:
+    bench = load("paper")
+    m, lo, hi = bench.mean_ci([1.0, 2.0, 3.0])
+    assert m == 2.0 and lo == pytest.approx(2.0 - 4.302652729911275 / np.sqrt(3)) and hi == pytest.approx(4 - lo)
+    r, rlo, rhi = bench.ratio_ci([2.0, 4.0, 6.0], [4.0, 8.0, 12.0])
+    assert r == 0.5 and rlo == rhi == 0.5  # every bootstrap draw has the same ratio
