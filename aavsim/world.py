@@ -36,6 +36,14 @@ Targets, eq (5), constant velocity with state ``χ = (p, ṗ, q, q̇)``: ``χ' =
 
     F = blockdiag(A, A),  A = [[1, T], [0, 1]]
     U_targ = q_a · blockdiag(B, B),  B = [[T³/3, T²/2], [T²/2, T]]
+
+Each equation is written once, here, and every layer calls it: scalar kernels for per-body
+Python loops (:func:`elevation_scalar`, :func:`surface_speed_scalar`), vectorised kernels for
+the hot paths (:func:`surface_speed_kernel`, :func:`medium_kernel`, :func:`step_kernel`,
+:func:`step_normalised_kernel`, :func:`applied_speed`, :func:`heading_change`, with their
+scalars gathered in :class:`KinematicConstants`), the control box (:func:`medium_limits`,
+:func:`control_bounds`), and the array-friendly wrappers (:func:`surface_speed`,
+:func:`current_velocity`, :func:`vehicle_step`, :class:`WorldModel`).
 """
 
 from __future__ import annotations
@@ -269,7 +277,7 @@ def applied_speed(v: FloatArray, f: FloatArray | float, phi: FloatArray | float,
 
     ``v' = clip(v + f T cos φ, 0, v_max)``. Where the clip at 0 binds (a brake that would
     reverse the vehicle), only the part of the braking that stops it is applied,
-    ``f' = f · v / (−f T cos φ)``: a stopped vehicle that "brakes" while steered does not turn,
+    ``f' = f · v / (−f T cos φ) = −v / (T cos φ)``: a stopped vehicle that "brakes" while steered does not turn,
     and one that stops within the period turns by that fraction of eq (19)'s turn. Elsewhere,
     including at the speed cap (where the drive force is still applied and balanced by drag, as
     in the physics), ``f' = f`` and eq (19) is unchanged. A model deviation: the paper has no
@@ -279,14 +287,11 @@ def applied_speed(v: FloatArray, f: FloatArray | float, phi: FloatArray | float,
     Returns:
         ``(v', f')`` in m/s and m/s².
     """
-    dv = np.multiply(f, step_s * np.cos(phi))
-    raw = v + dv
+    tcos = step_s * np.cos(phi)
+    raw = v + np.multiply(f, tcos)
     v1 = np.minimum(np.maximum(raw, 0.0), v_max)
-    stopped = raw < 0.0
-    if not np.any(stopped):
-        return v1, np.broadcast_to(np.asarray(f, dtype=float), v1.shape)
-    fraction = np.where(stopped, np.clip(v / np.where(stopped, -dv, 1.0), 0.0, 1.0), 1.0)
-    return v1, np.multiply(f, fraction)
+    # f · v / (−f T cos φ) = −v / (T cos φ) where the brake would reverse the vehicle
+    return v1, np.where(raw < 0.0, -v / tcos, f)
 
 
 def heading_change(v: FloatArray, f: FloatArray | float, phi: FloatArray | float,

@@ -85,7 +85,7 @@ class NBOConfig:
     ectg: str = spec("distance", choices=ECTG_CHOICES)
     target_motion: str = spec("constant-velocity", choices=TARGET_MOTIONS)
     spare_vehicles: str = spec("cheapest", choices=SPARE_RULES)
-    samples: int = spec(96, lo=1)
+    samples: int = spec(48, lo=1)
     iterations: int = spec(1, lo=0)
     elites: int = spec(12, lo=1)
     init_std: float = spec(0.6, lo=0.0, lo_open=True)
@@ -93,7 +93,7 @@ class NBOConfig:
     smoothing: float = spec(0.8, lo=0.0, hi=1.0, lo_open=True)
     warm_start: bool = True
     prune_margin: float = spec(8.0, lo=0.0)
-    polish_iterations: int = spec(2, lo=0)
+    polish_iterations: int = spec(1, lo=0)
     brake_primitives: bool = True
 
 

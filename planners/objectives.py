@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from aavsim.world import step_normalised_kernel
+from aavsim.world import medium_kernel, step_normalised_kernel
 from planners.base import Belief
 
 FloatArray = NDArray[np.float64]
@@ -54,11 +54,16 @@ def pair_rollout(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray
     p, q, v, th = step_normalised_kernel(consts, p, q, v, th, u[:, :, 0, 0], u[:, :, 0, 1], d_ref)
     out = np.empty((*u.shape[:2], h))
     tx, ty = target_paths[:, :, 0, None], target_paths[:, :, 1, None]  # (P, H+2, 1)
-    for k in range(1, h + 1):
-        uf = u[:, :, k, 0] if k < h else 0.0
-        uphi = u[:, :, k, 1] if k < h else 0.0
-        p, q, v, th = step_normalised_kernel(consts, p, q, v, th, uf, uphi, d_ref)
+    for k in range(1, h):
+        p, q, v, th = step_normalised_kernel(consts, p, q, v, th, u[:, :, k, 0], u[:, :, k, 1], d_ref)
         out[:, :, k - 1] = np.hypot(p - tx[:, k + 1], q - ty[:, k + 1])
+    # the last move, under zero control: only the position changes (eqs 19/21 with f = 0)
+    _, w = medium_kernel(consts, p, d_ref)
+    vT = v * consts.step_s
+    p = p + vT * np.cos(th)
+    q = q + vT * np.sin(th)
+    q -= w * consts.step_s
+    out[:, :, h - 1] = np.hypot(p - tx[:, h + 1], q - ty[:, h + 1])
     offset = np.stack([tx[:, h + 1] - p, ty[:, h + 1] - q], axis=-1)
     return out, th, offset
 
