@@ -36,7 +36,7 @@ def test_planner_benchmark_records_and_reports(tmp_path: Path) -> None:
 
 def test_shipped_fixtures_load() -> None:
     bench = load("planner")
-    for name, n in (("III", 3), ("8x8", 8)):
+    for name, n in (("III", 3), ("8x8", 8), ("spare", 3)):
         beliefs, _ = bench.load_states(ROOT / "results" / f"belief_states_{name}.npz")
         assert beliefs and beliefs[0].n_vehicles == n
         assert np.all(np.isfinite(beliefs[0].target_means))
