@@ -22,6 +22,7 @@ import pytest
 
 from aavsim.campaign import grid as campaign
 from aavsim.campaign import report as campaign_report
+from aavsim.campaign import store
 from aavsim.errors import AavsimError, ConfigError
 
 PLUGIN = '''
@@ -73,7 +74,7 @@ for _cls in (Pursuit, Slow, Boom, Die):
     register(_cls.name)(_cls)
 '''
 
-TIMING = set(campaign.TIMING_COLUMNS)
+TIMING = set(store.TIMING_COLUMNS)
 SMALL = ["--scenarios", "I,II", "--runs", "3", "--max-steps", "25", "--quiet"]
 
 
@@ -148,7 +149,7 @@ def test_killed_campaign_resumes_without_duplicates_or_torn_rows(tmp_path: Path,
     assert campaign.main(_args(*argv, "--out", out)) == 0
     lines = csv_path.read_text(encoding="utf-8").splitlines()
     assert len(lines) == 1 + 12
-    keys = [tuple(r[c] for c in campaign.KEY_COLUMNS) for r in _rows(out)]
+    keys = [tuple(r[c] for c in store.KEY_COLUMNS) for r in _rows(out)]
     assert len(set(keys)) == 12
 
     assert campaign.main(_args(*argv, "--out", tmp_path / "whole", "--workers", "1")) == 0

@@ -25,8 +25,6 @@ rest. Summaries and plots are recomputed from the whole file at the end of each 
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import itertools
 import json
 import os
@@ -35,21 +33,23 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
-from aavsim.campaign import backends, report
+from aavsim.campaign import backends
 from aavsim.campaign.backends import EpisodeSpec, Row
+from aavsim.campaign.store import (
+    KEY_COLUMNS,
+    RESULT_COLUMNS,
+    ResultStore,
+    check_manifest,
+    csv_value,
+    write_outputs,
+)
 from aavsim.config import Scenario, load_scenario, parse_value, with_overrides
 from aavsim.errors import AavsimError, ConfigError
 
 FIDELITY_CHOICES = ("kinematic", "mujoco", "both")
 BACKENDS = ("local", "ray")
-KEY_COLUMNS = ("scenario", "planner", "fidelity", "seed")
-RESULT_COLUMNS = ("avg_rescue_time", "rescued", "n_targets", "steps", "planner_ms_median",
-                  "wall_s", "status", "reason")
-#: Columns that differ between identical runs.
-TIMING_COLUMNS = ("planner_ms_median", "wall_s")
-STATUSES = ("ok", "failed", "error")
 
 #: ``--preset`` name -> one-factor axes ``(field, values, fidelities it applies to)``.
 PRESETS: dict[str, tuple[tuple[str, tuple[float, ...], tuple[str, ...]], ...]] = {
@@ -151,14 +151,6 @@ def _parse_planner_opts(items: Sequence[str], planners: Sequence[str]) -> dict[s
     return opts
 
 
-def _csv_value(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, str):
-        return v.replace("\r", " ").replace("\n", " | ")
-    return json.dumps(v)
-
-
 def _sweep_points(args: argparse.Namespace, fidelity: str) -> tuple[list[SweepPoint], str]:
     if args.preset and args.sweep:
         raise ConfigError("--preset", args.preset, "cannot be combined with --sweep")
@@ -233,7 +225,7 @@ def build_campaign(args: argparse.Namespace) -> Campaign:
             for label in scen_labels:
                 for planner in planners:
                     for seed in range(args.runs):
-                        key = (*(_csv_value(values.get(f)) for f in sweep_fields), label, planner,
+                        key = (*(csv_value(values.get(f)) for f in sweep_fields), label, planner,
                                fid, str(seed))
                         specs.append(EpisodeSpec(
                             key=key, sweep=pt, scenario_label=label, scenario=checked[(label, json.dumps(pt))],
@@ -242,124 +234,6 @@ def build_campaign(args: argparse.Namespace) -> Campaign:
     manifest = {"max_steps": args.max_steps, "planner_options": {p: popts[p] for p in planners}}
     columns = (*sweep_fields, *KEY_COLUMNS, *RESULT_COLUMNS)
     return Campaign(tuple(specs), sweep_fields, columns, manifest)
-
-
-class ResultStore:
-    """``results.csv``: read what exists (dropping a torn last line), append rows durably."""
-
-    def __init__(self, out: Path, columns: Sequence[str]) -> None:
-        self.path = out / "results.csv"
-        self.columns = tuple(columns)
-        self.key_columns = tuple(c for c in self.columns if c not in RESULT_COLUMNS)
-        self.rows: dict[tuple[str, ...], dict[str, str]] = {}
-        self.dropped_torn = False
-        self._file: IO[str] | None = None
-
-    def key_of(self, row: Mapping[str, str]) -> tuple[str, ...]:
-        return tuple(row[c] for c in self.key_columns)
-
-    def open(self) -> None:
-        """Load existing rows and open for appending (writing the header to a new file).
-
-        Raises:
-            ConfigError: the existing file has other columns (a different sweep).
-        """
-        if self.path.exists():
-            data = self.path.read_bytes()
-            if data and not data.endswith(b"\n"):
-                # A SIGKILL mid-write leaves a partial last line: cut it off.
-                cut = data.rfind(b"\n") + 1
-                with self.path.open("r+b") as f:
-                    f.truncate(cut)
-                    f.flush()
-                    os.fsync(f.fileno())
-                self.dropped_torn = True
-                data = data[:cut]
-            text = data.decode("utf-8")
-            if text:
-                reader = csv.reader(io.StringIO(text))
-                header = tuple(next(reader))
-                if header != self.columns:
-                    raise ConfigError(f"--out {self.path.parent}", "results.csv",
-                                      f"has columns {', '.join(header)}; this campaign writes "
-                                      f"{', '.join(self.columns)}; use another --out")
-                for fields in reader:
-                    if len(fields) != len(self.columns):
-                        continue
-                    row = dict(zip(self.columns, fields, strict=True))
-                    if row["status"] in STATUSES:
-                        self.rows.setdefault(self.key_of(row), row)
-        new = not self.path.exists() or self.path.stat().st_size == 0
-        self._file = self.path.open("a", encoding="utf-8", newline="")
-        if new:
-            self._write_line(self.columns)
-
-    def _write_line(self, fields: Sequence[str]) -> None:
-        assert self._file is not None
-        buf = io.StringIO()
-        csv.writer(buf, lineterminator="\n").writerow(fields)
-        self._file.write(buf.getvalue())  # one write per row: a crash tears at most this line
-        self._file.flush()
-        os.fsync(self._file.fileno())
-
-    def append(self, row: Row) -> dict[str, str] | None:
-        """Write one finished episode; returns the stored row, or ``None`` if already present."""
-        text = {c: _csv_value(row.get(c)) for c in self.columns}
-        key = self.key_of(text)
-        if key in self.rows:
-            return None
-        self._write_line([text[c] for c in self.columns])
-        self.rows[key] = text
-        return text
-
-    def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
-
-
-def _check_manifest(out: Path, manifest: Mapping[str, Any]) -> None:
-    """Refuse to mix results made with other settings into ``out``; record the settings.
-
-    ``max_steps`` must match, and so must the options of every planner both runs use; a planner
-    new to ``out`` is added to its record (so a campaign can grow by a planner or by seeds).
-    """
-    path = out / "campaign.json"
-    new = json.loads(json.dumps(manifest))
-    if not path.exists():
-        _write_atomic(path, json.dumps(new, indent=2) + "\n")
-        return
-    old = json.loads(path.read_text(encoding="utf-8"))
-    old_opts, new_opts = old.get("planner_options", {}), new["planner_options"]
-    clash = old.get("max_steps") != new["max_steps"] or any(
-        old_opts[p] != o for p, o in new_opts.items() if p in old_opts)
-    if clash:
-        raise ConfigError(f"--out {out}", "campaign.json",
-                          f"was run with {json.dumps(old)}; this run has {json.dumps(new)}; "
-                          "use another --out")
-    if set(new_opts) - set(old_opts):
-        merged = {**old, "planner_options": {**old_opts, **new_opts}}
-        _write_atomic(path, json.dumps(merged, indent=2) + "\n")
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def write_outputs(out: Path, rows: Sequence[Mapping[str, str]], sweep_fields: Sequence[str]) -> str:
-    """Write ``summary.json``, ``summary.md`` and the plots; return the markdown table."""
-    cells = report.summarise(rows, sweep_fields)
-    md = report.summary_markdown(cells, sweep_fields)
-    _write_atomic(out / "summary.json", json.dumps(
-        {"episodes": len(rows), "sweep_fields": list(sweep_fields), "cells": cells}, indent=2) + "\n")
-    _write_atomic(out / "summary.md", md)
-    if rows:
-        report.plot_cdfs(rows, out, pooled_over_sweep=bool(sweep_fields))
-        if sweep_fields:
-            report.plot_sweeps(rows, sweep_fields, out)
-    return md
 
 
 def run_campaign(args: argparse.Namespace) -> dict[str, int]:
@@ -377,7 +251,7 @@ def run_campaign(args: argparse.Namespace) -> dict[str, int]:
     camp = build_campaign(args)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
-    _check_manifest(out, camp.manifest)
+    check_manifest(out, camp.manifest)
     store = ResultStore(out, camp.columns)
     store.open()
     try:
