@@ -46,7 +46,7 @@ from aavsim.campaign.store import (
     write_outputs,
 )
 from aavsim.config import Scenario, load_scenario, parse_value, with_overrides
-from aavsim.errors import AavsimError, ConfigError
+from aavsim.errors import ConfigError
 
 FIDELITY_CHOICES = ("kinematic", "mujoco", "both")
 BACKENDS = ("local", "ray")
@@ -167,13 +167,6 @@ def _sweep_points(args: argparse.Namespace, fidelity: str) -> tuple[list[SweepPo
             for combo in itertools.product(*(v for _, v in axes))], "--sweep"
 
 
-def _check_mujoco() -> None:
-    try:
-        from aavsim.physics import MujocoTruth  # noqa: F401
-    except ImportError as exc:
-        raise AavsimError(f"--fidelity mujoco: the MuJoCo world is not available ({exc})") from None
-
-
 def build_campaign(args: argparse.Namespace) -> Campaign:
     """Validate every option and list the campaign's episodes; nothing runs, nothing is written.
 
@@ -204,8 +197,6 @@ def build_campaign(args: argparse.Namespace) -> Campaign:
     for p in planners:
         make_planner(p, **popts[p])
     fidelities = ["kinematic", "mujoco"] if args.fidelity == "both" else [args.fidelity]
-    if "mujoco" in fidelities:
-        _check_mujoco()
     scenarios: dict[str, Scenario] = {label: load_scenario(label) for label in scen_labels}
     points_by_fid: dict[str, list[SweepPoint]] = {}
     checked: dict[tuple[str, str], Scenario] = {}  # (label, point as JSON): values may be lists

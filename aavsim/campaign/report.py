@@ -153,33 +153,10 @@ def _figure(ncols: int = 1) -> tuple[Any, Any]:
     return fig, axes
 
 
-def _plot_cdf_fallback(values_by_planner: Mapping[str, Sequence[float]], path: str | Path,
-                       title: str, paper: Mapping[str, float] | None = None) -> Path:
-    """Used when :mod:`aavsim.output.plots` is missing (same signature as its ``plot_cdf``)."""
-    fig, (ax,) = _figure()
-    for label, vals in values_by_planner.items():
-        x = np.sort(np.asarray(vals, dtype=float))
-        if x.size == 0:
-            continue
-        fig_label = label if not paper or label not in paper else f"{label} (paper: {paper[label]:g})"
-        ax.step(x, np.arange(1, x.size + 1) / x.size, where="post", label=fig_label)
-    ax.set_xlabel("average rescue time (steps)")
-    ax.set_ylabel("cumulative frequency")
-    ax.set_title(title)
-    ax.set_ylim(0.0, 1.02)
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path)
-    return Path(path)
-
-
 def plot_cdfs(rows: Sequence[Mapping[str, str]], out: Path, pooled_over_sweep: bool) -> list[Path]:
     """``cdf_<scenario>.png``: the CDF of average rescue time per planner (Figs 9–11)."""
-    try:
-        from aavsim.output.plots import plot_cdf
-    except ImportError:
-        plot_cdf = _plot_cdf_fallback
+    from aavsim.output.plots import plot_cdf
+
     fidelities = sorted({r["fidelity"] for r in rows})
     by_scen: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     for r in rows:
