@@ -33,7 +33,8 @@ else:  # pragma: no cover
 
 
 def spec(default: Any, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
-         choices: tuple[str, ...] | None = None, doc: str = "") -> Any:
+         choices: tuple[str, ...] | None = None, doc: str = "", why_lo: str = "",
+         why_hi: str = "") -> Any:
     """A dataclass field with its validation rule, the one mechanism for every configuration.
 
     Scenario sections, planner configs, controller gains, MuJoCo and video options all declare
@@ -41,29 +42,48 @@ def spec(default: Any, *, lo: float | None = None, hi: float | None = None, lo_o
 
     - numbers: ``lo``/``hi`` bounds (inclusive unless ``lo_open``), finite;
     - strings: one of ``choices`` when given.
+
+    ``why_lo`` / ``why_hi`` give the reason for a bound, appended to the message of a value
+    beyond it (the limit is named in the message).
     """
     return field(default=default, metadata={"lo": lo, "hi": hi, "lo_open": lo_open,
-                                            "choices": choices, "doc": doc})
+                                            "choices": choices, "doc": doc, "why_lo": why_lo,
+                                            "why_hi": why_hi})
 
 
 _f = spec
+
+#: Longest planning/sensing period T (s): at mujoco fidelity one step is step_s / timestep_s
+#: physics updates, and the drift models assume the state changes little within a period.
+MAX_STEP_S = 60.0
+#: Most steps in an episode: its history (poses, tracks, plans per step) is held in memory.
+MAX_STEPS = 100_000
+#: Largest |coordinate| of the map (m): a flood-rescue area, and float64 positions keep
+#: sub-millimetre resolution at this range.
+MAX_MAP_M = 100_000.0
+#: Most samples of the MuJoCo terrain heightfield (float32 in the model, float64 while built).
+MAX_HFIELD_SAMPLES = 4_000_000
+#: Fastest surface current eq (1) may give at the river's deepest point (m/s); the fastest
+#: measured river currents are below 10 m/s.
+MAX_CURRENT_MPS = 20.0
 
 
 @dataclass(frozen=True)
 class EpisodeConfig:
     """Episode timing and the rescue rule."""
 
-    step_s: float = _f(1.0, lo=0.0, lo_open=True, doc="planning/sensing period T")
-    max_steps: int = _f(300, lo=1)
-    rescue_radius_m: float = _f(5.0, lo=0.0, lo_open=True)
+    step_s: float = _f(1.0, lo=0.0, hi=MAX_STEP_S, lo_open=True, doc="planning/sensing period T",
+                       why_hi="physics updates per step and the per-period drift models")
+    max_steps: int = _f(300, lo=1, hi=MAX_STEPS, why_hi="the episode history is held in memory")
+    rescue_radius_m: float = _f(5.0, lo=0.0, hi=MAX_MAP_M, lo_open=True)
 
 
 @dataclass(frozen=True)
 class TerrainConfig:
     """V-valley terrain: ``z = slope_west·(−p)`` for p < 0, ``slope_east·p`` for p ≥ 0."""
 
-    slope_west: float = _f(0.1, lo=0.0, lo_open=True)
-    slope_east: float = _f(0.1, lo=0.0, lo_open=True)
+    slope_west: float = _f(0.1, lo=0.0, hi=10.0, lo_open=True, why_hi="10 is an 84 degree bank")
+    slope_east: float = _f(0.1, lo=0.0, hi=10.0, lo_open=True, why_hi="10 is an 84 degree bank")
     p_range_m: tuple[float, float] = (-100.0, 100.0)
     q_range_m: tuple[float, float] = (-400.0, 150.0)
 
@@ -72,27 +92,29 @@ class TerrainConfig:
 class RiverConfig:
     """River depth at the reference point and the log velocity profile, eqs (1) and (4)."""
 
-    depth_ref_m: float = _f(5.0, lo=0.0, lo_open=True, doc="d_ref at k = 0")
-    c1_mps: float = _f(0.6, lo=0.0)
-    c2: float = 1.0
-    depth_walk_var_m2: float = _f(0.01, lo=0.0, doc="U_riv, per step")
+    depth_ref_m: float = _f(5.0, lo=0.0, hi=1000.0, lo_open=True, doc="d_ref at k = 0",
+                            why_hi="deeper than any river")
+    c1_mps: float = _f(0.6, lo=0.0, hi=MAX_CURRENT_MPS, why_hi="faster than any river current")
+    c2: float = _f(1.0, lo=-100.0, hi=100.0, doc="see the cross-field rule on the current")
+    depth_walk_var_m2: float = _f(0.01, lo=0.0, hi=100.0, doc="U_riv, per step",
+                                  why_hi="a 10 m standard deviation per step")
 
 
 @dataclass(frozen=True)
 class MediumLimits:
     """Control box and speed cap of one medium (land or water)."""
 
-    max_accel_mps2: float = _f(1.0, lo=0.0, lo_open=True)
+    max_accel_mps2: float = _f(1.0, lo=0.0, hi=100.0, lo_open=True, why_hi="10 g")
     max_steer_rad: float = _f(0.6, lo=0.0, hi=math.pi / 2, lo_open=True)
-    max_speed_mps: float = _f(6.0, lo=0.0, lo_open=True)
+    max_speed_mps: float = _f(6.0, lo=0.0, hi=100.0, lo_open=True, why_hi="360 km/h")
 
 
 @dataclass(frozen=True)
 class VehicleConfig:
     """Geometry and control limits shared by all vehicles (eqs 19–21)."""
 
-    wheelbase_m: float = _f(3.0, lo=0.0, lo_open=True)
-    track_m: float = _f(1.8, lo=0.0, lo_open=True)
+    wheelbase_m: float = _f(3.0, lo=0.0, hi=50.0, lo_open=True, why_hi="a vehicle, not a ship")
+    track_m: float = _f(1.8, lo=0.0, hi=50.0, lo_open=True, why_hi="a vehicle, not a ship")
     land: MediumLimits = MediumLimits(1.0, 0.6, 6.0)
     water: MediumLimits = MediumLimits(0.4, 0.3, 2.5)
 
@@ -101,8 +123,8 @@ class VehicleConfig:
 class SensorConfig:
     """Sensor noise (eqs 2, 3) and the kinematic line-of-sight ("sinking") model."""
 
-    target_sigma_m: float = _f(1.0, lo=0.0, lo_open=True)
-    depth_var_m2: float = _f(0.05, lo=0.0, lo_open=True)
+    target_sigma_m: float = _f(1.0, lo=0.0, hi=MAX_MAP_M, lo_open=True, why_hi="the map's extent")
+    depth_var_m2: float = _f(0.05, lo=0.0, hi=1e6, lo_open=True, why_hi="a 1 km standard deviation")
     sink_prob: float = _f(0.1, lo=0.0, hi=1.0)
     sink_steps: tuple[int, int] = (1, 3)
 
@@ -111,7 +133,7 @@ class SensorConfig:
 class TargetMotionConfig:
     """White-noise-acceleration constant-velocity model, eq (5)."""
 
-    accel_noise_m2ps3: float = _f(0.02, lo=0.0)
+    accel_noise_m2ps3: float = _f(0.02, lo=0.0, hi=100.0, why_hi="10 m/s² of random acceleration")
 
 
 @dataclass(frozen=True)
@@ -122,8 +144,15 @@ class PlannerModelConfig:
     river constants off from the truth by ±30 %). The truth always uses :class:`RiverConfig`.
     """
 
-    river_c1_factor: float = _f(1.0, lo=0.0)
-    river_c2_factor: float = _f(1.0, lo=0.0)
+    river_c1_factor: float = _f(1.0, lo=0.0, hi=10.0, why_hi="a model ten times off")
+    river_c2_factor: float = _f(1.0, lo=0.0, hi=10.0, why_hi="a model ten times off")
+
+
+#: Lightest vehicle MuJoCo integrates (kg): a 10 kg vehicle diverged within 20 s of buoyancy
+#: and drag at the default timestep, 30–100 kg did not.
+MIN_VEHICLE_MASS_KG = 100.0
+#: Lightest victim (kg, a small child): a 10 kg victim diverged within 20 s, 20 kg did not.
+MIN_VICTIM_MASS_KG = 20.0
 
 
 @dataclass(frozen=True)
@@ -135,9 +164,11 @@ class PhysicsConfig:
     """
 
     timestep_s: float = _f(0.01, lo=0.0, hi=0.02, lo_open=True)
-    vehicle_mass_kg: float = _f(1500.0, lo=0.0, lo_open=True)
-    victim_mass_kg: float = _f(75.0, lo=0.0, lo_open=True)
-    water_density_kgpm3: float = _f(1000.0, lo=0.0, lo_open=True)
+    vehicle_mass_kg: float = _f(1500.0, lo=MIN_VEHICLE_MASS_KG, hi=1e6,
+                                why_lo="MuJoCo diverged with a 10 kg vehicle at the default timestep")
+    victim_mass_kg: float = _f(75.0, lo=MIN_VICTIM_MASS_KG, hi=1000.0,
+                               why_lo="MuJoCo diverged with a 10 kg victim at the default timestep")
+    water_density_kgpm3: float = _f(1000.0, lo=0.0, hi=2000.0, lo_open=True, why_hi="mud is below 2000")
     heightfield_cell_m: float = _f(1.0, lo=0.1, hi=10.0)
 
 
@@ -207,10 +238,12 @@ def _check_number(value: Any, typ: type, meta: Mapping[str, Any], where: str, fl
         rng = f"> {lo:g}" if lo_open else f">= {lo:g}"
         if hi is not None:
             rng += f" and <= {hi:g}"
-        raise ConfigError(where, fld, f"expected {_type_name(typ)} {rng}, got {value!r}")
+        why = f" ({meta['why_lo']})" if meta.get("why_lo") else ""
+        raise ConfigError(where, fld, f"expected {_type_name(typ)} {rng}{why}, got {value!r}")
     if hi is not None and value > hi:
+        why = f" ({meta['why_hi']})" if meta.get("why_hi") else ""
         rng = f"<= {hi:g}" if lo is None else (f"in ({lo:g}, {hi:g}]" if lo_open else f"in [{lo:g}, {hi:g}]")
-        raise ConfigError(where, fld, f"expected {_type_name(typ)} {rng}, got {value!r}")
+        raise ConfigError(where, fld, f"expected {_type_name(typ)} {rng}{why}, got {value!r}")
     return typ(value)
 
 
@@ -271,6 +304,10 @@ def _check_consistency(s: Scenario) -> None:
     from aavsim import world  # the world model imports this module's dataclasses
     where = s.source
     (p0, p1), (q0, q1) = s.terrain.p_range_m, s.terrain.q_range_m
+    for name, rng in (("terrain.p_range_m", (p0, p1)), ("terrain.q_range_m", (q0, q1))):
+        if max(abs(v) for v in rng) > MAX_MAP_M:
+            raise ConfigError(where, name, f"expected [min, max] within ±{MAX_MAP_M:g} m (a flood-rescue "
+                              f"area), got {list(rng)}")
     if not p0 < 0.0 < p1:
         raise ConfigError(where, "terrain.p_range_m", f"expected [min, max] with min < 0 < max, got {[p0, p1]}")
     if not q0 < q1:
@@ -297,12 +334,51 @@ def _check_consistency(s: Scenario) -> None:
                 raise ConfigError(where, f"{kind}[{i}].q_m",
                                   f"expected a position inside the map [{q0:g}, {q1:g}] m, got {it.q_m:g}")
     d_ref = s.river.depth_ref_m
+    _check_current(s)
     for i, t in enumerate(s.targets):
         z = float(world.elevation(s.terrain, t.p_m))
         if z >= d_ref:
             raise ConfigError(where, f"targets[{i}].p_m",
                               f"expected a victim in the river (terrain below depth_ref_m = {d_ref:g} m), "
                               f"got p_m = {t.p_m:g} where the ground is {z:g} m high")
+
+
+def _check_current(s: Scenario) -> None:
+    """Eq (1) at the river's deepest point (d = depth_ref_m): positive, and below the cap.
+
+    w = c1·(ln d + c2) is clipped at 0, so with c2 <= −ln(depth_ref_m) the current is 0 in the
+    whole river (unless c1 = 0, still water, which is allowed).
+    """
+    r = s.river
+    if r.c1_mps == 0.0:
+        return
+    floor = -math.log(r.depth_ref_m)
+    if r.c2 <= floor:
+        raise ConfigError(s.source, "river.c2", f"expected c2 > -ln(depth_ref_m) = {floor:.4g}, so that "
+                          f"eq (1) gives a current where there is water, got {r.c2:g}")
+    w_max = r.c1_mps * (math.log(r.depth_ref_m) + r.c2)
+    if w_max > MAX_CURRENT_MPS:
+        raise ConfigError(s.source, "river.c2", f"expected c1_mps·(ln depth_ref_m + c2) <= "
+                          f"{MAX_CURRENT_MPS:g} m/s (faster than any river current), got {w_max:.4g} m/s")
+
+
+def check_mujoco_limits(s: Scenario) -> None:
+    """What the MuJoCo world needs beyond the scenario's own rules: a heightfield that fits.
+
+    The terrain is sampled every ``physics.heightfield_cell_m`` over the map (plus a margin):
+    about (p span / cell + 1)·(q span / cell + 1) samples, at most :data:`MAX_HFIELD_SAMPLES`.
+
+    Raises:
+        ConfigError: the heightfield would be too large (its size and the limit named).
+    """
+    (p0, p1), (q0, q1) = s.terrain.p_range_m, s.terrain.q_range_m
+    cell = s.physics.heightfield_cell_m
+    n = (math.floor((p1 - p0) / cell) + 1) * (math.floor((q1 - q0) / cell) + 1)
+    if n > MAX_HFIELD_SAMPLES:
+        raise ConfigError(s.source, "physics.heightfield_cell_m",
+                          f"the MuJoCo heightfield of this map would have {n} samples, at most "
+                          f"{MAX_HFIELD_SAMPLES} fit in memory; raise heightfield_cell_m (up to 10 m) "
+                          f"or shrink terrain.p_range_m/q_range_m, got {cell:g}")
 
 
 def scenario_from_dict(data: Mapping[str, Any], source: str = "<dict>",

@@ -175,7 +175,8 @@ def test_a_campaign_grows_by_a_planner_but_refuses_other_settings(tmp_path: Path
     assert _run(out, plugin, "--planners", "slow", "--workers", "1", "--runs", "1") == 0
     assert sorted({r["planner"] for r in _rows(out)}) == ["pursuit", "slow"]
     assert sorted(json.loads((out / "campaign.json").read_text())["planner_options"]) == ["pursuit", "slow"]
-    with pytest.raises(ConfigError, match=r"campaign\.json: was run with .*; use another --out$"):
+    with pytest.raises(ConfigError, match=r"campaign\.json: max_steps changed since its rows were "
+                                          r"made \(was 25, now 10\); use another --out$"):
         campaign.main(_args("--scenarios", "I", "--runs", "1", "--max-steps", "10", "--quiet",
                             "--plugin", plugin, "--out", out, "--planners", "pursuit"))
 
@@ -245,10 +246,8 @@ def test_sweep_grid_columns_and_plots(tmp_path: Path, plugin: Path) -> None:
         assert (out / name).stat().st_size > 0
     with pytest.raises(ConfigError) as err:
         _run(out, plugin, "--planners", "pursuit", "--scenarios", "I")
-    tail = ("scenario, planner, fidelity, seed, avg_rescue_time, rescued, n_targets, steps, "
-            "planner_ms_median, wall_s, status, reason")
-    assert str(err.value) == (f"--out {out}: results.csv: has columns river.c1_mps, "
-                              f"sensor.sink_steps, {tail}; this campaign writes {tail}; "
+    assert str(err.value) == (f"--out {out}: campaign.json: the swept fields changed since its rows "
+                              'were made (was ["river.c1_mps", "sensor.sink_steps"], now []); '
                               "use another --out")
 
 

@@ -86,7 +86,7 @@ def test_integer_written_for_a_float_field_is_accepted(write_toml: WriteToml) ->
     ('[river]\nc1_mps = "fast"\n', "river.c1_mps: expected a number, got 'fast'"),
     ("[river]\nc1_mps = true\n", "river.c1_mps: expected a number, got True"),
     ("[episode]\nmax_steps = 1.5\n", "episode.max_steps: expected an integer, got 1.5"),
-    ("[episode]\nmax_steps = 0\n", "episode.max_steps: expected an integer >= 1, got 0"),
+    ("[episode]\nmax_steps = 0\n", "episode.max_steps: expected an integer >= 1 and <= 100000, got 0"),
     ("river = 3\n", "river: expected a table, got 3"),
     ("name = 3\n", "name: expected a string, got 3"),
     ("vehicles = 3\n", "vehicles: expected an array of tables, got 3"),
@@ -105,10 +105,10 @@ def test_type_and_key_errors_name_file_field_and_what_is_allowed(
 
 @pytest.mark.parametrize(("body", "message"), [
     ("[episode]\nrescue_radius_m = -1.0\n",
-     "episode.rescue_radius_m: expected a number > 0, got -1.0"),
+     "episode.rescue_radius_m: expected a number > 0 and <= 100000, got -1.0"),
     ("[episode]\nrescue_radius_m = 0.0\n",
-     "episode.rescue_radius_m: expected a number > 0, got 0.0"),
-    ("[river]\nc1_mps = -0.1\n", "river.c1_mps: expected a number >= 0, got -0.1"),
+     "episode.rescue_radius_m: expected a number > 0 and <= 100000, got 0.0"),
+    ("[river]\nc1_mps = -0.1\n", "river.c1_mps: expected a number >= 0 and <= 20, got -0.1"),
     ("[sensor]\nsink_prob = 1.5\n", "sensor.sink_prob: expected a number in [0, 1], got 1.5"),
     ("[vehicle.land]\nmax_steer_rad = 2.0\n",
      "vehicle.land.max_steer_rad: expected a number in (0, 1.5708], got 2.0"),
@@ -171,12 +171,12 @@ def test_with_overrides_replaces_validated_fields_and_keeps_the_source() -> None
 
 
 @pytest.mark.parametrize(("overrides", "message"), [
-    ({"river.c1_mps": -1.0}, "--sweep: river.c1_mps: expected a number >= 0, got -1.0"),
+    ({"river.c1_mps": -1.0}, "--sweep: river.c1_mps: expected a number >= 0 and <= 20, got -1.0"),
     ({"river.nope": 1.0},
      "--sweep: river.nope: unknown key; allowed keys: depth_ref_m, c1_mps, c2, depth_walk_var_m2"),
     ({"river.c1_mps": "fast"}, "--sweep: river.c1_mps: expected a number, got 'fast'"),
     ({"river": 1, "river.c1_mps": 0.3}, "--sweep: river.c1_mps: conflicts with another override"),
-    ({"episode.rescue_radius_m": 0}, "--sweep: episode.rescue_radius_m: expected a number > 0, got 0"),
+    ({"episode.rescue_radius_m": 0}, "--sweep: episode.rescue_radius_m: expected a number > 0 and <= 100000, got 0"),
 ])
 def test_with_overrides_rejects_bad_fields_and_values(overrides: dict[str, object],
                                                       message: str) -> None:
@@ -196,4 +196,4 @@ def test_parse_value_reads_command_line_values_as_toml() -> None:
 def test_scenario_from_dict_without_a_file_uses_its_source_name() -> None:
     with pytest.raises(ConfigError) as err:
         scenario_from_dict({"episode": {"step_s": 0}}, "inline")
-    assert str(err.value) == "inline: episode.step_s: expected a number > 0, got 0"
+    assert str(err.value) == "inline: episode.step_s: expected a number > 0 and <= 60, got 0"

@@ -20,10 +20,14 @@ Failure handling:
 
 from __future__ import annotations
 
+import ctypes
 import importlib
 import importlib.util
+import os
 import signal
+import socket
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -40,6 +44,12 @@ from aavsim.errors import AavsimError, ConfigError
 ISOLATED_ATTEMPTS = 2
 #: Ray retries of a task whose worker died.
 RAY_MAX_RETRIES = 3
+#: ``prctl`` option: the signal a process gets when its parent thread dies (linux/prctl.h).
+PR_SET_PDEATHSIG = 1
+#: Seconds between parent checks of the watchdog used where ``prctl`` is not available.
+WATCHDOG_PERIOD_S = 1.0
+#: Seconds to wait for a Ray cluster address to accept a connection.
+RAY_CONNECT_TIMEOUT_S = 10.0
 
 Row = dict[str, Any]
 OnRow = Callable[[Row], None]
@@ -149,10 +159,36 @@ def run_serial(specs: Sequence[EpisodeSpec], on_row: OnRow) -> None:
         on_row(run_spec(spec))
 
 
-def _init_worker(plugins: tuple[str, ...]) -> None:
+def _init_worker(plugins: tuple[str, ...], parent_pid: int) -> None:
     # Ctrl-C goes to the whole process group: only the parent handles it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent_pid)
     load_plugins(plugins)
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Make this (worker) process die when ``parent_pid`` does, however the parent dies.
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``; elsewhere a daemon thread polls the parent
+    every :data:`WATCHDOG_PERIOD_S`. A parent already gone ends this process at once.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0:
+                if os.getppid() != parent_pid:  # the parent died before the prctl
+                    os._exit(1)
+                return
+        except (OSError, AttributeError):  # pragma: no cover - a libc without prctl
+            pass
+
+    def watch() -> None:  # pragma: no cover - used where prctl is not available
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            time.sleep(WATCHDOG_PERIOD_S)
+
+    threading.Thread(target=watch, name="aavsim-parent-watchdog", daemon=True).start()
 
 
 class _Pool:
@@ -160,7 +196,8 @@ class _Pool:
 
     def __init__(self, workers: int, plugins: tuple[str, ...]) -> None:
         self.workers = workers
-        self.executor = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(plugins,))
+        self.executor = ProcessPoolExecutor(workers, initializer=_init_worker,
+                                            initargs=(plugins, os.getpid()))
         self.in_flight: dict[Future[Row], EpisodeSpec] = {}
 
     def submit(self, spec: EpisodeSpec) -> None:
@@ -238,50 +275,119 @@ def require_ray() -> None:
                           "pip install 'aavsim[ray]'") from None
 
 
+def _check_ray_address(address: str) -> None:
+    """Refuse an address that is malformed or where nothing accepts a connection.
+
+    ``ray.init`` retries an unreachable address for minutes; a TCP connection with a timeout of
+    :data:`RAY_CONNECT_TIMEOUT_S` answers in seconds. ``auto`` is left to Ray (it reads the
+    address of a cluster started on this machine and fails at once without one).
+
+    Raises:
+        ConfigError: ``--ray-address``: not ``auto``/``HOST:PORT``/``ray://HOST:PORT``, or no
+            answer.
+    """
+    if address == "auto":
+        return
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConfigError("--ray-address", address, "expected auto, HOST:PORT or ray://HOST:PORT")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=RAY_CONNECT_TIMEOUT_S):
+            pass
+    except OSError as exc:
+        why = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise ConfigError("--ray-address", address,
+                          f"no Ray cluster answers there ({why}); start one with `ray start "
+                          "--head` or leave out --ray-address for a local Ray") from None
+
+
+class RaySession:
+    """Ray for one campaign: joined or started before ``--out`` is touched, shut down after.
+
+    A local Ray this session starts is shut down by :meth:`close` (call it from ``finally``; the
+    campaign turns SIGTERM into an exception so that it runs then too). A Ray already
+    initialised in this process is used as it is and left running.
+
+    Args:
+        workers: CPUs of the local Ray started when ``address`` is ``None``.
+        address: ``None`` starts a local Ray; ``"auto"`` or ``"HOST:PORT"`` joins a cluster.
+
+    Raises:
+        AavsimError: Ray is not installed (the ``ray`` extra).
+        ConfigError: the address is malformed, unreachable, or Ray refuses it.
+    """
+
+    def __init__(self, workers: int, address: str | None) -> None:
+        require_ray()
+        import ray
+
+        self.started = False
+        if ray.is_initialized():
+            return
+        if address is not None:
+            _check_ray_address(address)
+        try:
+            if address is None:
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+            else:
+                ray.init(address=address, log_to_driver=False)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ConfigError("--ray-address" if address else "--backend ray", address or "ray",
+                              f"Ray did not start ({first})") from None
+        self.started = True
+
+    def close(self) -> None:
+        """Shut down the Ray this session started (its raylet, GCS and workers)."""
+        if self.started:
+            import ray
+
+            ray.shutdown()
+            self.started = False
+
+
 def run_ray(specs: Sequence[EpisodeSpec], workers: int, on_row: OnRow, address: str | None,
             plugins: tuple[str, ...] = ()) -> None:
     """Run specs as Ray tasks (one CPU each), retried on worker loss.
 
     Args:
         specs: the episodes.
-        workers: CPUs of the local Ray started when ``address`` is ``None``.
+        workers: CPUs of the local Ray started when none is running in this process.
         on_row: called in this process with each finished row.
-        address: ``None`` starts a local Ray; ``"auto"`` or ``"HOST:PORT"`` joins a cluster.
-            A Ray already initialised in this process is used as it is.
+        address: used only when no Ray runs in this process yet (see :class:`RaySession`).
         plugins: imported inside each task before it runs.
 
     Raises:
         AavsimError: Ray is not installed (the ``ray`` extra).
+        ConfigError: the address is unreachable.
     """
-    require_ray()
+    session = RaySession(workers, address)
+    try:
+        run_ray_tasks(specs, on_row)
+    finally:
+        session.close()
+
+
+def run_ray_tasks(specs: Sequence[EpisodeSpec], on_row: OnRow) -> None:
+    """Run specs as tasks of the Ray initialised in this process (see :class:`RaySession`)."""
     import ray
     from ray.exceptions import RayError
 
-    started = False
-    if not ray.is_initialized():
-        if address is None:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        else:
-            ray.init(address=address, log_to_driver=False)
-        started = True
+    task = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES)(run_spec)
+    refs: dict[Any, EpisodeSpec] = {task.remote(spec): spec for spec in specs}
     try:
-        task = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES)(run_spec)
-        refs: dict[Any, EpisodeSpec] = {task.remote(spec): spec for spec in specs}
-        try:
-            while refs:
-                ready, _ = ray.wait(list(refs), num_returns=1)
-                for ref in ready:
-                    spec = refs.pop(ref)
-                    try:
-                        row = ray.get(ref)
-                    except RayError as exc:
-                        row = error_row(spec, f"ray: {type(exc).__name__}: "
-                                              f"{str(exc).splitlines()[0] if str(exc) else ''}")
-                    on_row(row)
-        except BaseException:
-            for ref in refs:
-                ray.cancel(ref, force=True)
-            raise
-    finally:
-        if started:
-            ray.shutdown()
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            for ref in ready:
+                spec = refs.pop(ref)
+                try:
+                    row = ray.get(ref)
+                except RayError as exc:
+                    row = error_row(spec, f"ray: {type(exc).__name__}: "
+                                          f"{str(exc).splitlines()[0] if str(exc) else ''}")
+                on_row(row)
+    except BaseException:
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        raise

@@ -19,16 +19,28 @@ Durability: every finished episode is one CSV line written by this (parent) proc
 and fsync'd as it arrives, so a SIGKILL loses at most the episodes in flight. Re-running the
 same command on the same ``--out`` reads ``results.csv``, drops a torn last line, skips every
 episode whose key (sweep values, scenario, planner, fidelity, seed) is present and runs the
-rest. Summaries and plots are recomputed from the whole file at the end of each run.
+rest. Summaries and plots are recomputed from the whole file at the end of each run. Sweep
+values are keyed as the validated scenario holds them (``1`` and ``1.0`` of a float field are
+one value). The folder is locked while a campaign runs on it, and its manifest refuses a resume
+whose scenarios, planner options or limits changed (:mod:`aavsim.campaign.store`).
+
+Processes: local workers die with the campaign however it ends (a parent-death signal), and
+SIGTERM is handled like Ctrl-C (workers stopped, a local Ray shut down, outputs written; exit
+143).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import hashlib
 import itertools
 import json
+import math
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -41,11 +53,19 @@ from aavsim.campaign.store import (
     KEY_COLUMNS,
     RESULT_COLUMNS,
     ResultStore,
-    check_manifest,
     csv_value,
+    open_campaign_out,
     write_outputs,
 )
-from aavsim.config import Scenario, load_scenario, parse_value, with_overrides
+from aavsim.config import (
+    MAX_STEPS,
+    Scenario,
+    check_mujoco_limits,
+    load_scenario,
+    parse_value,
+    scenario_to_dict,
+    with_overrides,
+)
 from aavsim.errors import ConfigError
 
 FIDELITY_CHOICES = ("kinematic", "mujoco", "both")
@@ -63,6 +83,8 @@ PRESETS: dict[str, tuple[tuple[str, tuple[float, ...], tuple[str, ...]], ...]] =
 }
 
 SweepPoint = tuple[tuple[str, Any], ...]
+#: Episodes one campaign may hold (each is a spec and a row in memory, about 2 kB together).
+MAX_EPISODES = 1_000_000
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -163,32 +185,96 @@ def _sweep_points(args: argparse.Namespace, fidelity: str) -> tuple[list[SweepPo
     dup = sorted({f for f in fields if fields.count(f) > 1})
     if dup:
         raise ConfigError("--sweep", dup[0], "swept twice; give all its values in one --sweep")
+    n_points = math.prod(len(v) for _, v in axes)
+    if n_points > MAX_EPISODES:
+        raise ConfigError("--sweep", " ".join(args.sweep),
+                          f"{n_points} sweep points; a campaign holds at most {MAX_EPISODES} episodes")
     return [tuple(zip(fields, combo, strict=True))
             for combo in itertools.product(*(v for _, v in axes))], "--sweep"
+
+
+def _plain(value: Any) -> Any:
+    """A validated field value as JSON data (dataclasses as tables, tuples as arrays)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _normalised(scenario: Scenario, point: SweepPoint) -> SweepPoint:
+    """The point's values as the validated scenario holds them (``1`` -> ``1.0`` for a float
+    field), so one episode has one key however its values were written."""
+    out = []
+    for dotted, _value in point:
+        node: Any = scenario
+        for part in dotted.split("."):
+            node = getattr(node, part)
+        out.append((dotted, _plain(node)))
+    return tuple(out)
+
+
+def scenario_hash(scenario: Scenario) -> str:
+    """SHA-256 of the validated scenario's content (not its path): what its rows depend on."""
+    text = json.dumps(scenario_to_dict(scenario), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _check_size(args: argparse.Namespace, n_points: int, n_scen: int, n_planners: int) -> None:
+    n = n_points * n_scen * n_planners * args.runs
+    if n > MAX_EPISODES:
+        raise ConfigError("aavsim campaign", "grid",
+                          f"{n} episodes ({n_points} sweep points x {n_scen} scenarios x "
+                          f"{n_planners} planners x {args.runs} runs); at most {MAX_EPISODES} fit "
+                          "in one campaign (each is a row held in memory): lower --runs or split it")
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    if args.runs < 1:
+        raise ConfigError("--runs", str(args.runs), "expected an integer >= 1")
+    if args.workers < 1:
+        raise ConfigError("--workers", str(args.workers), "expected an integer >= 1")
+    if args.max_steps is not None and not 1 <= args.max_steps <= MAX_STEPS:
+        raise ConfigError("--max-steps", str(args.max_steps), f"expected an integer in [1, {MAX_STEPS}]")
+    if args.ray_address is not None and args.backend != "ray":
+        raise ConfigError("--ray-address", args.ray_address, "only with --backend ray")
+    if args.backend == "ray":
+        backends.require_ray()
+
+
+def _points(args: argparse.Namespace, fidelities: Sequence[str], scenarios: Mapping[str, Scenario],
+            n_planners: int) -> tuple[dict[str, list[SweepPoint]], dict[tuple[str, str], Scenario]]:
+    """Validated, normalised sweep points per fidelity and the scenario of each (label, point)."""
+    points_by_fid: dict[str, list[SweepPoint]] = {}
+    checked: dict[tuple[str, str], Scenario] = {}  # (label, point as JSON): values may be lists
+    raw = {fid: _sweep_points(args, fid) for fid in fidelities}
+    _check_size(args, sum(len(p) for p, _ in raw.values()), len(scenarios), n_planners)
+    for fid, (points, source) in raw.items():
+        normal: dict[str, SweepPoint] = {}
+        for label, scen in scenarios.items():
+            for pt in points:
+                swept = with_overrides(scen, dict(pt), source=source) if pt else scen
+                npt = _normalised(swept, pt)
+                normal.setdefault(json.dumps(npt), npt)
+                checked.setdefault((label, json.dumps(npt)), swept)
+        points_by_fid[fid] = list(normal.values())
+    return points_by_fid, checked
 
 
 def build_campaign(args: argparse.Namespace) -> Campaign:
     """Validate every option and list the campaign's episodes; nothing runs, nothing is written.
 
     Raises:
-        ConfigError, UnknownNameError: a bad scenario, planner, sweep field or value, option.
+        ConfigError, UnknownNameError: a bad scenario, planner, sweep field or value, option, or a
+            grid too large to hold.
     """
     from planners.base import make_planner
 
-    if args.runs < 1:
-        raise ConfigError("--runs", str(args.runs), "expected an integer >= 1")
-    if args.workers < 1:
-        raise ConfigError("--workers", str(args.workers), "expected an integer >= 1")
-    if args.max_steps is not None and args.max_steps < 1:
-        raise ConfigError("--max-steps", str(args.max_steps), "expected an integer >= 1")
-    if args.ray_address is not None and args.backend != "ray":
-        raise ConfigError("--ray-address", args.ray_address, "only with --backend ray")
-    if args.backend == "ray":
-        backends.require_ray()
+    _check_options(args)
     plugins = tuple(str(Path(p).resolve()) if p.endswith(".py") else p for p in args.plugin)
     backends.load_plugins(plugins)
-    scen_labels = [s for s in _split_list(args.scenarios) if s]
-    planners = [p for p in _split_list(args.planners) if p]
+    scen_labels = list(dict.fromkeys(s for s in _split_list(args.scenarios) if s))
+    planners = list(dict.fromkeys(p for p in _split_list(args.planners) if p))
     if not scen_labels:
         raise ConfigError("--scenarios", args.scenarios, "expected at least one scenario")
     if not planners:
@@ -198,16 +284,10 @@ def build_campaign(args: argparse.Namespace) -> Campaign:
         make_planner(p, **popts[p])
     fidelities = ["kinematic", "mujoco"] if args.fidelity == "both" else [args.fidelity]
     scenarios: dict[str, Scenario] = {label: load_scenario(label) for label in scen_labels}
-    points_by_fid: dict[str, list[SweepPoint]] = {}
-    checked: dict[tuple[str, str], Scenario] = {}  # (label, point as JSON): values may be lists
-    for fid in fidelities:
-        points, source = _sweep_points(args, fid)
-        points_by_fid[fid] = points
-        for label, scen in scenarios.items():
-            for pt in points:
-                ck = (label, json.dumps(pt))
-                if ck not in checked:
-                    checked[ck] = with_overrides(scen, dict(pt), source=source) if pt else scen
+    if "mujoco" in fidelities:
+        for scen in scenarios.values():
+            check_mujoco_limits(scen)
+    points_by_fid, checked = _points(args, fidelities, scenarios, len(planners))
     sweep_fields = tuple(dict.fromkeys(f for pts in points_by_fid.values() for pt in pts for f, _ in pt))
     specs = []
     for fid in fidelities:
@@ -222,86 +302,125 @@ def build_campaign(args: argparse.Namespace) -> Campaign:
                             key=key, sweep=pt, scenario_label=label, scenario=checked[(label, json.dumps(pt))],
                             planner=planner, fidelity=fid, seed=seed, max_steps=args.max_steps,
                             planner_options=popts[planner], plugins=plugins))
-    manifest = {"max_steps": args.max_steps, "planner_options": {p: popts[p] for p in planners}}
+    sweep = {f: list(dict.fromkeys(json.dumps(v) for pts in points_by_fid.values() for pt in pts
+                                   for g, v in pt if g == f)) for f in sweep_fields}
+    manifest = {"max_steps": args.max_steps, "planner_options": {p: popts[p] for p in planners},
+                "scenarios": {label: scenario_hash(scen) for label, scen in scenarios.items()},
+                "sweep": {f: [json.loads(v) for v in vals] for f, vals in sweep.items()}}
     columns = (*sweep_fields, *KEY_COLUMNS, *RESULT_COLUMNS)
     return Campaign(tuple(specs), sweep_fields, columns, manifest)
+
+
+def _workers(args: argparse.Namespace, n_todo: int) -> int:
+    """``--workers`` capped at the episodes to run; a warning (once) above the CPU count."""
+    cpus = os.cpu_count() or 1
+    if args.workers > cpus:
+        print(f"aavsim campaign: warning: --workers {args.workers} is more than the {cpus} CPUs "
+              "of this machine; episodes will share them", file=sys.stderr)
+    return max(1, min(args.workers, n_todo))
+
+
+def _dispatch(args: argparse.Namespace, todo: Sequence[EpisodeSpec], workers: int, on_row: backends.OnRow,
+              ray: backends.RaySession | None) -> None:
+    if not todo:
+        return
+    if ray is not None:
+        backends.run_ray_tasks(todo, on_row)
+    elif workers == 1:
+        backends.run_serial(todo, on_row)
+    else:
+        backends.run_local(todo, workers, on_row, todo[0].plugins)
 
 
 def run_campaign(args: argparse.Namespace) -> dict[str, int]:
     """Validate, run the missing episodes, write the outputs.
 
+    Order: validate everything (:func:`build_campaign`), join or start Ray, then lock and check
+    ``--out`` (:func:`aavsim.campaign.store.open_campaign_out`); a refusal at any of these writes
+    nothing.
+
     Returns:
         Counts: ``total``, ``skipped`` (already in results.csv), ``ran``, ``errors``.
 
     Raises:
-        ConfigError, UnknownNameError: bad options (before anything is written).
+        ConfigError, UnknownNameError: bad options, a refusing ``--out``, a failed write.
         KeyboardInterrupt: the rows finished so far are saved; the outputs are written first.
     """
+    camp = build_campaign(args)
+    workers = _workers(args, len(camp.specs))
+    ray = backends.RaySession(workers, args.ray_address) if args.backend == "ray" else None
+    try:
+        with open_campaign_out(args.out, camp.manifest, camp.columns) as store:
+            return _run_missing(args, camp, store, workers, ray)
+    finally:
+        if ray is not None:
+            ray.close()
+
+
+def _run_missing(args: argparse.Namespace, camp: Campaign, store: ResultStore, workers: int,
+                 ray: backends.RaySession | None) -> dict[str, int]:
     from tqdm import tqdm
 
-    camp = build_campaign(args)
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    check_manifest(out, camp.manifest)
-    store = ResultStore(out, camp.columns)
-    store.open()
-    try:
-        todo = [s for s in camp.specs if s.key not in store.rows]
-        wanted = {s.key for s in camp.specs}
-        done_before = len(camp.specs) - len(todo)
-        failures = sum(1 for k, r in store.rows.items() if k in wanted and r["status"] != "ok")
-        counts = {"total": len(camp.specs), "skipped": done_before, "ran": 0, "errors": 0}
-        bar = tqdm(total=len(camp.specs), initial=done_before, file=sys.stderr, unit="ep",
-                   disable=args.quiet, dynamic_ncols=True, desc="campaign")
+    todo = [s for s in camp.specs if s.key not in store.rows]
+    wanted = {s.key for s in camp.specs}
+    done_before = len(camp.specs) - len(todo)
+    failures = sum(1 for k, r in store.rows.items() if k in wanted and r["status"] != "ok")
+    counts = {"total": len(camp.specs), "skipped": done_before, "ran": 0, "errors": 0}
+    bar = tqdm(total=len(camp.specs), initial=done_before, file=sys.stderr, unit="ep",
+               disable=args.quiet, dynamic_ncols=True, desc="campaign")
+    bar.set_postfix(failures=failures)
+
+    def on_row(row: Row) -> None:
+        nonlocal failures
+        stored = store.append(row)
+        if stored is None:
+            return
+        counts["ran"] += 1
+        if stored["status"] != "ok":
+            failures += 1
+            counts["errors"] += stored["status"] == "error"
+        bar.update(1)
         bar.set_postfix(failures=failures)
 
-        def on_row(row: Row) -> None:
-            nonlocal failures
-            stored = store.append(row)
-            if stored is None:
-                return
-            counts["ran"] += 1
-            if stored["status"] != "ok":
-                failures += 1
-                counts["errors"] += stored["status"] == "error"
-            bar.update(1)
-            bar.set_postfix(failures=failures)
-
-        try:
-            if not todo:
-                pass
-            elif args.backend == "ray":
-                backends.run_ray(todo, args.workers, on_row, args.ray_address,
-                                 todo[0].plugins)
-            elif args.workers == 1:
-                backends.run_serial(todo, on_row)
-            else:
-                backends.run_local(todo, args.workers, on_row, todo[0].plugins)
-        finally:
-            bar.close()
-            store.close()
-            write_outputs(out, list(store.rows.values()), camp.sweep_fields)
+    try:
+        _dispatch(args, todo, min(workers, max(len(todo), 1)), on_row, ray)
     finally:
+        bar.close()
         store.close()
+        write_outputs(args.out, list(store.rows.values()), camp.sweep_fields)
     return counts
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so that the cleanup of an interrupt runs (the pool's
+    workers are stopped, a local Ray is shut down, the outputs are written)."""
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second TERM must not cut the cleanup short
+    raise _Terminated()
+
+
 def main(args: argparse.Namespace) -> int:
-    """Entry point of ``aavsim campaign``; returns the exit code (130 when interrupted).
+    """Entry point of ``aavsim campaign``; returns the exit code (130 on SIGINT, 143 on SIGTERM).
 
     Raises:
         AavsimError: bad options (the CLI prints one line and exits 2).
     """
     t0 = time.perf_counter()
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
     try:
         counts = run_campaign(args)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print(f"aavsim campaign: interrupted; finished episodes are in {args.out / 'results.csv'}; "
               "re-run the same command to finish", file=sys.stderr)
-        return 130
+        return 143 if isinstance(exc, _Terminated) else 130
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
     md = (args.out / "summary.md").read_text(encoding="utf-8")
     print(md, end="")
     print(f"\n{counts['ran']} episodes run, {counts['skipped']} already done, "
           f"{counts['errors']} errors, in {time.perf_counter() - t0:.1f} s; outputs in {args.out}")
     return 0
-
