@@ -1,7 +1,8 @@
 """The ``aavsim`` command line: ``run``, ``scenarios``, ``planners``, ``view``, ``campaign``.
 
-Every :class:`~aavsim.errors.AavsimError` and every command-line mistake (unknown option, bad
-number, unknown command) ends the program with exactly one line ``aavsim: error: <message>`` on
+Every :class:`~aavsim.errors.AavsimError`, every command-line mistake (unknown option, bad
+number, unknown command) and every refusal of the operating system (:class:`OSError`: a full
+disk, a read-only folder) ends the program with exactly one line ``aavsim: error: <message>`` on
 stderr and exit code 2; anything else is a bug and keeps its traceback.
 
 Heavy modules (the episode runner, matplotlib, MuJoCo, Rerun, the renderer, campaigns) are
@@ -12,14 +13,17 @@ fast and a missing optional part only affects the command that uses it.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import re
+import shutil
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from aavsim.config import MAX_STEPS
 from aavsim.errors import AavsimError, ConfigError, UnknownNameError
 
 PROG = "aavsim"
@@ -52,8 +56,35 @@ def _int_at_least(lo: int) -> Callable[[str], int]:
     return parse
 
 
+def _int_in(lo: int, hi: int, why: str) -> Callable[[str], int]:
+    """An argparse ``type`` accepting integers in [lo, hi]; ``why`` names the upper limit."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = lo - 1
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}] ({why}), got {text!r}")
+        return value
+
+    parse.__name__ = f"integer in [{lo}, {hi}]"
+    return parse
+
+
 _NONNEG = _int_at_least(0)
 _POSITIVE = _int_at_least(1)
+#: Largest video frame side (pixels): the offscreen framebuffer limit of common GL drivers.
+MAX_FRAME_PX = 8192
+#: Most video frames per second of simulated time.
+MAX_FPS = 240
+#: NBO's rollouts hold samples × horizon controls per vehicle–target pair.
+MAX_HORIZON = 100
+MAX_SAMPLES = 10_000
+#: Files of one run: a folder holding any of them holds a previous run.
+RUN_FILES = ("summary.json", "trajectories.png", "episode.rrd", "episode.mp4")
+#: Files that mark a campaign folder, never written into by ``aavsim run``.
+CAMPAIGN_FILES = ("campaign.json", "results.csv", "campaign.lock")
 
 
 def _add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -66,16 +97,22 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--fidelity", default="mujoco",
                    help="kinematic (the paper's model) or mujoco (physics) (default: mujoco)")
     g.add_argument("--seed", type=_NONNEG, default=0, help="fixes every random draw (default: 0)")
-    g.add_argument("--max-steps", type=_POSITIVE, default=None, metavar="N",
+    g.add_argument("--max-steps", type=_int_in(1, MAX_STEPS, "the episode history is held in memory"),
+                   default=None, metavar="N",
                    help="stop after N steps (default: the scenario's episode.max_steps)")
     g.add_argument("--out", type=Path, default=None, metavar="DIR",
-                   help="output folder (default: runs/<scenario>-<planner>-<fidelity>-s<seed>)")
+                   help="output folder (default: runs/<scenario>-<planner>-<fidelity>-s<seed>); "
+                        "one holding a previous run is refused without --overwrite")
+    g.add_argument("--overwrite", action="store_true",
+                   help="replace a previous run in --out (its files are removed first)")
     g.add_argument("--json", action="store_true",
                    help="print the summary JSON on stdout instead of the human summary")
     pl = p.add_argument_group("planner options (passed to the planner only when given)")
-    pl.add_argument("--horizon", type=_POSITIVE, default=None, metavar="H",
+    pl.add_argument("--horizon", type=_int_in(1, MAX_HORIZON, "rollout memory"), default=None,
+                    metavar="H",
                     help="planning horizon in steps (NBO; default 6)")
-    pl.add_argument("--samples", type=_POSITIVE, default=None, metavar="N",
+    pl.add_argument("--samples", type=_int_in(1, MAX_SAMPLES, "rollout memory"), default=None,
+                    metavar="N",
                     help="candidate samples per optimisation (planner-specific)")
     rr = p.add_argument_group("Rerun log (episode.rrd)")
     rr.add_argument("--no-rerun", action="store_true", help="do not write episode.rrd")
@@ -90,9 +127,11 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     vid.add_argument("--camera", default="chase",
                      help="chase (follows the vehicles), top, or a MuJoCo camera name "
                           "(default: chase)")
-    vid.add_argument("--width", type=_POSITIVE, default=1280, help="pixels (default: 1280)")
-    vid.add_argument("--height", type=_POSITIVE, default=720, help="pixels (default: 720)")
-    vid.add_argument("--fps", type=_POSITIVE, default=20,
+    frame = _int_in(1, MAX_FRAME_PX, "the offscreen renderer's framebuffer limit")
+    vid.add_argument("--width", type=frame, default=1280, help="pixels (default: 1280)")
+    vid.add_argument("--height", type=frame, default=720, help="pixels (default: 720)")
+    vid.add_argument("--fps", type=_int_in(1, MAX_FPS, "frames per second of simulated time"),
+                     default=20,
                      help="frames per second of simulated time (default: 20)")
 
 
@@ -129,6 +168,14 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     view.add_argument("dir", type=Path, metavar="DIR", help="a run's output folder")
     view.add_argument("--web", action="store_true",
                       help="serve Rerun's web viewer on localhost and print its address")
+    port = _int_in(1, 65535, "a TCP port")
+    view.add_argument("--port", type=port, default=9090,
+                      help="--web: HTTP port of the web viewer (default: 9090)")
+    view.add_argument("--grpc-port", type=port, default=9876,
+                      help="--web: port of the viewer's gRPC log server (default: 9876)")
+    view.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
+                      help="address the viewer listens on (default: 127.0.0.1, this machine only; "
+                           "0.0.0.0 for every interface)")
     view.set_defaults(func=cmd_view)
 
     camp = sub.add_parser("campaign", help="many episodes: Monte Carlo and robustness sweeps",
@@ -173,7 +220,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         0, or 1 when the episode ran but failed (e.g. the physics diverged); its summary and
         plot are written either way.
     """
-    from aavsim.config import builtin_scenario_names, load_scenario
+    from aavsim.config import builtin_scenario_names, check_mujoco_limits, load_scenario
     from aavsim.sim.truth import FIDELITIES
     from planners.base import make_planner, planner_names
 
@@ -191,22 +238,50 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--planner {args.planner}", given or "options",
                           f"not accepted by this planner ({exc})") from None
 
+    if args.fidelity == "mujoco":
+        check_mujoco_limits(scenario)
     label = args.scenario if args.scenario in builtin_scenario_names() else Path(args.scenario).stem
     out: Path = args.out if args.out is not None else _default_out(args, label)
+    previous = _check_run_out(out, args.overwrite)
     created = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError("--out", str(out), f"cannot create the folder ({exc.strerror})") from None
     try:
-        return _run_into(args, scenario, planner, out)
+        return _run_into(args, scenario, planner, out, previous)
     except AavsimError:
         if created and out.is_dir() and not any(out.iterdir()):
             out.rmdir()  # refused before anything was written: leave no empty folder behind
         raise
 
 
-def _run_into(args: argparse.Namespace, scenario: Any, planner: Any, out: Path) -> int:
+def _check_run_out(out: Path, overwrite: bool) -> list[Path]:
+    """Refuse an ``--out`` that is a file, a campaign, or (without ``--overwrite``) a previous
+    run; returns the previous run's files (removed later, once the episode is about to start).
+
+    Raises:
+        ConfigError: one line naming what is in the way.
+    """
+    if out.exists() and not out.is_dir():
+        raise ConfigError("--out", str(out), "is a file; give a folder")
+    if not out.is_dir():
+        return []
+    campaign = [name for name in CAMPAIGN_FILES if (out / name).exists()]
+    if campaign:
+        raise ConfigError("--out", str(out), f"holds a campaign ({campaign[0]}); `aavsim run` does not "
+                          "write into a campaign folder, give another --out")
+    previous = [out / name for name in RUN_FILES if (out / name).exists() or (out / name).is_symlink()]
+    if previous and not overwrite:
+        raise ConfigError("--out", str(out), f"holds a previous run ({', '.join(p.name for p in previous)}); "
+                          "give another --out or add --overwrite to replace it")
+    if not os.access(out, os.W_OK):
+        raise ConfigError("--out", str(out), "is not writable")
+    return previous
+
+
+def _observers(args: argparse.Namespace, out: Path) -> tuple[list[Any], list[Path]]:
+    """The video and Rerun recorders asked for, each checked (GL, viewers) before any episode."""
     video = args.video if args.video is not None else args.fidelity == "mujoco"
     observers: list[Any] = []
     files: list[Path] = [out / "summary.json", out / "trajectories.png"]
@@ -225,16 +300,42 @@ def _run_into(args: argparse.Namespace, scenario: Any, planner: Any, out: Path) 
         observers.append(RerunRecorder(rrd, spawn=args.rerun_spawn, connect=args.rerun_connect))
         if rrd is not None:
             files.append(rrd)
+    return observers, files
+
+
+def _run_into(args: argparse.Namespace, scenario: Any, planner: Any, out: Path,
+              previous: Sequence[Path]) -> int:
+    observers, files = _observers(args, out)
+    for path in previous:  # --overwrite: nothing of the old run stays beside the new one
+        try:
+            path.unlink()
+        except OSError as exc:
+            raise ConfigError("--out", str(out), f"cannot remove {path.name} of the previous run "
+                              f"({exc.strerror})") from None
 
     from aavsim.output.plots import plot_trajectories
     from aavsim.sim.episode import run_episode
 
-    result = run_episode(scenario, planner, args.fidelity, args.seed, observers=observers,
-                         max_steps=args.max_steps)
+    try:
+        result = run_episode(scenario, planner, args.fidelity, args.seed, observers=observers,
+                             max_steps=args.max_steps)
+    except RuntimeError as exc:  # Rerun's file writer stops when the disk is full
+        if "File-writer" not in str(exc):
+            raise
+        free = shutil.disk_usage(out).free
+        why = "No space left on device" if free < 1 << 20 else "the Rerun file writer stopped"
+        raise ConfigError(f"--out {out}", "episode.rrd", f"cannot be written ({why})") from None
     summary = result.summary()
     text = json.dumps(summary, indent=2, default=_json_default)
-    (out / "summary.json").write_text(text + "\n", encoding="utf-8")
-    plot_trajectories(result, scenario, out / "trajectories.png")
+    path = out / "summary.json"
+    try:
+        path.write_text(text + "\n", encoding="utf-8")
+        path = out / "trajectories.png"
+        plot_trajectories(result, scenario, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            path.unlink()  # no truncated file left behind
+        raise ConfigError(f"--out {out}", path.name, f"cannot be written ({exc.strerror})") from None
     if args.json:
         print(text)
     else:
@@ -307,7 +408,8 @@ def cmd_view(args: argparse.Namespace) -> int:
         raise ConfigError(str(args.dir), "DIR", "no such run folder (give an `aavsim run --out`)")
     from aavsim.output.viewer import view
 
-    return int(view(args.dir, web=args.web))
+    return int(view(args.dir, web=args.web, web_port=args.port, grpc_port=args.grpc_port,
+                    bind=args.bind))
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
@@ -322,9 +424,14 @@ def _one_line(message: object) -> str:
 
 
 def _configure_gl() -> None:
-    """Headless machines render offscreen with EGL (set before anything imports mujoco)."""
+    """Headless machines render offscreen with EGL (set before anything imports mujoco).
+
+    Rerun's own log lines (its Rust logger) are off unless ``RUST_LOG`` asks for them: every
+    failure they would report reaches the user as this program's one error line.
+    """
     if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
         os.environ["MUJOCO_GL"] = "egl"
+    os.environ.setdefault("RUST_LOG", "off")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -337,6 +444,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except (_UsageError, AavsimError) as exc:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # the machine said no (disk full, permissions): not a bug, one line
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"{PROG}: error: {where}{_one_line(exc.strerror or exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)

@@ -45,8 +45,10 @@ def assert_one_line_error(proc: subprocess.CompletedProcess[str], message: str) 
     (("run", "--scenario", "missing.toml"), "missing.toml: <file>: no such file"),
     (("run", "--seed", "abc"), "argument --seed: expected an integer >= 0, got 'abc'"),
     (("run", "--seed", "-1"), "argument --seed: expected an integer >= 0, got '-1'"),
-    (("run", "--max-steps", "0"), "argument --max-steps: expected an integer >= 1, got '0'"),
-    (("run", "--width", "wide"), "argument --width: expected an integer >= 1, got 'wide'"),
+    (("run", "--max-steps", "0"), "argument --max-steps: expected an integer in [1, 100000] (the "
+                                  "episode history is held in memory), got '0'"),
+    (("run", "--width", "wide"), "argument --width: expected an integer in [1, 8192] (the offscreen "
+                                 "renderer's framebuffer limit), got 'wide'"),
     (("run", "--bogus"), "unrecognized arguments: --bogus"),
     (("frobnicate",), "argument COMMAND: invalid choice: 'frobnicate' (choose from 'run', "
                       "'scenarios', 'planners', 'view', 'campaign')"),
@@ -75,7 +77,7 @@ def test_campaign_options_and_errors_go_through_the_same_error_path(tmp_path: Pa
 def test_scenario_file_error_names_file_field_and_allowed(tmp_path: Path) -> None:
     (tmp_path / "flood.toml").write_text("[river]\nc1_mps = -0.5\n", encoding="utf-8")
     proc = aavsim("run", *FAST, "--scenario", "flood.toml", cwd=tmp_path)
-    assert_one_line_error(proc, "flood.toml: river.c1_mps: expected a number >= 0, got -0.5")
+    assert_one_line_error(proc, "flood.toml: river.c1_mps: expected a number >= 0 and <= 20, got -0.5")
     (tmp_path / "bad.toml").write_text("[river\n", encoding="utf-8")
     proc = aavsim("run", *FAST, "--scenario", "bad.toml", cwd=tmp_path)
     assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1
@@ -170,8 +172,8 @@ def test_planner_options_reach_the_planner(tmp_path: Path, monkeypatch: pytest.M
 
     monkeypatch.setattr(planners.base, "make_planner", spy)
     code, _, err = aavsim_here(capsys, "run", *FAST, "--planner", "nbo", "--horizon", "0")
-    assert (code, err) == (2, "aavsim: error: argument --horizon: expected an integer >= 1, "
-                              "got '0'\n")
+    assert (code, err) == (2, "aavsim: error: argument --horizon: expected an integer in [1, 100] "
+                              "(rollout memory), got '0'\n")
     code, stdout, _ = aavsim_here(capsys, "run", *FAST, "--planner", "nbo", "--horizon", "3",
                                   "--samples", "16", "--max-steps", "2", "--json",
                                   "--out", str(tmp_path / "o"))

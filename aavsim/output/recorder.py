@@ -188,14 +188,17 @@ class RerunRecorder(Observer):
 
     Args:
         path: ``.rrd`` file to write (None: no file, e.g. only a live viewer).
-        spawn: also spawn a native viewer and stream to it.
+        spawn: also spawn a native viewer for this episode (on a free localhost port) and
+            stream to it.
         connect: also stream to a running viewer at this gRPC address
-            (``rerun+http://127.0.0.1:9876/proxy``).
+            (``rerun+http://127.0.0.1:9876/proxy``, ``HOST:PORT`` or a port).
         physics: at mujoco fidelity, log the physics bodies through :mod:`aavsim.output.mjrerun`.
         flush_every_steps: steps buffered between sends.
 
     Raises:
-        ConfigError: nowhere to send the log, or ``flush_every_steps`` < 1.
+        ConfigError: nowhere to send the log, ``flush_every_steps`` < 1, a viewer that does not
+            start (``spawn``) or does not answer (``connect``): checked here, before the episode
+            starts, so a failure leaves no partial recording.
     """
 
     def __init__(self, path: Path | None, *, spawn: bool = False, connect: str | None = None,
@@ -205,9 +208,17 @@ class RerunRecorder(Observer):
         if flush_every_steps < 1:
             raise ConfigError("RerunRecorder", "flush_every_steps",
                               f"expected an integer >= 1, got {flush_every_steps!r}")
+        from aavsim.output.viewer import connect_viewer, spawn_viewer
+
         self.path = None if path is None else Path(path)
         self.spawn = spawn
         self.connect = connect
+        #: gRPC URLs of the live viewers this recording streams to.
+        self.viewer_urls: list[str] = []
+        if connect is not None:
+            self.viewer_urls.append(connect_viewer(connect))
+        if spawn:
+            self.viewer_urls.append(spawn_viewer())
         self.physics = physics
         self.flush_every_steps = flush_every_steps
         self.rec: rr.RecordingStream | None = None
@@ -231,11 +242,7 @@ class RerunRecorder(Observer):
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             sinks.append(rr.FileSink(str(self.path)))
-        if self.spawn:
-            rr.spawn(connect=False)
-            sinks.append(rr.GrpcSink())
-        if self.connect is not None:
-            sinks.append(rr.GrpcSink(self.connect))
+        sinks.extend(rr.GrpcSink(url) for url in self.viewer_urls)
         rec.set_sinks(*sinks, default_blueprint=default_blueprint(self._n))
         rec.send_recording_name(f"{s.name} {start.planner} {start.fidelity} seed {start.seed}")
         self._log_static(start)
