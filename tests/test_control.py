@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from aavsim.config import Scenario
+from aavsim.config import Scenario, build_options
 from aavsim.errors import ConfigError
 from aavsim.physics.arena import AAV_XML
 from aavsim.physics.control import Controller, ControllerGains, actuator_map, wrap_angle
@@ -17,6 +17,8 @@ from aavsim.physics.control import Controller, ControllerGains, actuator_map, wr
 SCENE = AAV_XML.parent / "scene.xml"
 SCENARIO = Scenario()
 L = SCENARIO.vehicle.wheelbase_m
+#: An east position on the scenario's dry bank: the controller applies the land limits there.
+DRY_P = -80.0
 
 
 #: (timestep s, physics steps per control update): the model's own 4 ms with 20 ms updates, and
@@ -58,7 +60,7 @@ def _drive(m: mujoco.MjModel, d: mujoco.MjData, ctl: Controller, commands: list[
     mujoco.mj_forward(m, d)
     for f, phi in commands:
         v, th = state()
-        ctl.set_command(np.array([[f, phi]]), np.array([v]), np.array([th]), np.array([False]))
+        ctl.set_command(np.array([[f, phi]]), np.array([[DRY_P, 0.0, v, th]]), SCENARIO.river.depth_ref_m)
         for u in range(n):
             v, th = state()
             ctl.update(d.ctrl, u * dt, dt, np.array([v]), np.array([th]))
@@ -115,7 +117,7 @@ def test_heading_tracks_the_kinematic_turn_rate(timestep_s: float, hold: int) ->
 def test_actuator_limits_are_respected() -> None:
     m, d, h = _vehicle()
     ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange)
-    ctl.set_command(np.array([[50.0, 3.0]]), np.array([0.0]), np.array([0.0]), np.array([True]))
+    ctl.set_command(np.array([[50.0, 3.0]]), np.array([[0.0, 0.0, 0.0, 0.0]]), SCENARIO.river.depth_ref_m)
     ctl.update(d.ctrl, 0.5, 0.02, np.array([-20.0]), np.array([3.0]), np.array([0.0]))
     lo, hi = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
     assert np.all(d.ctrl >= lo - 1e-12) and np.all(d.ctrl <= hi + 1e-12)
@@ -126,6 +128,10 @@ def test_actuator_limits_are_respected() -> None:
 def test_unknown_steer_mode_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match="controller: steer_mode: expected one of track, direct, got 'x'"):
         ControllerGains(steer_mode="x")
+    with pytest.raises(ConfigError, match=r"^opts: steer_mode: expected one of track, direct, got 'x'$"):
+        build_options(ControllerGains, {"steer_mode": "x"}, "opts")
+    with pytest.raises(ConfigError, match=r"^opts: speed_kp_per_s: expected a number >= 0, got -1\.0$"):
+        build_options(ControllerGains, {"speed_kp_per_s": -1.0}, "opts")
 
 
 def test_wrap_angle() -> None:

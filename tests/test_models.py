@@ -53,6 +53,20 @@ def test_every_model_folder_has_a_readme_and_a_scene(model_dir: Path) -> None:
     assert (model_dir / f"{model_dir.name}.xml").is_file()
 
 
+@pytest.mark.parametrize("model_dir", MODEL_DIRS, ids=[p.name for p in MODEL_DIRS])
+def test_every_model_folder_has_a_license_a_changelog_and_a_preview(model_dir: Path) -> None:
+    assert (model_dir / "LICENSE").is_file() and (model_dir / "LICENSE").stat().st_size > 0
+    assert (model_dir / "CHANGELOG.md").read_text(encoding="utf-8").startswith("# Changelog")
+    png = model_dir / f"{model_dir.name}.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("model_dir", MODEL_DIRS, ids=[p.name for p in MODEL_DIRS])
+def test_the_model_file_leaves_the_timestep_to_the_scene(model_dir: Path) -> None:
+    assert "timestep" not in (model_dir / f"{model_dir.name}.xml").read_text(encoding="utf-8")
+    assert "timestep" in (model_dir / "scene.xml").read_text(encoding="utf-8")
+
+
 @pytest.mark.parametrize("xml", MODEL_XMLS, ids=_ids(MODEL_XMLS))
 def test_model_compiles_and_steps_under_random_controls_without_warnings(xml: Path) -> None:
     model = mujoco.MjModel.from_xml_path(str(xml))

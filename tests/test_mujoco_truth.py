@@ -143,13 +143,14 @@ def test_forced_divergence_is_a_physics_error() -> None:
 
 
 def test_bad_options_are_config_errors() -> None:
-    with pytest.raises(ConfigError, match="fidelity options: speed: expected one of"):
+    with pytest.raises(ConfigError, match=r"^fidelity options: speed: unknown option; allowed: timestep_s, "
+                                          r"control_substeps, victims_in_scene$"):
         MujocoTruth(_small(), np.random.default_rng(0), speed=3)
     with pytest.raises(ConfigError, match=r"fidelity options: timestep_s: expected a number in \(0, 0.02\]"):
         MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.5)
     with pytest.raises(ConfigError, match="fidelity options: control_substeps: timestep × substeps must divide"):
         MujocoTruth(_small(), np.random.default_rng(0), control_substeps=7)
-    with pytest.raises(ConfigError, match=r"fidelity options: gains\.kp: expected one of"):
+    with pytest.raises(ConfigError, match=r"^fidelity options: gains\.kp: unknown option; allowed: speed_kp_per_s, "):
         MujocoTruth(_small(), np.random.default_rng(0), gains={"kp": 1.0})
 
 
@@ -171,3 +172,29 @@ def test_in_water_a_constant_acceleration_command_tracks_the_kinematic_speed() -
     assert rows[-1, 2] == pytest.approx(min(v0 + 0.8, 2.5), rel=0.10)  # eq (21), within 10 %
     rows = _run(t, [(0.4, 0.0)] * 4)
     assert rows[-1, 2] == pytest.approx(s.vehicle.water.max_speed_mps, rel=0.05)  # held at the water cap
+
+
+def test_without_victims_in_scene_the_physics_carries_vehicles_only() -> None:
+    s = _small()
+    t = MujocoTruth(s, np.random.default_rng(3), victims_in_scene=False)
+    assert t.arena.victims == () and t.target_states().shape == (0, 4)
+    k = KinematicTruth(s, np.random.default_rng(3))
+    k_rng = np.random.default_rng(3)
+    t.step(np.zeros((1, 2)), np.zeros(0, dtype=bool), np.zeros(0, dtype=bool))
+    # Only the eq (4) walk is drawn (the caller draws its victims' noise).
+    assert t.depth_ref() == world.depth_ref_walk(s.river.depth_ref_m, s.river.depth_walk_var_m2, k_rng)
+    k.step(np.zeros((1, 2)), np.array([True]), np.array([False]))
+    assert t.depth_ref() != k.depth_ref()
+    assert t.line_of_sight_points(0, np.array([[5.0, 20.0, 2.0], [30.0, 20.0, 1.0]])).tolist() == [True, False]
+
+
+def test_diagnostics_report_peaks_warnings_and_the_timestep() -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0))
+    _run(t, [(1.0, 0.0)] * 2)
+    diag = t.diagnostics()
+    assert set(diag) == {"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2", "warnings",
+                         "timestep_s"}
+    weight = t.scenario.physics.vehicle_mass_kg * 9.81
+    assert 0.0 < diag["peak_contact_force_N"] < 3.0 * weight
+    assert diag["peak_contact_body"].startswith("aav_0/") and diag["peak_accel_mps2"] > 0.0
+    assert diag["warnings"] == {} and diag["timestep_s"] == t.scenario.physics.timestep_s

@@ -373,12 +373,25 @@ def _attach_free(root: mjcf.RootElement, child: mjcf.RootElement, body_name: str
     frame.add("freejoint")
 
 
-def _compose(scenario: Scenario, grid: HeightfieldGrid) -> mjcf.RootElement:
+def _compose(scenario: Scenario, grid: HeightfieldGrid, victims: bool = True) -> mjcf.RootElement:
     """Build the PyMJCF tree of the arena (no heightfield samples yet)."""
     root = mjcf.RootElement(model=f"aavsim_{scenario.name}")
     root.compiler.autolimits = True
     root.compiler.angle = "radian"
+    _add_visual_settings(root, scenario, grid)
+    _add_terrain_and_water(root, scenario, grid)
+    _add_top_camera(root, scenario)
+    _add_vehicles(root, scenario)
+    if victims:
+        _add_victims(root, scenario)
+    # After the attachments: PyMJCF merges each child's <option> into the root.
+    root.option.timestep = scenario.physics.timestep_s
+    root.option.integrator = "implicitfast"
+    return root
 
+
+def _add_visual_settings(root: mjcf.RootElement, scenario: Scenario, grid: HeightfieldGrid) -> None:
+    """Statistic, headlight, clipping planes, shadows, offscreen size, haze, sky, materials."""
     (p0, p1), (q0, q1) = scenario.terrain.p_range_m, scenario.terrain.q_range_m
     extent = 0.5 * math.hypot(p1 - p0, q1 - q0)
     root.statistic.center = grid.center_m
@@ -392,7 +405,6 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid) -> mjcf.RootElement:
     root.visual.__getattr__("global").offwidth = OFFSCREEN_SIZE[0]
     root.visual.__getattr__("global").offheight = OFFSCREEN_SIZE[1]
     root.visual.rgba.haze = (0.6, 0.7, 0.8, 1.0)
-
     root.asset.add("texture", name="sky", type="skybox", builtin="gradient",
                    rgb1=(0.45, 0.6, 0.8), rgb2=(0.05, 0.1, 0.2), width=512, height=3072)
     root.asset.add("texture", name="terrain", type="2d", builtin="checker",
@@ -400,14 +412,18 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid) -> mjcf.RootElement:
     root.asset.add("material", name="terrain", texture="terrain", texrepeat=(1, 1),
                    texuniform=True, reflectance=0.0)
     root.asset.add("material", name="water", rgba=(0.15, 0.4, 0.65, 0.55), reflectance=0.2)
-    root.asset.add("hfield", name="terrain", nrow=grid.z_m.shape[0], ncol=grid.z_m.shape[1],
-                   size=grid.size)
-
     wb = root.worldbody
     wb.add("light", name="sun", directional=True, pos=(0, 0, 200), dir=(0.3, 0.2, -1.0),
            diffuse=(0.7, 0.7, 0.7), castshadow=True)
     wb.add("light", name="fill", directional=True, pos=(0, 0, 200), dir=(-0.3, -0.2, -1.0),
            diffuse=(0.25, 0.25, 0.25), castshadow=False)
+
+
+def _add_terrain_and_water(root: mjcf.RootElement, scenario: Scenario, grid: HeightfieldGrid) -> None:
+    """The terrain heightfield geom (group 0) and the water-plane mocap body (visual only)."""
+    root.asset.add("hfield", name="terrain", nrow=grid.z_m.shape[0], ncol=grid.z_m.shape[1],
+                   size=grid.size)
+    wb = root.worldbody
     wb.add("geom", name="terrain", type="hfield", hfield="terrain", pos=grid.center_m,
            material="terrain", group=0, contype=0, conaffinity=1, condim=3,
            friction=(1.0, 0.005, 0.0001))
@@ -417,15 +433,21 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid) -> mjcf.RootElement:
               size=(grid.size[0], grid.size[1], 5.0), material="water", group=1,
               contype=0, conaffinity=0)
 
-    # Top camera: straight down, east to the right, north up; the map's width fills a
-    # 16:9 frame (fovy 45°), centred on the scenario's vehicles and victims.
+
+def _add_top_camera(root: mjcf.RootElement, scenario: Scenario) -> None:
+    """Straight down, east to the right, north up; the map's width fills a 16:9 frame
+    (fovy 45°), centred on the scenario's vehicles and victims."""
+    (p0, p1) = scenario.terrain.p_range_m
     starts_q = [v.q_m for v in scenario.vehicles] + [t.q_m for t in scenario.targets]
     half_w = 0.55 * (p1 - p0)
     tan_h = (16.0 / 9.0) * math.tan(math.radians(22.5))
-    wb.add("camera", name="top", mode="fixed", fovy=45,
-           pos=(0.5 * (p0 + p1), 0.5 * (min(starts_q) + max(starts_q)), half_w / tan_h),
-           xyaxes=(1, 0, 0, 0, 1, 0))
+    root.worldbody.add("camera", name="top", mode="fixed", fovy=45,
+                       pos=(0.5 * (p0 + p1), 0.5 * (min(starts_q) + max(starts_q)), half_w / tan_h),
+                       xyaxes=(1, 0, 0, 0, 1, 0))
 
+
+def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> None:
+    """One ``aav_<i>`` copy per vehicle: masses scaled, wheels placed, resting on the terrain."""
     aav = _aav_info()
     factor = scenario.physics.vehicle_mass_kg / aav.total_mass_kg
     for i, v in enumerate(scenario.vehicles):
@@ -437,6 +459,9 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid) -> mjcf.RootElement:
         pos, quat = _terrain_fit_pose(scenario, v.p_m, v.q_m, v.heading_rad)
         _attach_free(root, child, "chassis", pos, quat)
 
+
+def _add_victims(root: mjcf.RootElement, scenario: Scenario) -> None:
+    """One ``victim_<j>`` copy per target, floating at its draft."""
     vic = _victim_info()
     vfactor = scenario.physics.victim_mass_kg / vic.total_mass_kg
     for j, t in enumerate(scenario.targets):
@@ -446,10 +471,6 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid) -> mjcf.RootElement:
             _scale_masses(child, vfactor)
         pos, quat = _victim_pose(scenario, t.p_m, t.q_m)
         _attach_free(root, child, "victim", pos, quat)
-    # After the attachments: PyMJCF merges each child's <option> into the root.
-    root.option.timestep = scenario.physics.timestep_s
-    root.option.integrator = "implicitfast"
-    return root
 
 
 def _free_joint_of(model: mujoco.MjModel, body_id: int) -> tuple[int, int]:
@@ -534,7 +555,7 @@ def _victim_handles(model: mujoco.MjModel, j: int) -> VictimHandles:
     )
 
 
-def build_arena(scenario: Scenario) -> Arena:
+def build_arena(scenario: Scenario, *, victims: bool = True) -> Arena:
     """Compose and compile the MuJoCo arena of ``scenario``.
 
     The compiled arena of the last few scenarios is cached (a campaign builds the same scenario
@@ -543,14 +564,16 @@ def build_arena(scenario: Scenario) -> Arena:
     Args:
         scenario: the scenario (terrain, river level, vehicle poses, victim positions,
             ``physics`` settings: timestep, masses, water density, heightfield cell).
+        victims: build the victim bodies (``False``: an arena of vehicles only, ``victims``
+            empty).
 
     Returns:
         The compiled :class:`Arena`; ``arena.initial_data()`` gives the initial state.
     """
-    key = _arena_key(scenario)
+    key = (*_arena_key(scenario), victims)
     cached = _CACHE.pop(key, None)
     if cached is None:
-        cached = _build(scenario)
+        cached = _build(scenario, victims)
     _CACHE[key] = cached
     while len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)
@@ -568,9 +591,9 @@ def _arena_key(s: Scenario) -> tuple[object, ...]:
     return (s.name, s.terrain, s.river.depth_ref_m, s.physics, s.vehicle, s.vehicles, s.targets)
 
 
-def _build(scenario: Scenario) -> Arena:
+def _build(scenario: Scenario, victims: bool = True) -> Arena:
     grid = heightfield_grid(scenario)
-    root = _compose(scenario, grid)
+    root = _compose(scenario, grid, victims)
     xml = root.to_xml_string()
     model = mujoco.MjModel.from_xml_string(xml)
     hid = _id(model, mujoco.mjtObj.mjOBJ_HFIELD, "terrain")
@@ -580,7 +603,7 @@ def _build(scenario: Scenario) -> Arena:
     return Arena(
         model=model,
         vehicles=tuple(_vehicle_handles(model, i) for i in range(scenario.n_vehicles)),
-        victims=tuple(_victim_handles(model, j) for j in range(scenario.n_targets)),
+        victims=tuple(_victim_handles(model, j) for j in range(scenario.n_targets if victims else 0)),
         water_mocap=int(model.body_mocapid[_id(model, mujoco.mjtObj.mjOBJ_BODY, "water")]),
         terrain_geom=_id(model, mujoco.mjtObj.mjOBJ_GEOM, "terrain"),
         top_camera=_id(model, mujoco.mjtObj.mjOBJ_CAMERA, "top"),

@@ -48,7 +48,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from aavsim.config import Scenario
+from aavsim import world
+from aavsim.config import Scenario, spec
 from aavsim.errors import ConfigError
 
 FloatArray = NDArray[np.float64]
@@ -60,7 +61,7 @@ STEER_MODES = ("track", "direct")
 
 @dataclass(frozen=True)
 class ControllerGains:
-    """Gains of the low-level controller.
+    """Gains of the low-level controller (validated by :func:`aavsim.config.build_options`).
 
     Attributes:
         speed_kp_per_s: proportional gain on the speed error (acceleration per m/s of error).
@@ -77,18 +78,18 @@ class ControllerGains:
         max_yaw_thrust_n: clamp of D.
     """
 
-    speed_kp_per_s: float = 2.0
-    speed_ki_per_s2: float = 0.5
-    integral_limit_n: float = 3000.0
-    heading_k_per_s: float = 1.0
-    min_speed_mps: float = 1.0
-    steer_mode: str = "track"
-    brake_speed_mps: float = 0.3
-    yaw_thrust_n_per_radps: float = 4000.0
-    max_yaw_thrust_n: float = 500.0
+    speed_kp_per_s: float = spec(2.0, lo=0.0)
+    speed_ki_per_s2: float = spec(0.5, lo=0.0)
+    integral_limit_n: float = spec(3000.0, lo=0.0)
+    heading_k_per_s: float = spec(1.0, lo=0.0)
+    min_speed_mps: float = spec(1.0, lo=0.0, lo_open=True)
+    steer_mode: str = spec("track", choices=STEER_MODES)
+    brake_speed_mps: float = spec(0.3, lo=0.0)
+    yaw_thrust_n_per_radps: float = spec(4000.0, lo=0.0)
+    max_yaw_thrust_n: float = spec(500.0, lo=0.0)
 
     def __post_init__(self) -> None:
-        if self.steer_mode not in STEER_MODES:
+        if self.steer_mode not in STEER_MODES:  # direct construction bypasses build_options
             raise ConfigError("controller", "steer_mode", f"expected one of {', '.join(STEER_MODES)}, "
                                                           f"got {self.steer_mode!r}")
 
@@ -132,6 +133,14 @@ def actuator_map(model: Any, vehicles: Sequence[Any]) -> ActuatorMap:
     )
 
 
+def _ackermann(delta: float, steer_max: float, length: float, half_track: float) -> list[float]:
+    """Left and right wheel angles (rad) for the bicycle angle δ clipped to ±``steer_max``: the
+    inner wheel turns more; δ > 0 turns left, so the left wheel is the inner one."""
+    tan_d = math.tan(min(max(delta, -steer_max), steer_max))
+    return [math.atan2(length * tan_d, length - half_track * tan_d),
+            math.atan2(length * tan_d, length + half_track * tan_d)]
+
+
 def _floats(x: Any) -> list[float]:
     """A 1-D array or sequence as a list of Python floats."""
     if isinstance(x, list):
@@ -163,9 +172,6 @@ class Controller:
         n = actuators.mass_kg.shape[0]
         veh = scenario.vehicle
         self._L, self._W = veh.wheelbase_m, veh.track_m
-        self._land = np.array([veh.land.max_accel_mps2, veh.land.max_steer_rad, veh.land.max_speed_mps])
-        self._water = np.array([veh.water.max_accel_mps2, veh.water.max_steer_rad,
-                                veh.water.max_speed_mps])
         self._integral = [0.0] * n
         self._a_ff = np.zeros(n)
         self._v0 = np.zeros(n)
@@ -173,12 +179,10 @@ class Controller:
         self._steer_max = np.full(n, veh.land.max_steer_rad)
         self._rate = np.zeros(n)
         self._theta0 = np.zeros(n)
-        self._phi = np.zeros(n)
         self._wet = np.zeros(n, dtype=bool)
         self._may_hold = np.zeros(n, dtype=bool)
-        self._delta_direct = np.zeros(n)
         self._period: list[tuple[Any, ...]] = []
-        self.set_command(np.zeros((n, 2)), np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool))
+        self.set_command(np.zeros((n, 2)), np.zeros((n, 4)), -np.inf)
         # Per vehicle: actuator ids written by :meth:`update` (steer, drive, thrust, brakes, in
         # this order) and the (lo, hi) range of each steer/drive/thrust actuator.
         ids = [np.concatenate([actuators.steer[i], actuators.drive[i], actuators.thrust[i],
@@ -191,31 +195,32 @@ class Controller:
                         actuators.brakes.shape[1])
         self._mass = actuators.mass_kg.tolist()
 
-    def set_command(self, controls: FloatArray, speed_mps: FloatArray, heading_rad: FloatArray,
-                    wet: BoolArray) -> None:
+    def set_command(self, controls: FloatArray, states: FloatArray, depth_ref_m: float) -> None:
         """Start a period: clip (f, φ) to each vehicle's medium and fix the references.
+
+        The medium's box and speed cap are the world model's (:func:`aavsim.world.control_bounds`
+        at the measured position: water where the depth under the vehicle is > 0).
 
         Args:
             controls: (N, 2) planner commands (f_mps2, φ_rad).
-            speed_mps: (N,) measured speed along the heading (through water when wet).
-            heading_rad: (N,) measured heading θ.
-            wet: (N,) vehicle in the river (depth under it > 0, the kinematic rule).
+            states: (N, 4) measured (p_m, q_m, v_mps, θ_rad); v along the heading, through the
+                water when wet.
+            depth_ref_m: the true river level d_ref (m).
         """
-        c = np.asarray(controls, dtype=float).reshape(-1, 2)
-        bounds = np.where(wet[:, None], self._water, self._land)
-        f = np.clip(c[:, 0], -bounds[:, 0], bounds[:, 0])
-        phi = np.clip(c[:, 1], -bounds[:, 1], bounds[:, 1])
+        x = np.asarray(states, dtype=float).reshape(-1, 4)
+        veh = self.scenario.vehicle
+        bounds = world.control_bounds(x, depth_ref_m, self.scenario.terrain, veh)
+        c = world.clip_controls(np.asarray(controls, dtype=float).reshape(-1, 2), bounds)
+        f, phi = c[:, 0], c[:, 1]
         T = self.scenario.episode.step_s
         self._a_ff = f * np.cos(phi)
-        self._v0 = np.clip(np.asarray(speed_mps, dtype=float), 0.0, bounds[:, 2])
+        self._v0 = np.clip(x[:, world.V], 0.0, bounds[:, 2])
         self._vmax = bounds[:, 2]
         self._steer_max = bounds[:, 1]
         self._rate = -2.0 * f * T * self._L * np.sin(phi) / (self._W**2 + self._L**2)
-        self._theta0 = np.asarray(heading_rad, dtype=float).copy()
-        self._phi = phi
-        self._wet = np.asarray(wet, dtype=bool).copy()
+        self._theta0 = x[:, world.THETA].copy()
+        self._wet = world.in_river(self.scenario.terrain, x[:, world.P], x[:, world.Q], depth_ref_m)
         self._may_hold = (self._a_ff <= 0.0) & ~self._wet
-        self._delta_direct = -phi
         # Plain-float copies for the per-update hot path (:meth:`update`).
         self._period = list(zip(self._v0.tolist(), self._a_ff.tolist(), self._vmax.tolist(),
                                 self._steer_max.tolist(), self._rate.tolist(), self._theta0.tolist(),
@@ -238,8 +243,7 @@ class Controller:
             resist_n: (N,) known resisting force along the heading (N): slope gravity and the
                 water model's hull drag at the measured speed; fed forward.
         """
-        g = self.gains
-        speeds, headings = _floats(speed_mps), _floats(heading_rad)
+        g, speeds, headings = self.gains, _floats(speed_mps), _floats(heading_rad)
         n = len(speeds)
         yaws = _floats(yaw_rate_radps) if yaw_rate_radps is not None else None
         resists = _floats(resist_n) if resist_n is not None else [0.0] * n
@@ -270,14 +274,10 @@ class Controller:
                 e_theta = theta0 + rate * t_s - headings[i]
                 r_cmd = rate + g.heading_k_per_s * (math.pi - (math.pi - e_theta) % (2.0 * math.pi))
                 delta = math.atan(length * r_cmd / max(v, g.min_speed_mps))
-            # Ackermann: the inner wheel turns more; δ > 0 turns left, so the left wheel is inner.
-            tan_d = math.tan(min(max(delta, -steer_max), steer_max))
-            row = [math.atan2(length * tan_d, length - half_track * tan_d),
-                   math.atan2(length * tan_d, length + half_track * tan_d)][:n_steer]
+            row = _ackermann(delta, steer_max, length, half_track)[:n_steer]
             row += [0.5 * r_wheel * force] * n_drive
             base = 0.5 * force if wet else 0.0
-            if differential and wet:
-                assert yaws is not None
+            if differential and wet and yaws is not None:
                 diff = min(max(g.yaw_thrust_n_per_radps * (r_cmd - yaws[i]), -g.max_yaw_thrust_n),
                            g.max_yaw_thrust_n)
                 row += [base - diff, base + diff]

@@ -45,10 +45,10 @@ terrain blocks when it is hit before the victim.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -56,7 +56,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from aavsim import world
-from aavsim.config import Scenario
+from aavsim.config import Scenario, build_options, spec
 from aavsim.errors import ConfigError, PhysicsError
 from aavsim.physics.control import Controller, ControllerGains, actuator_map, measured_speed
 from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
@@ -87,7 +87,26 @@ PARK_POS_M = (1.0e4, 1.0e4, 1.0e3)
 #: MuJoCo warnings that end an episode as a physics failure.
 FATAL_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL",
                   "mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL")
-_OPTIONS = ("timestep_s", "control_substeps", "gains", "water", "check_every_update")
+#: Where option errors come from in messages (``aavsim: error: fidelity options: <field>: ...``).
+OPTIONS_SOURCE = "fidelity options"
+
+
+@dataclass(frozen=True)
+class MujocoOptions:
+    """Options of the MuJoCo world (``MujocoTruth(..., **options)``), validated by
+    :func:`aavsim.config.build_options`.
+
+    Attributes:
+        timestep_s: MuJoCo timestep Δt (s); default the scenario's ``physics.timestep_s``.
+        control_substeps: physics steps per control / water-force update (zero-order hold);
+            0 means ``round(0.04 s / Δt)``.
+        victims_in_scene: build the victims as MuJoCo bodies; when false the scene has none and
+            the caller carries the victims (:class:`MujocoTruth`).
+    """
+
+    timestep_s: float = spec(0.01, lo=0.0, hi=0.02, lo_open=True)
+    control_substeps: int = spec(0, lo=0)
+    victims_in_scene: bool = True
 
 
 def _gains(value: Any) -> ControllerGains:
@@ -96,13 +115,95 @@ def _gains(value: Any) -> ControllerGains:
     if isinstance(value, ControllerGains):
         return value
     if isinstance(value, Mapping):
-        names = {f.name for f in dataclasses.fields(ControllerGains)}
-        bad = sorted(set(value) - names)
-        if bad:
-            raise ConfigError("fidelity options", f"gains.{bad[0]}",
-                              f"expected one of {', '.join(sorted(names))}")
-        return ControllerGains(**value)
-    raise ConfigError("fidelity options", "gains", f"expected a mapping, got {value!r}")
+        try:
+            return build_options(ControllerGains, value, OPTIONS_SOURCE)
+        except ConfigError as exc:
+            raise ConfigError(exc.source, f"gains.{exc.field}", exc.allowed) from None
+    raise ConfigError(OPTIONS_SOURCE, "gains", f"expected a mapping, got {value!r}")
+
+
+def _options(scenario: Scenario, options: Mapping[str, Any]
+             ) -> tuple[MujocoOptions, ControllerGains, WaterParams | None]:
+    """Split and validate ``MujocoTruth``'s keyword options."""
+    rest = {k: v for k, v in options.items() if k not in ("gains", "water")}
+    if rest.get("timestep_s") is None:
+        rest["timestep_s"] = scenario.physics.timestep_s
+    if rest.get("control_substeps") is None:
+        rest.pop("control_substeps", None)
+    opts = build_options(MujocoOptions, rest, OPTIONS_SOURCE)
+    water = options.get("water")
+    if water is not None and not isinstance(water, WaterParams):
+        raise ConfigError(OPTIONS_SOURCE, "water", f"expected WaterParams, got {water!r}")
+    return opts, _gains(options.get("gains")), water
+
+
+def _updates_per_period(period: float, dt: float, hold_option: int) -> tuple[int, int]:
+    """(physics steps per update, updates per period) for timestep ``dt``."""
+    hold = max(1, round(DEFAULT_UPDATE_S / dt)) if hold_option == 0 else hold_option
+    n_updates = round(period / (dt * hold))
+    if n_updates < 1 or abs(n_updates * dt * hold - period) > 1e-9 * max(period, 1.0):
+        raise ConfigError(OPTIONS_SOURCE, "control_substeps",
+                          f"timestep × substeps must divide the period {period:g} s, "
+                          f"got {dt:g} s × {hold}")
+    return hold, n_updates
+
+
+class _Diagnostics:
+    """Peak contact force, peak chassis acceleration and MuJoCo warning counts of an episode.
+
+    Sampled after every control update (the last physics step of each hold): the contact normal
+    forces from ``efc_force`` (pyramidal cone: the sum of a contact's pyramid edge forces;
+    elliptic: its first row) and the vehicles' chassis acceleration ``qacc`` of the free joint's
+    linear part (the kinematic acceleration of the chassis origin, so gravity is excluded: a
+    vehicle at rest reads 0).
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, vehicles: Any, dt: float) -> None:
+        self.model, self.data, self.dt = model, data, dt
+        self._lin = np.array([[v.dof_adr + i for i in range(3)] for v in vehicles],
+                             dtype=np.int64).reshape(-1, 3)
+        self._elliptic = int(model.opt.cone) == int(mujoco.mjtCone.mjCONE_ELLIPTIC)
+        self._terrain_body = 0
+        self.reset()
+
+    def reset(self) -> None:
+        self.peak_force_n, self.peak_body, self.peak_accel = 0.0, "", 0.0
+
+    def sample(self) -> None:
+        d = self.data
+        ncon = d.ncon
+        if ncon:
+            con = d.contact
+            adr = con.efc_address[:ncon]
+            if self._elliptic:
+                normal = d.efc_force[adr]
+            else:
+                dim = con.dim[:ncon]
+                rows = np.maximum(2 * (dim - 1), 1)
+                idx = adr[:, None] + np.arange(int(rows.max()))[None, :]
+                mask = np.arange(int(rows.max()))[None, :] < rows[:, None]
+                normal = (d.efc_force[np.where(mask, idx, adr[:, None])] * mask).sum(axis=1)
+            k = int(np.argmax(normal))
+            if normal[k] > self.peak_force_n:
+                self.peak_force_n = float(normal[k])
+                self.peak_body = self._body_name(int(con.geom1[k]), int(con.geom2[k]))
+        if self._lin.size:
+            acc = d.qacc[self._lin]
+            a = float(np.sqrt((acc * acc).sum(axis=1)).max())
+            if a > self.peak_accel:
+                self.peak_accel = a
+
+    def _body_name(self, g1: int, g2: int) -> str:
+        m = self.model
+        b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
+        b = b2 if b1 == self._terrain_body else b1
+        return str(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or f"body {b}")
+
+    def as_dict(self) -> dict[str, Any]:
+        warnings = {mujoco.mjtWarning(i).name: int(w.number)
+                    for i, w in enumerate(self.data.warning) if w.number}
+        return {"peak_contact_force_N": self.peak_force_n, "peak_contact_body": self.peak_body,
+                "peak_accel_mps2": self.peak_accel, "warnings": warnings, "timestep_s": self.dt}
 
 
 class MujocoTruth:
@@ -111,11 +212,15 @@ class MujocoTruth:
     Args:
         scenario: the scenario (arena, river, vehicles, victims, ``physics`` settings).
         rng: the world stream (the d_ref walk, eq 4).
-        timestep_s: MuJoCo timestep override (default ``scenario.physics.timestep_s``).
-        control_substeps: physics steps per control / water-force update (zero-order hold);
-            default ``round(0.04 s / timestep)``.
-        gains: :class:`ControllerGains` or a mapping of its fields.
-        water: :class:`WaterParams` override.
+        **options: :class:`MujocoOptions` fields (``timestep_s``, ``control_substeps``,
+            ``victims_in_scene``), ``gains`` (:class:`ControllerGains` or a mapping of its
+            fields) and ``water`` (a :class:`WaterParams` override).
+
+    With ``victims_in_scene=False`` the scene has no victim bodies: the victims are the caller's
+    (e.g. a numpy drift process), :meth:`target_states` returns an empty (0, 4) array,
+    :meth:`step` ignores ``active`` and ``sunk`` and draws only the eq (4) river walk from the
+    world stream (the caller draws its victims' noise), and :meth:`line_of_sight_points` gives
+    the terrain line of sight to any points.
 
     Attributes:
         model, data, arena: the compiled MuJoCo model, its data and the :class:`Arena`.
@@ -134,84 +239,77 @@ class MujocoTruth:
         return self
 
     def __init__(self, scenario: Scenario, rng: np.random.Generator, **options: Any) -> None:
-        unknown = sorted(set(options) - set(_OPTIONS))
-        if unknown:
-            raise ConfigError("fidelity options", unknown[0], f"expected one of {', '.join(_OPTIONS)}")
         from aavsim.physics.arena import build_arena
 
+        opts, gains, water = _options(scenario, options)
         self.scenario = scenario
+        self.options = opts
         self._rng = rng
-        dt = float(options.get("timestep_s") or scenario.physics.timestep_s)
-        if not (0.0 < dt <= 0.02):
-            raise ConfigError("fidelity options", "timestep_s", f"expected a number in (0, 0.02], got {dt!r}")
-        period = scenario.episode.step_s
-        hold = options.get("control_substeps")
-        hold = max(1, round(DEFAULT_UPDATE_S / dt)) if hold is None else int(hold)
-        if hold < 1:
-            raise ConfigError("fidelity options", "control_substeps", f"expected an integer >= 1, got {hold!r}")
-        n_updates = round(period / (dt * hold))
-        if n_updates < 1 or abs(n_updates * dt * hold - period) > 1e-9 * max(period, 1.0):
-            raise ConfigError("fidelity options", "control_substeps",
-                              f"timestep × substeps must divide the period {period:g} s, "
-                              f"got {dt:g} s × {hold}")
-        self._dt, self._hold, self._n_updates = dt, hold, n_updates
-        self._lead_s = 0.5 * dt * hold if hold > 1 else 0.0
-        self.arena = build_arena(scenario)
+        self._dt = opts.timestep_s
+        self._hold, self._n_updates = _updates_per_period(scenario.episode.step_s, self._dt,
+                                                          opts.control_substeps)
+        self._lead_s = 0.5 * self._dt * self._hold if self._hold > 1 else 0.0
+        self.arena = build_arena(scenario, victims=opts.victims_in_scene)
         self.model = self.arena.model
-        self.model.opt.timestep = dt
+        self.model.opt.timestep = self._dt
         self.data = self.arena.initial_data()
-        m, d = self.model, self.data
         self._veh = self.arena.vehicles
         self._vic = self.arena.victims
-        params = options.get("water") or WaterParams()
-        if not isinstance(params, WaterParams):
-            raise ConfigError("fidelity options", "water", f"expected WaterParams, got {params!r}")
+        self._nv = len(self._veh)
+        self._init_water(water or WaterParams())
+        self.controller = Controller(scenario, actuator_map(self.model, self._veh),
+                                     self.model.actuator_ctrlrange, gains)
+        self._init_indices()
+        self._init_state()
+
+    def _init_water(self, params: WaterParams) -> None:
         bodies = [FloatingBody(v.body_id, v.dof_adr, v.hull_half_extents_m, v.hull_center_m,
                                params.vehicle_cd, params.vehicle_linear_nspm3) for v in self._veh]
         bodies += [FloatingBody(t.body_id, t.dof_adr, t.half_extents_m, (0.0, 0.0, 0.0),
                                 params.victim_cd, params.victim_linear_nspm3) for t in self._vic]
-        self.water = WaterForces(bodies, scenario.terrain, scenario.river, params)
-        self.controller = Controller(scenario, actuator_map(m, self._veh), m.actuator_ctrlrange,
-                                     _gains(options.get("gains")))
-        self._nv = len(self._veh)
-        self._veh_weight = -float(m.opt.gravity[2]) * np.array([v.mass_kg for v in self._veh])
-        self._veh_lin_drag = self.water.lin[:self._nv, 0].copy()
-        self._veh_quad_drag = self.water.quad[:self._nv, 0].copy()
+        self.water = WaterForces(bodies, self.scenario.terrain, self.scenario.river, params)
+        weight = -float(self.model.opt.gravity[2]) * np.array([v.mass_kg for v in self._veh])
+        self._veh_weight_l = weight.tolist()
+        self._veh_lin_drag_l = self.water.lin[:self._nv, 0].tolist()
+        self._veh_quad_drag_l = self.water.quad[:self._nv, 0].tolist()
+
+    def _init_indices(self) -> None:
+        """Index arrays and views into ``mjData`` captured once (the hot loop reads them)."""
+        d = self.data
+
+        def dofs(handles: Any, k: int) -> NDArray[np.int64]:
+            return np.array([[h.dof_adr + i for i in range(k)] for h in handles],
+                            dtype=np.int64).reshape(-1, k)
+
         self._veh_body = np.array([v.body_id for v in self._veh], dtype=np.int64)
-        self._ones3 = np.ones(3)
-        self._veh_lin = np.array([[v.dof_adr + i for i in range(3)] for v in self._veh],
-                                 dtype=np.int64).reshape(-1, 3)
+        self._veh_lin, self._veh_dof6 = dofs(self._veh, 3), dofs(self._veh, 6)
         self._vic_body = np.array([t.body_id for t in self._vic], dtype=np.int64)
-        self._vic_lin = np.array([[t.dof_adr + i for i in range(3)] for t in self._vic],
-                                 dtype=np.int64).reshape(-1, 3)
+        self._vic_lin = dofs(self._vic, 3)
+        self._ones3 = np.ones(3)
         self._warn_ids = np.array([int(getattr(mujoco.mjtWarning, w)) for w in FATAL_WARNINGS])
-        # Views into mjData captured once (the hot loop reads them every update).
         self._warn_number, self._qpos, self._qvel = d.warning.number, d.qpos, d.qvel
         self._water_mocap = self.arena.water_mocap
-        self._veh_dof6 = np.array([[v.dof_adr + i for i in range(6)] for v in self._veh],
-                                  dtype=np.int64).reshape(-1, 6)
-        self._veh_weight_l = self._veh_weight.tolist()
-        self._veh_lin_drag_l = self._veh_lin_drag.tolist()
-        self._veh_quad_drag_l = self._veh_quad_drag.tolist()
-        self._d_ref = scenario.river.depth_ref_m
+        self._ray_group = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
+        self._ray_geom = np.zeros(1, dtype=np.int32)
+        self._diag = _Diagnostics(self.model, self.data, self._veh, self._dt)
+
+    def _init_state(self) -> None:
+        """Victims at the local river velocity (as in the kinematic world), water at d_ref."""
+        m, d, s = self.model, self.data, self.scenario
+        self._d_ref = s.river.depth_ref_m
         self.sim_time_s = 0.0
         self._active = np.ones(len(self._vic), dtype=bool)
         self._parked = np.zeros(0, dtype=np.int64)
         self._park_wrench = np.zeros((0, 6))
-        # Victims start with the local river velocity (as in the kinematic world).
         mujoco.mj_kinematics(m, d)
         if len(self._vic):
             pos = d.xpos[self._vic_body]
-            cur = world.current_velocity(scenario.terrain, scenario.river, pos[:, 0], pos[:, 1],
-                                         self._d_ref)
+            cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
             d.qvel[self._vic_lin[:, 0]] = cur[:, 0]
             d.qvel[self._vic_lin[:, 1]] = cur[:, 1]
         d.mocap_pos[self.arena.water_mocap, 2] = self._d_ref
         mujoco.mj_forward(m, d)
         self._last_targets = self._target_rows()
-        self._ray_group = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
-        self._ray_geom = np.zeros(1, dtype=np.int32)
-        self._noise_shape = np.zeros((len(self._vic), 4))
 
     # -- state -------------------------------------------------------------------------
     def _vehicle_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -286,62 +384,16 @@ class MujocoTruth:
     def step(self, controls: FloatArray, active: BoolArray, sunk: BoolArray,
              on_substep: SubstepCallback | None = None) -> None:
         s = self.scenario
-        m, d = self.model, self.data
-        active = np.asarray(active, dtype=bool)
-        newly = np.flatnonzero(self._active & ~active).astype(np.int64)
-        if newly.size:
-            self._last_targets = np.where(self._active[:, None], self._target_rows(), self._last_targets)
-            self._active = self._active & active
-            self._park(newly)
-        nveh = self._nv
-        sunk_now = np.asarray(sunk, dtype=bool) & self._active
-        offsets = self.water.level_offset_m.copy()
-        offsets[nveh:] = np.where(sunk_now, self.water.params.sink_depth_m, 0.0)
-        self.water.set_level_offsets(offsets)
-        controls = np.asarray(controls, dtype=float).reshape(nveh, 2)
-
-        pos, heading, lin, _ = self._vehicle_arrays()
-        wet = world.in_river(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
-        cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
-        self.controller.set_command(controls, measured_speed(lin, heading, cur, wet), heading, wet)
+        self._begin_period(np.asarray(controls, dtype=float).reshape(self._nv, 2), active, sunk)
         t0 = self.sim_time_s
         dt_update = self._dt * self._hold
-        # Same world-stream draws as KinematicTruth: eq (5) noise (unused here), then eq (4).
-        # (``world.target_step`` draws them through ``multivariate_normal``, which consumes
-        # exactly one standard normal per state component; the values are not needed here.)
-        if s.target_motion.accel_noise_m2ps3 > 0.0:
-            self._rng.standard_normal(self._noise_shape.shape)
         d_start = self._d_ref
         d_end = world.depth_ref_walk(d_start, s.river.depth_walk_var_m2, self._rng)
-        wet_l = wet.tolist()
-        weight, lin_drag, quad_drag = self._veh_weight_l, self._veh_lin_drag_l, self._veh_quad_drag_l
-        sw, se = s.terrain.slope_west, s.terrain.slope_east
-        c1, c2 = s.river.c1_mps, s.river.c2
+        m, d = self.model, self.data
         for u in range(self._n_updates):
             level = d_start + (d_end - d_start) * (u + 1) / self._n_updates
             d.mocap_pos[self._water_mocap, 2] = level
-            # Vehicle state in plain floats (a few vehicles: faster than numpy calls).
-            mats, ps, qv = (d.xmat[self._veh_body].tolist(), d.xpos[self._veh_body, 0].tolist(),
-                            d.qvel[self._veh_dof6].tolist())
-            frac = self.water.fraction.tolist()
-            headings, speeds, yaws, resists = [], [], [], []
-            for i in range(nveh):
-                r, (vx, vy, _, w0, w1, w2) = mats[i], qv[i]
-                th = math.atan2(r[3], r[0])  # chassis +x projected on the ground
-                # Speed along the heading through the water (current (0, −w), eq 1) when wet.
-                p = ps[i]
-                depth = level - (se * p if p > 0.0 else -sw * p)
-                if wet_l[i] and depth > 0.0:
-                    w = c1 * (math.log(depth) + c2)
-                    if w > 0.0:
-                        vy += w
-                v = vx * math.cos(th) + vy * math.sin(th)
-                headings.append(th)
-                speeds.append(v)
-                yaws.append(r[6] * w0 + r[7] * w1 + r[8] * w2)  # world z of the body-frame ω
-                # Known resistance along the heading: slope gravity (R[2,0] = sin pitch, nose up
-                # > 0) and the water model's hull drag at this speed.
-                resists.append(weight[i] * r[6] + frac[i] * (lin_drag[i] + quad_drag[i] * abs(v)) * v)
+            speeds, headings, yaws, resists = self._control_inputs(level)
             self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists)
             self.water.apply(d, level, self._lead_s)
             if self._parked.size:  # hold parked victims against gravity
@@ -349,20 +401,95 @@ class MujocoTruth:
             mujoco.mj_step(m, d, self._hold)
             self.sim_time_s = t0 + (u + 1) * dt_update
             self._check(u + 1)
+            self._diag.sample()
             if on_substep is not None:
                 on_substep(self.sim_time_s)
         self.sim_time_s = t0 + s.episode.step_s
         self._d_ref = d_end
 
+    def _begin_period(self, controls: FloatArray, active: BoolArray, sunk: BoolArray) -> None:
+        """Park newly removed victims, set the sinking planes, start the controller's period and
+        draw the eq (5) target noise (the same world-stream draws as the kinematic world)."""
+        s = self.scenario
+        if len(self._vic):
+            active = np.asarray(active, dtype=bool)
+            newly = np.flatnonzero(self._active & ~active).astype(np.int64)
+            if newly.size:
+                self._last_targets = np.where(self._active[:, None], self._target_rows(),
+                                              self._last_targets)
+                self._active = self._active & active
+                self._park(newly)
+            offsets = self.water.level_offset_m.copy()
+            offsets[self._nv:] = np.where(np.asarray(sunk, dtype=bool) & self._active,
+                                          self.water.params.sink_depth_m, 0.0)
+            self.water.set_level_offsets(offsets)
+            # The kinematic world's eq (5) draws, made through its kernel (values unused here).
+            world.target_step(self._target_rows(), s.episode.step_s,
+                              s.target_motion.accel_noise_m2ps3, self._rng)
+        pos, heading, lin, _ = self._vehicle_arrays()
+        wet = world.in_river(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
+        cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
+        self._wet_l = wet.tolist()
+        v = measured_speed(lin, heading, cur, wet)
+        self.controller.set_command(controls, np.column_stack([pos[:, 0], pos[:, 1], v, heading]),
+                                    self._d_ref)
+
+    def _control_inputs(self, level: float) -> tuple[list[float], list[float], list[float], list[float]]:
+        """Per vehicle, in plain floats (a few vehicles: faster than numpy calls): speed along
+        the heading (through the water when wet, current (0, −w) of eq 1), heading, yaw rate and
+        the known resistance along the heading (slope gravity, R[2,0] = sin pitch with the nose
+        up > 0, and the water model's hull drag at this speed)."""
+        d, s = self.data, self.scenario
+        mats, qv = d.xmat[self._veh_body].tolist(), d.qvel[self._veh_dof6].tolist()
+        w_cur = world.surface_speed(s.river, world.river_depth(
+            s.terrain, d.xpos[self._veh_body, 0], None, level)).tolist()
+        frac = self.water.fraction.tolist()
+        weight, lin_drag, quad_drag = self._veh_weight_l, self._veh_lin_drag_l, self._veh_quad_drag_l
+        headings, speeds, yaws, resists = [], [], [], []
+        for i in range(self._nv):
+            r, (vx, vy, _, w0, w1, w2) = mats[i], qv[i]
+            th = math.atan2(r[3], r[0])  # chassis +x projected on the ground
+            if self._wet_l[i]:
+                vy += w_cur[i]
+            v = vx * math.cos(th) + vy * math.sin(th)
+            headings.append(th)
+            speeds.append(v)
+            yaws.append(r[6] * w0 + r[7] * w1 + r[8] * w2)  # world z of the body-frame ω
+            resists.append(weight[i] * r[6] + frac[i] * (lin_drag[i] + quad_drag[i] * abs(v)) * v)
+        return speeds, headings, yaws, resists
+
+    def diagnostics(self) -> dict[str, Any]:
+        """How sane the physics stayed since the start of the episode.
+
+        Returns:
+            ``{"peak_contact_force_N": float, "peak_contact_body": str, "peak_accel_mps2": float,
+            "warnings": {name: count}, "timestep_s": float}``: the largest contact normal force
+            (N) and the body that felt it (the non-terrain body of the contact), the largest
+            chassis acceleration (m/s², gravity excluded), every MuJoCo warning raised (name →
+            count; a fatal one also ends the episode), and the MuJoCo timestep (s). Forces and
+            accelerations are sampled after every control update.
+        """
+        return self._diag.as_dict()
+
     def line_of_sight(self, vehicle: int, targets: NDArray[np.int64]) -> BoolArray:
+        """Terrain line of sight from a vehicle's sensor site to the top of victim boxes."""
+        d = self.data
+        ends = np.zeros((len(targets), 3))
+        for k, j in enumerate(np.asarray(targets, dtype=np.int64)):
+            vic = self._vic[int(j)]
+            ends[k] = d.xpos[vic.body_id] + d.xmat[vic.body_id].reshape(3, 3)[:, 2] * vic.half_extents_m[2]
+        return self.line_of_sight_points(vehicle, ends)
+
+    def line_of_sight_points(self, vehicle: int, points_m: FloatArray) -> BoolArray:
+        """Terrain line of sight from a vehicle's sensor site to world points (K, 3) in m (for
+        victims the scene does not carry); true where the terrain does not block the segment."""
         m, d = self.model, self.data
         h = self._veh[vehicle]
         start = d.site_xpos[h.sensor_site].copy()
-        out = np.ones(len(targets), dtype=bool)
-        for k, j in enumerate(np.asarray(targets, dtype=np.int64)):
-            vic = self._vic[int(j)]
-            end = d.xpos[vic.body_id] + d.xmat[vic.body_id].reshape(3, 3)[:, 2] * vic.half_extents_m[2]
-            vec = end - start
+        pts = np.asarray(points_m, dtype=float).reshape(-1, 3)
+        out = np.ones(len(pts), dtype=bool)
+        for k in range(len(pts)):
+            vec = pts[k] - start
             if not np.any(vec):
                 continue
             x = mujoco.mj_ray(m, d, start, vec, self._ray_group, 1, h.body_id, self._ray_geom)

@@ -329,11 +329,12 @@ class WaterForces:
         xp, xm, xi = xpos[ids].tolist(), xmat[ids].tolist(), xipos[ids].tolist()
         qv = qvel[self._dof6].tolist()
         enabled = self.enabled.tolist()
-        offsets = self.level_offset_m.tolist()
-        sinking = self.sinking
-        sw, se = self.terrain.slope_west, self.terrain.slope_east
-        c1, c2 = self.river.c1_mps, self.river.c2
-        rhog = self._rhog
+        offsets = self.level_offset_m.tolist() if self.sinking else [0.0] * len(enabled)
+        # Eq (1) surface speed at each hull centre, from the world model (current (0, −w)).
+        rot = xmat[ids]
+        centre_p = xpos[ids, 0] + (rot[:, 0:3] * self.center).sum(axis=1)
+        w_cur = world.surface_speed(self.river, world.river_depth(
+            self.terrain, centre_p, None, depth_ref_m)).tolist()
         rows: list[tuple[float, ...]] = []
         fracs: list[float] = []
         for b, k in enumerate(self._consts):
@@ -341,66 +342,65 @@ class WaterForces:
                 rows.append(_ZERO6)
                 fracs.append(0.0)
                 continue
-            h0, h1, h2, c_0, c_1, c_2, inv_box, l0, l1, l2, q0, q1, q2, k0, k1, k2, kq0, kq1, kq2 = k
-            r00, r01, r02, r10, r11, r12, r20, r21, r22 = xm[b]
-            x0, x1, x2 = xp[b]
-            v0, v1, v2, w0, w1, w2 = qv[b]
-            if c_0 or c_1 or c_2:  # hull centre off the body origin: r_c = R c, v += (R ω) × r_c
-                rc0 = r00 * c_0 + r01 * c_1 + r02 * c_2
-                rc1 = r10 * c_0 + r11 * c_1 + r12 * c_2
-                rc2 = r20 * c_0 + r21 * c_1 + r22 * c_2
-                ww0 = r00 * w0 + r01 * w1 + r02 * w2
-                ww1 = r10 * w0 + r11 * w1 + r12 * w2
-                ww2 = r20 * w0 + r21 * w1 + r22 * w2
-                x0, x1, x2 = x0 + rc0, x1 + rc1, x2 + rc2
-                v0, v1, v2 = v0 + ww1 * rc2 - ww2 * rc1, v1 + ww2 * rc0 - ww0 * rc2, v2 + ww0 * rc1 - ww1 * rc0
-            n0, n1, n2 = r20, r21, r22  # world +z in the hull frame (third row of R)
-            z = x2
-            if lead_s:
-                # Extrapolate height and tilt: d/dt (R^T e_z) = −ω_local × (R^T e_z).
-                z = x2 + lead_s * v2
-                n0, n1, n2 = (r20 - lead_s * (w1 * r22 - w2 * r21), r21 - lead_s * (w2 * r20 - w0 * r22),
-                              r22 - lead_s * (w0 * r21 - w1 * r20))
-                inv = 1.0 / math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-                n0, n1, n2 = n0 * inv, n1 * inv, n2 * inv
-            true_vol, y0, y1, y2 = _submerged_one(h0, h1, h2, n0, n1, n2, depth_ref_m - z)
-            vol = true_vol
-            if sinking and offsets[b]:
-                vol, y0, y1, y2 = _submerged_one(h0, h1, h2, n0, n1, n2, depth_ref_m - offsets[b] - z)
-            if true_vol == 0.0:  # dry (a sinking body's lower plane gives no more volume)
-                rows.append(_ZERO6)
-                fracs.append(0.0)
-                continue
-            f = true_vol * inv_box
+            row, f = self._body_wrench(k, xm[b], xp[b], qv[b], xi[b], depth_ref_m, offsets[b],
+                                       lead_s, w_cur[b])
+            rows.append(row)
             fracs.append(f)
-            # Velocity relative to the true surface current (0, −w) at the hull centre, eq (1).
-            depth = depth_ref_m - (se * x0 if x0 > 0.0 else -sw * x0)
-            if depth > 0.0:
-                w = c1 * (math.log(depth) + c2)
-                if w > 0.0:
-                    v1 += w
-            u0 = r00 * v0 + r10 * v1 + r20 * v2  # u = R^T v
-            u1 = r01 * v0 + r11 * v1 + r21 * v2
-            u2 = r02 * v0 + r12 * v1 + r22 * v2
-            fl0 = -f * (l0 * u0 + q0 * abs(u0) * u0)
-            fl1 = -f * (l1 * u1 + q1 * abs(u1) * u1)
-            fl2 = -f * (l2 * u2 + q2 * abs(u2) * u2)
-            tl0 = -f * (k0 * w0 + kq0 * abs(w0) * w0)
-            tl1 = -f * (k1 * w1 + kq1 * abs(w1) * w1)
-            tl2 = -f * (k2 * w2 + kq2 * abs(w2) * w2)
-            fx = r00 * fl0 + r01 * fl1 + r02 * fl2
-            fy = r10 * fl0 + r11 * fl1 + r12 * fl2
-            fz = r20 * fl0 + r21 * fl1 + r22 * fl2 + rhog * vol
-            ax, ay, az = xi[b]
-            ax = x0 + r00 * y0 + r01 * y1 + r02 * y2 - ax  # arm: submerged centroid − CoM (world)
-            ay = x1 + r10 * y0 + r11 * y1 + r12 * y2 - ay
-            az = x2 + r20 * y0 + r21 * y1 + r22 * y2 - az
-            rows.append((fx, fy, fz,
-                         ay * fz - az * fy + r00 * tl0 + r01 * tl1 + r02 * tl2,
-                         az * fx - ax * fz + r10 * tl0 + r11 * tl1 + r12 * tl2,
-                         ax * fy - ay * fx + r20 * tl0 + r21 * tl1 + r22 * tl2))
         self.fraction = np.array(fracs)
         return np.array(rows).reshape(-1, 6)
+
+    def _body_wrench(self, k: tuple[float, ...], rot: list[float], pos: list[float], qv: list[float],
+                     com: list[float], level: float, offset: float, lead_s: float, w_cur: float
+                     ) -> tuple[tuple[float, ...], float]:
+        """One body's world wrench about its CoM and its submersion fraction, in plain floats."""
+        h0, h1, h2, c_0, c_1, c_2, inv_box, l0, l1, l2, q0, q1, q2, k0, k1, k2, kq0, kq1, kq2 = k
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
+        x0, x1, x2 = pos
+        v0, v1, v2, w0, w1, w2 = qv
+        if c_0 or c_1 or c_2:  # hull centre off the body origin: r_c = R c, v += (R ω) × r_c
+            rc0 = r00 * c_0 + r01 * c_1 + r02 * c_2
+            rc1 = r10 * c_0 + r11 * c_1 + r12 * c_2
+            rc2 = r20 * c_0 + r21 * c_1 + r22 * c_2
+            ww0 = r00 * w0 + r01 * w1 + r02 * w2
+            ww1 = r10 * w0 + r11 * w1 + r12 * w2
+            ww2 = r20 * w0 + r21 * w1 + r22 * w2
+            x0, x1, x2 = x0 + rc0, x1 + rc1, x2 + rc2
+            v0, v1, v2 = v0 + ww1 * rc2 - ww2 * rc1, v1 + ww2 * rc0 - ww0 * rc2, v2 + ww0 * rc1 - ww1 * rc0
+        n0, n1, n2 = r20, r21, r22  # world +z in the hull frame (third row of R)
+        z = x2
+        if lead_s:
+            # Extrapolate height and tilt: d/dt (R^T e_z) = −ω_local × (R^T e_z).
+            z = x2 + lead_s * v2
+            n0, n1, n2 = (r20 - lead_s * (w1 * r22 - w2 * r21), r21 - lead_s * (w2 * r20 - w0 * r22),
+                          r22 - lead_s * (w0 * r21 - w1 * r20))
+            inv = 1.0 / math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            n0, n1, n2 = n0 * inv, n1 * inv, n2 * inv
+        true_vol, y0, y1, y2 = _submerged_one(h0, h1, h2, n0, n1, n2, level - z)
+        if true_vol == 0.0:  # dry (a sinking body's lower plane gives no more volume)
+            return _ZERO6, 0.0
+        vol = true_vol
+        if offset:
+            vol, y0, y1, y2 = _submerged_one(h0, h1, h2, n0, n1, n2, level - offset - z)
+        f = true_vol * inv_box
+        v1 += w_cur  # velocity relative to the surface current (0, −w)
+        u0 = r00 * v0 + r10 * v1 + r20 * v2  # u = R^T v
+        u1 = r01 * v0 + r11 * v1 + r21 * v2
+        u2 = r02 * v0 + r12 * v1 + r22 * v2
+        fl0 = -f * (l0 * u0 + q0 * abs(u0) * u0)
+        fl1 = -f * (l1 * u1 + q1 * abs(u1) * u1)
+        fl2 = -f * (l2 * u2 + q2 * abs(u2) * u2)
+        tl0 = -f * (k0 * w0 + kq0 * abs(w0) * w0)
+        tl1 = -f * (k1 * w1 + kq1 * abs(w1) * w1)
+        tl2 = -f * (k2 * w2 + kq2 * abs(w2) * w2)
+        fx = r00 * fl0 + r01 * fl1 + r02 * fl2
+        fy = r10 * fl0 + r11 * fl1 + r12 * fl2
+        fz = r20 * fl0 + r21 * fl1 + r22 * fl2 + self._rhog * vol
+        ax = x0 + r00 * y0 + r01 * y1 + r02 * y2 - com[0]  # arm: submerged centroid − CoM (world)
+        ay = x1 + r10 * y0 + r11 * y1 + r12 * y2 - com[1]
+        az = x2 + r20 * y0 + r21 * y1 + r22 * y2 - com[2]
+        return (fx, fy, fz, ay * fz - az * fy + r00 * tl0 + r01 * tl1 + r02 * tl2,
+                az * fx - ax * fz + r10 * tl0 + r11 * tl1 + r12 * tl2,
+                ax * fy - ay * fx + r20 * tl0 + r21 * tl1 + r22 * tl2), f
 
     def surface_speed(self, p: FloatArray, depth_ref_m: float) -> FloatArray:
         """Eq (1) surface speed w (m/s) at east positions ``p`` on the true river

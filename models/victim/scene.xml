@@ -1,6 +1,9 @@
 <mujoco model="victim scene">
   <include file="victim.xml"/>
 
+  <!-- The scene sets the timestep (the model files do not); the arena sets its own. -->
+  <option timestep="0.004"/>
+
 
   <statistic center="0 0 0.1" extent="2"/>
 

@@ -6,7 +6,7 @@
   -->
   <compiler autolimits="true" angle="radian"/>
 
-  <option timestep="0.004" integrator="implicitfast"/>
+  <option integrator="implicitfast"/>
 
   <default>
     <default class="victim">
