@@ -314,7 +314,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     """``aavsim campaign``: handed to :func:`aavsim.campaign.main`."""
     from aavsim import campaign
 
-    return int(campaign.main(args))
+    return int(campaign.main(campaign.CampaignConfig.from_args(args)))
 
 
 def _one_line(message: object) -> str:

@@ -84,10 +84,10 @@ def plugin(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-def _args(*argv: str | Path) -> argparse.Namespace:
+def _args(*argv: str | Path) -> campaign.CampaignConfig:
     parser = argparse.ArgumentParser()
     campaign.add_arguments(parser)
-    return parser.parse_args([str(a) for a in argv])
+    return campaign.CampaignConfig.from_args(parser.parse_args([str(a) for a in argv]))
 
 
 def _run(out: Path, plugin: Path, *argv: str) -> int:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import io
 import itertools
 import json
@@ -99,6 +100,52 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 @dataclass(frozen=True)
+class CampaignConfig:
+    """Everything a campaign is asked to do: the Python API's input (the CLI builds it from its
+    options with :meth:`from_args`). Field names match the ``aavsim campaign`` options.
+
+    Attributes:
+        scenarios: comma-separated built-in names or TOML paths.
+        planners: comma-separated planner names.
+        fidelity: ``kinematic``, ``mujoco`` or ``both``.
+        runs: seeds ``0..runs−1``.
+        out: output directory (re-running on it resumes).
+        workers: parallel episodes.
+        backend: ``local`` or ``ray``.
+        ray_address: Ray cluster to join (``None``: start a local Ray).
+        sweep: ``FIELD=V1,V2,...`` texts (the grid is their product).
+        preset: a built-in sweep preset name, or ``None``.
+        max_steps: episode limit override (``None``: each scenario's).
+        planner_opt: ``PLANNER.KEY=VALUE`` texts.
+        plugin: Python files or modules that register planners.
+        quiet: no progress bar.
+    """
+
+    scenarios: str = "I,II,III"
+    planners: str = "nbo,greedy"
+    fidelity: str = "kinematic"
+    runs: int = 50
+    out: Path = Path("campaign")
+    workers: int = 1
+    backend: str = "local"
+    ray_address: str | None = None
+    sweep: tuple[str, ...] = ()
+    preset: str | None = None
+    max_steps: int | None = None
+    planner_opt: tuple[str, ...] = ()
+    plugin: tuple[str, ...] = ()
+    quiet: bool = False
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> CampaignConfig:
+        """The configuration from parsed ``aavsim campaign`` options (see :func:`add_arguments`)."""
+        values = {f.name: getattr(args, f.name) for f in dataclasses.fields(cls)}
+        for name in ("sweep", "planner_opt", "plugin"):
+            values[name] = tuple(values[name])
+        return cls(**values)
+
+
+@dataclass(frozen=True)
 class Campaign:
     """A validated campaign: its episodes and output layout."""
 
@@ -159,14 +206,14 @@ def _csv_value(v: Any) -> str:
     return json.dumps(v)
 
 
-def _sweep_points(args: argparse.Namespace, fidelity: str) -> tuple[list[SweepPoint], str]:
-    if args.preset and args.sweep:
-        raise ConfigError("--preset", args.preset, "cannot be combined with --sweep")
-    if args.preset:
-        points: list[SweepPoint] = [((f, v),) for f, values, fids in PRESETS[args.preset]
+def _sweep_points(config: CampaignConfig, fidelity: str) -> tuple[list[SweepPoint], str]:
+    if config.preset and config.sweep:
+        raise ConfigError("--preset", config.preset, "cannot be combined with --sweep")
+    if config.preset:
+        points: list[SweepPoint] = [((f, v),) for f, values, fids in PRESETS[config.preset]
                                     if fidelity in fids for v in values]
-        return points, f"--preset {args.preset}"
-    axes = [parse_sweep(t) for t in args.sweep]
+        return points, f"--preset {config.preset}"
+    axes = [parse_sweep(t) for t in config.sweep]
     fields = [f for f, _ in axes]
     dup = sorted({f for f in fields if fields.count(f) > 1})
     if dup:
@@ -182,7 +229,7 @@ def _check_mujoco() -> None:
         raise AavsimError(f"--fidelity mujoco: the MuJoCo world is not available ({exc})") from None
 
 
-def build_campaign(args: argparse.Namespace) -> Campaign:
+def build_campaign(config: CampaignConfig) -> Campaign:
     """Validate every option and list the campaign's episodes; nothing runs, nothing is written.
 
     Raises:
@@ -190,35 +237,35 @@ def build_campaign(args: argparse.Namespace) -> Campaign:
     """
     from planners.base import make_planner
 
-    if args.runs < 1:
-        raise ConfigError("--runs", str(args.runs), "expected an integer >= 1")
-    if args.workers < 1:
-        raise ConfigError("--workers", str(args.workers), "expected an integer >= 1")
-    if args.max_steps is not None and args.max_steps < 1:
-        raise ConfigError("--max-steps", str(args.max_steps), "expected an integer >= 1")
-    if args.ray_address is not None and args.backend != "ray":
-        raise ConfigError("--ray-address", args.ray_address, "only with --backend ray")
-    if args.backend == "ray":
+    if config.runs < 1:
+        raise ConfigError("--runs", str(config.runs), "expected an integer >= 1")
+    if config.workers < 1:
+        raise ConfigError("--workers", str(config.workers), "expected an integer >= 1")
+    if config.max_steps is not None and config.max_steps < 1:
+        raise ConfigError("--max-steps", str(config.max_steps), "expected an integer >= 1")
+    if config.ray_address is not None and config.backend != "ray":
+        raise ConfigError("--ray-address", config.ray_address, "only with --backend ray")
+    if config.backend == "ray":
         backends.require_ray()
-    plugins = tuple(str(Path(p).resolve()) if p.endswith(".py") else p for p in args.plugin)
+    plugins = tuple(str(Path(p).resolve()) if p.endswith(".py") else p for p in config.plugin)
     backends.load_plugins(plugins)
-    scen_labels = [s for s in _split_list(args.scenarios) if s]
-    planners = [p for p in _split_list(args.planners) if p]
+    scen_labels = [s for s in _split_list(config.scenarios) if s]
+    planners = [p for p in _split_list(config.planners) if p]
     if not scen_labels:
-        raise ConfigError("--scenarios", args.scenarios, "expected at least one scenario")
+        raise ConfigError("--scenarios", config.scenarios, "expected at least one scenario")
     if not planners:
-        raise ConfigError("--planners", args.planners, "expected at least one planner")
-    popts = _parse_planner_opts(args.planner_opt, planners)
+        raise ConfigError("--planners", config.planners, "expected at least one planner")
+    popts = _parse_planner_opts(config.planner_opt, planners)
     for p in planners:
         make_planner(p, **popts[p])
-    fidelities = ["kinematic", "mujoco"] if args.fidelity == "both" else [args.fidelity]
+    fidelities = ["kinematic", "mujoco"] if config.fidelity == "both" else [config.fidelity]
     if "mujoco" in fidelities:
         _check_mujoco()
     scenarios: dict[str, Scenario] = {label: load_scenario(label) for label in scen_labels}
     points_by_fid: dict[str, list[SweepPoint]] = {}
     checked: dict[tuple[str, str], Scenario] = {}  # (label, point as JSON): values may be lists
     for fid in fidelities:
-        points, source = _sweep_points(args, fid)
+        points, source = _sweep_points(config, fid)
         points_by_fid[fid] = points
         for label, scen in scenarios.items():
             for pt in points:
@@ -232,14 +279,14 @@ def build_campaign(args: argparse.Namespace) -> Campaign:
             values = dict(pt)
             for label in scen_labels:
                 for planner in planners:
-                    for seed in range(args.runs):
+                    for seed in range(config.runs):
                         key = (*(_csv_value(values.get(f)) for f in sweep_fields), label, planner,
                                fid, str(seed))
                         specs.append(EpisodeSpec(
                             key=key, sweep=pt, scenario_label=label, scenario=checked[(label, json.dumps(pt))],
-                            planner=planner, fidelity=fid, seed=seed, max_steps=args.max_steps,
+                            planner=planner, fidelity=fid, seed=seed, max_steps=config.max_steps,
                             planner_options=popts[planner], plugins=plugins))
-    manifest = {"max_steps": args.max_steps, "planner_options": {p: popts[p] for p in planners}}
+    manifest = {"max_steps": config.max_steps, "planner_options": {p: popts[p] for p in planners}}
     columns = (*sweep_fields, *KEY_COLUMNS, *RESULT_COLUMNS)
     return Campaign(tuple(specs), sweep_fields, columns, manifest)
 
@@ -362,7 +409,7 @@ def write_outputs(out: Path, rows: Sequence[Mapping[str, str]], sweep_fields: Se
     return md
 
 
-def run_campaign(args: argparse.Namespace) -> dict[str, int]:
+def run_campaign(config: CampaignConfig) -> dict[str, int]:
     """Validate, run the missing episodes, write the outputs.
 
     Returns:
@@ -374,8 +421,8 @@ def run_campaign(args: argparse.Namespace) -> dict[str, int]:
     """
     from tqdm import tqdm
 
-    camp = build_campaign(args)
-    out: Path = args.out
+    camp = build_campaign(config)
+    out: Path = config.out
     out.mkdir(parents=True, exist_ok=True)
     _check_manifest(out, camp.manifest)
     store = ResultStore(out, camp.columns)
@@ -387,7 +434,7 @@ def run_campaign(args: argparse.Namespace) -> dict[str, int]:
         failures = sum(1 for k, r in store.rows.items() if k in wanted and r["status"] != "ok")
         counts = {"total": len(camp.specs), "skipped": done_before, "ran": 0, "errors": 0}
         bar = tqdm(total=len(camp.specs), initial=done_before, file=sys.stderr, unit="ep",
-                   disable=args.quiet, dynamic_ncols=True, desc="campaign")
+                   disable=config.quiet, dynamic_ncols=True, desc="campaign")
         bar.set_postfix(failures=failures)
 
         def on_row(row: Row) -> None:
@@ -405,13 +452,13 @@ def run_campaign(args: argparse.Namespace) -> dict[str, int]:
         try:
             if not todo:
                 pass
-            elif args.backend == "ray":
-                backends.run_ray(todo, args.workers, on_row, args.ray_address,
+            elif config.backend == "ray":
+                backends.run_ray(todo, config.workers, on_row, config.ray_address,
                                  todo[0].plugins)
-            elif args.workers == 1:
+            elif config.workers == 1:
                 backends.run_serial(todo, on_row)
             else:
-                backends.run_local(todo, args.workers, on_row, todo[0].plugins)
+                backends.run_local(todo, config.workers, on_row, todo[0].plugins)
         finally:
             bar.close()
             store.close()
@@ -421,7 +468,7 @@ def run_campaign(args: argparse.Namespace) -> dict[str, int]:
     return counts
 
 
-def main(args: argparse.Namespace) -> int:
+def main(config: CampaignConfig) -> int:
     """Entry point of ``aavsim campaign``; returns the exit code (130 when interrupted).
 
     Raises:
@@ -429,14 +476,14 @@ def main(args: argparse.Namespace) -> int:
     """
     t0 = time.perf_counter()
     try:
-        counts = run_campaign(args)
+        counts = run_campaign(config)
     except KeyboardInterrupt:
-        print(f"aavsim campaign: interrupted; finished episodes are in {args.out / 'results.csv'}; "
+        print(f"aavsim campaign: interrupted; finished episodes are in {config.out / 'results.csv'}; "
               "re-run the same command to finish", file=sys.stderr)
         return 130
-    md = (args.out / "summary.md").read_text(encoding="utf-8")
+    md = (config.out / "summary.md").read_text(encoding="utf-8")
     print(md, end="")
     print(f"\n{counts['ran']} episodes run, {counts['skipped']} already done, "
-          f"{counts['errors']} errors, in {time.perf_counter() - t0:.1f} s; outputs in {args.out}")
+          f"{counts['errors']} errors, in {time.perf_counter() - t0:.1f} s; outputs in {config.out}")
     return 0
 

@@ -32,9 +32,11 @@ from numpy.typing import NDArray
 from aavsim import world
 from aavsim.config import Scenario
 from aavsim.errors import AavsimError
-from aavsim.sim import sensing
+from aavsim.sim.history import History
+from aavsim.sim.sensing import Sensors
+from aavsim.sim.task import RescueTask
 from aavsim.sim.tracking import Tracker
-from aavsim.sim.truth import Truth, make_truth
+from aavsim.sim.truth import SubstepCallback, Truth, make_truth
 from planners.base import Belief, Plan, Planner, make_planner
 
 FloatArray = NDArray[np.float64]
@@ -205,14 +207,81 @@ def _belief(scenario: Scenario, model: world.WorldModel, vehicles: FloatArray, t
     )
 
 
-def _visibility(truth: Truth, sunk: BoolArray, active: BoolArray, n_vehicles: int) -> BoolArray:
-    m = sunk.shape[0]
-    visible = np.zeros((n_vehicles, m), dtype=bool)
-    ids = np.flatnonzero(active & ~sunk).astype(np.int64)
-    if ids.size:
-        for i in range(n_vehicles):
-            visible[i, ids] = truth.line_of_sight(i, ids)
-    return visible
+@dataclass
+class _Episode:
+    """The parts of one running episode: the world, the task, the sensors, the planner's
+    tracker and model, the history and the observers."""
+
+    scenario: Scenario
+    planner: Planner
+    truth: Truth
+    task: RescueTask
+    sensors: Sensors
+    tracker: Tracker
+    model: world.WorldModel
+    history: History
+    observers: Sequence[Observer]
+    on_substep: SubstepCallback | None
+
+
+def _substep_callback(observers: Sequence[Observer], truth: Truth) -> SubstepCallback | None:
+    hooks = [ob.on_substep for ob in observers if ob.wants_substeps]
+    if not hooks:
+        return None
+
+    def on_substep(t: float) -> None:
+        for hook in hooks:
+            hook(t, truth)
+
+    return on_substep
+
+
+def _step(ep: _Episode, k: int) -> tuple[str, int] | None:
+    """Play step k -> k+1; when the world failed return its reason and the steps played
+    (k if it raised, k + 1 if it moved to a non-finite state), else ``None``."""
+    truth, task, tracker = ep.truth, ep.task, ep.tracker
+    belief = _belief(ep.scenario, ep.model, truth.vehicle_states(), tracker, task.active, k)
+    t0 = time.perf_counter()
+    plan = ep.planner.plan(belief)
+    ms = (time.perf_counter() - t0) * 1e3
+    sunk = ep.sensors.sink()
+    try:
+        truth.step(plan.controls, task.active, sunk, ep.on_substep)
+    except AavsimError as exc:
+        return f"{type(exc).__name__}: {exc}", k
+    vehicles, targets = truth.vehicle_states(), truth.target_states()
+    if not (np.all(np.isfinite(vehicles)) and np.all(np.isfinite(targets))):
+        return f"non-finite state at step {k + 1}", k + 1
+    events = task.update(k + 1, vehicles, targets)
+    visible, fixes, depth_obs = ep.sensors.observe(truth, sunk, task.active)
+    tracker.step(fixes, depth_obs)
+    ids = belief.target_ids
+    ep.history.add_plan(plan, ids, ms)
+    ep.history.add_state(vehicles, targets, task.active, truth.depth_ref(), tracker.river.mean)
+    rec = StepRecord(
+        step=k + 1, sim_time_s=truth.sim_time_s, vehicles=vehicles,
+        vehicle_poses=truth.vehicle_poses(), targets=targets, active=task.active.copy(),
+        rescued_by=task.rescued_by.copy(), sunk=sunk,
+        observed=np.asarray(visible.any(axis=0), dtype=bool), fixes=fixes,
+        track_means=tracker.means(), track_covs=tracker.covs(),
+        depth_ref_true_m=truth.depth_ref(), depth_ref_est_m=tracker.river.mean,
+        depth_ref_var_m2=tracker.river.var, plan=plan, plan_target_ids=ids,
+        planner_ms=ms, events=events,
+    )
+    for ob in ep.observers:
+        ob.on_step(rec, truth)
+    return None
+
+
+def _play(ep: _Episode) -> tuple[str, str | None, int]:
+    """The loop: steps until the task ends or the world fails; returns (status, reason, steps)."""
+    k = 0
+    while ep.task.running(k):
+        failure = _step(ep, k)
+        if failure is not None:
+            return "failed", failure[0], failure[1]
+        k += 1
+    return "ok", None, k
 
 
 def run_episode(
@@ -247,106 +316,26 @@ def run_episode(
     pl = make_planner(planner, **dict(planner_options or {})) if isinstance(planner, str) else planner
     pl.reset(rngs["planner"])
     truth = make_truth(fidelity, scenario, rngs["world"], **dict(fidelity_options or {}))
-    model = world.WorldModel.planner_view(scenario)
-    n, m = scenario.n_vehicles, scenario.n_targets
-    q_south, q_north = scenario.terrain.q_range_m
-    p_west, p_east = scenario.terrain.p_range_m
-    radius = scenario.episode.rescue_radius_m
     try:
-        sink = sensing.SinkProcess(m, scenario.sensor, rngs["sensor"])
+        sensors = Sensors(scenario, rngs["sensor"], ray=fidelity == "mujoco")
         targets0 = truth.target_states()
-        first = sensing.observe_targets(targets0, np.ones((1, m), dtype=bool), scenario.sensor,
-                                        rngs["sensor"])[0]
-        tracker = Tracker(scenario, first)
+        tracker = Tracker(scenario, sensors.first_fixes(targets0))
+        task = RescueTask(scenario, limit)
         vehicles = truth.vehicle_states()
-        active = np.ones(m, dtype=bool)
-        rescued_by = np.full(m, -1, dtype=np.int64)
-        rescue_times: list[int | None] = [None] * m
-        lost: list[int] = []
-        v_paths, t_paths, act_hist = [vehicles], [targets0], [active.copy()]
-        d_true, d_est = [truth.depth_ref()], [tracker.river.mean]
-        rescue_points: list[dict[str, Any]] = []
-        nominal, assigns, objectives, planner_ms = [], [], [], []
+        history = History(vehicles, targets0, task.active, truth.depth_ref(), tracker.river.mean)
         start = EpisodeStart(scenario, getattr(pl, "name", type(pl).__name__), fidelity, seed, truth,
                              vehicles, truth.vehicle_poses(), targets0, truth.depth_ref())
         for ob in observers:
             ob.on_start(start)
-        substep_hooks = [ob.on_substep for ob in observers if ob.wants_substeps]
-
-        def on_substep(t: float) -> None:
-            for hook in substep_hooks:
-                hook(t, truth)
-
-        status, reason, k = "ok", None, 0
-        while k < limit and active.any():
-            belief = _belief(scenario, model, vehicles, tracker, active, k)
-            t0 = time.perf_counter()
-            plan = pl.plan(belief)
-            ms = (time.perf_counter() - t0) * 1e3
-            sunk = sink.step()
-            try:
-                truth.step(plan.controls, active, sunk, on_substep if substep_hooks else None)
-            except AavsimError as exc:
-                status, reason = "failed", f"{type(exc).__name__}: {exc}"
-                break
-            k += 1
-            vehicles = truth.vehicle_states()
-            targets = truth.target_states()
-            if not (np.all(np.isfinite(vehicles)) and np.all(np.isfinite(targets))):
-                status, reason = "failed", f"non-finite state at step {k}"
-                break
-            events: list[str] = []
-            d = np.linalg.norm(vehicles[:, None, [world.P, world.Q]]
-                               - world.target_positions(targets)[None, :, :], axis=-1)
-            for j in np.flatnonzero(active):
-                close = np.flatnonzero(d[:, j] <= radius)
-                if close.size:
-                    i = int(close[np.argmin(d[close, j])])
-                    active[j] = False
-                    rescued_by[j] = i
-                    rescue_times[j] = k
-                    p_j, q_j = world.target_positions(targets)[j]
-                    rescue_points.append({"target": int(j), "vehicle": i, "step": k,
-                                          "p_m": float(p_j), "q_m": float(q_j)})
-                    events.append(f"target {j} rescued by vehicle {i} at step {k}")
-                elif not (q_south <= targets[j, world.TQ] <= q_north and p_west <= targets[j, world.TP] <= p_east):
-                    active[j] = False
-                    lost.append(int(j))
-                    events.append(f"target {j} lost off the map at step {k}")
-            visible = _visibility(truth, sunk, active, n)
-            fixes = sensing.observe_targets(targets, visible, scenario.sensor, rngs["sensor"])
-            depth_obs = sensing.observe_depth(vehicles, truth.depth_ref(), scenario.terrain,
-                                              scenario.sensor, rngs["sensor"])
-            tracker.step(fixes, depth_obs)
-            ids = belief.target_ids
-            nominal.append(plan.nominal_paths)
-            assigns.append(ids[plan.assignment] if ids.size else plan.assignment)
-            objectives.append(float(plan.objective))
-            planner_ms.append(ms)
-            v_paths.append(vehicles)
-            t_paths.append(targets)
-            act_hist.append(active.copy())
-            d_true.append(truth.depth_ref())
-            d_est.append(tracker.river.mean)
-            rec = StepRecord(
-                step=k, sim_time_s=truth.sim_time_s, vehicles=vehicles,
-                vehicle_poses=truth.vehicle_poses(), targets=targets, active=active.copy(),
-                rescued_by=rescued_by.copy(), sunk=sunk, observed=np.asarray(visible.any(axis=0), dtype=bool),
-                fixes=fixes, track_means=tracker.means(), track_covs=tracker.covs(),
-                depth_ref_true_m=truth.depth_ref(), depth_ref_est_m=tracker.river.mean,
-                depth_ref_var_m2=tracker.river.var, plan=plan, plan_target_ids=ids,
-                planner_ms=ms, events=tuple(events),
-            )
-            for ob in observers:
-                ob.on_step(rec, truth)
+        ep = _Episode(scenario, pl, truth, task, sensors, tracker, world.WorldModel.planner_view(scenario),
+                      history, observers, _substep_callback(observers, truth))
+        status, reason, k = _play(ep)
         result = EpisodeResult(
             scenario=scenario.name, planner=start.planner, fidelity=fidelity, seed=seed,
-            status=status, reason=reason, steps=k, n_targets=m, rescue_times=rescue_times,
-            max_steps=limit, planner_ms=planner_ms,
-            wall_s=time.perf_counter() - t_wall, vehicle_paths=np.array(v_paths),
-            target_paths=np.array(t_paths), active=np.array(act_hist),
-            rescue_points=rescue_points, lost=lost, nominal_paths=nominal, assignments=assigns,
-            objectives=objectives, depth_ref_true=np.array(d_true), depth_ref_est=np.array(d_est),
+            status=status, reason=reason, steps=k, n_targets=scenario.n_targets,
+            rescue_times=task.rescue_times, max_steps=limit,
+            wall_s=time.perf_counter() - t_wall, rescue_points=task.rescue_points, lost=task.lost,
+            **history.arrays(),
         )
         for ob in observers:
             ob.on_end(result)

@@ -9,17 +9,23 @@ Targets, eq (3): a noisy position ``(p, q) + N(0, σ² I)`` when there is line o
 
 Line of sight: each target independently "sinks" with probability ``sink_prob`` per step and then
 stays down for a uniformly drawn 1–3 steps (``sink_steps``); a sunk target gives no measurement.
-At MuJoCo fidelity the ray from the vehicle's sensor to the victim must also miss the terrain
-(:meth:`aavsim.sim.truth.Truth.line_of_sight`).
+With the ``ray`` sensing factor the ray from the vehicle's sensor to the victim must also miss
+the terrain (:meth:`aavsim.sim.truth.Truth.line_of_sight`); with ``paper`` sensing only sinking
+hides a victim.
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from aavsim import world
-from aavsim.config import SensorConfig, TerrainConfig
+from aavsim.config import Scenario, SensorConfig, TerrainConfig
+
+if TYPE_CHECKING:
+    from aavsim.sim.truth import Truth
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -78,3 +84,52 @@ def observe_depth(vehicles: FloatArray, d_ref_true: float, terrain: TerrainConfi
     reading = depth + noise
     d_ref_obs = reading + world.elevation(terrain, p, q)
     return np.where(depth > 0.0, d_ref_obs, np.nan)
+
+
+class Sensors:
+    """Every vehicle's sensors over one episode, drawing from the sensor stream.
+
+    Per step: :meth:`sink` (before the world moves: who is under water during the period), then
+    :meth:`observe` at the new true state: line of sight (not sunk and, with ``ray``, the
+    world's terrain ray :meth:`aavsim.sim.truth.Truth.line_of_sight`), eq (3) fixes and eq (2)
+    depth readings.
+
+    Args:
+        scenario: the scenario (sensor noise, terrain).
+        rng: the sensor stream.
+        ray: whether the terrain can block the line of sight (the ``ray`` sensing factor).
+    """
+
+    def __init__(self, scenario: Scenario, rng: np.random.Generator, *, ray: bool) -> None:
+        self._s = scenario
+        self._rng = rng
+        self._ray = ray
+        self._sink = SinkProcess(scenario.n_targets, scenario.sensor, rng)
+
+    def first_fixes(self, targets: FloatArray) -> FloatArray:
+        """(M, 2) one fix of every target at k = 0 (the trackers' initial means)."""
+        everyone = np.ones((1, targets.shape[0]), dtype=bool)
+        return observe_targets(targets, everyone, self._s.sensor, self._rng)[0]
+
+    def sink(self) -> BoolArray:
+        """(M,) targets under water during the coming period."""
+        return self._sink.step()
+
+    def visibility(self, truth: Truth, sunk: BoolArray, active: BoolArray) -> BoolArray:
+        """(N, M) line of sight from each vehicle to each remaining, surfaced target."""
+        n, m = self._s.n_vehicles, sunk.shape[0]
+        visible = np.zeros((n, m), dtype=bool)
+        ids = np.flatnonzero(active & ~sunk).astype(np.int64)
+        if ids.size:
+            for i in range(n):
+                visible[i, ids] = truth.line_of_sight(i, ids) if self._ray else True
+        return visible
+
+    def observe(self, truth: Truth, sunk: BoolArray,
+                active: BoolArray) -> tuple[BoolArray, FloatArray, FloatArray]:
+        """Visibility (N, M), eq (3) fixes (N, M, 2) and eq (2) depth readings (N,) now."""
+        visible = self.visibility(truth, sunk, active)
+        fixes = observe_targets(truth.target_states(), visible, self._s.sensor, self._rng)
+        depth = observe_depth(truth.vehicle_states(), truth.depth_ref(), self._s.terrain,
+                              self._s.sensor, self._rng)
+        return visible, fixes, depth
