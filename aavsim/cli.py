@@ -64,7 +64,16 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--planner", default="nbo", help="planner name, see `aavsim planners` "
                                                     "(default: nbo)")
     g.add_argument("--fidelity", default="mujoco",
-                   help="kinematic (the paper's model) or mujoco (physics) (default: mujoco)")
+                   help="preset of the true world: kinematic (vehicles kinematic, victims paper, "
+                        "sensing paper) or mujoco (mujoco, mujoco, ray) (default: mujoco)")
+    g.add_argument("--vehicles", default=None, metavar="KIND",
+                   help="override the preset's vehicles: kinematic (eqs 19-21) or mujoco (physics)")
+    g.add_argument("--victims", default=None, metavar="KIND",
+                   help="override the preset's victims: paper (eq 5), current (carried by the "
+                        "true current + turbulence) or mujoco (floating bodies)")
+    g.add_argument("--sensing", default=None, metavar="KIND",
+                   help="override the preset's sensing: paper (sinking only) or ray (+ terrain "
+                        "line of sight)")
     g.add_argument("--seed", type=_NONNEG, default=0, help="fixes every random draw (default: 0)")
     g.add_argument("--max-steps", type=_POSITIVE, default=None, metavar="N",
                    help="stop after N steps (default: the scenario's episode.max_steps)")
@@ -141,8 +150,18 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     return parser
 
 
+def _factors(args: argparse.Namespace) -> Any:
+    """The true world's :class:`~aavsim.sim.factors.Factors` from ``--fidelity`` and overrides."""
+    from aavsim.sim.factors import resolve
+
+    return resolve(args.fidelity, vehicles=args.vehicles, victims=args.victims,
+                   sensing=args.sensing, source="--")
+
+
 def _default_out(args: argparse.Namespace, scenario_label: str) -> Path:
-    return Path("runs") / f"{scenario_label}-{args.planner}-{args.fidelity}-s{args.seed}"
+    factors = _factors(args)
+    world = factors.fidelity if factors.fidelity != "custom" else factors.label().replace("/", "-")
+    return Path("runs") / f"{scenario_label}-{args.planner}-{world}-s{args.seed}"
 
 
 def _planner_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -174,11 +193,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         plot are written either way.
     """
     from aavsim.config import builtin_scenario_names, load_scenario
-    from aavsim.sim.truth import FIDELITIES
     from planners.base import make_planner, planner_names
 
-    if args.fidelity not in FIDELITIES:
-        raise UnknownNameError("fidelity", args.fidelity, FIDELITIES)
+    _factors(args)  # refuses an unknown preset or factor, or a combination that cannot exist
     names = planner_names()
     if args.planner not in names:
         raise UnknownNameError("planner", args.planner, names)
@@ -207,7 +224,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _run_into(args: argparse.Namespace, scenario: Any, planner: Any, out: Path) -> int:
-    video = args.video if args.video is not None else args.fidelity == "mujoco"
+    factors = _factors(args)
+    video = args.video if args.video is not None else factors.physics_scene
     observers: list[Any] = []
     files: list[Path] = [out / "summary.json", out / "trajectories.png"]
     if video:  # first: the recorder most likely to refuse (no GL)
@@ -229,7 +247,7 @@ def _run_into(args: argparse.Namespace, scenario: Any, planner: Any, out: Path) 
     from aavsim.output.plots import plot_trajectories
     from aavsim.sim.episode import run_episode
 
-    result = run_episode(scenario, planner, args.fidelity, args.seed, observers=observers,
+    result = run_episode(scenario, planner, factors, args.seed, observers=observers,
                          max_steps=args.max_steps)
     summary = result.summary()
     text = json.dumps(summary, indent=2, default=_json_default)
@@ -243,8 +261,12 @@ def _run_into(args: argparse.Namespace, scenario: Any, planner: Any, out: Path) 
 
 
 def _human_summary(summary: dict[str, Any], result: Any, files: list[Path]) -> str:
+    world = summary["fidelity"]
+    if world == "custom":
+        world += f" (vehicles {summary['vehicles']}, victims {summary['victims']}, sensing " \
+                 f"{summary['sensing']})"
     lines = [f"scenario {summary['scenario']} | planner {summary['planner']} | fidelity "
-             f"{summary['fidelity']} | seed {summary['seed']}"]
+             f"{world} | seed {summary['seed']}"]
     by_target = {pt["target"]: pt for pt in result.rescue_points}
     for j, t in enumerate(summary["rescue_times"]):
         if t is not None:

@@ -8,17 +8,21 @@ MuJoCo world (:mod:`aavsim.physics`) only when a factor needs it.
 from __future__ import annotations
 
 from aavsim.sim.episode import EpisodeResult, EpisodeStart, Observer, StepRecord, run_episode, streams
-from aavsim.sim.truth import FIDELITIES, KinematicTruth, Truth, make_truth
+from aavsim.sim.factors import Factors, resolve
+from aavsim.sim.truth import FIDELITIES, CompositeTruth, KinematicTruth, Truth, make_truth
 
 __all__ = [
     "FIDELITIES",
+    "CompositeTruth",
     "EpisodeResult",
     "EpisodeStart",
+    "Factors",
     "KinematicTruth",
     "Observer",
     "StepRecord",
     "Truth",
     "make_truth",
+    "resolve",
     "run_episode",
     "streams",
 ]

@@ -32,11 +32,12 @@ from numpy.typing import NDArray
 from aavsim import world
 from aavsim.config import Scenario
 from aavsim.errors import AavsimError
+from aavsim.sim.factors import Factors, resolve
 from aavsim.sim.history import History
 from aavsim.sim.sensing import Sensors
 from aavsim.sim.task import RescueTask
 from aavsim.sim.tracking import Tracker
-from aavsim.sim.truth import SubstepCallback, Truth, make_truth
+from aavsim.sim.truth import SubstepCallback, Truth, diagnostics, make_truth
 from planners.base import Belief, Plan, Planner, make_planner
 
 FloatArray = NDArray[np.float64]
@@ -83,7 +84,11 @@ class StepRecord:
 
 @dataclass(frozen=True)
 class EpisodeStart:
-    """What observers get before the first step."""
+    """What observers get before the first step.
+
+    ``fidelity`` is the kind of world that moves the vehicles (``"kinematic"`` or ``"mujoco"``:
+    whether there is a physics scene to show); ``factors`` says what else the world models.
+    """
 
     scenario: Scenario
     planner: str
@@ -94,6 +99,7 @@ class EpisodeStart:
     vehicle_poses: FloatArray
     targets: FloatArray
     depth_ref_true_m: float
+    factors: Factors = field(default_factory=Factors)
 
 
 class Observer:
@@ -126,7 +132,11 @@ class Observer:
 
 @dataclass
 class EpisodeResult:
-    """The outcome of one episode. :meth:`summary` is the ``summary.json`` contract."""
+    """The outcome of one episode. :meth:`summary` is the ``summary.json`` contract.
+
+    ``fidelity`` is the preset's name of ``factors`` (``"kinematic"``, ``"mujoco"``) or
+    ``"custom"``; ``physics`` the physics diagnostics (``None`` without physics).
+    """
 
     scenario: str
     planner: str
@@ -150,6 +160,8 @@ class EpisodeResult:
     objectives: list[float]
     depth_ref_true: FloatArray  # (K+1,)
     depth_ref_est: FloatArray  # (K+1,)
+    factors: Factors = field(default_factory=Factors)
+    physics: dict[str, Any] | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -168,6 +180,7 @@ class EpisodeResult:
             "scenario": self.scenario,
             "planner": self.planner,
             "fidelity": self.fidelity,
+            **self.factors.as_dict(),
             "seed": self.seed,
             "status": self.status,
             "reason": self.reason,
@@ -183,6 +196,8 @@ class EpisodeResult:
             "wall_s": round(self.wall_s, 3),
             "lost": list(self.lost),
         }
+        if self.physics is not None:
+            out["physics"] = self.physics
         out.update(self.extra)
         return out
 
@@ -284,12 +299,39 @@ def _play(ep: _Episode) -> tuple[str, str | None, int]:
     return "ok", None, k
 
 
+def _start(ep: _Episode, name: str, factors: Factors, seed: int) -> EpisodeStart:
+    truth = ep.truth
+    start = EpisodeStart(ep.scenario, name, truth.fidelity, seed, truth, truth.vehicle_states(),
+                         truth.vehicle_poses(), truth.target_states(), truth.depth_ref(), factors)
+    for ob in ep.observers:
+        ob.on_start(start)
+    return start
+
+
+def _begin(scenario: Scenario, planner: Planner, truth: Truth, factors: Factors,
+           rngs: Mapping[str, np.random.Generator], limit: int,
+           observers: Sequence[Observer]) -> _Episode:
+    """The episode's parts at k = 0: one fix of every victim starts the planner's tracks."""
+    sensors = Sensors(scenario, rngs["sensor"], ray=factors.sensing == "ray")
+    targets0 = truth.target_states()
+    tracker = Tracker(scenario, sensors.first_fixes(targets0))
+    task = RescueTask(scenario, limit)
+    history = History(truth.vehicle_states(), targets0, task.active, truth.depth_ref(),
+                      tracker.river.mean)
+    return _Episode(scenario, planner, truth, task, sensors, tracker,
+                    world.WorldModel.planner_view(scenario), history, observers,
+                    _substep_callback(observers, truth))
+
+
 def run_episode(
     scenario: Scenario,
     planner: str | Planner = "nbo",
-    fidelity: str = "kinematic",
+    fidelity: str | Factors = "kinematic",
     seed: int = 0,
     *,
+    vehicles: str | None = None,
+    victims: str | None = None,
+    sensing: str | None = None,
     planner_options: Mapping[str, Any] | None = None,
     fidelity_options: Mapping[str, Any] | None = None,
     observers: Sequence[Observer] = (),
@@ -300,42 +342,38 @@ def run_episode(
     Args:
         scenario: the scenario (see :func:`aavsim.config.load_scenario`).
         planner: a registered planner name or a planner instance.
-        fidelity: ``"kinematic"`` or ``"mujoco"``.
+        fidelity: a preset name (``"kinematic"``, ``"mujoco"``) or the :class:`Factors`.
         seed: fixes every random draw of the episode.
+        vehicles, victims, sensing: override the preset's factor (:mod:`aavsim.sim.factors`).
         planner_options: keyword options for the planner's config (when given by name).
-        fidelity_options: keyword options for the true world (e.g. MuJoCo timestep).
+        fidelity_options: keyword options for the MuJoCo world (e.g. its timestep).
         observers: recorders that watch the episode.
         max_steps: override of ``scenario.episode.max_steps`` (for short runs).
 
     Returns:
         The result; a physics failure gives ``status="failed"`` and its ``reason``.
+
+    Raises:
+        UnknownNameError, ConfigError: an unknown factor or a combination that cannot exist.
     """
     t_wall = time.perf_counter()
+    factors = fidelity if isinstance(fidelity, Factors) else resolve(
+        fidelity, vehicles=vehicles, victims=victims, sensing=sensing)
     rngs = streams(seed)
     limit = int(max_steps if max_steps is not None else scenario.episode.max_steps)
     pl = make_planner(planner, **dict(planner_options or {})) if isinstance(planner, str) else planner
     pl.reset(rngs["planner"])
-    truth = make_truth(fidelity, scenario, rngs["world"], **dict(fidelity_options or {}))
+    truth = make_truth(factors, scenario, rngs["world"], **dict(fidelity_options or {}))
     try:
-        sensors = Sensors(scenario, rngs["sensor"], ray=fidelity == "mujoco")
-        targets0 = truth.target_states()
-        tracker = Tracker(scenario, sensors.first_fixes(targets0))
-        task = RescueTask(scenario, limit)
-        vehicles = truth.vehicle_states()
-        history = History(vehicles, targets0, task.active, truth.depth_ref(), tracker.river.mean)
-        start = EpisodeStart(scenario, getattr(pl, "name", type(pl).__name__), fidelity, seed, truth,
-                             vehicles, truth.vehicle_poses(), targets0, truth.depth_ref())
-        for ob in observers:
-            ob.on_start(start)
-        ep = _Episode(scenario, pl, truth, task, sensors, tracker, world.WorldModel.planner_view(scenario),
-                      history, observers, _substep_callback(observers, truth))
+        ep = _begin(scenario, pl, truth, factors, rngs, limit, observers)
+        start = _start(ep, getattr(pl, "name", type(pl).__name__), factors, seed)
         status, reason, k = _play(ep)
         result = EpisodeResult(
-            scenario=scenario.name, planner=start.planner, fidelity=fidelity, seed=seed,
+            scenario=scenario.name, planner=start.planner, fidelity=factors.fidelity, seed=seed,
             status=status, reason=reason, steps=k, n_targets=scenario.n_targets,
-            rescue_times=task.rescue_times, max_steps=limit,
-            wall_s=time.perf_counter() - t_wall, rescue_points=task.rescue_points, lost=task.lost,
-            **history.arrays(),
+            rescue_times=ep.task.rescue_times, max_steps=limit,
+            wall_s=time.perf_counter() - t_wall, rescue_points=ep.task.rescue_points,
+            lost=ep.task.lost, factors=factors, physics=diagnostics(truth), **ep.history.arrays(),
         )
         for ob in observers:
             ob.on_end(result)

@@ -1,15 +1,24 @@
-"""The true world an episode runs in, at either fidelity, behind one small interface.
+"""The true world an episode runs in, for any combination of its factors, behind one interface.
 
-:class:`Truth` is what the episode runner needs from a fidelity: true vehicle and target states,
-the true river, one period of motion under the planner's commands, and geometric line of sight.
-:class:`KinematicTruth` is the paper's world (eqs 4, 5, 19, 21); the MuJoCo world
-(:mod:`aavsim.physics`) implements the same protocol.
+:class:`Truth` is what the episode runner needs from the true world: true vehicle and target
+states, the true river, one period of motion under the planner's commands, and geometric line of
+sight. Which world is built follows its :class:`~aavsim.sim.factors.Factors` (:func:`make_truth`):
+
+- ``kinematic`` vehicles: :class:`KinematicTruth`, the paper's river and vehicles (eqs 4, 19,
+  21) with numpy victims (``paper`` eq 5 or ``current``, :mod:`aavsim.sim.victims`);
+- ``mujoco`` vehicles with ``mujoco`` victims: the MuJoCo world (:mod:`aavsim.physics`);
+- ``mujoco`` vehicles with numpy victims: :class:`CompositeTruth`, the vehicles and river of a
+  MuJoCo world built without victims (``victims_in_scene=False``) and the victims of the numpy
+  model.
+
+Every world draws from the world stream in the same order each period: the victims' eq (5)
+draws (also when nothing uses them), then the river's eq (4) draw.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any, Protocol, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,13 +26,16 @@ from numpy.typing import NDArray
 from aavsim import world
 from aavsim.config import Scenario
 from aavsim.errors import UnknownNameError
+from aavsim.sim.factors import PRESETS, Factors, check
+from aavsim.sim.victims import NumpyVictims, make_victims, strand_on_land
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 #: Called by :meth:`Truth.step` after each internal (physics) sub-step with the sim time in s.
 SubstepCallback = Callable[[float], None]
 
-FIDELITIES = ("kinematic", "mujoco")
+#: The ``--fidelity`` presets (see :mod:`aavsim.sim.factors`).
+FIDELITIES = tuple(PRESETS)
 
 
 class PhysicsScene(Protocol):
@@ -52,7 +64,9 @@ class Truth(Protocol):
     """
 
     fidelity: str
-    sim_time_s: float
+
+    @property
+    def sim_time_s(self) -> float: ...
 
     @property
     def scene(self) -> PhysicsScene | None: ...
@@ -92,27 +106,33 @@ class Truth(Protocol):
         handled by the sensing model). Always true at kinematic fidelity."""
         ...
 
+    def diagnostics(self) -> dict[str, Any] | None:
+        """Physics diagnostics of the episode so far (peak contact force and acceleration,
+        warnings, timestep), or ``None`` when the world has no physics."""
+        ...
+
     def close(self) -> None:
         """Release resources (renderers, models)."""
 
 
 class KinematicTruth:
-    """The paper's world: eq (4) river walk, eq (5) targets, eqs (19)/(21) vehicles.
+    """The paper's world: eq (4) river walk, eqs (19)/(21) vehicles, numpy victims.
 
-    Vehicles move under the *true* river (the planner uses its estimate). Victims strand on
-    dry land (:func:`strand_on_land`) instead of walking out of the valley.
+    Vehicles move under the *true* river (the planner uses its estimate). Victims are ``paper``
+    (eq 5) or ``current`` (:mod:`aavsim.sim.victims`); either strands on dry land
+    (:func:`strand_on_land`) instead of walking out of the valley.
     """
 
     fidelity = "kinematic"
     scene: PhysicsScene | None = None
 
-    def __init__(self, scenario: Scenario, rng: np.random.Generator) -> None:
+    def __init__(self, scenario: Scenario, rng: np.random.Generator, victims: str = "paper") -> None:
         self.scenario = scenario
         self.model = world.WorldModel.truth(scenario)
         self._rng = rng
         self._d_ref = scenario.river.depth_ref_m
         self._vehicles = world.initial_vehicle_states(scenario)
-        self._targets = world.initial_target_states(scenario, self._d_ref)
+        self.victims: NumpyVictims = make_victims(victims, scenario, self._d_ref)
         self.sim_time_s = 0.0
 
     def vehicle_states(self) -> FloatArray:
@@ -127,7 +147,7 @@ class KinematicTruth:
                                 np.zeros_like(half), np.zeros_like(half), np.sin(half)])
 
     def target_states(self) -> FloatArray:
-        return self._targets.copy()
+        return self.victims.states()
 
     def depth_ref(self) -> float:
         return self._d_ref
@@ -136,12 +156,7 @@ class KinematicTruth:
              on_substep: SubstepCallback | None = None) -> None:
         s = self.scenario
         self._vehicles = self.model.step_vehicles(self._vehicles, controls, self._d_ref)
-        # The world stream draws target noise for every target, active or not, so the
-        # sequence of draws never depends on what the planner did.
-        moved = world.target_step(self._targets, s.episode.step_s, s.target_motion.accel_noise_m2ps3,
-                                  self._rng)
-        moved = strand_on_land(self.model, self._targets, moved, self._d_ref)
-        self._targets = np.where(np.asarray(active)[:, None], moved, self._targets)
+        self.victims.step(active, self._d_ref, self._rng)
         self._d_ref = world.depth_ref_walk(self._d_ref, s.river.depth_walk_var_m2, self._rng)
         self.sim_time_s += s.episode.step_s
         if on_substep is not None:
@@ -150,42 +165,101 @@ class KinematicTruth:
     def line_of_sight(self, vehicle: int, targets: NDArray[np.int64]) -> BoolArray:
         return np.ones(len(targets), dtype=bool)
 
+    def diagnostics(self) -> dict[str, Any] | None:
+        return None
+
     def close(self) -> None:
         pass
 
 
-def strand_on_land(model: world.WorldModel, before: FloatArray, after: FloatArray,
-                   d_ref: float) -> FloatArray:
-    """Victims do not walk on land: eq (5) moves a victim only while it is in the water.
+class CompositeTruth:
+    """Vehicles and river from one world, victims from a numpy victim model.
 
-    The constant-velocity model (5) lets a drifting victim's velocity random-walk until it
-    leaves the river sideways and keeps going over dry ground. Physically it strands at the bank:
-    a victim whose new position is dry keeps that position with zero velocity, and one that is
-    already on dry land stays put (it floats off again if the river rises over it). The MuJoCo
-    world does the same through bed contact.
+    Each period the victims move first under the river level at its start, drawing from the
+    world stream, then the vehicles' world steps (and draws the river's eq 4 step): the order of
+    :class:`KinematicTruth`. The vehicles' world must hold no victims; it is stepped with empty
+    ``active``/``sunk`` arrays.
+
+    Args:
+        vehicles: the world that moves the vehicles and the river (e.g. a MuJoCo world built
+            with ``victims_in_scene=False``).
+        victims: the victims.
+        rng: the world stream (the victims' draws).
     """
-    dry_before = ~world.in_river(model.terrain, before[:, world.TP], before[:, world.TQ], d_ref)
-    dry_after = ~world.in_river(model.terrain, after[:, world.TP], after[:, world.TQ], d_ref)
-    out = after.copy()
-    out[dry_after, world.TPD] = 0.0
-    out[dry_after, world.TQD] = 0.0
-    stay = before.copy()
-    stay[:, [world.TPD, world.TQD]] = 0.0
-    return np.where(dry_before[:, None], stay, out)
+
+    def __init__(self, vehicles: Truth, victims: NumpyVictims, rng: np.random.Generator) -> None:
+        self.vehicles = vehicles
+        self.victims = victims
+        self.fidelity = vehicles.fidelity
+        self._rng = rng
+        self._none = np.zeros(0, dtype=bool)
+
+    @property
+    def sim_time_s(self) -> float:
+        return self.vehicles.sim_time_s
+
+    @property
+    def scene(self) -> PhysicsScene | None:
+        return self.vehicles.scene
+
+    def vehicle_states(self) -> FloatArray:
+        return self.vehicles.vehicle_states()
+
+    def vehicle_poses(self) -> FloatArray:
+        return self.vehicles.vehicle_poses()
+
+    def target_states(self) -> FloatArray:
+        return self.victims.states()
+
+    def depth_ref(self) -> float:
+        return self.vehicles.depth_ref()
+
+    def step(self, controls: FloatArray, active: BoolArray, sunk: BoolArray,
+             on_substep: SubstepCallback | None = None) -> None:
+        self.victims.step(active, self.vehicles.depth_ref(), self._rng)
+        self.vehicles.step(controls, self._none, self._none, on_substep)
+
+    def line_of_sight(self, vehicle: int, targets: NDArray[np.int64]) -> BoolArray:
+        return np.ones(len(targets), dtype=bool)
+
+    def diagnostics(self) -> dict[str, Any] | None:
+        return diagnostics(self.vehicles)
+
+    def close(self) -> None:
+        self.vehicles.close()
 
 
-def make_truth(fidelity: str, scenario: Scenario, rng: np.random.Generator, **options: object) -> Truth:
-    """Build the true world of ``fidelity`` for ``scenario``.
+def make_truth(factors: Factors | str, scenario: Scenario, rng: np.random.Generator,
+               **options: object) -> Truth:
+    """Build the true world of ``factors`` (or of a ``--fidelity`` preset's name) for ``scenario``.
 
-    ``options`` go to the fidelity (e.g. the MuJoCo world's timestep or controller gains).
+    ``options`` go to the MuJoCo world (e.g. its timestep or controller gains). The sensing
+    factor is the sensors' business (:class:`aavsim.sim.sensing.Sensors`), not the world's.
 
     Raises:
-        UnknownNameError: unknown fidelity.
+        UnknownNameError: an unknown preset or factor value.
+        ConfigError: a combination that cannot exist (:func:`aavsim.sim.factors.check`).
     """
-    if fidelity == "kinematic":
-        return KinematicTruth(scenario, rng)
-    if fidelity == "mujoco":
-        from aavsim.physics import MujocoTruth  # imported only when asked for
+    if isinstance(factors, str):
+        if factors not in PRESETS:
+            raise UnknownNameError("fidelity", factors, FIDELITIES)
+        factors = PRESETS[factors]
+    check(factors)
+    if factors.vehicles == "kinematic":
+        return KinematicTruth(scenario, rng, factors.victims)
+    from aavsim.physics import MujocoTruth  # imported only when asked for
 
-        return MujocoTruth(scenario, rng, **options)
-    raise UnknownNameError("fidelity", fidelity, FIDELITIES)
+    if factors.victims == "mujoco":
+        return cast(Truth, MujocoTruth(scenario, rng, **options))
+    vehicles = cast(Truth, MujocoTruth(scenario, rng, victims_in_scene=False, **options))
+    return CompositeTruth(vehicles, make_victims(factors.victims, scenario, vehicles.depth_ref()), rng)
+
+
+def diagnostics(truth: Truth) -> dict[str, Any] | None:
+    """``truth.diagnostics()``, or ``None`` for a world that does not provide it yet."""
+    method = getattr(truth, "diagnostics", None)
+    return method() if callable(method) else None
+
+
+__all__ = ["FIDELITIES", "CompositeTruth", "KinematicTruth", "PhysicsScene", "Truth", "diagnostics",
+           "make_truth", "strand_on_land"]
