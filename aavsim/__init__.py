@@ -13,7 +13,25 @@ Layers (each imports only those below it):
 
 from __future__ import annotations
 
+import os
+import sys
 from importlib.metadata import PackageNotFoundError, version
+
+
+def _default_headless_gl() -> None:
+    """Offscreen MuJoCo rendering on a headless Linux machine: ``MUJOCO_GL=egl``.
+
+    MuJoCo reads ``MUJOCO_GL`` once, when it is first imported, and without a display its
+    default (GLFW) fails with a "DISPLAY missing" warning. Every part of aavsim that imports
+    mujoco imports this package first, so setting it here covers the Python API and the CLI
+    alike. A user's own ``MUJOCO_GL`` and a machine with a display are left alone.
+    """
+    headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if "MUJOCO_GL" not in os.environ and sys.platform.startswith("linux") and headless:
+        os.environ["MUJOCO_GL"] = "egl"
+
+
+_default_headless_gl()
 
 try:
     __version__ = version("aavsim")

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
 import sys
 from collections.abc import Callable, Sequence
@@ -321,15 +320,8 @@ def _one_line(message: object) -> str:
     return re.sub(r"\s*\n\s*", " ", str(message)).strip()
 
 
-def _configure_gl() -> None:
-    """Headless machines render offscreen with EGL (set before anything imports mujoco)."""
-    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
-        os.environ["MUJOCO_GL"] = "egl"
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``aavsim`` console script; returns the exit code."""
-    _configure_gl()
     args_list = list(sys.argv[1:] if argv is None else argv)
     try:
         parser = build_parser(args_list)

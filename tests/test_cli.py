@@ -182,19 +182,6 @@ def test_planner_options_reach_the_planner(tmp_path: Path, monkeypatch: pytest.M
     assert seen == [("nbo", {"horizon": 3, "samples": 16}), ("greedy", {})]
 
 
-@pytest.mark.parametrize(("env", "expected"), [
-    ({}, "egl"), ({"DISPLAY": ":0"}, None), ({"MUJOCO_GL": "osmesa"}, "osmesa")])
-def test_headless_gl_default(monkeypatch: pytest.MonkeyPatch, env: dict[str, str],
-                             expected: str | None, capsys: pytest.CaptureFixture[str]) -> None:
-    monkeypatch.delenv("DISPLAY", raising=False)
-    monkeypatch.delenv("MUJOCO_GL", raising=False)
-    for k, v in env.items():
-        monkeypatch.setenv(k, v)
-    assert cli.main(["scenarios"]) == 0
-    assert os.environ.get("MUJOCO_GL") == expected
-    assert "III" in capsys.readouterr().out
-
-
 def test_a_failed_episode_still_writes_its_summary_and_exits_1(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     import dataclasses

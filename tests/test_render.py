@@ -157,3 +157,18 @@ def test_fast_terrain_planes_lie_on_the_valley() -> None:
     (west, _, _), (east, _, _) = render.valley_planes(s)
     assert np.isclose(2 * west[0], 100 * np.hypot(1, 0.15))
     assert np.isclose(2 * east[0], 100 * np.hypot(1, 0.05))
+
+
+@pytest.mark.parametrize(("env", "expected"), [
+    ({}, "egl"), ({"DISPLAY": ":0"}, ""), ({"MUJOCO_GL": "osmesa"}, "osmesa")])
+def test_importing_aavsim_defaults_headless_gl_once(env: dict[str, str], expected: str) -> None:
+    """The Python API gets the same headless default as the CLI: importing aavsim sets it."""
+    import os
+    import subprocess
+    import sys
+
+    base = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MUJOCO_GL")}
+    code = "import os, aavsim; print(os.environ.get('MUJOCO_GL', ''))"
+    out = subprocess.run([sys.executable, "-c", code], env={**base, **env}, capture_output=True,
+                         text=True, timeout=60, check=True)
+    assert out.stdout.strip() == expected

@@ -68,27 +68,10 @@ def _view_box(result: Any, scenario: Scenario, margin_m: float = 25.0) -> tuple[
     return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
 
 
-def plot_trajectories(result: Any, scenario: Scenario, path: str | Path) -> Path:
-    """Draw one episode in plan view (the paper's Figs 3–8) and write it as a PNG.
-
-    Args:
-        result: an :class:`aavsim.sim.episode.EpisodeResult` (its true paths, rescue points, lost
-            targets and summary fields are used).
-        scenario: the scenario the episode ran (terrain, vehicle size).
-        path: output file (``.png``); parent folders must exist.
-
-    Returns:
-        ``path`` as a :class:`~pathlib.Path`.
-    """
-    path = Path(path)
-    p0, p1, q0, q1 = _view_box(result, scenario)
-    # Equal axes: size the figure to the view's shape (room for the title and the colour bar).
-    width_in = _FIGSIZE_IN[0]
-    height_in = float(np.clip(5.2 * (q1 - q0) / max(p1 - p0, 1e-9) + 1.6, 4.0, 11.0))
-    fig = Figure(figsize=(width_in, height_in), dpi=_DPI)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-
+def _draw_valley(fig: Figure, ax: Any, result: Any, scenario: Scenario,
+                 box: tuple[float, ...]) -> None:
+    """Terrain shading, the river band at the final true d_ref, the crease and the map edge."""
+    p0, p1, q0, q1 = box
     # Valley shading: elevation only depends on p, so one row stretched over q.
     pp = np.linspace(p0, p1, 400)
     z = world.elevation(scenario.terrain, pp)
@@ -106,6 +89,9 @@ def plot_trajectories(result: Any, scenario: Scenario, path: str | Path) -> Path
     ax.add_patch(Rectangle((mp0, mq0), mp1 - mp0, mq1 - mq0, fill=False, ec="dimgray", lw=1.0,
                            ls="--", zorder=2, label="map edge"))
 
+
+def _draw_vehicles(ax: Any, result: Any, scenario: Scenario) -> None:
+    """Each vehicle's true path, a faint rectangle every few steps and a solid one at the end."""
     length_m, width_m = scenario.vehicle.wheelbase_m, scenario.vehicle.track_m
     v_paths = np.asarray(result.vehicle_paths, dtype=float)
     colors = [f"C{i}" for i in range(10)]
@@ -123,6 +109,9 @@ def plot_trajectories(result: Any, scenario: Scenario, path: str | Path) -> Path
                                               length_m, width_m),
                              closed=True, fc=col, ec="black", lw=0.8, zorder=5))
 
+
+def _draw_targets(ax: Any, result: Any) -> None:
+    """Target paths while in the problem, rescue points (stars) and lost targets (crosses)."""
     t_paths = np.asarray(result.target_paths, dtype=float)
     active = np.asarray(result.active, dtype=bool)
     for j in range(t_paths.shape[1]):
@@ -141,6 +130,31 @@ def plot_trajectories(result: Any, scenario: Scenario, path: str | Path) -> Path
         ax.plot(xy[0], xy[1], "x", ms=10, mew=2, color="red", zorder=6,
                 label="lost" if n_lost == 0 else None)
 
+
+def plot_trajectories(result: Any, scenario: Scenario, path: str | Path) -> Path:
+    """Draw one episode in plan view (the paper's Figs 3–8) and write it as a PNG.
+
+    Args:
+        result: an :class:`aavsim.sim.episode.EpisodeResult` (its true paths, rescue points, lost
+            targets and summary fields are used).
+        scenario: the scenario the episode ran (terrain, vehicle size).
+        path: output file (``.png``); parent folders must exist.
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path`.
+    """
+    path = Path(path)
+    box = _view_box(result, scenario)
+    p0, p1, q0, q1 = box
+    # Equal axes: size the figure to the view's shape (room for the title and the colour bar).
+    width_in = _FIGSIZE_IN[0]
+    height_in = float(np.clip(5.2 * (q1 - q0) / max(p1 - p0, 1e-9) + 1.6, 4.0, 11.0))
+    fig = Figure(figsize=(width_in, height_in), dpi=_DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    _draw_valley(fig, ax, result, scenario, box)
+    _draw_vehicles(ax, result, scenario)
+    _draw_targets(ax, result)
     ax.set_xlim(p0, p1)
     ax.set_ylim(q0, q1)
     ax.set_aspect("equal", adjustable="box")

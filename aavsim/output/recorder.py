@@ -150,7 +150,7 @@ def describe(start: EpisodeStart) -> str:
     return "\n".join(lines)
 
 
-def default_blueprint(n_vehicles: int) -> rrb.Blueprint:
+def default_blueprint() -> rrb.Blueprint:
     """3D world, top-down map, scalar time series and the event log."""
     return rrb.Blueprint(
         rrb.Horizontal(
@@ -236,7 +236,7 @@ class RerunRecorder(Observer):
             sinks.append(rr.GrpcSink())
         if self.connect is not None:
             sinks.append(rr.GrpcSink(self.connect))
-        rec.set_sinks(*sinks, default_blueprint=default_blueprint(self._n))
+        rec.set_sinks(*sinks, default_blueprint=default_blueprint())
         rec.send_recording_name(f"{s.name} {start.planner} {start.fidelity} seed {start.seed}")
         self._log_static(start)
         self._states.append((0, 0.0, np.asarray(start.vehicle_poses, dtype=float),
@@ -372,14 +372,20 @@ class RerunRecorder(Observer):
     def _flush_steps(self) -> None:
         recs = self._steps
         self._steps = []
-        n, m = self._n, self._m
         steps = np.array([r.step for r in recs], dtype=np.int64)
         times = np.array([r.sim_time_s for r in recs], dtype=float)
-        k = steps.size
+        means = np.stack([r.track_means for r in recs])[:, :, [world.TP, world.TQ]]  # (K, M, 2)
+        self._flush_tracks(recs, steps, times, means)
+        self._flush_plans(recs, steps, times, means)
+        self._flush_scalars(recs, steps, times)
+
+    def _flush_tracks(self, recs: list[StepRecord], steps: NDArray[np.int64], times: FloatArray,
+                      means: FloatArray) -> None:
+        """Track means, 2σ ellipses and no-fix markers of the remaining targets (3D and map)."""
+        m, k = self._m, steps.size
         z = np.array([r.depth_ref_true_m for r in recs], dtype=float)
         active = np.stack([r.active for r in recs])  # (K, M)
         observed = np.stack([r.observed for r in recs])
-        means = np.stack([r.track_means for r in recs])[:, :, [world.TP, world.TQ]]  # (K, M, 2)
         covs = np.stack([r.track_covs for r in recs])[:, :, [world.TP, world.TQ]][..., [world.TP, world.TQ]]
         ell = ellipses_2sigma(means.reshape(-1, 2), covs.reshape(-1, 2, 2)).reshape(k, m, -1, 2)
         n_pts = ell.shape[2]
@@ -396,10 +402,11 @@ class RerunRecorder(Observer):
         n_on = active.sum(axis=1)
         self._points("map/track", rr.Points2D, steps, times, means[active], n_on)
         self._strips("map/ellipse", rr.LineStrips2D, steps, times, list(ell[active]), n_on)
-        # The plan: nominal paths, and each vehicle's assigned target (scenario index, -1 none).
-        poses = np.stack([r.vehicle_poses for r in recs])  # (K, N, 7)
-        truth_pos = np.stack([r.targets for r in recs])[:, :, [world.TP, world.TQ]]
-        assigned = np.full((k, n), -1, dtype=np.int64)
+
+    @staticmethod
+    def _plan_rows(recs: list[StepRecord], n: int) -> tuple[NDArray[np.int64], list[FloatArray | None]]:
+        """Per step: each vehicle's assigned target (scenario index, −1 none), nominal paths."""
+        assigned = np.full((len(recs), n), -1, dtype=np.int64)
         nominal: list[FloatArray | None] = []
         for r, rec_ in enumerate(recs):
             ids = np.asarray(rec_.plan_target_ids)
@@ -408,6 +415,16 @@ class RerunRecorder(Observer):
                 assigned[r, : min(n, a.size)] = ids[a[:n]]
             nom = np.asarray(rec_.plan.nominal_paths, dtype=float)
             nominal.append(nom if nom.ndim == 3 and nom.shape[0] == n else None)
+        return assigned, nominal
+
+    def _flush_plans(self, recs: list[StepRecord], steps: NDArray[np.int64], times: FloatArray,
+                     means: FloatArray) -> None:
+        """Nominal paths, assignment lines and distances to the assigned target (3D and map)."""
+        n, k = self._n, steps.size
+        z = np.array([r.depth_ref_true_m for r in recs], dtype=float)
+        poses = np.stack([r.vehicle_poses for r in recs])  # (K, N, 7)
+        truth_pos = np.stack([r.targets for r in recs])[:, :, [world.TP, world.TQ]]
+        assigned, nominal = self._plan_rows(recs, n)
         has_nom = np.array([x is not None for x in nominal])
         rows = np.arange(k)
         zi = poses[:, :, 2] + self._lift  # (K, N)
@@ -432,6 +449,9 @@ class RerunRecorder(Observer):
                    for r in range(k) for i in range(n) if assigned[r, i] >= 0]
         self._strips("map/assignment", rr.LineStrips2D, steps, times, links2d,
                      (assigned >= 0).sum(axis=1).astype(np.int64))
+
+    def _flush_scalars(self, recs: list[StepRecord], steps: NDArray[np.int64], times: FloatArray) -> None:
+        """Planner time, objective and the d_ref estimate with its ±2σ band."""
         scalars = {
             "metrics/planner_ms": [r.planner_ms for r in recs],
             "metrics/objective": [float(r.plan.objective) for r in recs],

@@ -12,9 +12,8 @@ Cameras:
 - ``top``: the arena's fixed top-down camera.
 - any other name: a camera of the model (e.g. ``aav_0/chase``).
 
-Without a display, ``MUJOCO_GL=egl`` is set before MuJoCo is first imported (this module sets
-it at import when neither ``MUJOCO_GL`` nor ``DISPLAY`` is set; import it before anything
-imports ``mujoco``). When no GL context can be made, :class:`~aavsim.errors.RenderError` says
+Without a display, importing :mod:`aavsim` sets ``MUJOCO_GL=egl`` before MuJoCo is first
+imported (unless ``MUJOCO_GL`` is set already). When no GL context can be made, :class:`~aavsim.errors.RenderError` says
 what is missing.
 
 Quality: ``full`` draws the physics scene as it is, with MuJoCo's shadows and reflections.
@@ -34,14 +33,8 @@ Kinematic fidelity has no physics scene: :class:`VideoRecorder` raises
 
 from __future__ import annotations
 
-import os
-import sys
-
-if "MUJOCO_GL" not in os.environ and sys.platform.startswith("linux") and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-    os.environ["MUJOCO_GL"] = "egl"
-
 import math
+import os
 from pathlib import Path
 from typing import Any
 
