@@ -130,6 +130,52 @@ class Campaign:
     manifest: Mapping[str, Any]
 
 
+@dataclass(frozen=True)
+class CampaignConfig:
+    """Everything a campaign is asked to do: the Python API's input (the CLI builds it from its
+    options with :meth:`from_args`). Field names match the ``aavsim campaign`` options.
+
+    Attributes:
+        scenarios: comma-separated built-in names or TOML paths.
+        planners: comma-separated planner names.
+        fidelity: ``kinematic``, ``mujoco`` or ``both``.
+        runs: seeds ``0..runs−1``.
+        out: output directory (re-running on it resumes).
+        workers: parallel episodes.
+        backend: ``local`` or ``ray``.
+        ray_address: Ray cluster to join (``None``: start a local Ray).
+        sweep: ``FIELD=V1,V2,...`` texts (the grid is their product).
+        preset: a built-in sweep preset name, or ``None``.
+        max_steps: episode limit override (``None``: each scenario's).
+        planner_opt: ``PLANNER.KEY=VALUE`` texts.
+        plugin: Python files or modules that register planners.
+        quiet: no progress bar.
+    """
+
+    scenarios: str = "I,II,III"
+    planners: str = "nbo,greedy"
+    fidelity: str = "kinematic"
+    runs: int = 50
+    out: Path = Path("campaign")
+    workers: int = 1
+    backend: str = "local"
+    ray_address: str | None = None
+    sweep: tuple[str, ...] = ()
+    preset: str | None = None
+    max_steps: int | None = None
+    planner_opt: tuple[str, ...] = ()
+    plugin: tuple[str, ...] = ()
+    quiet: bool = False
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> CampaignConfig:
+        """The configuration from parsed ``aavsim campaign`` options (see :func:`add_arguments`)."""
+        values = {f.name: getattr(args, f.name) for f in dataclasses.fields(cls)}
+        for name in ("sweep", "planner_opt", "plugin"):
+            values[name] = tuple(values[name])
+        return cls(**values)
+
+
 def _split_list(text: str) -> list[str]:
     """Split on commas outside brackets (``[1,3],[2,4]`` is two values)."""
     parts, depth, cur = [], 0, ""
@@ -173,21 +219,21 @@ def _parse_planner_opts(items: Sequence[str], planners: Sequence[str]) -> dict[s
     return opts
 
 
-def _sweep_points(args: argparse.Namespace, fidelity: str) -> tuple[list[SweepPoint], str]:
-    if args.preset and args.sweep:
-        raise ConfigError("--preset", args.preset, "cannot be combined with --sweep")
-    if args.preset:
-        points: list[SweepPoint] = [((f, v),) for f, values, fids in PRESETS[args.preset]
+def _sweep_points(config: CampaignConfig, fidelity: str) -> tuple[list[SweepPoint], str]:
+    if config.preset and config.sweep:
+        raise ConfigError("--preset", config.preset, "cannot be combined with --sweep")
+    if config.preset:
+        points: list[SweepPoint] = [((f, v),) for f, values, fids in PRESETS[config.preset]
                                     if fidelity in fids for v in values]
-        return points, f"--preset {args.preset}"
-    axes = [parse_sweep(t) for t in args.sweep]
+        return points, f"--preset {config.preset}"
+    axes = [parse_sweep(t) for t in config.sweep]
     fields = [f for f, _ in axes]
     dup = sorted({f for f in fields if fields.count(f) > 1})
     if dup:
         raise ConfigError("--sweep", dup[0], "swept twice; give all its values in one --sweep")
     n_points = math.prod(len(v) for _, v in axes)
     if n_points > MAX_EPISODES:
-        raise ConfigError("--sweep", " ".join(args.sweep),
+        raise ConfigError("--sweep", " ".join(config.sweep),
                           f"{n_points} sweep points; a campaign holds at most {MAX_EPISODES} episodes")
     return [tuple(zip(fields, combo, strict=True))
             for combo in itertools.product(*(v for _, v in axes))], "--sweep"
@@ -220,35 +266,35 @@ def scenario_hash(scenario: Scenario) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def _check_size(args: argparse.Namespace, n_points: int, n_scen: int, n_planners: int) -> None:
-    n = n_points * n_scen * n_planners * args.runs
+def _check_size(config: CampaignConfig, n_points: int, n_scen: int, n_planners: int) -> None:
+    n = n_points * n_scen * n_planners * config.runs
     if n > MAX_EPISODES:
         raise ConfigError("aavsim campaign", "grid",
                           f"{n} episodes ({n_points} sweep points x {n_scen} scenarios x "
-                          f"{n_planners} planners x {args.runs} runs); at most {MAX_EPISODES} fit "
+                          f"{n_planners} planners x {config.runs} runs); at most {MAX_EPISODES} fit "
                           "in one campaign (each is a row held in memory): lower --runs or split it")
 
 
-def _check_options(args: argparse.Namespace) -> None:
-    if args.runs < 1:
-        raise ConfigError("--runs", str(args.runs), "expected an integer >= 1")
-    if args.workers < 1:
-        raise ConfigError("--workers", str(args.workers), "expected an integer >= 1")
-    if args.max_steps is not None and not 1 <= args.max_steps <= MAX_STEPS:
-        raise ConfigError("--max-steps", str(args.max_steps), f"expected an integer in [1, {MAX_STEPS}]")
-    if args.ray_address is not None and args.backend != "ray":
-        raise ConfigError("--ray-address", args.ray_address, "only with --backend ray")
-    if args.backend == "ray":
+def _check_options(config: CampaignConfig) -> None:
+    if config.runs < 1:
+        raise ConfigError("--runs", str(config.runs), "expected an integer >= 1")
+    if config.workers < 1:
+        raise ConfigError("--workers", str(config.workers), "expected an integer >= 1")
+    if config.max_steps is not None and not 1 <= config.max_steps <= MAX_STEPS:
+        raise ConfigError("--max-steps", str(config.max_steps), f"expected an integer in [1, {MAX_STEPS}]")
+    if config.ray_address is not None and config.backend != "ray":
+        raise ConfigError("--ray-address", config.ray_address, "only with --backend ray")
+    if config.backend == "ray":
         backends.require_ray()
 
 
-def _points(args: argparse.Namespace, fidelities: Sequence[str], scenarios: Mapping[str, Scenario],
+def _points(config: CampaignConfig, fidelities: Sequence[str], scenarios: Mapping[str, Scenario],
             n_planners: int) -> tuple[dict[str, list[SweepPoint]], dict[tuple[str, str], Scenario]]:
     """Validated, normalised sweep points per fidelity and the scenario of each (label, point)."""
     points_by_fid: dict[str, list[SweepPoint]] = {}
     checked: dict[tuple[str, str], Scenario] = {}  # (label, point as JSON): values may be lists
-    raw = {fid: _sweep_points(args, fid) for fid in fidelities}
-    _check_size(args, sum(len(p) for p, _ in raw.values()), len(scenarios), n_planners)
+    raw = {fid: _sweep_points(config, fid) for fid in fidelities}
+    _check_size(config, sum(len(p) for p, _ in raw.values()), len(scenarios), n_planners)
     for fid, (points, source) in raw.items():
         normal: dict[str, SweepPoint] = {}
         for label, scen in scenarios.items():
@@ -261,7 +307,7 @@ def _points(args: argparse.Namespace, fidelities: Sequence[str], scenarios: Mapp
     return points_by_fid, checked
 
 
-def build_campaign(args: argparse.Namespace) -> Campaign:
+def build_campaign(config: CampaignConfig) -> Campaign:
     """Validate every option and list the campaign's episodes; nothing runs, nothing is written.
 
     Raises:
@@ -270,24 +316,24 @@ def build_campaign(args: argparse.Namespace) -> Campaign:
     """
     from planners.base import make_planner
 
-    _check_options(args)
-    plugins = tuple(str(Path(p).resolve()) if p.endswith(".py") else p for p in args.plugin)
+    _check_options(config)
+    plugins = tuple(str(Path(p).resolve()) if p.endswith(".py") else p for p in config.plugin)
     backends.load_plugins(plugins)
-    scen_labels = list(dict.fromkeys(s for s in _split_list(args.scenarios) if s))
-    planners = list(dict.fromkeys(p for p in _split_list(args.planners) if p))
+    scen_labels = list(dict.fromkeys(s for s in _split_list(config.scenarios) if s))
+    planners = list(dict.fromkeys(p for p in _split_list(config.planners) if p))
     if not scen_labels:
-        raise ConfigError("--scenarios", args.scenarios, "expected at least one scenario")
+        raise ConfigError("--scenarios", config.scenarios, "expected at least one scenario")
     if not planners:
-        raise ConfigError("--planners", args.planners, "expected at least one planner")
-    popts = _parse_planner_opts(args.planner_opt, planners)
+        raise ConfigError("--planners", config.planners, "expected at least one planner")
+    popts = _parse_planner_opts(config.planner_opt, planners)
     for p in planners:
         make_planner(p, **popts[p])
-    fidelities = ["kinematic", "mujoco"] if args.fidelity == "both" else [args.fidelity]
+    fidelities = ["kinematic", "mujoco"] if config.fidelity == "both" else [config.fidelity]
     scenarios: dict[str, Scenario] = {label: load_scenario(label) for label in scen_labels}
     if "mujoco" in fidelities:
         for scen in scenarios.values():
             check_mujoco_limits(scen)
-    points_by_fid, checked = _points(args, fidelities, scenarios, len(planners))
+    points_by_fid, checked = _points(config, fidelities, scenarios, len(planners))
     sweep_fields = tuple(dict.fromkeys(f for pts in points_by_fid.values() for pt in pts for f, _ in pt))
     specs = []
     for fid in fidelities:
@@ -295,32 +341,32 @@ def build_campaign(args: argparse.Namespace) -> Campaign:
             values = dict(pt)
             for label in scen_labels:
                 for planner in planners:
-                    for seed in range(args.runs):
+                    for seed in range(config.runs):
                         key = (*(csv_value(values.get(f)) for f in sweep_fields), label, planner,
                                fid, str(seed))
                         specs.append(EpisodeSpec(
                             key=key, sweep=pt, scenario_label=label, scenario=checked[(label, json.dumps(pt))],
-                            planner=planner, fidelity=fid, seed=seed, max_steps=args.max_steps,
+                            planner=planner, fidelity=fid, seed=seed, max_steps=config.max_steps,
                             planner_options=popts[planner], plugins=plugins))
     sweep = {f: list(dict.fromkeys(json.dumps(v) for pts in points_by_fid.values() for pt in pts
                                    for g, v in pt if g == f)) for f in sweep_fields}
-    manifest = {"max_steps": args.max_steps, "planner_options": {p: popts[p] for p in planners},
+    manifest = {"max_steps": config.max_steps, "planner_options": {p: popts[p] for p in planners},
                 "scenarios": {label: scenario_hash(scen) for label, scen in scenarios.items()},
                 "sweep": {f: [json.loads(v) for v in vals] for f, vals in sweep.items()}}
     columns = (*sweep_fields, *KEY_COLUMNS, *RESULT_COLUMNS)
     return Campaign(tuple(specs), sweep_fields, columns, manifest)
 
 
-def _workers(args: argparse.Namespace, n_todo: int) -> int:
+def _workers(config: CampaignConfig, n_todo: int) -> int:
     """``--workers`` capped at the episodes to run; a warning (once) above the CPU count."""
     cpus = os.cpu_count() or 1
-    if args.workers > cpus:
-        print(f"aavsim campaign: warning: --workers {args.workers} is more than the {cpus} CPUs "
+    if config.workers > cpus:
+        print(f"aavsim campaign: warning: --workers {config.workers} is more than the {cpus} CPUs "
               "of this machine; episodes will share them", file=sys.stderr)
-    return max(1, min(args.workers, n_todo))
+    return max(1, min(config.workers, n_todo))
 
 
-def _dispatch(args: argparse.Namespace, todo: Sequence[EpisodeSpec], workers: int, on_row: backends.OnRow,
+def _dispatch(config: CampaignConfig, todo: Sequence[EpisodeSpec], workers: int, on_row: backends.OnRow,
               ray: backends.RaySession | None) -> None:
     if not todo:
         return
@@ -332,7 +378,7 @@ def _dispatch(args: argparse.Namespace, todo: Sequence[EpisodeSpec], workers: in
         backends.run_local(todo, workers, on_row, todo[0].plugins)
 
 
-def run_campaign(args: argparse.Namespace) -> dict[str, int]:
+def run_campaign(config: CampaignConfig) -> dict[str, int]:
     """Validate, run the missing episodes, write the outputs.
 
     Order: validate everything (:func:`build_campaign`), join or start Ray, then lock and check
@@ -346,18 +392,18 @@ def run_campaign(args: argparse.Namespace) -> dict[str, int]:
         ConfigError, UnknownNameError: bad options, a refusing ``--out``, a failed write.
         KeyboardInterrupt: the rows finished so far are saved; the outputs are written first.
     """
-    camp = build_campaign(args)
-    workers = _workers(args, len(camp.specs))
-    ray = backends.RaySession(workers, args.ray_address) if args.backend == "ray" else None
+    camp = build_campaign(config)
+    workers = _workers(config, len(camp.specs))
+    ray = backends.RaySession(workers, config.ray_address) if config.backend == "ray" else None
     try:
-        with open_campaign_out(args.out, camp.manifest, camp.columns) as store:
-            return _run_missing(args, camp, store, workers, ray)
+        with open_campaign_out(config.out, camp.manifest, camp.columns) as store:
+            return _run_missing(config, camp, store, workers, ray)
     finally:
         if ray is not None:
             ray.close()
 
 
-def _run_missing(args: argparse.Namespace, camp: Campaign, store: ResultStore, workers: int,
+def _run_missing(config: CampaignConfig, camp: Campaign, store: ResultStore, workers: int,
                  ray: backends.RaySession | None) -> dict[str, int]:
     from tqdm import tqdm
 
@@ -367,7 +413,7 @@ def _run_missing(args: argparse.Namespace, camp: Campaign, store: ResultStore, w
     failures = sum(1 for k, r in store.rows.items() if k in wanted and r["status"] != "ok")
     counts = {"total": len(camp.specs), "skipped": done_before, "ran": 0, "errors": 0}
     bar = tqdm(total=len(camp.specs), initial=done_before, file=sys.stderr, unit="ep",
-               disable=args.quiet, dynamic_ncols=True, desc="campaign")
+               disable=config.quiet, dynamic_ncols=True, desc="campaign")
     bar.set_postfix(failures=failures)
 
     def on_row(row: Row) -> None:
@@ -383,11 +429,11 @@ def _run_missing(args: argparse.Namespace, camp: Campaign, store: ResultStore, w
         bar.set_postfix(failures=failures)
 
     try:
-        _dispatch(args, todo, min(workers, max(len(todo), 1)), on_row, ray)
+        _dispatch(config, todo, min(workers, max(len(todo), 1)), on_row, ray)
     finally:
         bar.close()
         store.close()
-        write_outputs(args.out, list(store.rows.values()), camp.sweep_fields)
+        write_outputs(config.out, list(store.rows.values()), camp.sweep_fields)
     return counts
 
 
@@ -401,7 +447,7 @@ def _on_sigterm(signum: int, frame: Any) -> None:
     raise _Terminated()
 
 
-def main(args: argparse.Namespace) -> int:
+def main(config: CampaignConfig) -> int:
     """Entry point of ``aavsim campaign``; returns the exit code (130 on SIGINT, 143 on SIGTERM).
 
     Raises:
@@ -411,16 +457,16 @@ def main(args: argparse.Namespace) -> int:
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
     try:
-        counts = run_campaign(args)
+        counts = run_campaign(config)
     except KeyboardInterrupt as exc:
-        print(f"aavsim campaign: interrupted; finished episodes are in {args.out / 'results.csv'}; "
+        print(f"aavsim campaign: interrupted; finished episodes are in {config.out / 'results.csv'}; "
               "re-run the same command to finish", file=sys.stderr)
         return 143 if isinstance(exc, _Terminated) else 130
     finally:
         if in_main:
             signal.signal(signal.SIGTERM, previous)
-    md = (args.out / "summary.md").read_text(encoding="utf-8")
+    md = (config.out / "summary.md").read_text(encoding="utf-8")
     print(md, end="")
     print(f"\n{counts['ran']} episodes run, {counts['skipped']} already done, "
-          f"{counts['errors']} errors, in {time.perf_counter() - t0:.1f} s; outputs in {args.out}")
+          f"{counts['errors']} errors, in {time.perf_counter() - t0:.1f} s; outputs in {config.out}")
     return 0
