@@ -233,8 +233,9 @@ def _sweep_points(config: CampaignConfig, fidelity: str) -> tuple[list[SweepPoin
         raise ConfigError("--sweep", dup[0], "swept twice; give all its values in one --sweep")
     n_points = math.prod(len(v) for _, v in axes)
     if n_points > MAX_EPISODES:
-        raise ConfigError("--sweep", " ".join(config.sweep),
-                          f"{n_points} sweep points; a campaign holds at most {MAX_EPISODES} episodes")
+        sizes = " x ".join(str(len(v)) for _, v in axes)
+        raise ConfigError("--sweep", ", ".join(fields), f"{n_points} sweep points ({sizes} values); "
+                          f"at most {MAX_EPISODES} episodes fit in one campaign")
     return [tuple(zip(fields, combo, strict=True))
             for combo in itertools.product(*(v for _, v in axes))], "--sweep"
 
