@@ -32,6 +32,7 @@ SIGTERM is handled like Ctrl-C (workers stopped, a local Ray shut down, outputs 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import hashlib
 import itertools
@@ -66,7 +67,7 @@ from aavsim.config import (
     scenario_to_dict,
     with_overrides,
 )
-from aavsim.errors import ConfigError
+from aavsim.errors import AavsimError, ConfigError
 
 FIDELITY_CHOICES = ("kinematic", "mujoco", "both")
 BACKENDS = ("local", "ray")
@@ -431,10 +432,15 @@ def _run_missing(config: CampaignConfig, camp: Campaign, store: ResultStore, wor
 
     try:
         _dispatch(config, todo, min(workers, max(len(todo), 1)), on_row, ray)
-    finally:
+    except BaseException:
         bar.close()
         store.close()
-        write_outputs(config.out, list(store.rows.values()), camp.sweep_fields)
+        with contextlib.suppress(AavsimError):  # best effort: the first failure is the one to report
+            write_outputs(config.out, list(store.rows.values()), camp.sweep_fields)
+        raise
+    bar.close()
+    store.close()
+    write_outputs(config.out, list(store.rows.values()), camp.sweep_fields)
     return counts
 
 

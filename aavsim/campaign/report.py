@@ -143,6 +143,14 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", base)
 
 
+def _file_names(labels: Sequence[str]) -> dict[str, str]:
+    """A distinct file-name part per scenario label: the file stem, or, where two labels share a
+    stem (``a/x.toml``, ``b/x.toml``, or ``I`` and ``I.toml``), the whole label made safe."""
+    stems = [_safe(label) for label in labels]
+    return {label: stem if stems.count(stem) == 1 else re.sub(r"[^A-Za-z0-9_.-]+", "_", label)
+            for label, stem in zip(labels, stems, strict=True)}
+
+
 def _figure(ncols: int = 1) -> tuple[Any, Any]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -165,13 +173,14 @@ def plot_cdfs(rows: Sequence[Mapping[str, str]], out: Path, pooled_over_sweep: b
         label = r["planner"] if len(fidelities) == 1 else f"{r['planner']} ({r['fidelity']})"
         by_scen[r["scenario"]][label].append(float(r["avg_rescue_time"]))
     paths = []
+    names = _file_names(sorted(by_scen))
     for scen in sorted(by_scen):
         vals = {k: by_scen[scen][k] for k in sorted(by_scen[scen])}
         name = _paper_name(scen)
         paper = {k: PAPER[name][k] for k in vals if name and k in PAPER[name]} or None
         n = max(len(v) for v in vals.values())
         title = f"Scenario {scen}: {n} runs" + (" (pooled over the sweep)" if pooled_over_sweep else "")
-        path = out / f"cdf_{_safe(scen)}.png"
+        path = out / f"cdf_{names[scen]}.png"
         plot_cdf(vals, path, title, paper=paper)
         paths.append(path)
     return paths

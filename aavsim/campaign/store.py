@@ -206,6 +206,8 @@ class ResultStore:
         lines: dict[tuple[str, ...], int] = {}
         for fields in reader:
             line = reader.line_num
+            if not fields:  # a blank line holds no row
+                continue
             if len(fields) != len(self.columns):
                 raise self._refuse(f"line {line} has {len(fields)} cells, expected {len(self.columns)}")
             row = dict(zip(self.columns, fields, strict=True))
