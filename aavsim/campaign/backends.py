@@ -327,6 +327,8 @@ class RaySession:
             return
         if address is not None:
             _check_ray_address(address)
+        in_main = threading.current_thread() is threading.main_thread()
+        sigterm = signal.getsignal(signal.SIGTERM) if in_main else None
         try:
             if address is None:
                 ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
@@ -336,6 +338,9 @@ class RaySession:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ConfigError("--ray-address" if address else "--backend ray", address or "ray",
                               f"Ray did not start ({first})") from None
+        finally:
+            if in_main and sigterm is not None:
+                signal.signal(signal.SIGTERM, sigterm)  # ray.init installs its own; keep the caller's
         self.started = True
 
     def close(self) -> None:
