@@ -274,6 +274,10 @@ def _convert(typ: Any, value: Any, base: Any, meta: Mapping[str, Any], where: st
         return _build(typ, value, base, where, f"{fld}.")
     if origin is tuple:
         args = typing.get_args(typ)
+        if len(args) == 2 and args[1] is Ellipsis and args[0] is str:
+            if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+                raise ConfigError(where, fld, f"expected a list of strings, got {value!r}")
+            return tuple(value)
         if len(args) == 2 and args[1] is Ellipsis:
             item_cls = _LIST_ITEM_TYPES[name]
             if not isinstance(value, list):
@@ -295,8 +299,15 @@ def _convert(typ: Any, value: Any, base: Any, meta: Mapping[str, Any], where: st
         return value
     if typ in (int, float):
         return _check_number(value, typ, meta, where, fld)
-    if isinstance(typ, types.UnionType):  # pragma: no cover - no such fields yet
-        return value
+    if typ is Path:
+        if not isinstance(value, (str, Path)) or str(value) == "":
+            raise ConfigError(where, fld, f"expected a path, got {value!r}")
+        return Path(value)
+    if isinstance(typ, types.UnionType) or typing.get_origin(typ) is typing.Union:
+        arms = [a for a in typing.get_args(typ) if a is not type(None)]
+        if value is None and len(arms) < len(typing.get_args(typ)):
+            return None
+        return _convert(arms[0], value, base, meta, where, fld, name)
     raise AssertionError(f"unhandled config type {typ!r}")  # pragma: no cover
 
 

@@ -197,3 +197,26 @@ def test_scenario_from_dict_without_a_file_uses_its_source_name() -> None:
     with pytest.raises(ConfigError) as err:
         scenario_from_dict({"episode": {"step_s": 0}}, "inline")
     assert str(err.value) == "inline: episode.step_s: expected a number > 0 and <= 60, got 0"
+
+
+def test_build_options_checks_paths_optional_values_and_string_lists() -> None:
+    import dataclasses
+
+    from aavsim.config import build_options, spec
+
+    @dataclasses.dataclass(frozen=True)
+    class Opts:
+        out: Path = Path("x")
+        mode: str | None = spec(None, choices=("a", "b"))
+        limit: int | None = spec(None, lo=1, hi=10)
+        names: tuple[str, ...] = ()
+
+    assert build_options(Opts, {"out": "d", "mode": "a", "limit": None, "names": ["p", "q"]}, "t") == Opts(
+        Path("d"), "a", None, ("p", "q"))
+    for options, message in [({"out": 3}, "t: out: expected a path, got 3"),
+                             ({"mode": "c"}, "t: mode: expected one of a, b, got 'c'"),
+                             ({"limit": 11}, "t: limit: expected an integer in [1, 10], got 11"),
+                             ({"names": ["p", 1]}, "t: names: expected a list of strings, got ['p', 1]")]:
+        with pytest.raises(ConfigError) as err:
+            build_options(Opts, options, "t")
+        assert str(err.value) == message

@@ -188,7 +188,8 @@ CASES: tuple[Case, ...] = (
          "--sweep: river.c1_mps, sensor.sink_prob, sensor.target_sigma_m: 1030301 sweep points "
          "(101 x 101 x 101 values); at most 1000000 episodes fit in one campaign"),
     Case("campaign-max-steps-huge", (*CAMP[:-2], "--max-steps", "10000000", "--out", "{tmp}/c"),
-         "--max-steps: 10000000: expected an integer in [1, 100000]"),
+         "aavsim campaign: max_steps: expected an integer in [1, 100000] (the episode history is held "
+         "in memory), got 10000000"),
     # -- mistakes that were already handled ---------------------------------------------------
     Case("unknown-planner", ("run", "--planner", "foo"), "unknown planner 'foo'; allowed: greedy, nbo"),
     Case("unknown-scenario", ("run", "--scenario", "IV"),
@@ -208,8 +209,10 @@ CASES: tuple[Case, ...] = (
          "s.toml: targets[0].p_m: expected a victim in the river (terrain below depth_ref_m = 5 m), "
          "got p_m = -90 where the ground is 9 m high",
          _toml("[[targets]]\np_m = -90.0\nq_m = 0.0\n")),
-    Case("campaign-runs-zero", (*CAMP[:-2], "--runs", "0", "--out", "{tmp}/c"), "--runs: 0: expected an integer >= 1"),
-    Case("campaign-workers-zero", (*CAMP, "--workers", "0"), "--workers: 0: expected an integer >= 1"),
+    Case("campaign-runs-zero", (*CAMP[:-2], "--runs", "0", "--out", "{tmp}/c"),
+         "aavsim campaign: runs: expected an integer >= 1, got 0"),
+    Case("campaign-workers-zero", (*CAMP, "--workers", "0"),
+         "aavsim campaign: workers: expected an integer >= 1, got 0"),
     Case("campaign-bad-sweep-value", (*CAMP, "--sweep", "river.c1_mps=0.3,fast"),
          "--sweep: river.c1_mps: expected a number, got 'fast'"),
     Case("campaign-preset-and-sweep", (*CAMP, "--preset", "robustness", "--sweep", "river.c1_mps=0.3"),

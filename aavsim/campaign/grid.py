@@ -61,10 +61,12 @@ from aavsim.campaign.store import (
 from aavsim.config import (
     MAX_STEPS,
     Scenario,
+    build_options,
     check_mujoco_limits,
     load_scenario,
     parse_value,
     scenario_to_dict,
+    spec,
     with_overrides,
 )
 from aavsim.errors import AavsimError, ConfigError
@@ -153,20 +155,30 @@ class CampaignConfig:
         quiet: no progress bar.
     """
 
-    scenarios: str = "I,II,III"
-    planners: str = "nbo,greedy"
-    fidelity: str = "kinematic"
-    runs: int = 50
+    scenarios: str = spec("I,II,III")
+    planners: str = spec("nbo,greedy")
+    fidelity: str = spec("kinematic", choices=FIDELITY_CHOICES)
+    runs: int = spec(50, lo=1)
     out: Path = Path("campaign")
-    workers: int = 1
-    backend: str = "local"
+    workers: int = spec(1, lo=1)
+    backend: str = spec("local", choices=BACKENDS)
     ray_address: str | None = None
     sweep: tuple[str, ...] = ()
-    preset: str | None = None
-    max_steps: int | None = None
+    preset: str | None = spec(None, choices=tuple(sorted(PRESETS)))
+    max_steps: int | None = spec(None, lo=1, hi=MAX_STEPS, why_hi="the episode history is held in memory")
     planner_opt: tuple[str, ...] = ()
     plugin: tuple[str, ...] = ()
     quiet: bool = False
+
+    def validated(self) -> CampaignConfig:
+        """This configuration checked field by field like every option dataclass
+        (:func:`aavsim.config.build_options`, source ``aavsim campaign``).
+
+        Raises:
+            ConfigError: ``"aavsim campaign: <field>: <what is allowed>"``.
+        """
+        values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        return build_options(CampaignConfig, values, "aavsim campaign")
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> CampaignConfig:
@@ -278,12 +290,7 @@ def _check_size(config: CampaignConfig, n_points: int, n_scen: int, n_planners: 
 
 
 def _check_options(config: CampaignConfig) -> None:
-    if config.runs < 1:
-        raise ConfigError("--runs", str(config.runs), "expected an integer >= 1")
-    if config.workers < 1:
-        raise ConfigError("--workers", str(config.workers), "expected an integer >= 1")
-    if config.max_steps is not None and not 1 <= config.max_steps <= MAX_STEPS:
-        raise ConfigError("--max-steps", str(config.max_steps), f"expected an integer in [1, {MAX_STEPS}]")
+    """Rules across options (each option's own range is checked by :meth:`CampaignConfig.validated`)."""
     if config.ray_address is not None and config.backend != "ray":
         raise ConfigError("--ray-address", config.ray_address, "only with --backend ray")
     if config.backend == "ray":
@@ -318,6 +325,7 @@ def build_campaign(config: CampaignConfig) -> Campaign:
     """
     from planners.base import make_planner
 
+    config = config.validated()
     _check_options(config)
     plugins = tuple(str(Path(p).resolve()) if p.endswith(".py") else p for p in config.plugin)
     backends.load_plugins(plugins)
