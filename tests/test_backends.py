@@ -121,6 +121,14 @@ def test_kill_9_of_a_campaign_leaves_no_worker_running(tmp_path: Path) -> None:
     assert survivors == set()
 
 
+def test_kill_9_of_a_ray_campaign_leaves_no_ray_process_running(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    proc, out = _start(tmp_path, "--backend", "ray", "--workers", "2")
+    survivors, code = _kill_and_check(proc, out, signal.SIGKILL, 4)
+    assert code == -signal.SIGKILL
+    assert survivors == set()  # GCS, raylet, node agents and workers
+
+
 def test_sigterm_stops_workers_and_saves_the_finished_rows(tmp_path: Path) -> None:
     proc, out = _start(tmp_path, "--workers", "2")
     survivors, code = _kill_and_check(proc, out, signal.SIGTERM, 2)

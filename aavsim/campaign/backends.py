@@ -16,16 +16,23 @@ Failure handling:
   :data:`ISOLATED_ATTEMPTS` deaths. The rest of the campaign continues in a new pool;
 - Ray: tasks are retried on worker loss (``max_retries``); a task that still fails becomes an
   error row.
+
+No process outlives the campaign: local workers get a parent-death signal
+(:func:`die_with_parent`); a local Ray started by :class:`RaySession` is shut down by its
+``close`` and, should the campaign be SIGKILLed, its remaining processes are stopped by a small
+watcher process (:func:`start_reaper`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import importlib
 import importlib.util
 import os
 import signal
 import socket
+import subprocess
 import sys
 import threading
 import time
@@ -302,6 +309,79 @@ def _check_ray_address(address: str) -> None:
                           "--head` or leave out --ray-address for a local Ray") from None
 
 
+#: A watcher of the local Ray's processes: reads "pid start-time" lines, then waits for the end
+#: of its stdin (the campaign closed it, or died however it died) and stops those still running.
+#: Ray ties its GCS and raylet to the process that started them, but its node agents outlive a
+#: SIGKILL of that process.
+_REAPER = r"""
+import os, signal, sys, time
+def start_time(pid):
+    try:
+        text = open(f"/proc/{pid}/stat").read()
+    except OSError:
+        return None
+    return text[text.rindex(")") + 2:].split()[19]
+pids = {}
+for line in sys.stdin:
+    if line.strip() == "watch":
+        break
+    pid, started = line.split()
+    pids[int(pid)] = started
+sys.stdin.read()
+for sig in (signal.SIGTERM, signal.SIGKILL):
+    alive = [p for p, started in pids.items() if start_time(p) == started]
+    for p in alive:
+        try:
+            os.kill(p, sig)
+        except OSError:
+            pass
+    if not alive:
+        break
+    time.sleep(1.0)
+"""
+
+
+def _proc_stat(pid: int) -> tuple[int, str] | None:
+    """(parent pid, start time in clock ticks) of a process from ``/proc``, or ``None``."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = text[text.rindex(")") + 2:].split()
+    return int(fields[1]), fields[19]
+
+
+def _descendants(root: int) -> dict[int, str]:
+    """Every process below ``root`` (Linux ``/proc``), pid -> start time."""
+    stats = {int(e.name): st for e in Path("/proc").iterdir()
+             if e.name.isdigit() and (st := _proc_stat(int(e.name))) is not None}
+    found: dict[int, str] = {}
+    todo = [root]
+    while todo:
+        parent = todo.pop()
+        for pid, (ppid, started) in stats.items():
+            if ppid == parent and pid not in found:
+                found[pid] = started
+                todo.append(pid)
+    return found
+
+
+def start_reaper(pids: Mapping[int, str]) -> subprocess.Popen[bytes] | None:
+    """Watch ``pids`` from a separate process that stops them once this process ends.
+
+    Returns:
+        The watcher (close its stdin to let it check and exit), or ``None`` without ``/proc``.
+    """
+    if not pids or not Path("/proc/self/stat").exists():
+        return None
+    proc = subprocess.Popen([sys.executable, "-c", _REAPER], stdin=subprocess.PIPE,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    assert proc.stdin is not None
+    proc.stdin.write("".join(f"{p} {t}\n" for p, t in pids.items()).encode() + b"watch\n")
+    proc.stdin.flush()
+    return proc
+
+
 class RaySession:
     """Ray for one campaign: joined or started before ``--out`` is touched, shut down after.
 
@@ -323,6 +403,7 @@ class RaySession:
         import ray
 
         self.started = False
+        self._reaper: subprocess.Popen[bytes] | None = None
         if ray.is_initialized():
             return
         if address is not None:
@@ -342,14 +423,21 @@ class RaySession:
             if in_main and sigterm is not None:
                 signal.signal(signal.SIGTERM, sigterm)  # ray.init installs its own; keep the caller's
         self.started = True
+        # Started here: whatever this process ends by, nothing of this Ray outlives it.
+        self._reaper = start_reaper(_descendants(os.getpid())) if address is None else None
 
     def close(self) -> None:
-        """Shut down the Ray this session started (its raylet, GCS and workers)."""
+        """Shut down the Ray this session started (its raylet, GCS, agents and workers)."""
         if self.started:
             import ray
 
             ray.shutdown()
             self.started = False
+        if self._reaper is not None and self._reaper.stdin is not None:
+            self._reaper.stdin.close()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self._reaper.wait(timeout=10)
+            self._reaper = None
 
 
 def run_ray(specs: Sequence[EpisodeSpec], workers: int, on_row: OnRow, address: str | None,
