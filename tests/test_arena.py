@@ -111,8 +111,9 @@ def test_handles_point_at_the_named_elements(arena: Arena) -> None:
             ns + w + "_spin" for w in ("front_left", "front_right", "rear_left", "rear_right")]
         assert [m.joint(j).name for j in v.steer_joints] == [ns + "front_left_steer",
                                                               ns + "front_right_steer"]
-        assert [m.actuator(a).name for a in v.brake_actuators] == [
-            ns + w + "_brake" for w in ("front_left", "front_right", "rear_left", "rear_right")]
+        assert [m.geom(g).name for g in v.wheel_geoms] == [
+            ns + w + "_wheel" for w in ("front_left", "front_right", "rear_left", "rear_right")]
+        assert [m.site(g).name for g in v.jet_sites] == [ns + "front_left_jet", ns + "front_right_jet"]
         assert m.site(v.sensor_site).name == ns + "sensor"
         assert m.camera(v.chase_camera).name == ns + "chase"
         assert m.jnt_type[m.body_jntadr[m.body_parentid[v.body_id]]] == mujoco.mjtJoint.mjJNT_FREE
@@ -152,17 +153,19 @@ def test_vehicles_start_at_their_poses_on_the_terrain(arena: Arena, scenario: Sc
 
 def _settle(arena: Arena, seconds: float, brakes: float) -> mujoco.MjData:
     data = arena.initial_data()
-    for v in arena.vehicles:
-        data.ctrl[list(v.brake_actuators)] = brakes
+    for v in arena.vehicles:  # brakes: dry friction on the spin joints (what the controller sets)
+        dofs = [arena.model.jnt_dofadr[j] for j in v.wheel_joints]
+        arena.model.dof_frictionloss[dofs] = brakes * 0.8 * v.mass_kg * 9.81 * v.wheel_radius_m / 4
     for vic in arena.victims:  # no water forces here: keep the victims out of the way
         data.qpos[vic.qpos_adr + 2] += 200.0
     for _ in range(round(seconds / arena.model.opt.timestep)):
         mujoco.mj_step(arena.model, data)
+    arena.model.dof_frictionloss[:] = 0.0  # the fixture's model is shared by the tests
     return data
 
 
 def test_vehicles_rest_still_and_upright_on_the_wheels_with_brakes(arena: Arena) -> None:
-    data = _settle(arena, 1.0, brakes=1.0)
+    data = _settle(arena, 2.0, brakes=1.0)
     m = arena.model
     touching = {(int(c.geom[0]), int(c.geom[1])) for c in data.contact[: data.ncon]}
     for v in arena.vehicles:
@@ -173,7 +176,7 @@ def test_vehicles_rest_still_and_upright_on_the_wheels_with_brakes(arena: Arena)
         hull = next(g for g in v.geom_ids if m.geom(g).name.endswith("/hull"))
         wheels = [m.body(b).id for b in v.wheel_bodies]
         wheel_geoms = {g for g in v.geom_ids if m.geom_bodyid[g] in wheels and m.geom_contype[g]}
-        assert all((arena.terrain_geom, g) in touching or (g, arena.terrain_geom) in touching
+        assert all(any((t, g) in touching or (g, t) in touching for t in arena.terrain_collision_geoms)
                    for g in wheel_geoms)
         assert not any(hull in pair for pair in touching)
     assert not data.warning.number.any()
@@ -244,7 +247,7 @@ def test_victims_do_not_collide_with_each_other_but_do_with_terrain_and_hulls(ar
 
     v0, v1 = (m.geom(f"victim_{j}/body").id for j in (0, 1))
     assert not collide(v0, v1)
-    assert collide(v0, arena.terrain_geom)
+    assert all(collide(v0, g) for g in arena.terrain_collision_geoms)
     assert collide(v0, m.geom("aav_0/hull").id)
     assert not collide(v0, m.geom("aav_0/front_left_wheel").id)
     assert collide(m.geom("aav_0/hull").id, m.geom("aav_1/hull").id)

@@ -38,7 +38,7 @@ def _vehicle(timestep_s: float | None = None) -> tuple[mujoco.MjModel, mujoco.Mj
         steer_actuators=(a("front_left_steer"), a("front_right_steer")),
         drive_actuators=(a("front_left_drive"), a("front_right_drive")),
         thrust_actuators=(a("front_left_jet"), a("front_right_jet")),
-        brake_actuators=tuple(a(f"{w}_brake") for w in ("front_left", "front_right", "rear_left", "rear_right")),
+        wheel_joints=tuple(m.joint(f"{w}_spin").id for w in ("front_left", "front_right", "rear_left", "rear_right")),
         wheel_radius_m=float(m.geom("front_left_wheel").size[0]),
     )
     return m, d, h
@@ -80,7 +80,8 @@ def _circle_radius(xy: np.ndarray) -> float:
 @pytest.mark.parametrize(("timestep_s", "hold"), STEPPING)
 def test_constant_steering_turns_on_radius_l_over_tan_phi(phi: float, timestep_s: float, hold: int) -> None:
     m, d, h = _vehicle(timestep_s)
-    ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange, ControllerGains(steer_mode="direct"))
+    ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange, ControllerGains(steer_mode="direct"),
+                     frictionloss=m.dof_frictionloss)
     rows = _drive(m, d, ctl, [(1.0, 0.0)] * 3 + [(0.0, phi)] * 12, hold)
     turning = rows[-round(8.0 / (timestep_s * hold)):]  # the last 8 s, at a steady 3 m/s
     assert _circle_radius(turning[:, :2]) == pytest.approx(L / math.tan(phi), rel=0.15)
@@ -90,7 +91,7 @@ def test_constant_steering_turns_on_radius_l_over_tan_phi(phi: float, timestep_s
 @pytest.mark.parametrize(("timestep_s", "hold"), STEPPING)
 def test_constant_acceleration_reaches_the_commanded_speed_and_holds_it(timestep_s: float, hold: int) -> None:
     m, d, h = _vehicle(timestep_s)
-    ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange)
+    ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange, frictionloss=m.dof_frictionloss)
     rows = _drive(m, d, ctl, [(0.8, 0.0)] * 5 + [(0.0, 0.0)] * 3, hold)
     per = len(rows) // 8
     # Kinematic prediction after 5 periods of f = 0.8 m/s²: v = 4 m/s (within 5 %).
@@ -105,7 +106,7 @@ def test_constant_acceleration_reaches_the_commanded_speed_and_holds_it(timestep
 @pytest.mark.parametrize(("timestep_s", "hold"), STEPPING)
 def test_heading_tracks_the_kinematic_turn_rate(timestep_s: float, hold: int) -> None:
     m, d, h = _vehicle(timestep_s)
-    ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange)
+    ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange, frictionloss=m.dof_frictionloss)
     rows = _drive(m, d, ctl, [(1.0, 0.0)] * 3 + [(0.5, 0.5)] * 4, hold)
     per = len(rows) // 7
     turn = np.unwrap(rows[:, 3])[-1] - np.unwrap(rows[:, 3])[3 * per - 1]

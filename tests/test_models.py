@@ -196,16 +196,14 @@ def test_aav_geometry_matches_design_wheelbase_and_track() -> None:
     assert hull_bottom - (c["front_left"][2] - 0.4) == pytest.approx(0.3)
 
 
-def test_aav_actuators_are_the_ten_documented_ones_all_range_limited() -> None:
+def test_aav_actuators_are_the_six_documented_ones_all_range_limited() -> None:
     model, _ = _aav()
     names = {model.actuator(i).name for i in range(model.nu)}
     sides = ("front_left", "front_right")
-    assert names == ({f"{s}_{k}" for s in sides for k in ("steer", "drive", "jet")}
-                     | {f"{w}_brake" for w in (*sides, "rear_left", "rear_right")})
+    assert names == {f"{s}_{k}" for s in sides for k in ("steer", "drive", "jet")}
     assert model.actuator_ctrllimited.all()
     assert tuple(model.actuator("front_left_drive").ctrlrange) == pytest.approx((-800.0, 800.0))
     assert tuple(model.actuator("front_left_jet").ctrlrange) == pytest.approx((-600.0, 1500.0))
-    assert tuple(model.actuator("rear_left_brake").ctrlrange) == pytest.approx((0.0, 1.0))
 
 
 def test_aav_steering_range_is_the_land_steering_limit() -> None:

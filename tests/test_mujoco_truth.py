@@ -7,6 +7,7 @@ import pytest
 
 from aavsim import world
 from aavsim.config import Scenario, scenario_from_dict
+from aavsim.drift import Turbulence
 from aavsim.errors import ConfigError, PhysicsError
 from aavsim.physics import MujocoTruth
 from aavsim.sim.truth import KinematicTruth, make_truth
@@ -81,21 +82,24 @@ def test_same_seed_gives_identical_trajectories() -> None:
     assert a.depth_ref() == b.depth_ref()
 
 
-def test_river_walk_matches_the_kinematic_world_draw_for_draw() -> None:
+def test_world_stream_draws_the_victim_turbulence_then_the_river_walk() -> None:
     s = _small()
-    k = KinematicTruth(s, np.random.default_rng(3))
     m = MujocoTruth(s, np.random.default_rng(3))
+    replay = np.random.default_rng(3)
+    turb = Turbulence(s.target_motion.accel_noise_m2ps3)
+    u, d_ref = np.zeros((1, 2)), s.river.depth_ref_m
     for _ in range(4):
-        c, act, sunk = np.zeros((1, 2)), np.array([True]), np.array([False])
-        k.step(c, act, sunk)
-        m.step(c, act, sunk)
-        assert m.depth_ref() == k.depth_ref()
+        m.step(np.zeros((1, 2)), np.array([True]), np.array([False]))
+        u = turb.step(u, s.episode.step_s, replay)
+        d_ref = world.depth_ref_walk(d_ref, s.river.depth_walk_var_m2, replay)
+        assert m.depth_ref() == d_ref
         assert m.data.mocap_pos[m.arena.water_mocap, 2] == m.depth_ref()
     assert m.sim_time_s == pytest.approx(4.0)
 
 
 def test_passive_victim_drifts_with_the_true_current() -> None:
-    s = _small(river={"depth_ref_m": 2.0, "depth_walk_var_m2": 0.0})
+    s = _small(river={"depth_ref_m": 2.0, "depth_walk_var_m2": 0.0},
+               target_motion={"accel_noise_m2ps3": 0.0})  # no turbulence: the current alone
     t = MujocoTruth(s, np.random.default_rng(0))
     _run(t, [(0.0, 0.0)] * 8)  # the vehicle stays parked on the bank
     p, pd, q, qd = t.target_states()[0]
@@ -119,7 +123,7 @@ def test_removed_victims_are_parked_and_keep_their_last_state() -> None:
     _run(t, [(0.0, 0.0)] * 2, active=False)
     np.testing.assert_array_equal(t.target_states(), last)
     h = t.arena.victims[0]
-    assert t.data.xpos[h.body_id][0] > 1e3 and abs(t.data.qvel[h.dof_adr + 2]) < 1e-3
+    assert t.data.xpos[h.body_id][1] > 1e3 and abs(t.data.qvel[h.dof_adr + 2]) < 1e-3
     assert not t.water.enabled[1]
 
 
@@ -144,7 +148,7 @@ def test_forced_divergence_is_a_physics_error() -> None:
 
 def test_bad_options_are_config_errors() -> None:
     with pytest.raises(ConfigError, match=r"^fidelity options: speed: unknown option; allowed: timestep_s, "
-                                          r"control_substeps, victims_in_scene$"):
+                                          r"control_substeps, victims_in_scene, terrain_collision$"):
         MujocoTruth(_small(), np.random.default_rng(0), speed=3)
     with pytest.raises(ConfigError, match=r"fidelity options: timestep_s: expected a number in \(0, 0.02\]"):
         MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.5)

@@ -179,15 +179,16 @@ def test_victim_on_the_bank_stays_put() -> None:
     assert w.fraction[0] == 0.0
 
 
-def test_sinking_victim_ducks_under_and_floats_back_up() -> None:
+def test_sinking_victim_loses_buoyancy_goes_under_and_resurfaces() -> None:
     half = (0.85, 0.225, 0.05)
     m, d = _box_world(75.0, half, z0=-0.048)
     w = _water(m, half, victim=True)
-    w.set_level_offsets(np.array([WaterParams().sink_depth_m]))
-    _simulate(m, d, w, d_ref=0.0, seconds=6.0)
-    assert d.qpos[2] + half[2] < -0.3  # its top is well under the surface
-    w.set_level_offsets(np.zeros(1))
-    _simulate(m, d, w, d_ref=0.0, seconds=10.0)
+    w.set_buoyancy_loss(np.array([WaterParams().sink_volume_loss_m3]))
+    _simulate(m, d, w, d_ref=0.0, seconds=3.0)
+    assert d.qpos[2] + half[2] < -0.2  # its top is well under the surface
+    assert d.qvel[2] < 0.0  # still going down: nothing holds it at a depth
+    w.set_buoyancy_loss(np.zeros(1))
+    _simulate(m, d, w, d_ref=0.0, seconds=15.0)
     assert d.qpos[2] == pytest.approx(half[2] - 75.0 / (RHO * 4 * half[0] * half[1]), abs=0.01)
 
 

@@ -37,9 +37,17 @@ planner's kinematic model share L and W; the hull box stays 3.6 × 1.8 × 1.0 m.
 joint range and actuator ctrlrange are ±max(δ_land, δ_water) of the scenario (±0.6 rad).
 
 Vehicle placement: the chassis is tilted onto the least-squares plane through the terrain under
-its four wheels (heading kept about +z) and lowered until the lowest wheel clears the terrain by
-5 mm. Victims float at their equilibrium draft ``m / (ρ A)`` with the long axis along the river
-(+q), never below the terrain.
+its four wheels (heading kept about +z) and lowered until the lowest wheel touches the terrain.
+Victims float at their equilibrium draft ``m / (ρ A)`` with the long axis along the river
+(+q), never below the terrain (5 mm above it where the water is too shallow).
+
+Terrain collision: the V-valley is exactly two planes, so by default two plane geoms (group 3,
+invisible) carry the terrain contacts (exact, and far cheaper than the heightfield: no cell
+search, one contact per wheel); ``terrain_collision="heightfield"`` collides with the sampled
+heightfield instead, the form a non-planar terrain needs. Contacts use the elliptic friction
+cone: with the pyramidal cone a tyre landing with a sideways slip (a vehicle drifting with the
+current as its wheels touch the far bank) raised single-step normal-force spikes of 5–15× the
+wheel load.
 
 Composition detail: MuJoCo only allows a free joint on a child of the world body, so each model's
 own ``root`` free joint is removed and a free joint is added to its PyMJCF attachment frame. The
@@ -78,8 +86,17 @@ HFIELD_BASE_M = 1.0
 #: Terrain beyond each edge of the map, so that a vehicle at the map's edge does not drive off
 #: the world (m).
 HFIELD_MARGIN_M = 10.0
-#: Gap left between the lowest wheel (or victim) and the terrain at the start (m).
-START_CLEARANCE_M = 0.005
+#: Gap left between the lowest wheel and the terrain at the start (m): none, the vehicle starts
+#: touching (a drop, even of a few mm, is an impact on stiff tyres at a 10–20 ms step).
+START_CLEARANCE_M = 0.0
+#: Gap left between a stranded victim and the terrain at the start (m).
+VICTIM_CLEARANCE_M = 0.005
+#: Terrain contact friction (sliding, torsional, rolling), wheels and hulls alike.
+TERRAIN_FRICTION = (1.0, 0.005, 0.0001)
+#: How the vehicles and victims collide with the terrain (see :func:`build_arena`).
+TERRAIN_COLLISIONS = ("planes", "heightfield")
+#: Friction cone of the arena's contacts.
+ARENA_CONE = "elliptic"
 #: Offscreen framebuffer size, enough for 1080p video.
 OFFSCREEN_SIZE = (1920, 1080)
 
@@ -108,8 +125,8 @@ class VehicleHandles:
         wheel_radius_m: wheel (collision sphere) radius (m).
         sensor_site: roof site for line of sight.
         chase_camera: camera ``aav_<i>/chase``.
-        brake_actuators: wheel brakes (front_left, front_right, rear_left, rear_right): dampers,
-            ctrl ∈ [0, 1] scales a 20 000 N·m·s/rad damping of the spin joint (1 = parked).
+        jet_sites: the jets' thrust sites (front_left, front_right).
+        wheel_geoms: the wheels' collision geoms (front_left, front_right, rear_left, rear_right).
         knuckle_bodies: steering knuckle bodies (front_left, front_right).
         wheel_bodies: wheel bodies (front_left, front_right, rear_left, rear_right).
         geom_ids: every geom of this vehicle (visual and collision).
@@ -129,7 +146,8 @@ class VehicleHandles:
     wheel_radius_m: float
     sensor_site: int
     chase_camera: int
-    brake_actuators: tuple[int, int, int, int] = (-1, -1, -1, -1)
+    jet_sites: tuple[int, int] = (-1, -1)
+    wheel_geoms: tuple[int, int, int, int] = (-1, -1, -1, -1)
     knuckle_bodies: tuple[int, int] = (-1, -1)
     wheel_bodies: tuple[int, int, int, int] = (-1, -1, -1, -1)
     geom_ids: tuple[int, ...] = ()
@@ -167,6 +185,8 @@ class Arena:
         water_mocap: mocap index of the water-plane body ``water`` (set
             ``data.mocap_pos[water_mocap, 2] = d_ref`` to move the surface).
         terrain_geom: the heightfield geom id (geom group 0, alone in it).
+        terrain_collision_geoms: the geoms the vehicles and victims collide with as terrain
+            (the two valley planes, or the heightfield).
         top_camera: the ``top`` camera id.
         xml: the composed MJCF text (without the heightfield samples, which live in
             ``model.hfield_data``).
@@ -181,6 +201,7 @@ class Arena:
     top_camera: int
     xml: str
     hfield_id: int = 0
+    terrain_collision_geoms: tuple[int, ...] = ()
 
     def initial_data(self) -> mujoco.MjData:
         """Fresh data at the scenario's initial state (poses from the arena, zero velocities
@@ -327,7 +348,7 @@ def _victim_pose(scenario: Scenario, p: float, q: float) -> tuple[FloatArray, Fl
     z_float = scenario.river.depth_ref_m - draft + hz
     # Long axis along q: the box spans p ± hy.
     ground = float(np.max(elevation(scenario.terrain, np.array([p - hy, p + hy]))))
-    z = max(z_float, ground + hz + START_CLEARANCE_M)
+    z = max(z_float, ground + hz + VICTIM_CLEARANCE_M)
     quat = np.array([math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)])
     return np.array([p, q, z]), quat
 
@@ -373,13 +394,14 @@ def _attach_free(root: mjcf.RootElement, child: mjcf.RootElement, body_name: str
     frame.add("freejoint")
 
 
-def _compose(scenario: Scenario, grid: HeightfieldGrid, victims: bool = True) -> mjcf.RootElement:
+def _compose(scenario: Scenario, grid: HeightfieldGrid, victims: bool = True,
+             terrain_collision: str = "planes") -> mjcf.RootElement:
     """Build the PyMJCF tree of the arena (no heightfield samples yet)."""
     root = mjcf.RootElement(model=f"aavsim_{scenario.name}")
     root.compiler.autolimits = True
     root.compiler.angle = "radian"
     _add_visual_settings(root, scenario, grid)
-    _add_terrain_and_water(root, scenario, grid)
+    _add_terrain_and_water(root, scenario, grid, terrain_collision)
     _add_top_camera(root, scenario)
     _add_vehicles(root, scenario)
     if victims:
@@ -387,6 +409,7 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid, victims: bool = True) ->
     # After the attachments: PyMJCF merges each child's <option> into the root.
     root.option.timestep = scenario.physics.timestep_s
     root.option.integrator = "implicitfast"
+    root.option.cone = ARENA_CONE
     return root
 
 
@@ -419,14 +442,24 @@ def _add_visual_settings(root: mjcf.RootElement, scenario: Scenario, grid: Heigh
            diffuse=(0.25, 0.25, 0.25), castshadow=False)
 
 
-def _add_terrain_and_water(root: mjcf.RootElement, scenario: Scenario, grid: HeightfieldGrid) -> None:
-    """The terrain heightfield geom (group 0) and the water-plane mocap body (visual only)."""
+def _add_terrain_and_water(root: mjcf.RootElement, scenario: Scenario, grid: HeightfieldGrid,
+                           terrain_collision: str) -> None:
+    """The terrain heightfield geom (group 0; it collides unless ``terrain_collision`` is
+    ``"planes"``, then two invisible plane geoms in group 3 do) and the water-plane mocap body
+    (visual only)."""
     root.asset.add("hfield", name="terrain", nrow=grid.z_m.shape[0], ncol=grid.z_m.shape[1],
                    size=grid.size)
     wb = root.worldbody
+    planes = terrain_collision == "planes"
     wb.add("geom", name="terrain", type="hfield", hfield="terrain", pos=grid.center_m,
-           material="terrain", group=0, contype=0, conaffinity=1, condim=3,
-           friction=(1.0, 0.005, 0.0001))
+           material="terrain", group=0, contype=0, conaffinity=0 if planes else 1, condim=3,
+           friction=TERRAIN_FRICTION)
+    if planes:  # z = slope_west·(−p) and z = slope_east·p: the V is the upper envelope of the two
+        t = scenario.terrain
+        for name, normal in (("terrain_west", (t.slope_west, 0.0, 1.0)), ("terrain_east", (-t.slope_east, 0.0, 1.0))):
+            wb.add("geom", name=name, type="plane", size=(0.0, 0.0, 1.0), pos=(0.0, 0.0, 0.0),
+                   zaxis=normal, group=3, contype=0, conaffinity=1, condim=3,
+                   friction=TERRAIN_FRICTION, rgba=(0.0, 0.0, 0.0, 0.0))
     water = wb.add("body", name="water", mocap=True,
                    pos=(grid.center_m[0], grid.center_m[1], scenario.river.depth_ref_m))
     water.add("geom", name="water_surface", type="plane",
@@ -522,8 +555,10 @@ def _vehicle_handles(model: mujoco.MjModel, i: int) -> VehicleHandles:
         wheel_radius_m=aav.wheel_radius_m,
         sensor_site=_id(model, o.mjOBJ_SITE, ns + "sensor"),
         chase_camera=_id(model, o.mjOBJ_CAMERA, ns + "chase"),
-        brake_actuators=tuple(_id(model, o.mjOBJ_ACTUATOR,  # type: ignore[arg-type]
-                                  f"{ns}{w}_brake") for w in _WHEELS),
+        jet_sites=(_id(model, o.mjOBJ_SITE, ns + "front_left_jet"),
+                   _id(model, o.mjOBJ_SITE, ns + "front_right_jet")),
+        wheel_geoms=tuple(_id(model, o.mjOBJ_GEOM, f"{ns}{w}_wheel")  # type: ignore[arg-type]
+                          for w in _WHEELS),
         knuckle_bodies=(_id(model, o.mjOBJ_BODY, ns + "front_left_knuckle"),
                         _id(model, o.mjOBJ_BODY, ns + "front_right_knuckle")),
         wheel_bodies=tuple(_id(model, o.mjOBJ_BODY, f"{ns}{w}_wheel")  # type: ignore[arg-type]
@@ -555,7 +590,7 @@ def _victim_handles(model: mujoco.MjModel, j: int) -> VictimHandles:
     )
 
 
-def build_arena(scenario: Scenario, *, victims: bool = True) -> Arena:
+def build_arena(scenario: Scenario, *, victims: bool = True, terrain_collision: str = "planes") -> Arena:
     """Compose and compile the MuJoCo arena of ``scenario``.
 
     The compiled arena of the last few scenarios is cached (a campaign builds the same scenario
@@ -566,14 +601,19 @@ def build_arena(scenario: Scenario, *, victims: bool = True) -> Arena:
             ``physics`` settings: timestep, masses, water density, heightfield cell).
         victims: build the victim bodies (``False``: an arena of vehicles only, ``victims``
             empty).
+        terrain_collision: ``"planes"`` (the V-valley is exactly two planes: collide with them,
+            exact and cheap) or ``"heightfield"`` (collide with the sampled heightfield, the
+            form any non-planar terrain needs). The heightfield is drawn either way.
 
     Returns:
         The compiled :class:`Arena`; ``arena.initial_data()`` gives the initial state.
     """
-    key = (*_arena_key(scenario), victims)
+    if terrain_collision not in TERRAIN_COLLISIONS:
+        raise ValueError(f"terrain_collision: expected one of {', '.join(TERRAIN_COLLISIONS)}")
+    key = (*_arena_key(scenario), victims, terrain_collision)
     cached = _CACHE.pop(key, None)
     if cached is None:
-        cached = _build(scenario, victims)
+        cached = _build(scenario, victims, terrain_collision)
     _CACHE[key] = cached
     while len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)
@@ -591,9 +631,9 @@ def _arena_key(s: Scenario) -> tuple[object, ...]:
     return (s.name, s.terrain, s.river.depth_ref_m, s.physics, s.vehicle, s.vehicles, s.targets)
 
 
-def _build(scenario: Scenario, victims: bool = True) -> Arena:
+def _build(scenario: Scenario, victims: bool = True, terrain_collision: str = "planes") -> Arena:
     grid = heightfield_grid(scenario)
-    root = _compose(scenario, grid, victims)
+    root = _compose(scenario, grid, victims, terrain_collision)
     xml = root.to_xml_string()
     model = mujoco.MjModel.from_xml_string(xml)
     hid = _id(model, mujoco.mjtObj.mjOBJ_HFIELD, "terrain")
@@ -606,6 +646,8 @@ def _build(scenario: Scenario, victims: bool = True) -> Arena:
         victims=tuple(_victim_handles(model, j) for j in range(scenario.n_targets if victims else 0)),
         water_mocap=int(model.body_mocapid[_id(model, mujoco.mjtObj.mjOBJ_BODY, "water")]),
         terrain_geom=_id(model, mujoco.mjtObj.mjOBJ_GEOM, "terrain"),
+        terrain_collision_geoms=tuple(_id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in (
+            ("terrain_west", "terrain_east") if terrain_collision == "planes" else ("terrain",))),
         top_camera=_id(model, mujoco.mjtObj.mjOBJ_CAMERA, "top"),
         xml=xml,
         hfield_id=hid,

@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -76,6 +76,12 @@ class ControllerGains:
             (left jet −D, right jet +D: a yaw moment W·D without net thrust, so the vehicle can
             turn at low speed through the water).
         max_yaw_thrust_n: clamp of D.
+        traction_mu: drive torque per driven wheel is at most ``traction_mu · N · r`` (N the
+            wheel's measured normal load, r the wheel radius): no torque on an unloaded wheel.
+        slip_limit_mps: drive torque is cut while the wheel's surface speed ω r runs ahead of
+            (or behind, braking) the vehicle's speed by more than this.
+        brake_mu: brake torque capacity per wheel ``brake_mu · m g r / 4`` (the tyre's grip at
+            its static share of the weight): a bounded dry-friction torque on the spin joint.
     """
 
     speed_kp_per_s: float = spec(2.0, lo=0.0)
@@ -87,6 +93,9 @@ class ControllerGains:
     brake_speed_mps: float = spec(0.3, lo=0.0)
     yaw_thrust_n_per_radps: float = spec(4000.0, lo=0.0)
     max_yaw_thrust_n: float = spec(500.0, lo=0.0)
+    traction_mu: float = spec(0.8, lo=0.0, hi=2.0)
+    slip_limit_mps: float = spec(0.5, lo=0.0, lo_open=True)
+    brake_mu: float = spec(0.8, lo=0.0, hi=2.0)
 
     def __post_init__(self) -> None:
         if self.steer_mode not in STEER_MODES:  # direct construction bypasses build_options
@@ -102,9 +111,12 @@ class ActuatorMap:
         steer: (N, 2) front-left, front-right steering position actuators (rad).
         drive: (N, 2) front-left, front-right drive torque actuators (N·m).
         thrust: (N, 2) front-left, front-right jet force actuators (N).
-        brakes: (N, k) brake actuators (ctrl in [0, 1]); may have k = 0.
+        brakes: (N, k) spin-joint dof addresses the brakes act on (``dof_frictionloss``); may
+            have k = 0.
         mass_kg: (N,) total vehicle mass.
         wheel_radius_m: wheel radius.
+        wheel_inertia_kgm2: (N,) sum of the wheels' spin inertias (reflected mass I/r² when the
+            wheels roll).
     """
 
     steer: IntArray
@@ -113,13 +125,36 @@ class ActuatorMap:
     brakes: IntArray
     mass_kg: FloatArray
     wheel_radius_m: float
+    wheel_inertia_kgm2: FloatArray | None = None
+
+
+class WheelState(NamedTuple):
+    """What the drive and the jets of one vehicle need each update (plain floats).
+
+    Attributes:
+        load_left_n, load_right_n: front wheels' contact normal loads (N).
+        spin_left_radps, spin_right_radps: front wheels' spin rates (rad/s; NaN: rolling).
+        jet_left, jet_right: the jets' submersion in [0, 1] (thrust scale).
+    """
+
+    load_left_n: float = math.inf
+    load_right_n: float = math.inf
+    spin_left_radps: float = math.nan
+    spin_right_radps: float = math.nan
+    jet_left: float = 1.0
+    jet_right: float = 1.0
+
+
+#: Every wheel loaded and rolling, jets submerged (the default of :meth:`Controller.update`).
+_ROLLING = WheelState()
 
 
 def actuator_map(model: Any, vehicles: Sequence[Any]) -> ActuatorMap:
     """Build the :class:`ActuatorMap` from an arena's vehicle handles.
 
     ``vehicles`` are objects with ``steer_actuators``, ``drive_actuators``,
-    ``thrust_actuators``, ``mass_kg``, ``wheel_radius_m`` and optionally ``brake_actuators``.
+    ``thrust_actuators``, ``mass_kg``, ``wheel_radius_m`` and optionally ``wheel_joints`` (the
+    spin hinges the brakes act on).
     """
     def ids(name: str) -> IntArray:
         rows = [list(getattr(v, name, ())) for v in vehicles]
@@ -128,9 +163,20 @@ def actuator_map(model: Any, vehicles: Sequence[Any]) -> ActuatorMap:
 
     return ActuatorMap(
         steer=ids("steer_actuators"), drive=ids("drive_actuators"), thrust=ids("thrust_actuators"),
-        brakes=ids("brake_actuators"), mass_kg=np.array([v.mass_kg for v in vehicles], dtype=float),
+        brakes=np.array([[int(model.jnt_dofadr[j]) for j in getattr(v, "wheel_joints", ())]
+                         for v in vehicles], dtype=np.int64).reshape(len(vehicles), -1)
+        if vehicles and getattr(vehicles[0], "wheel_joints", ()) else np.zeros((len(vehicles), 0), dtype=np.int64),
+        mass_kg=np.array([v.mass_kg for v in vehicles], dtype=float),
         wheel_radius_m=float(vehicles[0].wheel_radius_m) if vehicles else 0.4,
+        wheel_inertia_kgm2=np.array([sum(float(model.dof_armature[model.jnt_dofadr[j]])
+                                         + _spin_inertia(model, int(j))
+                                         for j in getattr(v, "wheel_joints", ())) for v in vehicles]),
     )
+
+
+def _spin_inertia(model: Any, joint: int) -> float:
+    """Inertia of a spin joint's body about its (y) axis (kg·m²)."""
+    return float(model.body_inertia[model.jnt_bodyid[joint]][1])
 
 
 def _ackermann(delta: float, steer_max: float, length: float, half_track: float) -> list[float]:
@@ -164,7 +210,8 @@ class Controller:
     """
 
     def __init__(self, scenario: Scenario, actuators: ActuatorMap, ctrlrange: FloatArray,
-                 gains: ControllerGains | None = None) -> None:
+                 gains: ControllerGains | None = None, frictionloss: FloatArray | None = None,
+                 added_mass_kg: FloatArray | Sequence[float] | None = None) -> None:
         self.gains = gains or ControllerGains()
         self.scenario = scenario
         self.act = actuators
@@ -185,8 +232,8 @@ class Controller:
         self.set_command(np.zeros((n, 2)), np.zeros((n, 4)), -np.inf)
         # Per vehicle: actuator ids written by :meth:`update` (steer, drive, thrust, brakes, in
         # this order) and the (lo, hi) range of each steer/drive/thrust actuator.
-        ids = [np.concatenate([actuators.steer[i], actuators.drive[i], actuators.thrust[i],
-                               actuators.brakes[i]]) for i in range(n)]
+        ids = [np.concatenate([actuators.steer[i], actuators.drive[i], actuators.thrust[i]])
+               for i in range(n)]
         self._ctrl_ids = np.concatenate(ids).astype(np.int64) if n else np.zeros(0, dtype=np.int64)
         self._bounds = [[(float(self._range[j, 0]), float(self._range[j, 1]))
                          for j in np.concatenate([actuators.steer[i], actuators.drive[i],
@@ -194,6 +241,16 @@ class Controller:
         self._widths = (actuators.steer.shape[1], actuators.drive.shape[1], actuators.thrust.shape[1],
                         actuators.brakes.shape[1])
         self._mass = actuators.mass_kg.tolist()
+        # Feed-forward masses: on land the rolling wheels add I/r²; afloat the added mass in surge.
+        r = actuators.wheel_radius_m
+        spin = actuators.wheel_inertia_kgm2 if actuators.wheel_inertia_kgm2 is not None else np.zeros(n)
+        self._mass_land = (actuators.mass_kg + np.asarray(spin) / (r * r)).tolist()
+        added = np.zeros(n) if added_mass_kg is None else np.asarray(added_mass_kg, dtype=float)
+        self._mass_water = (actuators.mass_kg + added).tolist()
+        g0 = 9.81
+        self._brake_nm = (self.gains.brake_mu * actuators.mass_kg * g0 * r / 4.0).tolist()
+        self._frictionloss = frictionloss
+        self._brake_ids = actuators.brakes.reshape(-1).astype(np.int64)
 
     def set_command(self, controls: FloatArray, states: FloatArray, depth_ref_m: float) -> None:
         """Start a period: clip (f, φ) to each vehicle's medium and fix the references.
@@ -217,7 +274,11 @@ class Controller:
         self._v0 = np.clip(x[:, world.V], 0.0, bounds[:, 2])
         self._vmax = bounds[:, 2]
         self._steer_max = bounds[:, 1]
-        self._rate = -2.0 * f * T * self._L * np.sin(phi) / (self._W**2 + self._L**2)
+        # Heading reference: the turn the world model predicts over the period (eq 19 and any
+        # rule it applies where the speed clip binds), as a constant rate.
+        pred = world.vehicle_step(np.column_stack([x[:, :2], self._v0, x[:, world.THETA]]), c,
+                                  depth_ref_m, self.scenario.terrain, self.scenario.river, veh, T)
+        self._rate = (pred[:, world.THETA] - x[:, world.THETA]) / T
         self._theta0 = x[:, world.THETA].copy()
         self._wet = world.in_river(self.scenario.terrain, x[:, world.P], x[:, world.Q], depth_ref_m)
         self._may_hold = (self._a_ff <= 0.0) & ~self._wet
@@ -230,7 +291,8 @@ class Controller:
     def update(self, ctrl: FloatArray, t_s: float, dt_s: float, speed_mps: FloatArray | Sequence[float],
                heading_rad: FloatArray | Sequence[float],
                yaw_rate_radps: FloatArray | Sequence[float] | None = None,
-               resist_n: FloatArray | Sequence[float] | None = None) -> None:
+               resist_n: FloatArray | Sequence[float] | None = None,
+               wheels: Sequence[WheelState] | None = None) -> None:
         """Write actuator commands into ``ctrl`` (``data.ctrl``) at time ``t_s`` into the period.
 
         Args:
@@ -242,51 +304,82 @@ class Controller:
             yaw_rate_radps: (N,) measured yaw rate (for the differential thrust in water).
             resist_n: (N,) known resisting force along the heading (N): slope gravity and the
                 water model's hull drag at the measured speed; fed forward.
+            wheels: per vehicle, the driven wheels' loads and spin and the jets' submersion
+                (:class:`WheelState`); default every wheel loaded and rolling, jets submerged.
         """
         g, speeds, headings = self.gains, _floats(speed_mps), _floats(heading_rad)
         n = len(speeds)
         yaws = _floats(yaw_rate_radps) if yaw_rate_radps is not None else None
         resists = _floats(resist_n) if resist_n is not None else [0.0] * n
-        direct = g.steer_mode == "direct"
-        n_steer, n_drive, n_thrust, n_brake = self._widths
-        differential = yaws is not None and not direct and n_thrust == 2
-        length, half_track, r_wheel = self._L, 0.5 * self._W, self.act.wheel_radius_m
-        ki_dt, kp, lim, bs = g.speed_ki_per_s2 * dt_s, g.speed_kp_per_s, g.integral_limit_n, g.brake_speed_mps
+        n_steer, n_drive, n_thrust, _ = self._widths
+        differential = yaws is not None and g.steer_mode != "direct" and n_thrust == 2
+        ki_dt = g.speed_ki_per_s2 * dt_s
         vals: list[float] = []
+        brakes: list[float] = []
         # Plain floats per vehicle: for a few vehicles this is several times faster than numpy.
         for i in range(n):
-            v0, a_ff, vmax, steer_max, rate, theta0, delta_direct, wet, may_hold = self._period[i]
-            v, m = speeds[i], self._mass[i]
-            v_ref_raw = v0 + a_ff * t_s
-            v_ref = min(max(v_ref_raw, 0.0), vmax)
-            if v_ref_raw != v_ref:  # at a speed limit the feed-forward stops pushing
-                a_ff = 0.0
-            err = v_ref - v
-            holding = v_ref < bs and abs(v) < bs and may_hold
-            if holding:
-                self._integral[i] = force = 0.0
-            else:
-                self._integral[i] = integral = min(max(self._integral[i] + ki_dt * m * err, -lim), lim)
-                force = m * (a_ff + kp * err) + integral + resists[i]
-            if direct:
-                delta, r_cmd = delta_direct, 0.0
-            else:
-                e_theta = theta0 + rate * t_s - headings[i]
-                r_cmd = rate + g.heading_k_per_s * (math.pi - (math.pi - e_theta) % (2.0 * math.pi))
-                delta = math.atan(length * r_cmd / max(v, g.min_speed_mps))
-            row = _ackermann(delta, steer_max, length, half_track)[:n_steer]
-            row += [0.5 * r_wheel * force] * n_drive
-            base = 0.5 * force if wet else 0.0
-            if differential and wet and yaws is not None:
+            v = speeds[i]
+            wheel = wheels[i] if wheels is not None else _ROLLING
+            force, holding = self._force(i, t_s, ki_dt, v, resists[i])
+            delta, r_cmd = self._steer(i, t_s, v, headings[i])
+            row = _ackermann(delta, self._period[i][3], self._L, 0.5 * self._W)[:n_steer]
+            row += self._drive(0.5 * force, v, wheel)[:n_drive]
+            base = 0.5 * force if self._period[i][7] else 0.0
+            diff = 0.0
+            if differential and base and yaws is not None:
                 diff = min(max(g.yaw_thrust_n_per_radps * (r_cmd - yaws[i]), -g.max_yaw_thrust_n),
                            g.max_yaw_thrust_n)
-                row += [base - diff, base + diff]
-            else:
-                row += [base] * n_thrust
+            row += [(base - diff) * wheel.jet_left, (base + diff) * wheel.jet_right][:n_thrust]
             for x, (lo, hi) in zip(row, self._bounds[i], strict=True):
                 vals.append(lo if x < lo else hi if x > hi else x)
-            vals += [1.0 if holding else 0.0] * n_brake
+            brakes += [self._brake_nm[i] if holding else 0.0] * self._widths[3]
         ctrl[self._ctrl_ids] = vals
+        if self._frictionloss is not None and self._brake_ids.size:
+            self._frictionloss[self._brake_ids] = brakes
+
+    def _force(self, i: int, t_s: float, ki_dt: float, v: float, resist: float) -> tuple[float, bool]:
+        """Longitudinal force demand (N) of vehicle ``i`` and whether the brakes hold it."""
+        g = self.gains
+        v0, a_ff, vmax, _, _, _, _, wet, may_hold = self._period[i]
+        v_ref_raw = v0 + a_ff * t_s
+        v_ref = min(max(v_ref_raw, 0.0), vmax)
+        if v_ref_raw != v_ref:  # at a speed limit the feed-forward stops pushing
+            a_ff = 0.0
+        err = v_ref - v
+        if v_ref < g.brake_speed_mps and abs(v) < g.brake_speed_mps and may_hold:
+            self._integral[i] = 0.0
+            return 0.0, True
+        m = self._mass[i]
+        lim = g.integral_limit_n
+        self._integral[i] = integral = min(max(self._integral[i] + ki_dt * m * err, -lim), lim)
+        m_eff = self._mass_water[i] if wet else self._mass_land[i]
+        return m_eff * a_ff + m * g.speed_kp_per_s * err + integral + resist, False
+
+    def _steer(self, i: int, t_s: float, v: float, heading: float) -> tuple[float, float]:
+        """Bicycle steering angle δ and commanded turn rate of vehicle ``i``."""
+        g = self.gains
+        _, _, _, _, rate, theta0, delta_direct, _, _ = self._period[i]
+        if g.steer_mode == "direct":
+            return delta_direct, 0.0
+        e_theta = theta0 + rate * t_s - heading
+        r_cmd = rate + g.heading_k_per_s * (math.pi - (math.pi - e_theta) % (2.0 * math.pi))
+        return math.atan(self._L * r_cmd / max(v, g.min_speed_mps)), r_cmd
+
+    def _drive(self, force_n: float, v: float, wheel: WheelState) -> list[float]:
+        """Drive torque per front wheel for a demand of ``force_n`` each: none on an unloaded
+        wheel, at most the traction μ N r, and none that would make the wheel slip further than
+        the slip limit (wheel surface speed ω r against the vehicle's speed v)."""
+        g, r = self.gains, self.act.wheel_radius_m
+        out = []
+        for load, spin in ((wheel.load_left_n, wheel.spin_left_radps),
+                           (wheel.load_right_n, wheel.spin_right_radps)):
+            cap = g.traction_mu * load * r
+            tau = min(max(force_n * r, -cap), cap)
+            slip = spin * r - v
+            if tau * slip > 0.0 and abs(slip) > g.slip_limit_mps:
+                tau = 0.0
+            out.append(tau)
+        return out
 
 
 def measured_speed(lin_vel: FloatArray, heading_rad: FloatArray, current: FloatArray,

@@ -2,34 +2,42 @@
 
 One period T (the planner's step) is ``T / (Δt · n_hold)`` control updates; each update
 
-1. measures every vehicle (position, heading = chassis yaw, speed along the heading),
-2. runs the low-level controller (:mod:`aavsim.physics.control`) into ``data.ctrl``,
-3. computes the water forces (:mod:`aavsim.physics.water`) into ``data.xfrc_applied``,
+1. measures every vehicle (position, heading = chassis yaw, speed along the heading, the front
+   wheels' contact loads and spin, the jets' submersion),
+2. runs the low-level controller (:mod:`aavsim.physics.control`) into ``data.ctrl`` (and the
+   brakes into the spin joints' ``dof_frictionloss``),
+3. computes the water forces (:mod:`aavsim.physics.water`) into ``data.xfrc_applied`` and the
+   added mass (scaled by submersion) into the free joints' ``dof_armature``,
 4. advances MuJoCo ``n_hold`` steps of Δt in one ``mj_step(..., nstep=n_hold)`` call
    (controls and water forces are held over them: a zero-order hold, by default 40 ms; the
    submerged volume is evaluated at the hull heights and tilts extrapolated half an interval
    ahead, which cancels the hold's half-interval lag that would otherwise eat the heave damping),
 5. checks for divergence (non-finite ``qpos``/``qvel``, MuJoCo warnings such as bad QACC) and
-   raises :class:`~aavsim.errors.PhysicsError` with the reason,
+   raises :class:`~aavsim.errors.PhysicsError` with the reason, and samples the contact loads
+   and the diagnostics (:mod:`aavsim.physics.contacts`),
 6. calls ``on_substep(sim_time_s)``.
 
 Steps 1–3 run in plain Python floats over the few vehicles and bodies (one gather per MuJoCo
 array, views into ``mjData`` captured once): numpy call overhead on 3-element arrays, not
 arithmetic, was what they cost (``benchmarks/results/physics.md``).
 
-The river level walks by eq (4) from the world stream exactly like
-:class:`~aavsim.sim.truth.KinematicTruth` (the same draws in the same order, including the eq (5)
-target noise draws, which the physics does not use — victims move by the current), so both
-fidelities see the same river for a seed: ``depth_ref()`` after step k is the same number. Inside
-the period the physical water level ramps linearly from d_ref[k] to d_ref[k+1] (a 0.1 m jump of
-the whole river surface in one physics step would kick every hull in heave); the water mocap
-plane and the current follow the ramped level.
+World stream, per period: the victims' turbulent perturbations (two normals per victim, in
+victim order, :class:`aavsim.drift.Turbulence` over T), then the eq (4) river walk. Inside the
+period the physical water level ramps linearly from d_ref[k] to d_ref[k+1] (a 0.1 m jump of the
+whole river surface in one physics step would kick every hull in heave); the water mocap plane
+and the current follow the ramped level.
 
+Victims: each feels the water velocity ``w(p, q) + u`` (the eq (1) current plus its own
+Ornstein–Uhlenbeck perturbation u, linear in time over the period, so its acceleration is
+piecewise constant) through the drag, and the flow's acceleration through the Froude–Krylov and
+added-mass force (:class:`~aavsim.physics.water.WaterForces`); being nearly neutrally buoyant, a
+victim follows the water, and its velocity variance grows as q_a·t (eq 5's statistics). A victim
+the sensing model says is sinking loses ``sink_volume_loss_m3`` of buoyancy for the period and
+goes under; released, it floats back up. The sensor sees a victim only when the top of its box
+is within ``SURFACE_TOLERANCE_M`` of the surface (:meth:`MujocoTruth.line_of_sight`).
 Victims no longer in the problem (rescued or lost) are parked far outside the map, held against
 gravity by an applied force, with their water forces off; their reported state stays at its
 last value.
-A victim the line-of-sight model says is sunk feels buoyancy against a plane below the surface
-(:class:`~aavsim.physics.water.WaterParams` ``sink_depth_m``) and ducks under for the period.
 
 Vehicle state: ``(p, q)`` the chassis origin, θ the chassis yaw (heading of its +x axis in the
 horizontal plane), v the velocity of the chassis origin projected on the heading — over ground
@@ -38,9 +46,11 @@ on land, and *through the water* in the river (depth under the vehicle > 0), cli
 planner's prediction to be consistent (reporting the over-ground projection would count the
 current twice); on land both are the same.
 
-Line of sight: ``mujoco.mj_ray`` from the vehicle's roof sensor site to the top of the victim's
-box, geom group 0 only (the terrain, alone in it), excluding the vehicle's own chassis; the
-terrain blocks when it is hit before the victim.
+Line of sight (terrain): the V-valley is two planes and the space above them is convex, so the
+segment from the vehicle's roof sensor (above the terrain) to a victim is clear exactly when the
+victim's top is above the terrain: analytic, no ray. With ``terrain_collision="heightfield"``
+(the form non-planar terrain needs) ``mujoco.mj_ray`` is cast against the terrain (geom group 0)
+instead; both give the same answer on the V-valley (``tests/test_mujoco_truth.py``).
 """
 
 from __future__ import annotations
@@ -57,8 +67,10 @@ from numpy.typing import NDArray
 
 from aavsim import world
 from aavsim.config import Scenario, build_options, spec
+from aavsim.drift import Turbulence
 from aavsim.errors import ConfigError, PhysicsError
-from aavsim.physics.control import Controller, ControllerGains, actuator_map, measured_speed
+from aavsim.physics.contacts import ContactMonitor
+from aavsim.physics.control import Controller, ControllerGains, WheelState, actuator_map, measured_speed
 from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
 
 #: Called after each physics sub-step with the sim time in s (:class:`aavsim.sim.truth.Truth`).
@@ -82,8 +94,13 @@ BoolArray = NDArray[np.bool_]
 
 #: Default interval between control / water-force updates (s); see ``control_substeps``.
 DEFAULT_UPDATE_S = 0.04
-#: Where parked (rescued or lost) victims wait, far outside any map (m).
-PARK_POS_M = (1.0e4, 1.0e4, 1.0e3)
+#: Where parked (rescued or lost) victims wait, far north of any map and high above the valley
+#: planes (which are infinite) (m).
+PARK_POS_M = (0.0, 1.0e4, 1.0e3)
+#: A victim is visible when the top of its box is at most this far under the surface (m).
+SURFACE_TOLERANCE_M = 0.05
+#: Jet nozzle radius (m): a jet's thrust scales with the submerged share of its nozzle height.
+JET_RADIUS_M = 0.09
 #: MuJoCo warnings that end an episode as a physics failure.
 FATAL_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL",
                   "mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL")
@@ -102,11 +119,15 @@ class MujocoOptions:
             0 means ``round(0.04 s / Δt)``.
         victims_in_scene: build the victims as MuJoCo bodies; when false the scene has none and
             the caller carries the victims (:class:`MujocoTruth`).
+        terrain_collision: ``"planes"`` (the V-valley's two planes) or ``"heightfield"``
+            (:func:`aavsim.physics.arena.build_arena`); also selects the analytic or the ray-cast
+            line of sight.
     """
 
     timestep_s: float = spec(0.01, lo=0.0, hi=0.02, lo_open=True)
     control_substeps: int = spec(0, lo=0)
     victims_in_scene: bool = True
+    terrain_collision: str = spec("planes", choices=("planes", "heightfield"))
 
 
 def _gains(value: Any) -> ControllerGains:
@@ -123,8 +144,9 @@ def _gains(value: Any) -> ControllerGains:
 
 
 def _options(scenario: Scenario, options: Mapping[str, Any]
-             ) -> tuple[MujocoOptions, ControllerGains, WaterParams | None]:
-    """Split and validate ``MujocoTruth``'s keyword options."""
+             ) -> tuple[MujocoOptions, ControllerGains, WaterParams]:
+    """Split and validate ``MujocoTruth``'s keyword options; the water density is the scenario's
+    unless a ``water`` override is given."""
     rest = {k: v for k, v in options.items() if k not in ("gains", "water")}
     if rest.get("timestep_s") is None:
         rest["timestep_s"] = scenario.physics.timestep_s
@@ -132,7 +154,9 @@ def _options(scenario: Scenario, options: Mapping[str, Any]
         rest.pop("control_substeps", None)
     opts = build_options(MujocoOptions, rest, OPTIONS_SOURCE)
     water = options.get("water")
-    if water is not None and not isinstance(water, WaterParams):
+    if water is None:
+        water = WaterParams(density_kgpm3=scenario.physics.water_density_kgpm3)
+    elif not isinstance(water, WaterParams):
         raise ConfigError(OPTIONS_SOURCE, "water", f"expected WaterParams, got {water!r}")
     return opts, _gains(options.get("gains")), water
 
@@ -148,79 +172,25 @@ def _updates_per_period(period: float, dt: float, hold_option: int) -> tuple[int
     return hold, n_updates
 
 
-class _Diagnostics:
-    """Peak contact force, peak chassis acceleration and MuJoCo warning counts of an episode.
-
-    Sampled after every control update (the last physics step of each hold): the contact normal
-    forces from ``efc_force`` (pyramidal cone: the sum of a contact's pyramid edge forces;
-    elliptic: its first row) and the vehicles' chassis acceleration ``qacc`` of the free joint's
-    linear part (the kinematic acceleration of the chassis origin, so gravity is excluded: a
-    vehicle at rest reads 0).
-    """
-
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, vehicles: Any, dt: float) -> None:
-        self.model, self.data, self.dt = model, data, dt
-        self._lin = np.array([[v.dof_adr + i for i in range(3)] for v in vehicles],
-                             dtype=np.int64).reshape(-1, 3)
-        self._elliptic = int(model.opt.cone) == int(mujoco.mjtCone.mjCONE_ELLIPTIC)
-        self._terrain_body = 0
-        self.reset()
-
-    def reset(self) -> None:
-        self.peak_force_n, self.peak_body, self.peak_accel = 0.0, "", 0.0
-
-    def sample(self) -> None:
-        d = self.data
-        ncon = d.ncon
-        if ncon:
-            con = d.contact
-            adr = con.efc_address[:ncon]
-            if self._elliptic:
-                normal = d.efc_force[adr]
-            else:
-                dim = con.dim[:ncon]
-                rows = np.maximum(2 * (dim - 1), 1)
-                idx = adr[:, None] + np.arange(int(rows.max()))[None, :]
-                mask = np.arange(int(rows.max()))[None, :] < rows[:, None]
-                normal = (d.efc_force[np.where(mask, idx, adr[:, None])] * mask).sum(axis=1)
-            k = int(np.argmax(normal))
-            if normal[k] > self.peak_force_n:
-                self.peak_force_n = float(normal[k])
-                self.peak_body = self._body_name(int(con.geom1[k]), int(con.geom2[k]))
-        if self._lin.size:
-            acc = d.qacc[self._lin]
-            a = float(np.sqrt((acc * acc).sum(axis=1)).max())
-            if a > self.peak_accel:
-                self.peak_accel = a
-
-    def _body_name(self, g1: int, g2: int) -> str:
-        m = self.model
-        b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
-        b = b2 if b1 == self._terrain_body else b1
-        return str(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or f"body {b}")
-
-    def as_dict(self) -> dict[str, Any]:
-        warnings = {mujoco.mjtWarning(i).name: int(w.number)
-                    for i, w in enumerate(self.data.warning) if w.number}
-        return {"peak_contact_force_N": self.peak_force_n, "peak_contact_body": self.peak_body,
-                "peak_accel_mps2": self.peak_accel, "warnings": warnings, "timestep_s": self.dt}
-
-
 class MujocoTruth:
     """The MuJoCo world of a scenario.
 
     Args:
         scenario: the scenario (arena, river, vehicles, victims, ``physics`` settings).
-        rng: the world stream (the d_ref walk, eq 4).
+        rng: the world stream (victim turbulence, the d_ref walk of eq 4).
         **options: :class:`MujocoOptions` fields (``timestep_s``, ``control_substeps``,
-            ``victims_in_scene``), ``gains`` (:class:`ControllerGains` or a mapping of its
-            fields) and ``water`` (a :class:`WaterParams` override).
+            ``victims_in_scene``, ``terrain_collision``), ``gains`` (:class:`ControllerGains` or
+            a mapping of its fields) and ``water`` (a :class:`WaterParams` override).
 
     With ``victims_in_scene=False`` the scene has no victim bodies: the victims are the caller's
     (e.g. a numpy drift process), :meth:`target_states` returns an empty (0, 4) array,
     :meth:`step` ignores ``active`` and ``sunk`` and draws only the eq (4) river walk from the
     world stream (the caller draws its victims' noise), and :meth:`line_of_sight_points` gives
     the terrain line of sight to any points.
+
+    The compiled arena is cached per scenario content (:func:`aavsim.physics.arena.build_arena`):
+    a worker running many episodes of a scenario compiles it once and each episode starts from a
+    copy of the model and fresh data at the initial state.
 
     Attributes:
         model, data, arena: the compiled MuJoCo model, its data and the :class:`Arena`.
@@ -249,29 +219,35 @@ class MujocoTruth:
         self._hold, self._n_updates = _updates_per_period(scenario.episode.step_s, self._dt,
                                                           opts.control_substeps)
         self._lead_s = 0.5 * self._dt * self._hold if self._hold > 1 else 0.0
-        self.arena = build_arena(scenario, victims=opts.victims_in_scene)
+        self.arena = build_arena(scenario, victims=opts.victims_in_scene,
+                                 terrain_collision=opts.terrain_collision)
         self.model = self.arena.model
         self.model.opt.timestep = self._dt
         self.data = self.arena.initial_data()
         self._veh = self.arena.vehicles
         self._vic = self.arena.victims
         self._nv = len(self._veh)
-        self._init_water(water or WaterParams())
+        self._init_water(water)
         self.controller = Controller(scenario, actuator_map(self.model, self._veh),
-                                     self.model.actuator_ctrlrange, gains)
+                                     self.model.actuator_ctrlrange, gains,
+                                     frictionloss=self.model.dof_frictionloss,
+                                     added_mass_kg=self.water.added_mass[:self._nv, 0])
         self._init_indices()
         self._init_state()
 
     def _init_water(self, params: WaterParams) -> None:
         bodies = [FloatingBody(v.body_id, v.dof_adr, v.hull_half_extents_m, v.hull_center_m,
-                               params.vehicle_cd, params.vehicle_linear_nspm3) for v in self._veh]
+                               params.vehicle_cd, params.vehicle_linear_nspm3, v.mass_kg) for v in self._veh]
         bodies += [FloatingBody(t.body_id, t.dof_adr, t.half_extents_m, (0.0, 0.0, 0.0),
-                                params.victim_cd, params.victim_linear_nspm3) for t in self._vic]
+                                params.victim_cd, params.victim_linear_nspm3, t.mass_kg) for t in self._vic]
         self.water = WaterForces(bodies, self.scenario.terrain, self.scenario.river, params)
         weight = -float(self.model.opt.gravity[2]) * np.array([v.mass_kg for v in self._veh])
         self._veh_weight_l = weight.tolist()
         self._veh_lin_drag_l = self.water.lin[:self._nv, 0].tolist()
         self._veh_quad_drag_l = self.water.quad[:self._nv, 0].tolist()
+        self.turbulence = Turbulence(self.scenario.target_motion.accel_noise_m2ps3)
+        self._u0 = np.zeros((len(self._vic), 2))  # turbulent perturbation at the period start
+        self._du = np.zeros((len(self._vic), 2))  # its change over the period
 
     def _init_indices(self) -> None:
         """Index arrays and views into ``mjData`` captured once (the hot loop reads them)."""
@@ -291,7 +267,14 @@ class MujocoTruth:
         self._water_mocap = self.arena.water_mocap
         self._ray_group = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
         self._ray_geom = np.zeros(1, dtype=np.int32)
-        self._diag = _Diagnostics(self.model, self.data, self._veh, self._dt)
+        self._contacts = ContactMonitor(self.model, self.data, self._veh, self._dt)
+        self._jet_sites = np.array([v.jet_sites for v in self._veh], dtype=np.int64).reshape(-1, 2)
+        self._spin_dofs = np.array([[self.model.jnt_dofadr[j] for j in v.wheel_joints[:2]]
+                                    for v in self._veh], dtype=np.int64).reshape(-1, 2)
+        # Added mass into the free joints' armature: world x, y, z and the body-frame yaw dof.
+        six = np.vstack([self._veh_dof6, dofs(self._vic, 6)])
+        self._arm_dofs = six[:, [0, 1, 2, 5]].ravel()
+        self._arm_base = self.model.dof_armature[self._arm_dofs].copy()
 
     def _init_state(self) -> None:
         """Victims at the local river velocity (as in the kinematic world), water at d_ref."""
@@ -310,6 +293,7 @@ class MujocoTruth:
         d.mocap_pos[self.arena.water_mocap, 2] = self._d_ref
         mujoco.mj_forward(m, d)
         self._last_targets = self._target_rows()
+        self._wet_l = [False] * self._nv
 
     # -- state -------------------------------------------------------------------------
     def _vehicle_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -386,6 +370,7 @@ class MujocoTruth:
         s = self.scenario
         self._begin_period(np.asarray(controls, dtype=float).reshape(self._nv, 2), active, sunk)
         t0 = self.sim_time_s
+        period = s.episode.step_s
         dt_update = self._dt * self._hold
         d_start = self._d_ref
         d_end = world.depth_ref_walk(d_start, s.river.depth_walk_var_m2, self._rng)
@@ -393,23 +378,28 @@ class MujocoTruth:
         for u in range(self._n_updates):
             level = d_start + (d_end - d_start) * (u + 1) / self._n_updates
             d.mocap_pos[self._water_mocap, 2] = level
-            speeds, headings, yaws, resists = self._control_inputs(level)
-            self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists)
+            speeds, headings, yaws, resists, wheels = self._control_inputs(level)
+            self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists,
+                                   wheels)
+            if len(self._vic):  # the turbulent perturbation at the middle of this hold
+                self.water.water_velocity_mps[self._nv:] = self._u0 + self._du * ((u + 0.5) / self._n_updates)
             self.water.apply(d, level, self._lead_s)
+            self._set_added_mass()
             if self._parked.size:  # hold parked victims against gravity
                 d.xfrc_applied[self._parked] = self._park_wrench
             mujoco.mj_step(m, d, self._hold)
             self.sim_time_s = t0 + (u + 1) * dt_update
             self._check(u + 1)
-            self._diag.sample()
+            self._contacts.sample()
             if on_substep is not None:
                 on_substep(self.sim_time_s)
-        self.sim_time_s = t0 + s.episode.step_s
+        self.sim_time_s = t0 + period
         self._d_ref = d_end
+        self._u0 = self._u0 + self._du
 
     def _begin_period(self, controls: FloatArray, active: BoolArray, sunk: BoolArray) -> None:
-        """Park newly removed victims, set the sinking planes, start the controller's period and
-        draw the eq (5) target noise (the same world-stream draws as the kinematic world)."""
+        """Park newly removed victims, set the sinking victims' buoyancy loss, draw the victims'
+        turbulence for the period and start the controller's period."""
         s = self.scenario
         if len(self._vic):
             active = np.asarray(active, dtype=bool)
@@ -419,13 +409,14 @@ class MujocoTruth:
                                               self._last_targets)
                 self._active = self._active & active
                 self._park(newly)
-            offsets = self.water.level_offset_m.copy()
-            offsets[self._nv:] = np.where(np.asarray(sunk, dtype=bool) & self._active,
-                                          self.water.params.sink_depth_m, 0.0)
-            self.water.set_level_offsets(offsets)
-            # The kinematic world's eq (5) draws, made through its kernel (values unused here).
-            world.target_step(self._target_rows(), s.episode.step_s,
-                              s.target_motion.accel_noise_m2ps3, self._rng)
+            loss = self.water.buoyancy_loss_m3.copy()
+            loss[self._nv:] = np.where(np.asarray(sunk, dtype=bool) & self._active,
+                                       self.water.params.sink_volume_loss_m3, 0.0)
+            self.water.set_buoyancy_loss(loss)
+            period = s.episode.step_s
+            if self.turbulence.accel_noise_m2ps3 > 0.0:
+                self._du = self.turbulence.step(self._u0, period, self._rng) - self._u0
+            self.water.water_accel_mps2[self._nv:] = self._du / period
         pos, heading, lin, _ = self._vehicle_arrays()
         wet = world.in_river(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
         cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
@@ -434,18 +425,39 @@ class MujocoTruth:
         self.controller.set_command(controls, np.column_stack([pos[:, 0], pos[:, 1], v, heading]),
                                     self._d_ref)
 
-    def _control_inputs(self, level: float) -> tuple[list[float], list[float], list[float], list[float]]:
+    def _set_added_mass(self) -> None:
+        """Added mass scaled by submersion into the free joints' armature: world x/y from the
+        hull's surge and sway values by its heading (cos²/sin² mix; the small cross term of a
+        turned hull is left out), heave on world z, yaw on the body z dof."""
+        w = self.water
+        sc = w.added_scale[:, None]
+        am = w.added_mass * sc
+        d = self.data
+        mat = d.xmat[w.body_ids]
+        cx2, cy2 = mat[:, 0] * mat[:, 0], mat[:, 3] * mat[:, 3]  # hull x axis in world x, y
+        c2 = cx2 / np.maximum(cx2 + cy2, 1e-12)
+        s2 = 1.0 - c2
+        arm = np.column_stack([am[:, 0] * c2 + am[:, 1] * s2, am[:, 0] * s2 + am[:, 1] * c2,
+                               am[:, 2], am[:, 3]])
+        self.model.dof_armature[self._arm_dofs] = self._arm_base + arm.ravel()
+
+    def _control_inputs(self, level: float) -> tuple[list[float], list[float], list[float], list[float],
+                                                     list[WheelState]]:
         """Per vehicle, in plain floats (a few vehicles: faster than numpy calls): speed along
-        the heading (through the water when wet, current (0, −w) of eq 1), heading, yaw rate and
+        the heading (through the water when wet, current (0, −w) of eq 1), heading, yaw rate,
         the known resistance along the heading (slope gravity, R[2,0] = sin pitch with the nose
-        up > 0, and the water model's hull drag at this speed)."""
+        up > 0, and the water model's hull drag at this speed), and the front wheels' loads and
+        spin and the jets' submersion (:class:`WheelState`)."""
         d, s = self.data, self.scenario
         mats, qv = d.xmat[self._veh_body].tolist(), d.qvel[self._veh_dof6].tolist()
         w_cur = world.surface_speed(s.river, world.river_depth(
             s.terrain, d.xpos[self._veh_body, 0], None, level)).tolist()
+        jets = np.clip((level - d.site_xpos[self._jet_sites, 2]) / (2.0 * JET_RADIUS_M) + 0.5, 0.0, 1.0).tolist()
+        loads = self._contacts.wheel_loads_n[:, :2].tolist()
+        spins = d.qvel[self._spin_dofs].tolist()
         frac = self.water.fraction.tolist()
         weight, lin_drag, quad_drag = self._veh_weight_l, self._veh_lin_drag_l, self._veh_quad_drag_l
-        headings, speeds, yaws, resists = [], [], [], []
+        headings, speeds, yaws, resists, wheels = [], [], [], [], []
         for i in range(self._nv):
             r, (vx, vy, _, w0, w1, w2) = mats[i], qv[i]
             th = math.atan2(r[3], r[0])  # chassis +x projected on the ground
@@ -456,7 +468,9 @@ class MujocoTruth:
             speeds.append(v)
             yaws.append(r[6] * w0 + r[7] * w1 + r[8] * w2)  # world z of the body-frame ω
             resists.append(weight[i] * r[6] + frac[i] * (lin_drag[i] + quad_drag[i] * abs(v)) * v)
-        return speeds, headings, yaws, resists
+            wheels.append(WheelState(loads[i][0], loads[i][1], spins[i][0], spins[i][1],
+                                     jets[i][0], jets[i][1]))
+        return speeds, headings, yaws, resists, wheels
 
     def diagnostics(self) -> dict[str, Any]:
         """How sane the physics stayed since the start of the episode.
@@ -465,24 +479,40 @@ class MujocoTruth:
             ``{"peak_contact_force_N": float, "peak_contact_body": str, "peak_accel_mps2": float,
             "warnings": {name: count}, "timestep_s": float}``: the largest contact normal force
             (N) and the body that felt it (the non-terrain body of the contact), the largest
-            chassis acceleration (m/s², gravity excluded), every MuJoCo warning raised (name →
-            count; a fatal one also ends the episode), and the MuJoCo timestep (s). Forces and
-            accelerations are sampled after every control update.
+            chassis acceleration (m/s², the kinematic acceleration of the chassis origin, so
+            gravity is excluded), every MuJoCo warning raised (name → count; a fatal one also
+            ends the episode), and the MuJoCo timestep (s). Forces and accelerations are sampled
+            after every control update (the last physics step of each hold).
         """
-        return self._diag.as_dict()
+        return self._contacts.diagnostics()
 
     def line_of_sight(self, vehicle: int, targets: NDArray[np.int64]) -> BoolArray:
-        """Terrain line of sight from a vehicle's sensor site to the top of victim boxes."""
+        """Line of sight from a vehicle's sensor site to the top of victim boxes: the terrain
+        does not block it and the victim is at the surface (its top at most
+        ``SURFACE_TOLERANCE_M`` under the water)."""
         d = self.data
-        ends = np.zeros((len(targets), 3))
-        for k, j in enumerate(np.asarray(targets, dtype=np.int64)):
-            vic = self._vic[int(j)]
-            ends[k] = d.xpos[vic.body_id] + d.xmat[vic.body_id].reshape(3, 3)[:, 2] * vic.half_extents_m[2]
-        return self.line_of_sight_points(vehicle, ends)
+        idx = np.asarray(targets, dtype=np.int64)
+        if not idx.size:
+            return np.zeros(0, dtype=bool)
+        bodies = self._vic_body[idx]
+        half_z = np.array([self._vic[int(j)].half_extents_m[2] for j in idx])
+        ends = d.xpos[bodies] + d.xmat[bodies][:, [2, 5, 8]] * half_z[:, None]  # body z axis
+        level = float(d.mocap_pos[self._water_mocap, 2])
+        return self.line_of_sight_points(vehicle, ends) & (ends[:, 2] >= level - SURFACE_TOLERANCE_M)
 
     def line_of_sight_points(self, vehicle: int, points_m: FloatArray) -> BoolArray:
         """Terrain line of sight from a vehicle's sensor site to world points (K, 3) in m (for
         victims the scene does not carry); true where the terrain does not block the segment."""
+        pts = np.asarray(points_m, dtype=float).reshape(-1, 3)
+        if self.options.terrain_collision == "planes":
+            # Above two planes is convex: the segment from the sensor (above) is clear iff the
+            # end point is not under the terrain.
+            return np.asarray(pts[:, 2] >= world.elevation(self.scenario.terrain, pts[:, 0]), dtype=bool)
+        return self.ray_line_of_sight(vehicle, pts)
+
+    def ray_line_of_sight(self, vehicle: int, points_m: FloatArray) -> BoolArray:
+        """:meth:`line_of_sight_points` by ``mujoco.mj_ray`` against the terrain heightfield
+        (geom group 0), excluding the vehicle's own body."""
         m, d = self.model, self.data
         h = self._veh[vehicle]
         start = d.site_xpos[h.sensor_site].copy()
@@ -510,5 +540,4 @@ class MujocoTruth:
         return self._hold
 
 
-__all__ = ["FATAL_WARNINGS", "MujocoTruth"]
-
+__all__ = ["FATAL_WARNINGS", "MujocoOptions", "MujocoTruth"]

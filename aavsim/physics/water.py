@@ -107,13 +107,17 @@ class WaterParams:
     """Water constants and drag coefficients (sources in the module docstring).
 
     Attributes:
-        density_kgpm3: water density ρ.
+        density_kgpm3: water density ρ (the MuJoCo world uses the scenario's
+            ``physics.water_density_kgpm3``).
         gravity_mps2: g (positive).
         vehicle_cd: quadratic drag coefficients of a vehicle hull along (x fwd, y left, z up).
         victim_cd: the same for a victim.
         vehicle_linear_nspm3: β per hull axis, linear drag per unit cross-section area.
         victim_linear_nspm3: the same for a victim.
-        sink_depth_m: how far below the surface a sinking victim's buoyancy plane is.
+        sink_volume_loss_m3: buoyant volume a sinking victim loses (a breath let out), so it
+            goes under for the sink period and floats back up afterwards.
+        current_points: points along each hull's length where the current is sampled (the
+            drag is split between them, so a shear in the current turns the hull).
     """
 
     density_kgpm3: float = 1000.0
@@ -122,7 +126,8 @@ class WaterParams:
     victim_cd: tuple[float, float, float] = (1.0, 1.0, 1.0)
     vehicle_linear_nspm3: tuple[float, float, float] = (150.0, 150.0, 1300.0)
     victim_linear_nspm3: tuple[float, float, float] = (150.0, 150.0, 150.0)
-    sink_depth_m: float = 0.5
+    sink_volume_loss_m3: float = 0.004
+    current_points: int = 3
 
 
 @dataclass(frozen=True)
@@ -137,6 +142,7 @@ class FloatingBody:
         center_m: box centre in the body frame (from the body origin).
         cd: quadratic drag coefficients along the hull axes.
         linear_nspm3: linear drag coefficients β per unit cross-section area along the axes.
+        mass_kg: the body's total mass (its floating draft sets the added mass).
     """
 
     body_id: int
@@ -145,6 +151,40 @@ class FloatingBody:
     center_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     cd: tuple[float, float, float] = (1.0, 1.0, 1.0)
     linear_nspm3: tuple[float, float, float] = (150.0, 150.0, 150.0)
+    mass_kg: float = 0.0
+
+
+def _plate_factor(aspect: float) -> float:
+    """K of a rectangular flat plate's added mass ``K ρ π a b² / 4`` (a ≥ b the sides), from
+    Blevins, *Formulas for Natural Frequency and Mode Shape* (1979), table 14-2 (a/b = 1: 0.579,
+    1.5: 0.704, 2: 0.757, 3: 0.840, ∞: 1), interpolated linearly in b/a."""
+    x = min(1.0, 1.0 / max(aspect, 1.0))  # b/a in (0, 1]
+    xs, ks = (0.0, 1.0 / 3.0, 0.5, 2.0 / 3.0, 1.0), (1.0, 0.840, 0.757, 0.704, 0.579)
+    return float(np.interp(x, xs, ks))
+
+
+def _plate_added_mass(a: float, b: float, rho: float) -> float:
+    """Added mass (kg) of a flat a × b plate moving normal to itself in unbounded water."""
+    a, b = max(a, b), min(a, b)
+    return _plate_factor(a / b) * rho * math.pi * a * b * b / 4.0
+
+
+def added_mass(half_m: tuple[float, float, float], draft_m: float, rho: float
+               ) -> tuple[float, float, float, float]:
+    """Added mass of a box hull floating at ``draft_m``: (surge kg, sway kg, heave kg, yaw kg·m²).
+
+    Each translation is that of the flat plate the wetted hull presents, doubled in the free
+    surface (the image of the draft T: a plate of depth 2T) and halved back for the real half
+    (the rigid-lid, high-frequency limit): surge ½·m_plate(2h_y × 2T), sway ½·m_plate(2h_x × 2T),
+    heave ½·m_plate(2h_x × 2h_y); yaw by strip theory from the sway value, m_sway·L²/12. The
+    maths of the plates: :func:`_plate_added_mass`.
+    """
+    length, beam = 2.0 * half_m[0], 2.0 * half_m[1]
+    t = min(max(draft_m, 1e-6), 2.0 * half_m[2])
+    surge = 0.5 * _plate_added_mass(beam, 2.0 * t, rho)
+    sway = 0.5 * _plate_added_mass(length, 2.0 * t, rho)
+    heave = 0.5 * _plate_added_mass(length, beam, rho)
+    return surge, sway, heave, sway * length * length / 12.0
 
 
 #: A zero wrench (dry or disabled body).
@@ -250,13 +290,25 @@ def _submerged_one(h0: float, h1: float, h2: float, n0: float, n1: float, n2: fl
 
 
 class WaterForces:
-    """Buoyancy, drag and rotational damping for a fixed set of floating bodies.
+    """Buoyancy, drag, rotational damping and added mass for a fixed set of floating bodies.
 
     Args:
         bodies: the floating bodies (vehicles first, then victims, in any order).
         terrain: true terrain (for the current's depth).
         river: true river constants.
         params: water constants.
+
+    Attributes (per body, settable between updates):
+        enabled: a disabled body gets no water force.
+        buoyancy_loss_m3: buoyant volume lost (a sinking victim); see :meth:`set_buoyancy_loss`.
+        water_velocity_mps: (B, 2) water velocity added to the river current at the body (the
+            victims' turbulent perturbation), m/s.
+        water_accel_mps2: (B, 2) its rate of change: the body feels the Froude–Krylov and
+            added-mass force ``(ρ V_sub + m_a) · a`` of an accelerating flow.
+        fraction: last submersion fraction V_sub / V_box.
+        added_scale: last added-mass scale min(1, V_sub / V_float) (V_float = m/ρ, the volume
+            at the floating draft).
+        added_mass: (B, 4) added mass at the floating draft (surge, sway, heave kg; yaw kg·m²).
     """
 
     def __init__(self, bodies: Sequence[FloatingBody], terrain: TerrainConfig, river: RiverConfig,
@@ -265,50 +317,59 @@ class WaterForces:
         self.terrain = terrain
         self.river = river
         p = self.params
+        n = len(bodies)
         self.body_ids = np.array([b.body_id for b in bodies], dtype=np.int64)
         dof = np.array([b.dof_adr for b in bodies], dtype=np.int64)
         self.half = np.array([b.half_extents_m for b in bodies], dtype=float).reshape(-1, 3)
         self.center = np.array([b.center_m for b in bodies], dtype=float).reshape(-1, 3)
-        cd = np.array([b.cd for b in bodies], dtype=float).reshape(-1, 3)
-        beta = np.array([b.linear_nspm3 for b in bodies], dtype=float).reshape(-1, 3)
         self.box_volume_m3 = 8.0 * np.prod(self.half, axis=1)
+        self._init_drag(np.array([b.cd for b in bodies], dtype=float).reshape(-1, 3),
+                        np.array([b.linear_nspm3 for b in bodies], dtype=float).reshape(-1, 3))
+        rho = p.density_kgpm3
+        mass = np.array([b.mass_kg for b in bodies], dtype=float)
+        self.float_volume_m3 = np.minimum(mass / rho, self.box_volume_m3)
+        drafts = self.float_volume_m3 / np.maximum(4.0 * self.half[:, 0] * self.half[:, 1], 1e-12)
+        self.added_mass = np.array([added_mass(tuple(h), t, rho) for h, t in zip(self.half, drafts, strict=True)]
+                                   ).reshape(-1, 4)
+        self.enabled = np.ones(n, dtype=bool)
+        self.buoyancy_loss_m3 = np.zeros(n)
+        self.water_velocity_mps = np.zeros((n, 2))
+        self.water_accel_mps2 = np.zeros((n, 2))
+        self.fraction = np.zeros(n)
+        self.added_scale = np.zeros(n)
+        self._rhog = rho * p.gravity_mps2
+        self._dof6 = dof[:, None] + np.arange(6)[None, :]
+        k = max(1, int(p.current_points))
+        #: Current sample offsets along the hull x axis, as fractions of the half length.
+        self._stations = ((2.0 * np.arange(k) + 1.0 - k) / k).tolist()
+        fk_mass = 0.5 * (self.added_mass[:, 0] + self.added_mass[:, 1])
+        # Per-body constants as Python floats for the scalar hot path (see :meth:`compute`).
+        self._consts = [tuple(float(x) for x in row) for row in np.column_stack(
+            [self.half, self.center, 1.0 / self.box_volume_m3, self.lin, self.quad, self.rot_lin,
+             self.rot_quad, 1.0 / np.maximum(self.float_volume_m3, 1e-12), fk_mass]).reshape(n, 21)]
+
+    def _init_drag(self, cd: FloatArray, beta: FloatArray) -> None:
+        """Linear and quadratic drag per hull axis and their rotational integrals."""
+        rho = self.params.density_kgpm3
         size = 2.0 * self.half
         area = np.stack([size[:, 1] * size[:, 2], size[:, 0] * size[:, 2], size[:, 0] * size[:, 1]],
                         axis=1)  # cross-section normal to x, y, z
         self.lin = beta * area
-        self.quad = 0.5 * p.density_kgpm3 * cd * area
-        rot_quad = np.zeros_like(size)
-        rot_lin = np.zeros_like(size)
+        self.quad = 0.5 * rho * cd * area
+        self.rot_quad = np.zeros_like(size)
+        self.rot_lin = np.zeros_like(size)
         for i in range(3):  # turning about axis i: faces normal to j sweep water along span k
             for j in range(3):
                 if j == i:
                     continue
                 k = 3 - i - j
                 height, span = size[:, i], size[:, k]
-                rot_quad[:, i] += p.density_kgpm3 * cd[:, j] * height * span**4 / 64.0
-                rot_lin[:, i] += beta[:, j] * height * span**3 / 12.0
-        self.rot_quad = rot_quad
-        self.rot_lin = rot_lin
-        n = len(bodies)
-        #: Per-body offset (m) of the buoyancy plane below the surface (victims sinking); change
-        #: it with :meth:`set_level_offsets`.
-        self.level_offset_m = np.zeros(n)
-        self.sinking = False
-        #: Per-body switch; a disabled body gets no water force.
-        self.enabled = np.ones(n, dtype=bool)
-        #: Last computed submersion fraction per body (for state queries and tests).
-        self.fraction = np.zeros(n)
-        self._rhog = p.density_kgpm3 * p.gravity_mps2
-        self._dof6 = dof[:, None] + np.arange(6)[None, :]
-        # Per-body constants as Python floats for the scalar hot path (see :meth:`compute`).
-        self._consts = [tuple(float(x) for x in row) for row in np.column_stack(
-            [self.half, self.center, 1.0 / self.box_volume_m3, self.lin, self.quad, self.rot_lin,
-             self.rot_quad]).reshape(n, 19)]
+                self.rot_quad[:, i] += rho * cd[:, j] * height * span**4 / 64.0
+                self.rot_lin[:, i] += beta[:, j] * height * span**3 / 12.0
 
-    def set_level_offsets(self, offsets_m: FloatArray) -> None:
-        """Set each body's buoyancy-plane offset below the surface (m; 0 = the true surface)."""
-        self.level_offset_m[:] = offsets_m
-        self.sinking = bool(np.any(self.level_offset_m))
+    def set_buoyancy_loss(self, loss_m3: FloatArray) -> None:
+        """Set each body's lost buoyant volume (m³; 0 = intact)."""
+        self.buoyancy_loss_m3[:] = loss_m3
 
     def compute(self, xpos: FloatArray, xmat: FloatArray, xipos: FloatArray, qvel: FloatArray,
                 depth_ref_m: float, lead_s: float = 0.0) -> FloatArray:
@@ -329,31 +390,41 @@ class WaterForces:
         xp, xm, xi = xpos[ids].tolist(), xmat[ids].tolist(), xipos[ids].tolist()
         qv = qvel[self._dof6].tolist()
         enabled = self.enabled.tolist()
-        offsets = self.level_offset_m.tolist() if self.sinking else [0.0] * len(enabled)
-        # Eq (1) surface speed at each hull centre, from the world model (current (0, −w)).
-        rot = xmat[ids]
-        centre_p = xpos[ids, 0] + (rot[:, 0:3] * self.center).sum(axis=1)
-        w_cur = world.surface_speed(self.river, world.river_depth(
-            self.terrain, centre_p, None, depth_ref_m)).tolist()
+        loss = (self.buoyancy_loss_m3 / self.box_volume_m3).tolist()
+        extra = np.column_stack([self.water_velocity_mps, self.water_accel_mps2]).tolist()
+        w_cur = self._surface_speeds(xpos[ids], xmat[ids], depth_ref_m).tolist()
         rows: list[tuple[float, ...]] = []
         fracs: list[float] = []
+        scales: list[float] = []
         for b, k in enumerate(self._consts):
             if not enabled[b]:
                 rows.append(_ZERO6)
                 fracs.append(0.0)
+                scales.append(0.0)
                 continue
-            row, f = self._body_wrench(k, xm[b], xp[b], qv[b], xi[b], depth_ref_m, offsets[b],
-                                       lead_s, w_cur[b])
+            row, f, sc = self._body_wrench(k, xm[b], xp[b], qv[b], xi[b], depth_ref_m, loss[b],
+                                           lead_s, w_cur[b], extra[b])
             rows.append(row)
             fracs.append(f)
+            scales.append(sc)
         self.fraction = np.array(fracs)
+        self.added_scale = np.array(scales)
         return np.array(rows).reshape(-1, 6)
 
+    def _surface_speeds(self, pos: FloatArray, rot: FloatArray, level: float) -> FloatArray:
+        """(B, K) eq (1) surface speed w at the current stations along each hull (the world
+        model's kernel; the current is (0, −w))."""
+        x_axis = rot[:, [0, 3]]  # hull x axis (world x and y components): its p component is [:, 0]
+        centre_p = pos[:, 0] + (rot[:, 0:3] * self.center).sum(axis=1)
+        st = np.asarray(self._stations)[None, :] * self.half[:, :1]
+        p = centre_p[:, None] + st * x_axis[:, :1]
+        return world.surface_speed(self.river, world.river_depth(self.terrain, p, None, level))
+
     def _body_wrench(self, k: tuple[float, ...], rot: list[float], pos: list[float], qv: list[float],
-                     com: list[float], level: float, offset: float, lead_s: float, w_cur: float
-                     ) -> tuple[tuple[float, ...], float]:
-        """One body's world wrench about its CoM and its submersion fraction, in plain floats."""
-        h0, h1, h2, c_0, c_1, c_2, inv_box, l0, l1, l2, q0, q1, q2, k0, k1, k2, kq0, kq1, kq2 = k
+                     com: list[float], level: float, loss: float, lead_s: float, w_cur: list[float],
+                     extra: list[float]) -> tuple[tuple[float, ...], float, float]:
+        """One body's world wrench about its CoM, submersion fraction and added-mass scale."""
+        h0, h1, h2, c_0, c_1, c_2, inv_box = k[:7]
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
         x0, x1, x2 = pos
         v0, v1, v2, w0, w1, w2 = qv
@@ -375,32 +446,63 @@ class WaterForces:
                           r22 - lead_s * (w0 * r21 - w1 * r20))
             inv = 1.0 / math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
             n0, n1, n2 = n0 * inv, n1 * inv, n2 * inv
-        true_vol, y0, y1, y2 = _submerged_one(h0, h1, h2, n0, n1, n2, level - z)
-        if true_vol == 0.0:  # dry (a sinking body's lower plane gives no more volume)
-            return _ZERO6, 0.0
-        vol = true_vol
-        if offset:
-            vol, y0, y1, y2 = _submerged_one(h0, h1, h2, n0, n1, n2, level - offset - z)
-        f = true_vol * inv_box
-        v1 += w_cur  # velocity relative to the surface current (0, −w)
-        u0 = r00 * v0 + r10 * v1 + r20 * v2  # u = R^T v
-        u1 = r01 * v0 + r11 * v1 + r21 * v2
-        u2 = r02 * v0 + r12 * v1 + r22 * v2
-        fl0 = -f * (l0 * u0 + q0 * abs(u0) * u0)
-        fl1 = -f * (l1 * u1 + q1 * abs(u1) * u1)
-        fl2 = -f * (l2 * u2 + q2 * abs(u2) * u2)
+        vol, y0, y1, y2 = _submerged_one(h0, h1, h2, n0, n1, n2, level - z)
+        if vol == 0.0:  # dry
+            return _ZERO6, 0.0, 0.0
+        f = vol * inv_box
+        # Centroid of the submerged volume (world), where buoyancy and drag act.
+        px = x0 + r00 * y0 + r01 * y1 + r02 * y2
+        py = x1 + r10 * y0 + r11 * y1 + r12 * y2
+        pz = x2 + r20 * y0 + r21 * y1 + r22 * y2
+        fx, fy, fz, tx, ty, tz = self._drag(k, rot, (v0 - extra[0], v1 - extra[1], v2), f, w_cur,
+                                            (px - com[0], py - com[1], pz - com[2]), (w0, w1, w2))
+        fb = self._rhog * vol * (1.0 - loss)
+        fk = (self.params.density_kgpm3 * vol + min(1.0, vol * k[19]) * k[20])  # Froude–Krylov + added
+        fx += fk * extra[2]
+        fy += fk * extra[3]
+        fz += fb
+        ax, ay = px - com[0], py - com[1]
+        tx += ay * fb
+        ty -= ax * fb
+        tx -= (pz - com[2]) * fk * extra[3]
+        ty += (pz - com[2]) * fk * extra[2]
+        tz += ax * fk * extra[3] - ay * fk * extra[2]
+        return (fx, fy, fz, tx, ty, tz), f, min(1.0, vol * k[19])
+
+    def _drag(self, k: tuple[float, ...], rot: list[float], vel: tuple[float, float, float], f: float,
+              w_cur: list[float], arm: tuple[float, float, float], omega: tuple[float, float, float]
+              ) -> tuple[float, float, float, float, float, float]:
+        """Drag split between the current stations along the hull (each 1/K of the hull, at the
+        submerged centroid shifted along the hull axis) and the rotational damping; world
+        force and torque about the CoM."""
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
+        h0, l0, l1, l2, q0, q1, q2 = k[0], k[7], k[8], k[9], k[10], k[11], k[12]
+        v0, v1, v2 = vel
+        w0, w1, w2 = omega
+        nk = len(w_cur)
+        fs = f / nk
+        fx = fy = fz = tx = ty = tz = 0.0
+        for j, w in enumerate(w_cur):
+            vy = v1 + w  # velocity relative to the surface current (0, −w) at this station
+            u0 = r00 * v0 + r10 * vy + r20 * v2  # u = R^T v
+            u1 = r01 * v0 + r11 * vy + r21 * v2
+            u2 = r02 * v0 + r12 * vy + r22 * v2
+            fl0 = -fs * (l0 * u0 + q0 * abs(u0) * u0)
+            fl1 = -fs * (l1 * u1 + q1 * abs(u1) * u1)
+            fl2 = -fs * (l2 * u2 + q2 * abs(u2) * u2)
+            gx = r00 * fl0 + r01 * fl1 + r02 * fl2
+            gy = r10 * fl0 + r11 * fl1 + r12 * fl2
+            gz = r20 * fl0 + r21 * fl1 + r22 * fl2
+            s = self._stations[j] * h0
+            ax, ay, az = arm[0] + r00 * s, arm[1] + r10 * s, arm[2] + r20 * s
+            fx, fy, fz = fx + gx, fy + gy, fz + gz
+            tx, ty, tz = tx + ay * gz - az * gy, ty + az * gx - ax * gz, tz + ax * gy - ay * gx
+        k0, k1, k2, kq0, kq1, kq2 = k[13:19]
         tl0 = -f * (k0 * w0 + kq0 * abs(w0) * w0)
         tl1 = -f * (k1 * w1 + kq1 * abs(w1) * w1)
         tl2 = -f * (k2 * w2 + kq2 * abs(w2) * w2)
-        fx = r00 * fl0 + r01 * fl1 + r02 * fl2
-        fy = r10 * fl0 + r11 * fl1 + r12 * fl2
-        fz = r20 * fl0 + r21 * fl1 + r22 * fl2 + self._rhog * vol
-        ax = x0 + r00 * y0 + r01 * y1 + r02 * y2 - com[0]  # arm: submerged centroid − CoM (world)
-        ay = x1 + r10 * y0 + r11 * y1 + r12 * y2 - com[1]
-        az = x2 + r20 * y0 + r21 * y1 + r22 * y2 - com[2]
-        return (fx, fy, fz, ay * fz - az * fy + r00 * tl0 + r01 * tl1 + r02 * tl2,
-                az * fx - ax * fz + r10 * tl0 + r11 * tl1 + r12 * tl2,
-                ax * fy - ay * fx + r20 * tl0 + r21 * tl1 + r22 * tl2), f
+        return (fx, fy, fz, tx + r00 * tl0 + r01 * tl1 + r02 * tl2,
+                ty + r10 * tl0 + r11 * tl1 + r12 * tl2, tz + r20 * tl0 + r21 * tl1 + r22 * tl2)
 
     def surface_speed(self, p: FloatArray, depth_ref_m: float) -> FloatArray:
         """Eq (1) surface speed w (m/s) at east positions ``p`` on the true river

@@ -22,7 +22,9 @@
           <geom type="box" contype="3" conaffinity="2" friction="0.6 0.005 0.0001"/>
         </default>
         <default class="wheel_collision">
-          <geom type="sphere" size="0.4"/>
+          <!-- Tyre compliance: ~250 kN/m against a quarter of the vehicle (solref time constant
+               1/ω = sqrt(m_corner / k) ≈ 0.04 s), a 1.5 cm static deflection. -->
+          <geom type="sphere" size="0.4" solref="0.04 1"/>
         </default>
       </default>
       <default class="wheel_visual">
@@ -34,13 +36,12 @@
         <position kp="2000" ctrlrange="-0.6 0.6" forcerange="-3000 3000"/>
       </default>
       <default class="spin">
-        <joint axis="0 1 0" damping="1.0" armature="0.01"/>
+        <!-- The brake is dry friction on this joint (dof_frictionloss, set by the controller);
+             a stiff friction impedance keeps the held wheel from creeping. -->
+        <joint axis="0 1 0" damping="1.0" armature="0.01" solimpfriction="0.99 0.999 0.001"/>
       </default>
       <default class="drive">
         <motor gear="1" ctrlrange="-800 800"/>
-      </default>
-      <default class="brake">
-        <damper kv="20000" ctrlrange="0 1"/>
       </default>
       <default class="jet">
         <motor gear="1 0 0 0 0 0" ctrlrange="-600 1500"/>
@@ -136,9 +137,5 @@
     <motor name="front_right_drive" class="drive" joint="front_right_spin"/>
     <motor name="front_left_jet" class="jet" site="front_left_jet"/>
     <motor name="front_right_jet" class="jet" site="front_right_jet"/>
-    <damper name="front_left_brake" class="brake" joint="front_left_spin"/>
-    <damper name="front_right_brake" class="brake" joint="front_right_spin"/>
-    <damper name="rear_left_brake" class="brake" joint="rear_left_spin"/>
-    <damper name="rear_right_brake" class="brake" joint="rear_right_spin"/>
   </actuator>
 </mujoco>

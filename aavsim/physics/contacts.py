@@ -1,0 +1,113 @@
+"""Contact normal forces, read once per control update: the wheels' loads (for the traction-limited
+drive) and the episode's physics diagnostics (peak contact force, peak chassis acceleration,
+MuJoCo warnings).
+
+The normal force of contact ``i`` comes from the constraint forces ``efc_force`` of its rows: with
+the pyramidal friction cone (MuJoCo's default) the normal force is the sum of the contact's
+``2 (dim − 1)`` pyramid-edge forces; with the elliptic cone it is the first row. This is what
+``mujoco.mj_contactForce`` returns as the normal component, for all contacts in a few numpy calls.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+class ContactMonitor:
+    """Per-wheel loads and the episode's peaks, sampled after every control update.
+
+    Args:
+        model, data: the compiled model and its data.
+        vehicles: vehicle handles (``wheel_geoms``, ``dof_adr``).
+        timestep_s: the MuJoCo timestep, reported by :meth:`diagnostics`.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, vehicles: Sequence[Any],
+                 timestep_s: float) -> None:
+        self.model, self.data, self.timestep_s = model, data, timestep_s
+        self._elliptic = int(model.opt.cone) == int(mujoco.mjtCone.mjCONE_ELLIPTIC)
+        n = len(vehicles)
+        #: geom id → wheel slot 4·i + w (−1 for geoms that are no wheel).
+        self._slot = np.full(model.ngeom + 1, -1, dtype=np.int64)
+        for i, v in enumerate(vehicles):
+            for w, g in enumerate(v.wheel_geoms):
+                if g >= 0:
+                    self._slot[g] = 4 * i + w
+        self._n_slots = 4 * n
+        self._lin = np.array([[v.dof_adr + k for k in range(3)] for v in vehicles],
+                             dtype=np.int64).reshape(-1, 3)
+        self.wheel_loads_n = np.zeros((n, 4))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the peaks (a new episode)."""
+        self.peak_force_n, self.peak_body, self.peak_accel_mps2 = 0.0, "", 0.0
+        self.wheel_loads_n[:] = 0.0
+
+    def normal_forces(self) -> FloatArray:
+        """(ncon,) normal force of every active contact (N)."""
+        d = self.data
+        ncon = int(d.ncon)
+        if not ncon:
+            return np.zeros(0)
+        con = d.contact
+        adr = con.efc_address[:ncon]
+        if self._elliptic:
+            return np.asarray(d.efc_force[adr], dtype=float)
+        rows = 2 * (con.dim[:ncon] - 1)
+        width = int(rows.max())
+        if width <= 1:
+            return np.asarray(d.efc_force[adr], dtype=float)
+        k = np.arange(width)[None, :]
+        mask = k < rows[:, None]
+        return (d.efc_force[np.where(mask, adr[:, None] + k, adr[:, None])] * mask).sum(axis=1)
+
+    def sample(self) -> None:
+        """Read the contacts and accelerations of the last physics step."""
+        d = self.data
+        normal = self.normal_forces()
+        self.wheel_loads_n[:] = 0.0
+        if normal.size:
+            con = d.contact
+            ncon = normal.size
+            g1, g2 = con.geom1[:ncon], con.geom2[:ncon]
+            slot = np.maximum(self._slot[g1], self._slot[g2])
+            on_wheel = slot >= 0
+            if on_wheel.any():
+                self.wheel_loads_n.ravel()[:] = np.bincount(slot[on_wheel], normal[on_wheel],
+                                                            minlength=self._n_slots)[:self._n_slots]
+            k = int(np.argmax(normal))
+            if normal[k] > self.peak_force_n:
+                self.peak_force_n = float(normal[k])
+                self.peak_body = self._body_name(int(g1[k]), int(g2[k]))
+        if self._lin.size:
+            acc = d.qacc[self._lin]
+            a = float(np.sqrt((acc * acc).sum(axis=1)).max())
+            if a > self.peak_accel_mps2:
+                self.peak_accel_mps2 = a
+
+    def _body_name(self, g1: int, g2: int) -> str:
+        """Name of the contact's body that is not the world (terrain) body."""
+        m = self.model
+        b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
+        b = b2 if b1 == 0 else b1
+        return str(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or f"body {b}")
+
+    def diagnostics(self) -> dict[str, Any]:
+        """``{"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2", "warnings",
+        "timestep_s"}`` (see :meth:`aavsim.physics.MujocoTruth.diagnostics`)."""
+        warnings = {mujoco.mjtWarning(i).name: int(w.number)
+                    for i, w in enumerate(self.data.warning) if w.number}
+        return {"peak_contact_force_N": self.peak_force_n, "peak_contact_body": self.peak_body,
+                "peak_accel_mps2": self.peak_accel_mps2, "warnings": warnings,
+                "timestep_s": self.timestep_s}
+
+
+__all__ = ["ContactMonitor"]
