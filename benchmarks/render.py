@@ -25,45 +25,33 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-import aavsim.output.video as render  # sets MUJOCO_GL=egl; mujoco itself is imported after it
+import aavsim.output.video as render
 from aavsim.config import load_scenario
 from aavsim.output.recorder import RerunRecorder
-from aavsim.sim.episode import EpisodeStart, run_episode
+from aavsim.sim.episode import Observer, run_episode
 
 
-class _ArenaTruth:
-    fidelity = "mujoco"
+class _TimedFrames(render.VideoRecorder):
+    """The video recorder, timing every frame (render + overlays + caption + encode)."""
 
-    def __init__(self, arena: Any) -> None:
-        self.arena, self.model, self.data = arena, arena.model, arena.initial_data()
-        self.sim_time_s = 0.0
+    seconds = 0.0
 
-
-def frames_per_second(quality: str, n_frames: int, tmp: Path) -> tuple[float, str]:
-    """Frames/s of the recorder at 1280×720 (chase camera, scenario I), and the GL renderer."""
-    import mujoco
-
-    from aavsim.physics.arena import build_arena
-
-    s = load_scenario("I")
-    truth = _ArenaTruth(build_arena(s))
-    video = render.VideoRecorder(tmp / f"fps_{quality}.mp4", quality=quality, fps=1000)
-    start = EpisodeStart(s, "bench", "mujoco", 0, truth, np.zeros((2, 4)), np.zeros((2, 7)),  # type: ignore[arg-type]
-                         np.zeros((2, 4)), s.river.depth_ref_m)
-    video.on_start(start)  # renders frame 0 (warm-up)
-    t0 = time.perf_counter()
-    for k in range(1, n_frames + 1):
-        mujoco.mj_step(truth.model, truth.data)
-        video.on_substep(k / 1000.0, truth)  # type: ignore[arg-type]
-    dt = time.perf_counter() - t0
-    assert video.frames == n_frames + 1
-    video.close()
-    return n_frames / dt, video.gl_renderer
+    def _grab(self, sim_time_s: float) -> None:
+        t0 = time.perf_counter()
+        super()._grab(sim_time_s)
+        if self.frames > 1:  # frame 0 warms up (GL context, first upload)
+            self.seconds += time.perf_counter() - t0
 
 
-class _Timed:
+def frames_per_second(quality: str, overlays: bool, steps: int, tmp: Path) -> tuple[float, int, str]:
+    """Frames/s of the recorder at 1280×720 on a real mujoco episode (scenario I, nbo, chase
+    camera, 20 fps of sim time): frames after the first over the time spent making them."""
+    video = _TimedFrames(tmp / f"fps_{quality}_{overlays}.mp4", quality=quality, overlays=overlays)
+    run_episode(load_scenario("I"), "nbo", "mujoco", 0, max_steps=steps, observers=[video])
+    return (video.frames - 1) / video.seconds, video.frames, video.gl_renderer
+
+
+class _Timed(Observer):
     """Forwards observer calls and sums the wall time spent inside them (s)."""
 
     def __init__(self, inner: Any) -> None:
@@ -117,7 +105,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=10, help="mujoco episode length (steps of 1 s)")
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--frames", type=int, default=8, help="frames per fps measurement")
+    ap.add_argument("--video-steps", type=int, default=3,
+                    help="episode steps per fps measurement (20 frames each); full quality uses 1")
     ap.add_argument("--planner", default="nbo")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "render.md")
     args = ap.parse_args()
@@ -127,10 +116,13 @@ def main() -> None:
     s = load_scenario("I")
     lines: list[str] = []
 
-    fps = {}
-    for quality in ("fast", "full"):
-        fps[quality], gl = frames_per_second(quality, args.frames, tmp)
-        print(f"fps {quality}: {fps[quality]:.2f} ({gl})", flush=True)
+    fps: dict[tuple[str, bool], tuple[float, int]] = {}
+    gl = ""
+    for quality, overlays in (("fast", True), ("fast", False), ("full", True)):
+        steps = args.video_steps if quality == "fast" else 1
+        rate, frames, gl = frames_per_second(quality, overlays, steps, tmp)
+        fps[quality, overlays] = (rate, frames)
+        print(f"fps {quality} overlays={overlays}: {rate:.2f} ({frames} frames, {gl})", flush=True)
 
     # Rerun logging overhead: whole episodes, interleaved, medians of repeats.
     run_episode(s, args.planner, "kinematic", 0)  # warm-up (imports, caches)
@@ -150,18 +142,22 @@ def main() -> None:
         "# Rendering and logging benchmark",
         "",
         f"Command: `python benchmarks/render.py --steps {n} --repeats {args.repeats} "
-        f"--frames {args.frames} --planner {args.planner}`",
+        f"--video-steps {args.video_steps} --planner {args.planner}`",
         "",
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores (shared with "
         f"other jobs while measured), GL renderer `{gl or 'unknown'}`, "
         f"MUJOCO_GL={os.environ.get('MUJOCO_GL', '')}, mujoco {mujoco.__version__}; load average "
         f"at the end {os.getloadavg()[0]:.1f}.",
         "",
-        "## Offscreen frames at 1280×720 (render + caption + H.264 encode, chase camera, scenario I)",
+        "## Offscreen frames at 1280×720 (render + overlays + caption + H.264 encode)",
         "",
-        "| quality | frames/s | s/frame |",
-        "| --- | --- | --- |",
-        *[f"| {q} | {fps[q]:.2f} | {1 / fps[q]:.3f} |" for q in ("fast", "full")],
+        "Frames of a real mujoco episode (scenario I, nbo, chase camera, 20 frames per simulated "
+        "second), frame 0 excluded (GL warm-up).",
+        "",
+        "| quality | overlays | frames | frames/s | ms/frame |",
+        "| --- | --- | --- | --- | --- |",
+        *[f"| {q} | {'on' if o else 'off'} | {fr - 1} | {r:.2f} | {1e3 / r:.1f} |"
+          for (q, o), (r, fr) in fps.items()],
         "",
         "`auto` (the default) picks `fast` on a software rasteriser such as llvmpipe, `full` on a GPU.",
         "",

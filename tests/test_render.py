@@ -76,7 +76,7 @@ def test_chase_camera_keeps_the_vehicles_in_view(arena: Any, tmp_path: Path) -> 
     # Render the recorder's own camera with segmentation: which geom owns each pixel.
     seg = mujoco.Renderer(arena.model, height=H, width=W)
     seg.enable_segmentation_rendering()
-    seg.update_scene(truth.data, camera=video._cam)
+    seg.update_scene(truth.data, camera=video.cam)
     ids = seg.render()[..., 0]
     seg.close()
     video.close()

@@ -41,7 +41,6 @@ The 2-sigma ellipse of a 2×2 position covariance ``Σ = V diag(λ) Vᵀ`` is
 
 from __future__ import annotations
 
-import math
 import uuid
 from pathlib import Path
 from typing import Any
@@ -54,6 +53,7 @@ from numpy.typing import NDArray
 from aavsim import world
 from aavsim.config import Scenario
 from aavsim.errors import ConfigError, RenderError
+from aavsim.output.video import PALETTE_RGB, ellipses_2sigma, river_banks, river_banks_array
 from aavsim.sim.episode import EpisodeResult, EpisodeStart, Observer, StepRecord
 from aavsim.sim.truth import Truth
 
@@ -61,9 +61,7 @@ FloatArray = NDArray[np.float64]
 
 #: Box height drawn for a vehicle (the scenario gives only wheelbase and track), m.
 VEHICLE_HEIGHT_M = 1.2
-_ELLIPSE_POINTS = 48
-_PALETTE = np.array([[230, 90, 40], [40, 120, 230], [250, 200, 30], [150, 70, 200],
-                     [30, 180, 120], [200, 50, 120]], dtype=np.uint8)
+_PALETTE = PALETTE_RGB
 _WATER = np.array([40, 110, 220, 110], dtype=np.uint8)
 _VICTIM = np.array([220, 30, 30], dtype=np.uint8)
 _RESCUED = np.array([40, 200, 60], dtype=np.uint8)
@@ -77,23 +75,6 @@ def _colour(i: int) -> NDArray[np.uint8]:
 def _xyzw(wxyz: FloatArray) -> FloatArray:
     """(…, 4) quaternions (w, x, y, z) → (x, y, z, w)."""
     return np.asarray(wxyz, dtype=float)[..., [1, 2, 3, 0]]
-
-
-def ellipses_2sigma(means: FloatArray, covs: FloatArray, n_points: int = _ELLIPSE_POINTS) -> FloatArray:
-    """2-sigma ellipses of 2D Gaussians, closed strips of shape (M, n_points + 1, 2) in m.
-
-    Vectorised: one batched ``eigh`` for all M covariances.
-
-    Args:
-        means: (M, 2) centres (m).
-        covs: (M, 2, 2) covariances (m²).
-        n_points: points per ellipse (the strip repeats the first to close it).
-    """
-    lam, vec = np.linalg.eigh(np.asarray(covs, dtype=float))
-    t = np.linspace(0.0, 2.0 * math.pi, n_points + 1)
-    circle = np.stack([np.cos(t), np.sin(t)], axis=-1)  # (P, 2)
-    axes = vec * (2.0 * np.sqrt(np.maximum(lam, 0.0)))[:, None, :]  # columns scaled by 2√λ
-    return np.asarray(means, dtype=float)[:, None, :] + circle @ axes.transpose(0, 2, 1)
 
 
 def terrain_mesh(scenario: Scenario, n_p: int = 41, n_q: int = 23) -> tuple[FloatArray, NDArray[np.uint32],
@@ -117,21 +98,6 @@ def terrain_mesh(scenario: Scenario, n_p: int = 41, n_q: int = 23) -> tuple[Floa
     h = (verts[:, 2] / max(float(zz.max()), 1e-9))[:, None]
     low, high = np.array([60.0, 130.0, 60.0]), np.array([150.0, 115.0, 80.0])
     return verts, tris, np.round(low + h * (high - low)).astype(np.uint8)
-
-
-def river_banks_array(scenario: Scenario, d_ref_m: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """East positions (m) of the west and east banks, where d_ref − z(p) = 0, for depths (K,)."""
-    t = scenario.terrain
-    d = np.asarray(d_ref_m, dtype=float)
-    west = -d / t.slope_west if t.slope_west > 0 else np.full_like(d, t.p_range_m[0])
-    east = d / t.slope_east if t.slope_east > 0 else np.full_like(d, t.p_range_m[1])
-    return np.maximum(west, t.p_range_m[0]), np.minimum(east, t.p_range_m[1])
-
-
-def river_banks(scenario: Scenario, d_ref_m: float) -> tuple[float, float]:
-    """East positions (m) of the west and east banks at one depth d_ref (m)."""
-    west, east = river_banks_array(scenario, np.array([d_ref_m]))
-    return float(west[0]), float(east[0])
 
 
 def describe(start: EpisodeStart) -> str:

@@ -33,17 +33,24 @@ Kinematic fidelity has no physics scene: :class:`VideoRecorder` raises
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from aavsim import world
+from aavsim.config import Scenario
 from aavsim.errors import ConfigError, RenderError, UnknownNameError
 from aavsim.sim.episode import EpisodeResult, EpisodeStart, Observer, StepRecord
-from aavsim.sim.truth import Truth
+from aavsim.sim.truth import PhysicsScene, Truth
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
 
 VIDEO_NAME = "episode.mp4"
 #: Smallest chase-camera distance (m).
@@ -51,6 +58,20 @@ CHASE_MIN_DISTANCE_M = 25.0
 #: Chase camera elevation (deg, negative looks down) and azimuth (deg, 90 looks north).
 CHASE_ELEVATION_DEG = -30.0
 CHASE_AZIMUTH_DEG = 90.0
+#: Margin kept beyond each river bank by the chase camera (m).
+BANK_MARGIN_M = 8.0
+#: Overlay sizes in pixels (scaled by camera distance): victim marker diameter, current arrow
+#: length at the fastest current.
+VICTIM_MARKER_PX = 16.0
+CURRENT_ARROW_PX = 60.0
+#: Spacing of the current arrows along q (m; half that across the river) and the height of the
+#: overlays above the water surface (m).
+CURRENT_SPACING_M = 25.0
+OVERLAY_LIFT_M = 0.3
+ELLIPSE_SEGMENTS = 24
+#: Vehicle colours (RGB), shared with the Rerun recorder.
+PALETTE_RGB = np.array([[230, 90, 40], [40, 120, 230], [250, 200, 30], [150, 70, 200],
+                        [30, 180, 120], [200, 50, 120]], dtype=np.uint8)
 KINEMATIC_MESSAGE = ("video is not available at kinematic fidelity (there is no physics scene to "
                      "render); use --fidelity mujoco or --no-video")
 
@@ -156,13 +177,24 @@ def camera_names(model: Any) -> list[str]:
     return ["chase", *[n for n in names if n]]
 
 
-def chase_view(positions: NDArray[np.float64], min_distance_m: float = CHASE_MIN_DISTANCE_M
-               ) -> tuple[NDArray[np.float64], float]:
-    """Look-at point (3,) and distance (m) of the chase camera for vehicle positions (N, 3)."""
+def chase_view(positions: NDArray[np.float64], min_distance_m: float = CHASE_MIN_DISTANCE_M,
+               banks_m: tuple[float, float] | None = None, fovy_deg: float = 45.0,
+               aspect: float = 16.0 / 9.0) -> tuple[NDArray[np.float64], float]:
+    """Look-at point (3,) and distance (m) of the chase camera for positions (K, 3) to frame.
+
+    ``D = max(D_min, 1.6 · max_k |x_k − c| + D_min / 2, D_banks)`` about the centroid c. With
+    ``banks_m = (west, east)`` (m), ``D_banks`` keeps both banks (plus ``BANK_MARGIN_M``) across
+    the frame's width at the look-at depth: the camera looks north, so the width it sees there is
+    ``2 D tan(fovy / 2) · aspect`` along p.
+    """
     pos = np.asarray(positions, dtype=float)
     centre = pos.mean(axis=0)
     spread = float(np.max(np.linalg.norm(pos - centre, axis=1))) if pos.shape[0] else 0.0
-    return centre, max(min_distance_m, 1.6 * spread + 0.5 * min_distance_m)
+    dist = max(min_distance_m, 1.6 * spread + 0.5 * min_distance_m)
+    if banks_m is not None:
+        half_width = max(centre[0] - banks_m[0], banks_m[1] - centre[0]) + BANK_MARGIN_M
+        dist = max(dist, half_width / (math.tan(math.radians(fovy_deg) / 2.0) * aspect))
+    return centre, dist
 
 
 def caption(frame: NDArray[np.uint8], text: str) -> NDArray[np.uint8]:
@@ -184,8 +216,333 @@ def caption(frame: NDArray[np.uint8], text: str) -> NDArray[np.uint8]:
     return np.asarray(img)
 
 
+@dataclass(frozen=True)
+class Overlay:
+    """What the planner knows and intends, drawn into the MuJoCo scene (metres, world frame).
+
+    Attributes:
+        track_means: (M, 2) track means (p, q).
+        track_covs: (M, 2, 2) position covariances (m²).
+        active: (M,) targets still in the problem (the others get no marker or ellipse).
+        rescue_points: (M, 2) where each target was rescued, NaN where it was not.
+        nominal_paths: (N, K, 2) the plan's predicted vehicle positions, or None.
+        assigned: (N,) each vehicle's assigned target (scenario index), −1 for none.
+    """
+
+    track_means: FloatArray
+    track_covs: FloatArray
+    active: BoolArray
+    rescue_points: FloatArray
+    nominal_paths: FloatArray | None
+    assigned: NDArray[np.int64]
+
+    @classmethod
+    def from_tracks(cls, means: FloatArray, covs: FloatArray, active: BoolArray,
+                    rescue_points: FloatArray, n_vehicles: int) -> Overlay:
+        """Tracks only (no plan): from (M, 4) track means and (M, 4, 4) covariances."""
+        ix = [world.TP, world.TQ]
+        return cls(np.asarray(means)[:, ix], np.asarray(covs)[:, ix][:, :, ix],
+                   np.asarray(active, dtype=bool), rescue_points, None,
+                   np.full(n_vehicles, -1, dtype=np.int64))
+
+    @classmethod
+    def from_record(cls, record: StepRecord, rescue_points: FloatArray) -> Overlay:
+        """The tracks after the step and the plan the step executed."""
+        n = int(record.vehicles.shape[0])
+        base = cls.from_tracks(record.track_means, record.track_covs, record.active, rescue_points, n)
+        ids = np.asarray(record.plan_target_ids)
+        a = np.asarray(record.plan.assignment)
+        assigned = np.full(n, -1, dtype=np.int64)
+        if ids.size and a.size:
+            assigned[: min(n, a.size)] = ids[a[:n]]
+        nom = np.asarray(record.plan.nominal_paths, dtype=float)
+        return dataclasses.replace(base, nominal_paths=nom if nom.ndim == 3 and nom.shape[0] == n else None,
+                                   assigned=assigned)
+
+
+class FrameRenderer:
+    """Offscreen frames of a physics scene, with the planner's view drawn in as user geoms.
+
+    Each frame is the model's scene (``mjv_updateScene``) plus user geoms appended to the
+    ``mjvScene`` after it: a marker and ID over every victim still in the problem (a sphere of
+    ``VICTIM_MARKER_PX`` pixels: its radius in metres is scaled by the camera distance,
+    ``r = px · 2 d tan(fovy / 2) / H``, so it stays that size from the chase and the top camera),
+    green markers at rescue points, vehicle IDs, each track's 2σ ellipse, the nominal plans, the
+    assignment lines, and arrows on the water whose length is the local surface speed of eq (1)
+    (``CURRENT_ARROW_PX`` pixels at the fastest current).
+
+    Args:
+        scene: the physics scene (model, data, arena).
+        scenario: the scenario (terrain, river constants).
+        width, height: frame size in pixels.
+        camera: ``"chase"``, ``"top"`` or a camera name of the model.
+        quality: ``"auto"``, ``"full"`` or ``"fast"`` (see the module docstring).
+    """
+
+    def __init__(self, scene: PhysicsScene, scenario: Scenario, *, width: int, height: int,
+                 camera: str = "chase", quality: str = "auto") -> None:
+        import mujoco
+
+        model = scene.model
+        self.model, self.data, self.scenario = model, scene.data, scenario
+        self.width, self.height, self.camera = width, height, camera
+        names = camera_names(model)
+        if camera not in names:
+            raise UnknownNameError("camera", camera, names)
+        self.cam: Any
+        if camera == "chase":
+            self.cam = mujoco.MjvCamera()
+            self.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+            self.cam.elevation = CHASE_ELEVATION_DEG
+            self.cam.azimuth = CHASE_AZIMUTH_DEG
+            self._fovy = float(model.vis.global_.fovy)
+        else:
+            self.cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+            self._fovy = float(model.cam_fovy[self.cam])
+        arena = scene.arena
+        self._vehicle_bodies = [v.body_id for v in arena.vehicles] if arena is not None else None
+        self._victim_bodies = [v.body_id for v in arena.victims] if arena is not None else []
+        self._water = int(arena.water_mocap) if arena is not None else -1
+        self._renderer = make_renderer(model, width, height)
+        self.gl_renderer = gl_renderer_name()
+        self.fast = quality == "fast" or (quality == "auto" and is_software_gl(self.gl_renderer))
+        if self.fast and int(model.vis.quality.offsamples) != 0:
+            # Multisampling is a software rasteriser's largest cost after the heightfield (4x
+            # MSAA: 115 ms a 1280x720 frame on llvmpipe, none: 51 ms). It is a visual setting
+            # only (the physics never reads model.vis), so the episode is unchanged.
+            self._renderer.close()
+            model.vis.quality.offsamples = 0
+            self._renderer = make_renderer(model, width, height)
+        flags = mujoco.mjtRndFlag
+        self._flags_off = [flags.mjRND_SHADOW, flags.mjRND_REFLECTION] if self.fast else []
+        self.option = mujoco.MjvOption()
+        self._proxies = self._terrain_proxies(arena) if self.fast else []
+        self._arrow_grid = current_grid(scenario)
+
+    def _terrain_proxies(self, arena: Any) -> list[tuple[NDArray[np.float64], ...]]:
+        terrain_geom = getattr(arena, "terrain_geom", -1) if arena is not None else -1
+        if terrain_geom < 0:
+            return []
+        m = self.model
+        self.option.geomgroup[int(m.geom_group[terrain_geom])] = 0
+        # Cover the heightfield's own extent (it may overhang the map's ranges).
+        h = int(m.geom_dataid[terrain_geom])
+        cx, cy = (float(v) for v in m.geom_pos[terrain_geom][:2])
+        rx, ry = (float(v) for v in m.hfield_size[h][:2])
+        return valley_planes(self.scenario, extent_m=((cx - rx, cx + rx), (cy - ry, cy + ry)))
+
+    def vehicle_positions(self) -> NDArray[np.float64]:
+        """(N, 3) vehicle body positions (m)."""
+        if self._vehicle_bodies is not None:
+            return np.asarray(self.data.xpos[self._vehicle_bodies], dtype=float)
+        return np.asarray(self.data.xpos[1:], dtype=float)
+
+    def render(self, overlay: Overlay | None = None, text: str | None = None) -> NDArray[np.uint8]:
+        """One RGB frame (H, W, 3) of the current state, with ``overlay`` and a caption."""
+        import mujoco
+
+        d_ref = (float(self.data.mocap_pos[self._water, 2]) if self._water >= 0
+                 else self.scenario.river.depth_ref_m)
+        if self.camera == "chase":
+            active = overlay.active if overlay is not None else np.ones(len(self._victim_bodies), bool)
+            victims = np.asarray(self.data.xpos[self._victim_bodies], dtype=float)[active]
+            centre, dist = chase_view(np.concatenate([self.vehicle_positions(), victims]),
+                                      banks_m=river_banks(self.scenario, d_ref), fovy_deg=self._fovy,
+                                      aspect=self.width / self.height)
+            self.cam.lookat[:] = centre
+            self.cam.distance = dist
+        self._renderer.update_scene(self.data, camera=self.cam, scene_option=self.option)
+        scn = self._renderer.scene
+        for flag in self._flags_off:
+            scn.flags[flag] = 0
+        draw = _SceneDraw(scn, np.array(scn.camera[0].pos, dtype=float), self._fovy, self.height)
+        for half, centre_, rot in self._proxies:
+            draw.geom(mujoco.mjtGeom.mjGEOM_BOX, half, centre_, rot, _PROXY_RGBA)
+        self._draw_overlay(draw, overlay, d_ref)
+        frame = self._renderer.render()
+        return caption(frame, text) if text else frame
+
+    def _draw_overlay(self, draw: _SceneDraw, overlay: Overlay | None, d_ref: float) -> None:
+        z_w = d_ref + OVERLAY_LIFT_M
+        self._draw_current(draw, d_ref)
+        vpos = self.vehicle_positions()
+        for i, x in enumerate(vpos):
+            draw.marker(x + np.array([0.0, 0.0, 2.5]), 4.0, _rgba(i), f"AAV {i}")
+        if overlay is None:
+            return
+        victims = np.asarray(self.data.xpos[self._victim_bodies], dtype=float)
+        for j in np.flatnonzero(overlay.active):
+            if j < victims.shape[0]:
+                draw.marker(victims[j] + np.array([0.0, 0.0, 0.6]), VICTIM_MARKER_PX / 2, _VICTIM_RGBA,
+                            f"V{j}")
+        for j in np.flatnonzero(np.all(np.isfinite(overlay.rescue_points), axis=1)):
+            p, q = overlay.rescue_points[j]
+            draw.marker(np.array([p, q, z_w]), VICTIM_MARKER_PX / 3, _RESCUED_RGBA, f"V{j} safe")
+        on = np.flatnonzero(overlay.active)
+        if on.size:
+            ell = ellipses_2sigma(overlay.track_means[on], overlay.track_covs[on], ELLIPSE_SEGMENTS)
+            for strip in ell:
+                draw.polyline(np.column_stack([strip, np.full(strip.shape[0], z_w)]), 2.0, _TRACK_RGBA)
+        if overlay.nominal_paths is not None:
+            for i, path in enumerate(overlay.nominal_paths):
+                z = np.maximum(world.elevation(self.scenario.terrain, path[:, 0]), d_ref) + OVERLAY_LIFT_M
+                draw.polyline(np.column_stack([path, z]), 3.0, _rgba(i))
+        for i, j in enumerate(overlay.assigned):
+            if 0 <= j < overlay.track_means.shape[0] and overlay.active[j] and i < vpos.shape[0]:
+                to = np.array([*overlay.track_means[j], z_w])
+                draw.line(vpos[i], to, 1.5, _rgba(i, 0.7))
+
+    def _draw_current(self, draw: _SceneDraw, d_ref: float) -> None:
+        """Arrows along the surface current of eq (1), length ∝ local speed, drawn as lines (a
+        shaft and two barbs: a line costs a software rasteriser almost nothing, a 3D arrow
+        mesh ≈ 0.1 ms each)."""
+        p, q = self._arrow_grid
+        w_ = world.current_velocity(self.scenario.terrain, self.scenario.river, p, q, d_ref)
+        speed = np.hypot(w_[:, 0], w_[:, 1])
+        top = float(speed.max()) if speed.size else 0.0
+        if top <= 0.0:
+            return
+        keep = world.in_river(self.scenario.terrain, p, q, d_ref) & (speed > 0.05 * top)
+        start = np.column_stack([p[keep], q[keep], np.full(int(keep.sum()), d_ref + 0.5 * OVERLAY_LIFT_M)])
+        mpp = np.linalg.norm(start - draw.cam_pos, axis=1) * draw.px_scale
+        length = CURRENT_ARROW_PX * mpp * speed[keep] / top  # (A,) m
+        u = np.column_stack([w_[keep] / speed[keep, None], np.zeros(start.shape[0])])  # unit along flow
+        side = np.column_stack([-u[:, 1], u[:, 0], np.zeros(start.shape[0])])
+        tip = start + u * length[:, None]
+        barb = 0.3 * length[:, None]
+        for a, b, left, right in zip(start, tip, tip - barb * (u + 0.6 * side), tip - barb * (u - 0.6 * side),
+                                     strict=True):
+            draw.line(a, b, 2.0, _CURRENT_RGBA)
+            draw.line(b, left, 2.0, _CURRENT_RGBA)
+            draw.line(b, right, 2.0, _CURRENT_RGBA)
+
+    def close(self) -> None:
+        """Release the GL context (safe to call twice)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def current_grid(scenario: Scenario, spacing_m: float = CURRENT_SPACING_M) -> tuple[FloatArray, FloatArray]:
+    """Points (p, q) of the current arrows: a grid over the map at ``spacing_m``, offset by half a
+    cell from the valley floor so that no arrow sits on the crease."""
+    t = scenario.terrain
+    p = np.arange(t.p_range_m[0] + 0.5 * spacing_m, t.p_range_m[1], spacing_m / 2.0)
+    q = np.arange(t.q_range_m[0] + 0.5 * spacing_m, t.q_range_m[1], spacing_m)
+    pp, qq = np.meshgrid(p, q)
+    return pp.ravel(), qq.ravel()
+
+
+def river_banks_array(scenario: Scenario, d_ref_m: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """East positions (m) of the west and east banks, where d_ref − z(p) = 0, for depths (K,)."""
+    t = scenario.terrain
+    d = np.asarray(d_ref_m, dtype=float)
+    west = -d / t.slope_west if t.slope_west > 0 else np.full_like(d, t.p_range_m[0])
+    east = d / t.slope_east if t.slope_east > 0 else np.full_like(d, t.p_range_m[1])
+    return np.maximum(west, t.p_range_m[0]), np.minimum(east, t.p_range_m[1])
+
+
+def river_banks(scenario: Scenario, d_ref_m: float) -> tuple[float, float]:
+    """East positions (m) of the west and east banks at one depth d_ref (m)."""
+    west, east = river_banks_array(scenario, np.array([d_ref_m]))
+    return float(west[0]), float(east[0])
+
+
+def ellipses_2sigma(means: FloatArray, covs: FloatArray, n_points: int = 48) -> FloatArray:
+    """2-sigma ellipses of 2D Gaussians, closed strips of shape (M, n_points + 1, 2) in m.
+
+    For ``Σ = V diag(λ) Vᵀ`` the ellipse is ``μ + 2 V diag(√λ) (cos t, sin t)``, t ∈ [0, 2π);
+    vectorised: one batched ``eigh`` for all M covariances.
+
+    Args:
+        means: (M, 2) centres (m).
+        covs: (M, 2, 2) covariances (m²).
+        n_points: points per ellipse (the strip repeats the first to close it).
+    """
+    lam, vec = np.linalg.eigh(np.asarray(covs, dtype=float))
+    t = np.linspace(0.0, 2.0 * math.pi, n_points + 1)
+    circle = np.stack([np.cos(t), np.sin(t)], axis=-1)
+    axes = vec * (2.0 * np.sqrt(np.maximum(lam, 0.0)))[:, None, :]
+    return np.asarray(means, dtype=float)[:, None, :] + circle @ axes.transpose(0, 2, 1)
+
+
+def _rgba(i: int, alpha: float = 1.0) -> NDArray[np.float32]:
+    rgb = PALETTE_RGB[i % len(PALETTE_RGB)] / 255.0
+    return np.array([*rgb, alpha], dtype=np.float32)
+
+
+class _SceneDraw:
+    """Appends user geoms to an ``mjvScene`` after ``mjv_updateScene`` (stops at ``maxgeom``)."""
+
+    def __init__(self, scn: Any, cam_pos: FloatArray, fovy_deg: float, height_px: int) -> None:
+        self.scn = scn
+        self.cam_pos = cam_pos
+        self.px_scale = 2.0 * math.tan(math.radians(fovy_deg) / 2.0) / height_px
+
+    def metres_per_pixel(self, at: FloatArray) -> float:
+        """Size (m) of one pixel at point ``at`` (perspective: ``2 d tan(fovy/2) / H``)."""
+        return float(np.linalg.norm(np.asarray(at) - self.cam_pos)) * self.px_scale
+
+    def next_geom(self) -> Any:
+        scn = self.scn
+        return scn.geoms[scn.ngeom] if scn.ngeom < scn.maxgeom else None
+
+    def commit(self) -> None:
+        self.scn.ngeom += 1
+
+    def geom(self, kind: int, size: FloatArray, pos: FloatArray, mat: FloatArray,
+             rgba: NDArray[np.float32], label: str = "") -> None:
+        import mujoco
+
+        g = self.next_geom()
+        if g is None:
+            return
+        mujoco.mjv_initGeom(g, int(kind), np.asarray(size, dtype=float), np.asarray(pos, dtype=float),
+                            np.asarray(mat, dtype=float), rgba)
+        if label:
+            g.label = label
+        self.commit()
+
+    def marker(self, pos: FloatArray, radius_px: float, rgba: NDArray[np.float32], label: str) -> None:
+        """A sphere of ``radius_px`` pixels at ``pos`` with a text label."""
+        import mujoco
+
+        r = radius_px * self.metres_per_pixel(pos)
+        self.geom(mujoco.mjtGeom.mjGEOM_SPHERE, np.array([r, r, r]), pos, _EYE9, rgba, label)
+
+    def line(self, a: FloatArray, b: FloatArray, width_px: float, rgba: NDArray[np.float32]) -> None:
+        import mujoco
+
+        g = self.next_geom()
+        if g is None:
+            return
+        mujoco.mjv_initGeom(g, int(mujoco.mjtGeom.mjGEOM_LINE), _ZERO3, _ZERO3, _EYE9, rgba)
+        mujoco.mjv_connector(g, int(mujoco.mjtGeom.mjGEOM_LINE), width_px, np.asarray(a, dtype=float),
+                             np.asarray(b, dtype=float))
+        self.commit()
+
+    def polyline(self, pts: FloatArray, width_px: float, rgba: NDArray[np.float32]) -> None:
+        for k in range(len(pts) - 1):
+            self.line(pts[k], pts[k + 1], width_px, rgba)
+
+
+_EYE9 = np.eye(3).ravel()
+_ZERO3 = np.zeros(3)
+# The mean colour of the arena's checker texture (untextured: a texture stretched over a 500 m
+# box renders darker than the tiled heightfield).
+_PROXY_RGBA = np.array([0.40, 0.39, 0.255, 1.0], dtype=np.float32)
+_VICTIM_RGBA = np.array([0.95, 0.15, 0.1, 1.0], dtype=np.float32)
+_RESCUED_RGBA = np.array([0.2, 0.85, 0.3, 1.0], dtype=np.float32)
+_TRACK_RGBA = np.array([1.0, 1.0, 1.0, 0.9], dtype=np.float32)
+_CURRENT_RGBA = np.array([0.75, 0.92, 1.0, 0.85], dtype=np.float32)
+
+
 class VideoRecorder(Observer):
     """Episode observer rendering offscreen frames at ``fps`` (sim time) into an MP4.
+
+    Frames are drawn by a :class:`FrameRenderer` with the planner's view as overlays: the
+    tracks after the last finished step and the plan that step executed (a frame inside period k
+    shows the plan of step k − 1, at most one period old).
 
     Args:
         path: output ``.mp4``.
@@ -194,6 +551,7 @@ class VideoRecorder(Observer):
         fps: frames per simulated second.
         show_caption: burn the sim time and rescued count into the frames.
         quality: ``"auto"``, ``"full"`` or ``"fast"`` (see the module docstring).
+        overlays: draw the victims' markers, IDs, ellipses, plans and the current.
 
     Raises:
         ConfigError: odd or non-positive size, non-positive fps.
@@ -203,7 +561,8 @@ class VideoRecorder(Observer):
     wants_substeps = True
 
     def __init__(self, path: Path, *, camera: str = "chase", width: int = 1280, height: int = 720,
-                 fps: int = 20, show_caption: bool = True, quality: str = "auto") -> None:
+                 fps: int = 20, show_caption: bool = True, quality: str = "auto",
+                 overlays: bool = True) -> None:
         if quality not in QUALITIES:
             raise UnknownNameError("video quality", quality, QUALITIES)
         for name, value in (("width", width), ("height", height)):
@@ -216,59 +575,25 @@ class VideoRecorder(Observer):
         self.width, self.height, self.fps = width, height, fps
         self.show_caption = show_caption
         self.quality = quality
+        self.overlays = overlays
         self.gl_renderer = ""
         self.frames = 0
         self._writer: Any = None
-        self._renderer: Any = None
+        self._frames: FrameRenderer | None = None
+
+    @property
+    def cam(self) -> Any:
+        """The camera frames are rendered from (``mujoco.MjvCamera`` or a camera id)."""
+        return None if self._frames is None else self._frames.cam
 
     # -- lifecycle -------------------------------------------------------------------------
     def on_start(self, start: EpisodeStart) -> None:
-        import mujoco
-
         scene = start.truth.scene
         if scene is None:
             raise RenderError(KINEMATIC_MESSAGE)
-        model = scene.model
-        self._model, self._data = model, scene.data
-        names = camera_names(model)
-        if self.camera not in names:
-            raise UnknownNameError("camera", self.camera, names)
-        self._cam: Any
-        if self.camera == "chase":
-            self._cam = mujoco.MjvCamera()
-            self._cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-            self._cam.elevation = CHASE_ELEVATION_DEG
-            self._cam.azimuth = CHASE_AZIMUTH_DEG
-        else:
-            self._cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, self.camera)
-        arena = scene.arena
-        self._vehicle_bodies = ([v.body_id for v in arena.vehicles] if arena is not None
-                                else None)
-        self._renderer = make_renderer(model, self.width, self.height)
-        self.gl_renderer = gl_renderer_name()
-        fast = self.quality == "fast" or (self.quality == "auto" and is_software_gl(self.gl_renderer))
-        if fast and int(model.vis.quality.offsamples) != 0:
-            # Multisampling is a software rasteriser's largest cost after the heightfield (4x
-            # MSAA: 115 ms a 1280x720 frame on llvmpipe, none: 51 ms). It is a visual setting
-            # only (the physics never reads model.vis), so the episode is unchanged.
-            self._renderer.close()
-            model.vis.quality.offsamples = 0
-            self._renderer = make_renderer(model, self.width, self.height)
-        flags = mujoco.mjtRndFlag
-        self._flags_off = [flags.mjRND_SHADOW, flags.mjRND_REFLECTION] if fast else []
-        self._option = mujoco.MjvOption()
-        self._proxies: list[tuple[NDArray[np.float64], ...]] = []
-        terrain_geom = getattr(arena, "terrain_geom", -1) if arena is not None else -1
-        if fast and terrain_geom >= 0:
-            self._option.geomgroup[int(model.geom_group[terrain_geom])] = 0
-            # Cover the heightfield's own extent (it may overhang the map's ranges).
-            h = int(model.geom_dataid[terrain_geom])
-            cx, cy = (float(v) for v in model.geom_pos[terrain_geom][:2])
-            rx, ry = (float(v) for v in model.hfield_size[h][:2])
-            self._proxies = valley_planes(start.scenario, extent_m=((cx - rx, cx + rx), (cy - ry, cy + ry)))
-            # The mean colour of the arena's checker texture (untextured: a texture stretched
-            # over a 500 m box renders darker than the tiled heightfield).
-            self._proxy_rgba = np.array([0.40, 0.39, 0.255, 1.0], dtype=np.float32)
+        self._frames = FrameRenderer(scene, start.scenario, width=self.width, height=self.height,
+                                     camera=self.camera, quality=self.quality)
+        self.gl_renderer = self._frames.gl_renderer
         import imageio_ffmpeg
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -278,8 +603,16 @@ class VideoRecorder(Observer):
             output_params=["-crf", "23", "-preset", "veryfast"], macro_block_size=2,
         )
         self._writer.send(None)  # start the generator
-        self._n_targets = start.scenario.n_targets
+        m = start.scenario.n_targets
+        self._n_targets = m
         self._rescued = 0
+        self._rescue_points = np.full((m, 2), np.nan)
+        targets = np.asarray(start.targets, dtype=float)
+        self._overlay: Overlay | None = None
+        if self.overlays:
+            covs = np.broadcast_to(np.eye(4), (m, 4, 4)) * start.scenario.sensor.target_sigma_m**2
+            self._overlay = Overlay.from_tracks(targets, covs, np.ones(m, dtype=bool), self._rescue_points,
+                                                start.scenario.n_vehicles)
         self._next_t = 0.0
         self.frames = 0
         self._grab(0.0)
@@ -292,6 +625,10 @@ class VideoRecorder(Observer):
 
     def on_step(self, record: StepRecord, truth: Truth) -> None:
         self._rescued = int(np.count_nonzero(record.rescued_by >= 0))
+        for j in np.flatnonzero((record.rescued_by >= 0) & np.isnan(self._rescue_points[:, 0])):
+            self._rescue_points[j] = world.target_positions(record.targets[j])
+        if self.overlays:
+            self._overlay = Overlay.from_record(record, self._rescue_points.copy())
 
     def on_end(self, result: EpisodeResult) -> None:
         self.close()
@@ -301,39 +638,18 @@ class VideoRecorder(Observer):
         if self._writer is not None:
             self._writer.close()
             self._writer = None
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    # -- helpers ---------------------------------------------------------------------------
-    def _vehicle_positions(self) -> NDArray[np.float64]:
-        if self._vehicle_bodies is not None:
-            return np.asarray(self._data.xpos[self._vehicle_bodies], dtype=float)
-        return np.asarray(self._data.xpos[1:], dtype=float)
+        if self._frames is not None:
+            self._frames.close()
+            self._frames = None
 
     def _grab(self, sim_time_s: float) -> None:
-        import mujoco
-
-        if self._writer is None:
+        if self._writer is None or self._frames is None:
             return
-        if self.camera == "chase":
-            centre, dist = chase_view(self._vehicle_positions())
-            self._cam.lookat[:] = centre
-            self._cam.distance = dist
-        self._renderer.update_scene(self._data, camera=self._cam, scene_option=self._option)
-        scene = self._renderer.scene
-        for flag in self._flags_off:
-            scene.flags[flag] = 0
-        for half, centre, rot in self._proxies:
-            if scene.ngeom < scene.maxgeom:
-                geom = scene.geoms[scene.ngeom]
-                mujoco.mjv_initGeom(geom, int(mujoco.mjtGeom.mjGEOM_BOX), half, centre, rot,
-                                    self._proxy_rgba)
-                scene.ngeom += 1
-        frame = self._renderer.render()
+        text = None
         if self.show_caption:
-            frame = caption(frame, f"t = {sim_time_s:6.1f} s   rescued {self._rescued}/{self._n_targets}"
-                                   f"   camera {self.camera}")
+            text = (f"t = {sim_time_s:6.1f} s   rescued {self._rescued}/{self._n_targets}"
+                    f"   camera {self.camera}")
+        frame = self._frames.render(self._overlay, text)
         self._writer.send(np.ascontiguousarray(frame))
         self.frames += 1
         self._next_t = self.frames / self.fps
