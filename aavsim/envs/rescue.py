@@ -13,6 +13,8 @@ Observation (a ``Dict`` with fixed shapes for the scenario, N vehicles, M target
 - ``depth_ref`` (2,): the d_ref estimate (m) and its variance (m²);
 - ``remaining`` (M,) int8: 1 while the target is neither rescued nor lost.
 
+Float entries are bounded by ``±OBS_BOUND`` (a large finite box).
+
 Action (N, 2) in [−1, 1]: per vehicle (acceleration, steering), scaled to the medium's bounds
 at the vehicle's position, ``f = a₀·f_max``, ``φ = a₁·φ_max``, with the land or water bounds of
 :func:`aavsim.world.control_bounds` chosen by the d_ref estimate (what a planner knows). Values
@@ -59,8 +61,13 @@ ENV_ID = "aavsim/Rescue-v0"
 _EPISODES = itertools.count()
 
 
-def _box(shape: tuple[int, ...], low: float = -np.inf) -> spaces.Box:
-    return spaces.Box(low=low, high=np.inf, shape=shape, dtype=np.float64)
+#: Bound of every float observation entry: a large finite box (Gymnasium's checker asks for finite
+#: bounds); no state of an episode comes near it (m, m/s, rad, m²).
+OBS_BOUND = 1.0e6
+
+
+def _box(shape: tuple[int, ...]) -> spaces.Box:
+    return spaces.Box(low=-OBS_BOUND, high=OBS_BOUND, shape=shape, dtype=np.float64)
 
 
 class RescueEnv(gym.Env[dict[str, Any], FloatArray]):
@@ -154,13 +161,17 @@ class RescueEnv(gym.Env[dict[str, Any], FloatArray]):
         scene = st.truth.scene
         if scene is None:  # pragma: no cover - refused in __init__
             return None
-        if self._frames is None:
-            from aavsim.output.video import FrameRenderer
+        from aavsim.output.video import FrameRenderer, Overlay
 
+        if self._frames is None:
             w, h = self.render_size
             self._frames = FrameRenderer(scene, self.scenario, width=w, height=h)
-        return np.asarray(self._frames.render(overlay=self._frames.overlay_from_belief(
-            st.belief(), st.targets, st.active, st.truth.depth_ref())))
+        points = np.full((self.scenario.n_targets, 2), np.nan)
+        for pt in st.rescue_points:
+            points[pt["target"]] = (pt["p_m"], pt["q_m"])
+        overlay = Overlay.from_tracks(st.tracker.means(), st.tracker.covs(), st.active, points,
+                                      self.scenario.n_vehicles)
+        return np.asarray(self._frames.render(overlay, f"t = {st.truth.sim_time_s:.0f} s   step {st.k}"))
 
     def close(self) -> None:
         self._close_episode()
