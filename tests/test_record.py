@@ -3,7 +3,6 @@ right time points, and never changes the episode."""
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 from collections import defaultdict
@@ -165,15 +164,20 @@ def test_recorder_needs_somewhere_to_send() -> None:
         RerunRecorder(None)
 
 
-@pytest.mark.skipif(importlib.util.find_spec("aavsim.physics.mujoco_truth") is None,
-                    reason="MujocoTruth not available yet")
 def test_mujoco_fidelity_logs_the_physics_bodies(tmp_path: Path) -> None:
     path = tmp_path / "episode.rrd"
     result = run_episode(load_scenario("I"), "greedy", "mujoco", 0, max_steps=2,
                          observers=[RerunRecorder(path)])
     chunks = _chunks(path)
     chassis = chunks["/world/physics/aav_0.chassis"]
-    assert sorted(_column(chassis, "step")) == [0, 1, 2]
+    # At the video rate (20 Hz) from the physics sub-steps (control updates every 0.04 s); a
+    # sample inside period k -> k+1 is on the step timeline at k+1.
+    rows = sorted(zip((t.total_seconds() for t in _column(chassis, "sim_time")), _column(chassis, "step"),
+                      strict=True))
+    times = np.array([t for t, _ in rows])
+    assert times[0] == 0.0 and np.isclose(times[-1], 2.0) and len(times) >= 36
+    assert np.diff(times).max() <= 0.08 + 1e-6 and np.diff(times).min() > 0
+    assert all(step == int(np.ceil(t - 1e-9)) for t, step in rows)
     geoms = [e for e in chunks if e.startswith("/world/physics/aav_0.chassis/")]
     assert geoms and all(all(c.is_static for c in chunks[e]) for e in geoms)
     # The heightfield and water plane are drawn by world/terrain and world/river/surface.
@@ -181,3 +185,66 @@ def test_mujoco_fidelity_logs_the_physics_bodies(tmp_path: Path) -> None:
     assert not [e for e in chunks if e.startswith("/world/physics/water/")]
     centres = np.array([row[0] for row in _column(chunks["/world/aav/0"], "Boxes3D:centers")])
     assert np.allclose(centres[:, :2], result.vehicle_paths[:, 0, :2], atol=1e-4)
+
+
+def test_victims_leave_the_views_when_rescued(tmp_path: Path) -> None:
+    path, _, result = _short_run(tmp_path, steps=300)
+    chunks = _chunks(path)
+    first = min(result.rescue_points, key=lambda pt: pt["step"])
+    j, k = first["target"], first["step"]
+    assert k < result.steps
+    truth = chunks[f"/world/target/{j}/truth"]
+    steps = sorted(_column(truth, "step"))
+    assert steps == list(range(k + 2))  # drawn up to its rescue (green), then one clear
+    cleared = [c for c in truth if not c.is_static
+               and any(n.startswith("Clear:") for n in c.to_record_batch().schema.names)]
+    assert [s_ for c in cleared for s_ in c.to_record_batch().column("step").to_pylist()] == [k + 1]
+    labels = _column(chunks["/map/target"], "Points2D:labels")
+    assert len(labels[0]) == 2 and len(labels[k + 1]) == 1  # one victim left on the map
+
+
+def test_default_blueprint_frames_the_action() -> None:
+    from aavsim.output.recorder import Framing
+
+    scenario = load_scenario("I")
+    from aavsim.sim.episode import EpisodeStart
+    from aavsim.world import initial_target_states, initial_vehicle_states
+
+    start = EpisodeStart(scenario, "greedy", "kinematic", 0, None, initial_vehicle_states(scenario),  # type: ignore[arg-type]
+                         np.zeros((2, 7)), initial_target_states(scenario), 5.0)
+    f = Framing.of(start)
+    # Around the river (banks at +-50 m), the vehicles (q = 0) and the victims (q = 60, 80),
+    # not the whole 200 x 550 m map.
+    assert f.x_range_m[0] <= -60 - 10 and f.x_range_m[1] >= 60 + 10
+    assert f.y_range_m[1] - f.y_range_m[0] < 150
+    assert -10 < f.look_target[1] < 80 and f.eye[2] > f.look_target[2]
+    record.default_blueprint(f)  # builds
+
+
+def test_mujoco_parked_victims_are_cleared_never_logged_far_away(tmp_path: Path) -> None:
+    path = tmp_path / "episode.rrd"
+    result = run_episode(load_scenario("I"), "greedy", "mujoco", 0, max_steps=60,
+                         observers=[RerunRecorder(path)])
+    assert result.rescue_points, "the episode must rescue someone for this test"
+    chunks = _chunks(path)
+    # Each victim is a free body (``victim_<j>/``, from PyMJCF's attachment) with its model's body
+    # below it: both are cleared.
+    victims = sorted(e for e in chunks if e.startswith("/world/physics/victim_") and e.count("/") == 3)
+    assert len(victims) == 4, victims
+    for entity in victims:
+        poses = [c for c in chunks[entity]
+                 if "Transform3D:translation" in c.to_record_batch().schema.names]
+        xyz = np.array([row[0] for row in _column(poses, "Transform3D:translation") if row])
+        assert np.abs(xyz).max() < 1000.0  # the parking place (1e4 m away) is never logged
+    first = min(result.rescue_points, key=lambda pt: pt["step"])
+
+    def clears(entity: str) -> list[int]:
+        return [s for c in chunks[entity] if not c.is_static
+                and any(n.startswith("Clear:") for n in c.to_record_batch().schema.names)
+                for s in c.to_record_batch().column("step").to_pylist()]
+
+    mine = [e for e in victims if e.startswith(f"/world/physics/victim_{first['target']}.")]
+    geoms = [e for e in chunks if any(e.startswith(b + "/") for b in mine)]
+    assert geoms and not any(c.is_static for e in geoms for c in chunks[e])  # so a clear hides them
+    for entity in mine + geoms:
+        assert clears(entity) == [first["step"]], entity

@@ -13,6 +13,11 @@ escaped into one entity-path part. Bodies welded to the world (``body_weldid == 
 pose once, as static; the others (mocap bodies included) on every :meth:`MujocoRerunBridge.log_bodies`
 call (or buffered with :meth:`~MujocoRerunBridge.buffer_bodies` and sent by :meth:`~MujocoRerunBridge.flush`).
 
+Bodies that may leave the scene (``clearable_bodies``, e.g. victims parked far away once rescued)
+get their geoms on the timelines at the first time point instead of as static, so that
+:meth:`~MujocoRerunBridge.hide` can clear them (``rr.Clear``, recursive): a clear does not affect
+static data. A hidden body's pose is never logged again, so no view frames the parking place.
+
 Shapes follow MuJoCo's ``geom_size`` conventions (metres): box half-sizes; sphere radius;
 capsule/cylinder radius and half-length along the geom's z axis (Rerun's capsule runs from
 0 to ``length`` along +z, so it is shifted by −half-length); ellipsoid semi-axes; plane half
@@ -69,11 +74,12 @@ class MujocoRerunBridge:
             collision geoms in group 3).
         plane_extent_m: half extent used for infinite planes (size 0).
         exclude_geoms: geom ids not to log (e.g. surfaces the caller draws itself).
+        clearable_bodies: body ids whose geoms are logged on the timelines (see :meth:`hide`).
     """
 
     def __init__(self, rec: rr.RecordingStream, model: mujoco.MjModel, *, root: str = "world/physics",
                  groups: Sequence[int] = (0, 1, 2), plane_extent_m: float = 50.0,
-                 exclude_geoms: Sequence[int] = ()) -> None:
+                 exclude_geoms: Sequence[int] = (), clearable_bodies: Sequence[int] = ()) -> None:
         self.rec = rec
         self.model = model
         self.root = root.rstrip("/")
@@ -88,7 +94,19 @@ class MujocoRerunBridge:
         self.moving_bodies = np.flatnonzero(moving)
         self.static_bodies = np.flatnonzero(~moving)
         self.geom_paths: list[str] = []
-        self._buffer: list[tuple[int, float, FloatArray, FloatArray]] = []
+        self.clearable = self._with_descendants(clearable_bodies)
+        self.hidden: set[int] = set()
+        self._geoms_of: dict[int, list[str]] = {}
+        self._buffer: list[tuple[int, float, FloatArray, FloatArray, NDArray[np.bool_]]] = []
+
+    def _with_descendants(self, bodies: Sequence[int]) -> set[int]:
+        """``bodies`` and every body below them in the kinematic tree."""
+        parent = np.asarray(self.model.body_parentid)
+        out = {int(b) for b in bodies}
+        for b in range(1, self.model.nbody):  # parents come before children in MuJoCo's order
+            if int(parent[b]) in out:
+                out.add(b)
+        return out
 
     def _rgba(self, g: int) -> NDArray[np.uint8]:
         m = self.model
@@ -166,22 +184,48 @@ class MujocoRerunBridge:
                 continue
             body = int(m.geom_bodyid[g])
             path = f"{self.body_paths[body]}/{_name(m, mujoco.mjtObj.mjOBJ_GEOM, g, 'geom')}"
+            clearable = body in self.clearable
+            if clearable:
+                self._at(0, 0.0)
             self.rec.log(path, rr.Transform3D(translation=np.asarray(m.geom_pos[g]),
-                                              quaternion=_xyzw(m.geom_quat[g])), shape, static=True)
+                                              quaternion=_xyzw(m.geom_quat[g])), shape, static=not clearable)
             paths.append(path)
+            self._geoms_of.setdefault(body, []).append(path)
+        self.rec.reset_time()
         self.geom_paths = paths
         return paths
+
+    def _at(self, step: int, sim_time_s: float) -> None:
+        self.rec.set_time("step", sequence=step)
+        self.rec.set_time("sim_time", duration=sim_time_s)
+
+    def hide(self, bodies: Sequence[int], step: int, sim_time_s: float) -> None:
+        """Clear ``bodies``, the bodies below them and their geoms (a flat ``rr.Clear`` on each
+        entity) from (``step``, ``sim_time_s``) on; their poses are not logged after that. Only
+        ``clearable_bodies`` (and their subtrees) have geoms on the timelines to clear."""
+        new = sorted(self._with_descendants(bodies) - self.hidden)
+        if not new:
+            return
+        self._at(step, sim_time_s)
+        for b in new:
+            for path in (self.body_paths[b], *self._geoms_of.get(b, [])):
+                self.rec.log(path, rr.Clear(recursive=False))
+        self.rec.reset_time()
+        self.hidden.update(new)
 
     def log_bodies(self, data: mujoco.MjData) -> None:
         """Log the world pose of every body not welded to the world, at the current time."""
         for b in self.moving_bodies:
+            if int(b) in self.hidden:
+                continue
             self.rec.log(self.body_paths[b], rr.Transform3D(
                 translation=np.asarray(data.xpos[b]), quaternion=_xyzw(data.xquat[b])))
 
     def buffer_bodies(self, data: mujoco.MjData, step: int, sim_time_s: float) -> None:
         """Keep the moving bodies' poses at (``step``, ``sim_time_s``) for :meth:`flush`."""
         b = self.moving_bodies
-        self._buffer.append((step, sim_time_s, np.array(data.xpos[b]), np.array(data.xquat[b])))
+        shown = np.array([int(x) not in self.hidden for x in b], dtype=bool)
+        self._buffer.append((step, sim_time_s, np.array(data.xpos[b]), np.array(data.xquat[b]), shown))
 
     def flush(self) -> None:
         """Send the buffered poses column-wise (one ``send_columns`` per body) on the
@@ -192,8 +236,13 @@ class MujocoRerunBridge:
         times = np.array([r[1] for r in self._buffer], dtype=float)
         xpos = np.stack([r[2] for r in self._buffer], axis=1)  # (B, K, 3)
         xquat = np.stack([r[3] for r in self._buffer], axis=1)[..., [1, 2, 3, 0]]
-        indexes = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=times)]
+        shown = np.stack([r[4] for r in self._buffer], axis=1)  # (B, K)
         for k, b in enumerate(self.moving_bodies):
-            self.rec.send_columns(self.body_paths[b], indexes=indexes,
-                                  columns=rr.Transform3D.columns(translation=xpos[k], quaternion=xquat[k]))
+            rows = shown[k]
+            if not rows.any():
+                continue
+            indexes = [rr.TimeColumn("step", sequence=steps[rows]),
+                       rr.TimeColumn("sim_time", duration=times[rows])]
+            self.rec.send_columns(self.body_paths[b], indexes=indexes, columns=rr.Transform3D.columns(
+                translation=xpos[k][rows], quaternion=xquat[k][rows]))
         self._buffer = []

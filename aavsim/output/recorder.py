@@ -15,7 +15,8 @@ World frame: x = p (east), y = q (north), z up (m), ``RIGHT_HAND_Z_UP``. Timelin
     world/aav/<i>                 Boxes3D: vehicle i, L × W × VEHICLE_HEIGHT_M, oriented by the
                                   pose quaternion (heading; roll and pitch too at mujoco)
     world/aav/<i>/path            LineStrips3D: the vehicle's true path so far
-    world/target/<j>/truth        Points3D: the victim's true position (green once rescued)
+    world/target/<j>/truth        Points3D: the victim's true position while in the problem, green
+                                  at its rescue step, then cleared (``rr.Clear``)
     world/target/<j>/track        Points3D: the Kalman estimate (cleared once out of the problem)
     world/target/<j>/track/ellipse  LineStrips3D: 2-sigma ellipse of the position covariance
     world/target/<j>/track/no_fix   Points3D: a marker on steps without an observation
@@ -24,7 +25,11 @@ World frame: x = p (east), y = q (north), z up (m), ``RIGHT_HAND_Z_UP``. Timelin
     world/physics/...             mujoco fidelity: the model's geoms and body poses
                                   (:mod:`aavsim.output.mjrerun`), except the terrain heightfield and
                                   the water plane, which world/terrain and world/river/surface
-                                  already draw
+                                  already draw; bodies at ``physics_rate_hz`` from the physics
+                                  sub-steps; victims' bodies cleared (``rr.Clear``) once out of
+                                  the problem (the physics parks them far away)
+    world/focus                   Points3D: the centre of the action (vehicles and remaining
+                                  victims), tracked by the default blueprint's 3D eye
     map/...                       the same in 2D for the top-down view (aav, aav_path, target,
                                   track, ellipse, plan, river)
     metrics/distance/<i>          Scalars: vehicle i to its assigned target's true position (m)
@@ -41,7 +46,9 @@ The 2-sigma ellipse of a 2×2 position covariance ``Σ = V diag(λ) Vᵀ`` is
 
 from __future__ import annotations
 
+import math
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -116,17 +123,65 @@ def describe(start: EpisodeStart) -> str:
     return "\n".join(lines)
 
 
-def default_blueprint() -> rrb.Blueprint:
-    """3D world, top-down map, scalar time series and the event log."""
+#: A point at the centre of the action (vehicles and victims still in the problem), per step;
+#: the 3D view's eye tracks it.
+FOCUS_ENTITY = "world/focus"
+#: Margins around the action of the 3D eye and the top-down bounds (m).
+FRAME_MARGIN_M = 15.0
+
+
+@dataclass(frozen=True)
+class Framing:
+    """Where the default views look at the start (m, world frame).
+
+    The 3D eye looks north and down 35° at the centre c of the vehicles and victims from a
+    distance that fits their spread and both river banks, ``D = 1.3 · (half extent + margin)``
+    (Rerun's default 3D field of view fits that half extent across the view), and follows
+    :data:`FOCUS_ENTITY`. The top-down bounds cover the river banks, the vehicles and the victims
+    with a margin, not the whole map.
+    """
+
+    look_target: tuple[float, float, float]
+    eye: tuple[float, float, float]
+    x_range_m: tuple[float, float]
+    y_range_m: tuple[float, float]
+
+    @classmethod
+    def of(cls, start: EpisodeStart) -> Framing:
+        s = start.scenario
+        d0 = float(start.depth_ref_true_m)
+        west, east = river_banks(s, d0)
+        xy = np.concatenate([np.asarray(start.vehicles)[:, [world.P, world.Q]],
+                             world.target_positions(np.asarray(start.targets))])
+        lo = np.minimum(xy.min(axis=0), [west, np.inf]) - FRAME_MARGIN_M
+        hi = np.maximum(xy.max(axis=0), [east, -np.inf]) + FRAME_MARGIN_M
+        centre = xy.mean(axis=0)
+        half = 0.5 * float(np.max(hi - lo))
+        dist = 1.3 * half
+        elev = math.radians(35.0)
+        eye = (float(centre[0]), float(centre[1] - dist * math.cos(elev)), d0 + dist * math.sin(elev))
+        return cls((float(centre[0]), float(centre[1]), d0), eye, (float(lo[0]), float(hi[0])),
+                   (float(lo[1]), float(hi[1])))
+
+
+def default_blueprint(framing: Framing | None = None) -> rrb.Blueprint:
+    """3D world, top-down map, scalar time series and the event log; with ``framing`` the 3D eye
+    and the map's bounds are set on the action instead of Rerun's fit to everything logged."""
+    eye = bounds = None
+    if framing is not None:
+        eye = rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=framing.eye,
+                                look_target=framing.look_target, eye_up=(0.0, 0.0, 1.0),
+                                tracking_entity=FOCUS_ENTITY)
+        bounds = rrb.VisualBounds2D(x_range=framing.x_range_m, y_range=framing.y_range_m)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial3DView(name="3D world", origin="world"),
+                rrb.Spatial3DView(name="3D world", origin="world", eye_controls=eye),
                 rrb.TextLogView(name="events", origin="events"),
                 row_shares=[4, 1],
             ),
             rrb.Vertical(
-                rrb.Spatial2DView(name="top-down", origin="map"),
+                rrb.Spatial2DView(name="top-down", origin="map", visual_bounds=bounds),
                 rrb.Tabs(
                     rrb.TimeSeriesView(name="distance to target (m)", origin="metrics/distance"),
                     rrb.TimeSeriesView(name="d_ref (m)", origin="metrics/depth_ref"),
@@ -159,13 +214,16 @@ class RerunRecorder(Observer):
             (``rerun+http://127.0.0.1:9876/proxy``).
         physics: at mujoco fidelity, log the physics bodies through :mod:`aavsim.output.mjrerun`.
         flush_every_steps: steps buffered between sends.
+        physics_rate_hz: how often (per simulated second) the physics bodies' poses are logged
+            at mujoco fidelity, from the physics sub-steps (the video's default frame rate, so a
+            3D replay moves as smoothly as the video; the planning-step data stays at 1/T).
 
     Raises:
         ConfigError: nowhere to send the log, or ``flush_every_steps`` < 1.
     """
 
     def __init__(self, path: Path | None, *, spawn: bool = False, connect: str | None = None,
-                 physics: bool = True, flush_every_steps: int = 50) -> None:
+                 physics: bool = True, flush_every_steps: int = 50, physics_rate_hz: float = 20.0) -> None:
         if path is None and not spawn and connect is None:
             raise ConfigError("RerunRecorder", "path", "give a file path, spawn=True or connect=ADDR")
         if flush_every_steps < 1:
@@ -176,6 +234,10 @@ class RerunRecorder(Observer):
         self.connect = connect
         self.physics = physics
         self.flush_every_steps = flush_every_steps
+        if not physics_rate_hz > 0:
+            raise ConfigError("RerunRecorder", "physics_rate_hz", f"expected a number > 0, got {physics_rate_hz!r}")
+        self.physics_rate_hz = float(physics_rate_hz)
+        self.wants_substeps = False
         self.rec: rr.RecordingStream | None = None
         self._bridge: Any = None
 
@@ -187,8 +249,13 @@ class RerunRecorder(Observer):
         self._half = np.array([s.vehicle.wheelbase_m, s.vehicle.track_m, VEHICLE_HEIGHT_M]) / 2.0
         self._lift = 0.0 if start.fidelity == "mujoco" else float(self._half[2])
         self._bridge = None
-        # State rows (step 0 and every step): (step, t, poses, targets, rescued_by, d_ref true).
-        self._states: list[tuple[int, float, FloatArray, FloatArray, NDArray[np.int64], float]] = []
+        self._victim_bodies: list[int] = []
+        # State rows (step 0 and every step): (step, t, poses, targets, rescued_by, d_ref true,
+        # active after the step).
+        self._states: list[tuple[int, float, FloatArray, FloatArray, NDArray[np.int64], float,
+                                 NDArray[np.bool_]]] = []
+        self._was_active = np.ones(self._m, dtype=bool)  # before the first buffered state row
+        self._step, self._next_body_t, self._last_body_t = 0, 0.0, 0.0
         self._history: list[FloatArray] = []  # every vehicle position so far, for the paths
         self._steps: list[StepRecord] = []
         rec = rr.RecordingStream("aavsim", recording_id=uuid.uuid4())
@@ -202,18 +269,31 @@ class RerunRecorder(Observer):
             sinks.append(rr.GrpcSink())
         if self.connect is not None:
             sinks.append(rr.GrpcSink(self.connect))
-        rec.set_sinks(*sinks, default_blueprint=default_blueprint())
+        rec.set_sinks(*sinks, default_blueprint=default_blueprint(Framing.of(start)))
         rec.send_recording_name(f"{s.name} {start.planner} {start.fidelity} seed {start.seed}")
         self._log_static(start)
         self._states.append((0, 0.0, np.asarray(start.vehicle_poses, dtype=float),
                              np.asarray(start.targets, dtype=float), np.full(self._m, -1, dtype=np.int64),
-                             float(start.depth_ref_true_m)))
+                             float(start.depth_ref_true_m), np.ones(self._m, dtype=bool)))
         if self.physics and start.fidelity == "mujoco":
             self._start_bridge(start.truth)
+            self.wants_substeps = self._bridge is not None
+            self._next_body_t = 1.0 / self.physics_rate_hz
+
+    def on_substep(self, sim_time_s: float, truth: Truth) -> None:
+        """Physics bodies at ``physics_rate_hz``, on the step timeline at the step in progress."""
+        if self._bridge is None or sim_time_s + 1e-9 < self._next_body_t:
+            return
+        scene = truth.scene
+        if scene is not None:
+            self._bridge.buffer_bodies(scene.data, self._step + 1, sim_time_s)
+            self._last_body_t = sim_time_s
+        self._next_body_t = (math.floor(sim_time_s * self.physics_rate_hz + 1e-9) + 1) / self.physics_rate_hz
 
     def on_step(self, record: StepRecord, truth: Truth) -> None:
+        self._step = record.step
         self._states.append((record.step, record.sim_time_s, record.vehicle_poses, record.targets,
-                             record.rescued_by, record.depth_ref_true_m))
+                             record.rescued_by, record.depth_ref_true_m, record.active.copy()))
         self._steps.append(record)
         if record.events:
             rec = self._rec()
@@ -223,8 +303,11 @@ class RerunRecorder(Observer):
                 rec.log("events", rr.TextLog(text, level=rr.TextLogLevel.INFO))
         if self._bridge is not None:
             scene = truth.scene
-            if scene is not None:
+            if scene is not None and record.sim_time_s > self._last_body_t + 1e-9:
                 self._bridge.buffer_bodies(scene.data, record.step, record.sim_time_s)
+            # Victims out of the problem are parked far away by the physics: clear them now.
+            gone = [self._victim_bodies[j] for j in np.flatnonzero(~record.active) if j < len(self._victim_bodies)]
+            self._bridge.hide(gone, record.step, record.sim_time_s)
         if record.step % self.flush_every_steps == 0:
             self._flush()
 
@@ -278,7 +361,6 @@ class RerunRecorder(Observer):
     def _flush_states(self) -> None:
         st = self._states
         self._states = []
-        n, m = self._n, self._m
         steps = np.array([r[0] for r in st], dtype=np.int64)
         times = np.array([r[1] for r in st], dtype=float)
         self._last_time = float(times[-1])
@@ -286,7 +368,27 @@ class RerunRecorder(Observer):
         targets = np.stack([np.asarray(r[3], dtype=float) for r in st])  # (K, M, 4)
         rescued = np.stack([np.asarray(r[4]) for r in st]) >= 0  # (K, M)
         d_true = np.array([r[5] for r in st], dtype=float)
-        k = steps.size
+        active = np.stack([r[6] for r in st])  # (K, M) after each row's step
+        # A victim is drawn while in the problem and at the step it leaves it (green if rescued),
+        # then cleared: it is never drawn where the physics parks it.
+        shown = np.concatenate([self._was_active[None, :], active[:-1]], axis=0)
+        self._was_active = active[-1].copy()
+        self._flush_vehicles(steps, times, poses)
+        self._flush_river(steps, times, d_true)
+        self._flush_targets(steps, times, targets, rescued, shown, d_true)
+        # The action's centre (vehicles and victims still in the problem), tracked by the 3D eye.
+        pos = targets[:, :, [world.TP, world.TQ]]
+        focus = np.array([np.concatenate([poses[r, :, :2], pos[r][active[r]]]).mean(axis=0)
+                          for r in range(steps.size)])
+        self._send(FOCUS_ENTITY, steps, times, rr.Points3D.columns(
+            positions=np.column_stack([focus, d_true])).partition(np.ones(steps.size, dtype=np.int64)))
+        self._send("metrics/depth_ref/true", steps, times, rr.Scalars.columns(scalars=d_true))
+        self._send("metrics/rescued", steps, times,
+                   rr.Scalars.columns(scalars=rescued.sum(axis=1).astype(float)))
+
+    def _flush_vehicles(self, steps: NDArray[np.int64], times: FloatArray, poses: FloatArray) -> None:
+        """Vehicle boxes and paths (3D), footprints and paths (map)."""
+        n, k = self._n, steps.size
         ones = np.ones(k, dtype=np.int64)
         start = len(self._history)
         self._history.extend(poses[:, :, :3])
@@ -309,8 +411,10 @@ class RerunRecorder(Observer):
         self._strips("map/aav", rr.LineStrips2D, steps, times, list(outline.reshape(k * n, 5, 2)), n_rows)
         self._strips("map/aav_path", rr.LineStrips2D, steps, times,
                      [hist[: start + r + 1, i, :2] for r in range(k) for i in range(n)], n_rows)
-        # Water plane between the banks of each step's depth.
-        s = self._scenario
+
+    def _flush_river(self, steps: NDArray[np.int64], times: FloatArray, d_true: FloatArray) -> None:
+        """The water plane between the banks of each step's depth (3D and map)."""
+        k, s = steps.size, self._scenario
         q0, q1 = s.terrain.q_range_m
         west, east = river_banks_array(s, d_true)
         quad = np.stack([np.column_stack([west, np.full(k, q0), d_true]),
@@ -322,18 +426,25 @@ class RerunRecorder(Observer):
         self._send("map/river", steps, times, rr.Boxes2D.columns(
             centers=np.column_stack([0.5 * (west + east), np.full(k, 0.5 * (q0 + q1))]),
             half_sizes=np.column_stack([0.5 * (east - west), np.full(k, 0.5 * (q1 - q0))])))
-        # Victims' true positions, on the water surface; green once rescued.
+
+    def _flush_targets(self, steps: NDArray[np.int64], times: FloatArray, targets: FloatArray,
+                       rescued: NDArray[np.bool_], shown: NDArray[np.bool_], d_true: FloatArray) -> None:
+        """Victims' true positions on the water surface (red, green once rescued) while shown;
+        ``rr.Clear`` from the step after they left the problem."""
         pos = targets[:, :, [world.TP, world.TQ]]
         cols = np.where(rescued[..., None], _RESCUED, _VICTIM).astype(np.uint8)  # (K, M, 3)
-        for j in range(m):
-            p3 = np.column_stack([pos[:, j], d_true])
-            self._points(f"world/target/{j}/truth", rr.Points3D, steps, times, p3, ones,
-                         colors=cols[:, j])
-        self._points("map/target", rr.Points2D, steps, times, pos.reshape(-1, 2), np.full(k, m),
-                     colors=cols.reshape(-1, 3))
-        self._send("metrics/depth_ref/true", steps, times, rr.Scalars.columns(scalars=d_true))
-        self._send("metrics/rescued", steps, times,
-                   rr.Scalars.columns(scalars=rescued.sum(axis=1).astype(float)))
+        for j in range(self._m):
+            on = shown[:, j]
+            p3 = np.column_stack([pos[:, j], d_true])[on]
+            self._points(f"world/target/{j}/truth", rr.Points3D, steps[on], times[on], p3,
+                         np.ones(int(on.sum()), dtype=np.int64), colors=cols[on, j])
+            gone = np.flatnonzero(~on)
+            if gone.size:  # the first row after it left (later rows are already clear)
+                self._send(f"world/target/{j}/truth", steps[gone[:1]], times[gone[:1]],
+                           rr.Clear.columns(is_recursive=[False]))
+        labels = np.array([[f"V{j}" for j in range(self._m)]] * steps.size)
+        self._points("map/target", rr.Points2D, steps, times, pos[shown], shown.sum(axis=1),
+                     colors=cols[shown], labels=labels[shown])
 
     def _flush_steps(self) -> None:
         recs = self._steps
@@ -446,7 +557,12 @@ class RerunRecorder(Observer):
             exclude.append(int(arena.terrain_geom))
             water_body = [b for b in range(model.nbody) if int(model.body_mocapid[b]) == arena.water_mocap]
             exclude += [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in water_body]
-        self._bridge = MujocoRerunBridge(self._rec(), model, exclude_geoms=exclude)
+        # A victim's whole subtree from its root body (PyMJCF's attachment frame carries the free
+        # joint) is cleared once the victim is out of the problem.
+        self._victim_bodies = ([int(model.body_rootid[v.body_id]) for v in arena.victims]
+                               if arena is not None else [])
+        self._bridge = MujocoRerunBridge(self._rec(), model, exclude_geoms=exclude,
+                                         clearable_bodies=self._victim_bodies)
         self._bridge.log_static(data)
         self._bridge.buffer_bodies(data, 0, 0.0)
 
@@ -465,15 +581,16 @@ class RerunRecorder(Observer):
         west, east = river_banks(s, d0)
         q0, q1 = s.terrain.q_range_m
         banks = [[[west, q0, d0], [west, q1, d0]], [[east, q0, d0], [east, q1, d0]]]
-        rec.log("world/river/extent", rr.LineStrips3D(banks, colors=[_WATER[:3]], radii=0.3,
-                                                      labels=["west bank", "east bank"]), static=True)
+        rec.log("world/river/extent", rr.LineStrips3D(banks, colors=[_WATER[:3]], radii=0.3), static=True)
         rec.log("map/river/extent", rr.LineStrips2D([[b[0][:2], b[1][:2]] for b in banks],
                                                     colors=[_WATER[:3]]), static=True)
         self._static("world/river/surface", rr.Mesh3D, triangle_indices=[[0, 1, 2], [0, 2, 3]],
                      albedo_factor=_WATER)
         self._static("map/river", rr.Boxes2D, colors=[_WATER], draw_order=0.0)
         cols_n = np.array([_colour(i) for i in range(self._n)])
-        labels_n = [f"aav {i}" for i in range(self._n)]
+        # Short labels on vehicles and victims only (tracks, ellipses, banks and no-fix markers go
+        # without), so that they do not pile up where the action is.
+        labels_n = [f"AAV {i}" for i in range(self._n)]
         for i in range(self._n):
             col = [cols_n[i]]
             self._static(f"world/aav/{i}", rr.Boxes3D, half_sizes=[self._half], colors=col,
@@ -484,16 +601,15 @@ class RerunRecorder(Observer):
             rec.log(f"metrics/distance/{i}", rr.SeriesLines(colors=col, names=[labels_n[i]]), static=True)
         for j in range(self._m):
             base = f"world/target/{j}"
-            self._static(f"{base}/truth", rr.Points3D, radii=[0.8], labels=[f"victim {j}"])
+            self._static(f"{base}/truth", rr.Points3D, radii=[1.5], labels=[f"V{j}"])
             self._static(f"{base}/track", rr.Points3D, radii=[0.5], colors=[_TRACK])
             self._static(f"{base}/track/ellipse", rr.LineStrips3D, radii=[0.15], colors=[_TRACK])
-            self._static(f"{base}/track/no_fix", rr.Points3D, radii=[1.2], colors=[[160, 160, 160]],
-                         labels=["no fix"])
+            self._static(f"{base}/track/no_fix", rr.Points3D, radii=[1.2], colors=[[160, 160, 160]])
         self._static("map/aav", rr.LineStrips2D, colors=cols_n, radii=[0.4], labels=labels_n,
                      draw_order=30.0)
         self._static("map/aav_path", rr.LineStrips2D, colors=cols_n, radii=[0.2], draw_order=20.0)
-        self._static("map/target", rr.Points2D, radii=[1.0], labels=[f"victim {j}" for j in range(self._m)],
-                     draw_order=40.0)
+        self._static("map/target", rr.Points2D, radii=[1.5], draw_order=40.0)
+        self._static(FOCUS_ENTITY, rr.Points3D, radii=[0.05], colors=[[255, 255, 255, 0]])
         self._static("map/track", rr.Points2D, radii=[0.6], colors=[_TRACK], draw_order=45.0)
         self._static("map/ellipse", rr.LineStrips2D, radii=[0.2], colors=[_TRACK], draw_order=44.0)
         self._static("map/plan", rr.LineStrips2D, colors=cols_n, radii=[0.3], draw_order=25.0)
