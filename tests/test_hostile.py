@@ -191,7 +191,7 @@ CASES: tuple[Case, ...] = (
          "aavsim campaign: max_steps: expected an integer in [1, 100000] (the episode history is held "
          "in memory), got 10000000"),
     # -- mistakes that were already handled ---------------------------------------------------
-    Case("unknown-planner", ("run", "--planner", "foo"), "unknown planner 'foo'; allowed: greedy, nbo"),
+    Case("unknown-planner", ("run", "--planner", "foo"), "unknown planner 'foo'; allowed: …"),
     Case("unknown-scenario", ("run", "--scenario", "IV"),
          "unknown scenario 'IV'; allowed: I, II, III, <path to a .toml file>"),
     Case("missing-scenario-file", ("run", "--scenario", "missing.toml"), "missing.toml: <file>: no such file"),
@@ -259,7 +259,12 @@ def test_hostile_input_is_one_line_exit_2_and_writes_nothing(
         if resource is not None:
             resource.close()
     assert code == 2, captured.err
-    assert captured.err.splitlines() == [f"aavsim: error: {case.message.format(tmp=tmp_path, port=port)}"]
+    expected = f"aavsim: error: {case.message.format(tmp=tmp_path, port=port)}"
+    lines = captured.err.splitlines()
+    if expected.endswith(" …"):  # a list that grows with what other tests registered
+        assert len(lines) == 1 and lines[0].startswith(expected[:-2]), lines
+    else:
+        assert lines == [expected]
     assert captured.out == ""
     assert snapshot(tmp_path) == before
 

@@ -457,8 +457,13 @@ class _Terminated(KeyboardInterrupt):
     workers are stopped, a local Ray is shut down, the outputs are written)."""
 
 
+#: Set when this process got SIGTERM (Ray may re-raise the exception as a plain KeyboardInterrupt).
+_SIGTERM_SEEN: list[bool] = []
+
+
 def _on_sigterm(signum: int, frame: Any) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second TERM must not cut the cleanup short
+    _SIGTERM_SEEN.append(True)
     raise _Terminated()
 
 
@@ -476,7 +481,7 @@ def main(config: CampaignConfig) -> int:
     except KeyboardInterrupt as exc:
         print(f"aavsim campaign: interrupted; finished episodes are in {config.out / 'results.csv'}; "
               "re-run the same command to finish", file=sys.stderr)
-        return 143 if isinstance(exc, _Terminated) else 130
+        return 143 if isinstance(exc, _Terminated) or _SIGTERM_SEEN else 130
     finally:
         if in_main:
             signal.signal(signal.SIGTERM, previous)
