@@ -95,6 +95,12 @@ VICTIM_CLEARANCE_M = 0.005
 TERRAIN_FRICTION = (1.0, 0.005, 0.0001)
 #: How the vehicles and victims collide with the terrain (see :func:`build_arena`).
 TERRAIN_COLLISIONS = ("planes", "heightfield")
+#: Wheel–terrain contact: normal reference (tyre compliance, see models/aav/README.md) and the
+#: friction reference (tyre relaxation).
+WHEEL_SOLREF = (0.04, 1.0)
+WHEEL_SOLREF_FRICTION = (0.1, 1.0)
+#: ... and its impedance: stiff (d → 0.999), so that a braked vehicle does not creep on the slope.
+WHEEL_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
 #: Friction cone of the arena's contacts.
 ARENA_CONE = "elliptic"
 #: Offscreen framebuffer size, enough for 1080p video.
@@ -340,6 +346,20 @@ def _terrain_fit_pose(scenario: Scenario, p: float, q: float,
     return pos, quat
 
 
+def _start_pose(scenario: Scenario, p: float, q: float, heading: float) -> tuple[FloatArray, FloatArray]:
+    """A vehicle's start: resting on the terrain, or floating level at its draft m/(ρ A) where
+    the river is deep enough to float it (a vehicle released from the river bed would shoot up
+    and bob)."""
+    pos, quat = _terrain_fit_pose(scenario, p, q, heading)
+    info = _aav_info()
+    hx, hy, hz = info.box_half_extents_m
+    draft = scenario.physics.vehicle_mass_kg / (scenario.physics.water_density_kgpm3 * 4.0 * hx * hy)
+    z_float = scenario.river.depth_ref_m - draft + hz - info.box_center_m[2]
+    if z_float <= pos[2]:
+        return pos, quat
+    return np.array([p, q, z_float]), np.array([math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)])
+
+
 def _victim_pose(scenario: Scenario, p: float, q: float) -> tuple[FloatArray, FloatArray]:
     """Victim centre at its floating draft, long axis along +q, not below the terrain."""
     hx, hy, hz = _victim_info().box_half_extents_m
@@ -403,7 +423,8 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid, victims: bool = True,
     _add_visual_settings(root, scenario, grid)
     _add_terrain_and_water(root, scenario, grid, terrain_collision)
     _add_top_camera(root, scenario)
-    _add_vehicles(root, scenario)
+    wheels = _add_vehicles(root, scenario)
+    _add_wheel_pairs(root, wheels, terrain_collision)
     if victims:
         _add_victims(root, scenario)
     # After the attachments: PyMJCF merges each child's <option> into the root.
@@ -479,18 +500,36 @@ def _add_top_camera(root: mjcf.RootElement, scenario: Scenario) -> None:
                        xyaxes=(1, 0, 0, 0, 1, 0))
 
 
-def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> None:
-    """One ``aav_<i>`` copy per vehicle: masses scaled, wheels placed, resting on the terrain."""
+def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> list[mjcf.Element]:
+    """One ``aav_<i>`` copy per vehicle: masses scaled, wheels placed, resting on the terrain.
+    Returns the wheels' collision geoms (their terrain contacts are explicit pairs)."""
     aav = _aav_info()
     factor = scenario.physics.vehicle_mass_kg / aav.total_mass_kg
+    wheels = []
     for i, v in enumerate(scenario.vehicles):
         child = mjcf.from_xml_string(aav.text)
         child.model = f"aav_{i}"
         if factor != 1.0:
             _scale_masses(child, factor)
         _place_wheels(child, scenario)
-        pos, quat = _terrain_fit_pose(scenario, v.p_m, v.q_m, v.heading_rad)
+        for w in _WHEELS:
+            geom = child.find("geom", f"{w}_wheel")
+            geom.contype, geom.conaffinity = 0, 0
+            wheels.append(geom)
+        pos, quat = _start_pose(scenario, v.p_m, v.q_m, v.heading_rad)
         _attach_free(root, child, "chassis", pos, quat)
+    return wheels
+
+
+def _add_wheel_pairs(root: mjcf.RootElement, wheels: list[mjcf.Element], terrain_collision: str) -> None:
+    """Wheel–terrain contacts as explicit pairs with a softer friction reference
+    (``WHEEL_SOLREF_FRICTION``): a tyre's lateral force builds up over its relaxation length
+    instead of stopping a sideways slip within one step."""
+    names = ("terrain_west", "terrain_east") if terrain_collision == "planes" else ("terrain",)
+    for g in wheels:
+        for name in names:
+            root.contact.add("pair", geom1=g, geom2=name, condim=3, friction=(1.0, 1.0, 0.005, 0.0001, 0.0001),
+                             solref=WHEEL_SOLREF, solreffriction=WHEEL_SOLREF_FRICTION, solimp=WHEEL_SOLIMP)
 
 
 def _add_victims(root: mjcf.RootElement, scenario: Scenario) -> None:

@@ -336,6 +336,10 @@ class MujocoTruth:
     def depth_ref(self) -> float:
         return self._d_ref
 
+    def turbulence_mps(self) -> FloatArray:
+        """(M, 2) each victim's turbulent perturbation u of the water velocity now (m/s)."""
+        return self._u0.copy()
+
     # -- stepping ----------------------------------------------------------------------
     def _park(self, newly: NDArray[np.int64]) -> None:
         m, d = self.model, self.data

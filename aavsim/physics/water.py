@@ -124,7 +124,7 @@ class WaterParams:
     gravity_mps2: float = 9.81
     vehicle_cd: tuple[float, float, float] = (0.9, 1.0, 1.2)
     victim_cd: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    vehicle_linear_nspm3: tuple[float, float, float] = (150.0, 150.0, 1300.0)
+    vehicle_linear_nspm3: tuple[float, float, float] = (150.0, 150.0, 1750.0)
     victim_linear_nspm3: tuple[float, float, float] = (150.0, 150.0, 150.0)
     sink_volume_loss_m3: float = 0.004
     current_points: int = 3

@@ -1,0 +1,186 @@
+"""The MuJoCo world under stress, with the tolerances a reviewer checks: every contact force
+≤ 3× the vehicle's weight, the chassis ≤ 2 g and no MuJoCo warning through a bank → river →
+bank crossing, a stop from 6 m/s and short episodes at 4, 10 and 20 ms; the brake holds on the
+steepest slope (creep ≤ 0.01 m/s for 10 s); no drive torque afloat, no jet thrust in air;
+free-drifting victims' velocity variance grows as eq (5)'s q_a·t; the draft follows the
+scenario's water density; the analytic line of sight equals the ray cast."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from aavsim import world
+from aavsim.config import (
+    PhysicsConfig,
+    RiverConfig,
+    Scenario,
+    TargetStart,
+    TerrainConfig,
+    VehicleStart,
+    load_scenario,
+    scenario_from_dict,
+)
+from aavsim.physics import MujocoTruth
+from aavsim.sim.episode import Observer, run_episode
+
+TIMESTEPS = (0.004, 0.01, 0.02)
+G = 9.81
+#: A narrow valley (d_ref = 2 m: the river spans p ∈ (−20, 20) m) on a small map, to stay fast.
+SMALL: dict[str, Any] = {
+    "name": "small",
+    "terrain": {"p_range_m": [-45.0, 45.0], "q_range_m": [-120.0, 40.0]},
+    "river": {"depth_ref_m": 2.0, "depth_walk_var_m2": 0.0},
+    "vehicles": [{"p_m": -30.0, "q_m": 0.0, "heading_rad": 0.0}],
+    "targets": [{"p_m": 5.0, "q_m": 20.0}],
+}
+
+
+def _small(**changes: Any) -> Scenario:
+    return scenario_from_dict({**SMALL, **changes}, "<test>")
+
+
+def _step(t: MujocoTruth, control: tuple[float, float], n: int = 1, **kw: Any) -> None:
+    m = t.scenario.n_targets
+    for _ in range(n):
+        t.step(np.array([control] * t.scenario.n_vehicles), np.ones(m, dtype=bool),
+               np.zeros(m, dtype=bool), **kw)
+
+
+def _assert_sane(t: MujocoTruth) -> None:
+    diag = t.diagnostics()
+    weight = t.scenario.physics.vehicle_mass_kg * G
+    assert diag["peak_contact_force_N"] <= 3.0 * weight, diag
+    assert diag["peak_accel_mps2"] <= 2.0 * G, diag
+    assert diag["warnings"] == {}, diag
+
+
+@pytest.mark.parametrize("timestep_s", TIMESTEPS)
+def test_bank_river_bank_crossing_stays_within_3_weights_and_2_g(timestep_s: float) -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=timestep_s)
+    for _ in range(40):
+        _step(t, (1.0, 0.0))
+        if t.vehicle_states()[0, 0] > 28.0:
+            break
+    assert t.vehicle_states()[0, 0] > 28.0  # out on the far bank
+    _step(t, (-1.0, 0.0), 6)  # and stopped there
+    assert t.vehicle_states()[0, 2] < 0.05
+    _assert_sane(t)
+
+
+@pytest.mark.parametrize("timestep_s", TIMESTEPS)
+def test_stop_from_6_mps_on_the_bank_without_a_load_spike(timestep_s: float) -> None:
+    s = scenario_from_dict({"vehicles": [{"p_m": -70.0, "q_m": -300.0, "heading_rad": math.pi / 2}],
+                            "targets": [{"p_m": 0.0, "q_m": 100.0}]}, "<test>")
+    t = MujocoTruth(s, np.random.default_rng(0), timestep_s=timestep_s)
+    _step(t, (1.0, 0.0), 6)
+    assert t.vehicle_states()[0, 2] == pytest.approx(6.0, abs=0.2)
+    _step(t, (-1.0, 0.0), 8)
+    assert t.vehicle_states()[0, 2] < 0.01
+    _assert_sane(t)
+
+
+@pytest.mark.parametrize("timestep_s", TIMESTEPS)
+def test_brake_holds_on_the_steepest_slope_for_10_s(timestep_s: float) -> None:
+    slope = 0.2  # steeper than any shipped map, facing downhill
+    s = _small(terrain={"p_range_m": [-45.0, 45.0], "q_range_m": [-120.0, 40.0], "slope_west": slope},
+               vehicles=[{"p_m": -30.0, "q_m": 0.0, "heading_rad": 0.0}])
+    t = MujocoTruth(s, np.random.default_rng(0), timestep_s=timestep_s)
+    body = t.arena.vehicles[0]
+    creep: list[float] = []
+
+    def watch(time_s: float) -> None:
+        if time_s > 1.0:  # after the first second (the tyres take their static deflection)
+            creep.append(float(np.linalg.norm(t.data.qvel[body.dof_adr:body.dof_adr + 3])))
+
+    _step(t, (0.0, 0.0), 11, on_substep=watch)
+    assert max(creep) <= 0.01
+    _assert_sane(t)
+
+
+def test_no_drive_torque_afloat_and_no_jet_thrust_in_air() -> None:
+    afloat = MujocoTruth(_small(vehicles=[{"p_m": 0.0, "q_m": 0.0, "heading_rad": 1.5707963}]),
+                         np.random.default_rng(0))
+    h = afloat.arena.vehicles[0]
+    drive, jets = list(h.drive_actuators), list(h.thrust_actuators)
+    seen: list[tuple[float, float]] = []
+    _step(afloat, (0.4, 0.0), 3, on_substep=lambda _: seen.append(
+        (float(np.abs(afloat.data.ctrl[drive]).max()), float(afloat.data.ctrl[jets].min()))))
+    assert max(d for d, _ in seen) == 0.0  # wheels unloaded: no torque, no spin-up
+    assert min(j for _, j in seen[5:]) > 0.0  # the jets push
+    spin = afloat.data.qvel[[afloat.model.jnt_dofadr[j] for j in h.wheel_joints]]
+    assert np.abs(spin).max() * h.wheel_radius_m < 0.5
+    ashore = MujocoTruth(_small(), np.random.default_rng(0))
+    g = ashore.arena.vehicles[0]
+    thrust: list[float] = []
+    _step(ashore, (1.0, 0.0), 3, on_substep=lambda _: thrust.append(
+        float(np.abs(ashore.data.ctrl[list(g.thrust_actuators)]).max())))
+    assert max(thrust) == 0.0
+
+
+@pytest.mark.parametrize("timestep_s", TIMESTEPS)
+def test_short_greedy_episode_of_scenario_iii_stays_sane(timestep_s: float) -> None:
+    # The full check (every episode of I–III, seeds 0–9, both planners) is benchmarks/physics.py.
+    truths: list[Any] = []
+
+    class Grab(Observer):
+        def on_start(self, start: Any) -> None:
+            truths.append(start.truth)
+
+    res = run_episode(load_scenario("III"), "greedy", "mujoco", 0, max_steps=25,
+                      fidelity_options={"timestep_s": timestep_s}, observers=[Grab()])
+    assert res.status == "ok", res.reason
+    _assert_sane(truths[0])
+
+
+def test_free_drifting_victims_follow_the_water_with_eq_5_statistics() -> None:
+    n, seconds = 100, 60
+    grid = np.meshgrid(np.linspace(-45.0, 45.0, 10), np.linspace(-100.0, 100.0, 10))
+    s = Scenario(name="drift", terrain=TerrainConfig(0.005, 0.005, (-1100.0, 1100.0), (-2000.0, 400.0)),
+                 river=RiverConfig(depth_ref_m=5.0, depth_walk_var_m2=0.0),
+                 physics=PhysicsConfig(heightfield_cell_m=10.0), vehicles=(VehicleStart(-1080.0, 0.0, 0.0),),
+                 targets=tuple(TargetStart(float(p), float(q)) for p, q in zip(*(g.ravel() for g in grid),
+                                                                                strict=True)))
+    t = MujocoTruth(s, np.random.default_rng(1))
+    q_a = s.target_motion.accel_noise_m2ps3
+    for k in range(1, seconds + 1):
+        t.step(np.zeros((1, 2)), np.ones(n, dtype=bool), np.zeros(n, dtype=bool))
+        if k in (10, 30, 60):
+            x = t.target_states()
+            w = world.current_velocity(s.terrain, s.river, x[:, 0], x[:, 2], t.depth_ref())
+            dv = np.column_stack([x[:, 1] - w[:, 0], x[:, 3] - w[:, 1]])  # velocity off the current
+            assert float((dv**2).mean()) == pytest.approx(q_a * k, rel=0.15)
+    # Mean drift = the local current (plus the sampled perturbations' own mean) within 2 %.
+    u = t.turbulence_mps()
+    assert float(x[:, 3].mean()) == pytest.approx(float((w[:, 1] + u[:, 1]).mean()), rel=0.02)
+    assert float(x[:, 1].mean()) == pytest.approx(float(u[:, 0].mean()), abs=0.02 * float(np.abs(w[:, 1]).mean()))
+
+
+@pytest.mark.parametrize("density", [1000.0, 1025.0])
+def test_floating_draft_follows_the_scenario_water_density(density: float) -> None:
+    s = _small(physics={"water_density_kgpm3": density},
+               vehicles=[{"p_m": 0.0, "q_m": 0.0, "heading_rad": 1.5707963}],
+               target_motion={"accel_noise_m2ps3": 0.0})
+    t = MujocoTruth(s, np.random.default_rng(0))
+    _step(t, (0.0, 0.0), 6)
+    z = t.data.xpos[t.arena.vehicles[0].body_id][2]
+    draft = s.physics.vehicle_mass_kg / (density * 3.6 * 1.8)  # Archimedes: m = ρ A T
+    assert t.depth_ref() - (z - 0.5) == pytest.approx(draft, abs=0.003)
+
+
+def test_analytic_line_of_sight_equals_the_ray_cast_on_the_heightfield() -> None:
+    s = load_scenario("I")
+    t = MujocoTruth(s, np.random.default_rng(0))
+    rng = np.random.default_rng(5)
+    p = rng.uniform(-100.0, 100.0, 600)
+    q = rng.uniform(-300.0, 100.0, 600)
+    z = world.elevation(s.terrain, p) + rng.uniform(-2.0, 2.0, 600)
+    # Leave out points within the heightfield's own error of the V (its chord over the floor cell).
+    keep = np.abs(z - world.elevation(s.terrain, p)) > 0.06
+    pts = np.column_stack([p, q, z])[keep]
+    analytic = t.line_of_sight_points(0, pts)
+    assert analytic.any() and not analytic.all()
+    np.testing.assert_array_equal(analytic, t.ray_line_of_sight(0, pts))
