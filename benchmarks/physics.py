@@ -5,6 +5,8 @@ Usage::
     python benchmarks/physics.py speed       [--periods 10] [--repeats 5] [--out benchmarks/results/physics.md]
     python benchmarks/physics.py validate
     python benchmarks/physics.py episodes    [--seeds 0 1 2] [--planners greedy nbo] [--scenarios I II III]
+    python benchmarks/physics.py sanity      [--seeds 0 … 9] [--planners greedy nbo] [--timesteps 0.004 0.01 0.02]
+    python benchmarks/physics.py timestep    [--seeds 0 … 29] [--planners greedy nbo] [--timesteps 0.004 0.01 0.02]
 
 ``speed`` runs Scenario III (3 vehicles, 3 victims) physics alone — low-level control and water
 forces included, no planner — for several (timestep, control_substeps) settings and three
@@ -15,6 +17,12 @@ time spent in our force code (water), the controller, and ``mj_step``; the faste
 ``--repeats`` repeats (the machine is shared). ``validate`` prints each validation quantity
 measured against its analytic value. ``episodes`` runs full episodes at mujoco fidelity and
 reports the average rescue time per scenario and planner.
+
+``sanity`` runs every episode of the given scenarios × planners × seeds at each timestep and
+checks the physics diagnostics against the validation limits (every contact force ≤ 3× the
+vehicle's weight, chassis ≤ 2 g, no MuJoCo warning); ``timestep`` is the timestep study: the
+mean average rescue time with its 95 % confidence interval per scenario × planner × timestep
+(the default timestep should be the largest whose distributions agree with 4 ms).
 
 Each mode appends its markdown section to ``--out`` when given (the results file is assembled
 from the three runs).
@@ -35,6 +43,7 @@ import numpy as np
 from aavsim.config import RiverConfig, TerrainConfig, load_scenario
 from aavsim.physics import MujocoTruth
 from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
+from aavsim.sim.episode import Observer
 
 
 class _Timed:
@@ -334,9 +343,75 @@ def episodes(scenarios: list[str], planners: list[str], seeds: list[int], max_st
     return "\n".join(out) + "\n"
 
 
+class _Grab(Observer):
+    """Observer that keeps the episode's true world (for its :meth:`diagnostics`)."""
+
+    truth: Any = None
+
+    def on_start(self, start: Any) -> None:
+        self.truth = start.truth
+
+
+def _episode(sc: str, pl: str, seed: int, dt: float, max_steps: int | None) -> tuple[Any, dict[str, Any], float]:
+    from aavsim.sim.episode import run_episode
+
+    grab = _Grab()
+    t = time.process_time()
+    r = run_episode(load_scenario(sc), pl, "mujoco", seed, max_steps=max_steps,
+                    fidelity_options={"timestep_s": dt}, observers=[grab])
+    return r, grab.truth.diagnostics(), time.process_time() - t
+
+
+def sanity(scenarios: list[str], planners: list[str], seeds: list[int], timesteps: list[float],
+           max_steps: int | None) -> str:
+    """Every episode: peak contact force / weight, peak acceleration / g, warnings."""
+    out = ["## Physics sanity over whole episodes (limits: contact ≤ 3 W, chassis ≤ 2 g, no warning)", "",
+           "| scenario | planner | timestep | seeds | worst contact / W (body) | worst accel / g | warnings "
+           "| failed | episodes within limits | sim s per CPU s |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for sc in scenarios:
+        weight = load_scenario(sc).physics.vehicle_mass_kg * 9.81
+        for pl in planners:
+            for dt in timesteps:
+                worst_f, body, worst_a, warns, failed, ok, sim, cpu = 0.0, "", 0.0, 0, 0, 0, 0.0, 0.0
+                for seed in seeds:
+                    r, diag, c = _episode(sc, pl, seed, dt, max_steps)
+                    f, a = diag["peak_contact_force_N"] / weight, diag["peak_accel_mps2"] / 9.81
+                    if f > worst_f:
+                        worst_f, body = f, diag["peak_contact_body"]
+                    worst_a = max(worst_a, a)
+                    warns += sum(diag["warnings"].values())
+                    failed += r.status != "ok"
+                    ok += f <= 3.0 and a <= 2.0 and not diag["warnings"] and r.status == "ok"
+                    sim, cpu = sim + r.steps * load_scenario(sc).episode.step_s, cpu + c
+                    print(sc, pl, dt, seed, r.status, f"{f:.2f} W", f"{a:.2f} g", diag["warnings"], flush=True)
+                out.append(f"| {sc} | {pl} | {dt * 1e3:g} ms | {seeds[0]}–{seeds[-1]} | {worst_f:.2f} ({body}) "
+                           f"| {worst_a:.2f} | {warns} | {failed} | {ok}/{len(seeds)} | {sim / cpu:.0f}× |")
+    return "\n".join(out) + "\n"
+
+
+def timestep_study(scenarios: list[str], planners: list[str], seeds: list[int], timesteps: list[float],
+                   max_steps: int | None) -> str:
+    """Mean average rescue time ± 95 % CI (normal approximation) per timestep."""
+    out = ["## Timestep study: mean average rescue time (steps) with 95 % CI", "",
+           "| scenario | planner | seeds | " + " | ".join(f"{dt * 1e3:g} ms" for dt in timesteps) + " |",
+           "| --- | --- | --- | " + " | ".join("---" for _ in timesteps) + " |"]
+    for sc in scenarios:
+        for pl in planners:
+            cells = []
+            for dt in timesteps:
+                vals = np.array([_episode(sc, pl, seed, dt, max_steps)[0].avg_rescue_time for seed in seeds])
+                half = 1.96 * vals.std(ddof=1) / math.sqrt(len(vals)) if len(vals) > 1 else math.nan
+                cells.append(f"{vals.mean():.1f} ± {half:.1f}")
+                print(sc, pl, dt, cells[-1], flush=True)
+            out.append(f"| {sc} | {pl} | {seeds[0]}–{seeds[-1]} | " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("mode", choices=["speed", "validate", "episodes"])
+    ap.add_argument("mode", choices=["speed", "validate", "episodes", "sanity", "timestep"])
+    ap.add_argument("--timesteps", type=float, nargs="+", default=[0.004, 0.01, 0.02])
     ap.add_argument("--periods", type=int, default=20)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -349,6 +424,10 @@ def main() -> None:
         text = speed(a.periods, a.repeats)
     elif a.mode == "validate":
         text = validate()
+    elif a.mode == "sanity":
+        text = sanity(a.scenarios, a.planners, a.seeds, a.timesteps, a.max_steps)
+    elif a.mode == "timestep":
+        text = timestep_study(a.scenarios, a.planners, a.seeds, a.timesteps, a.max_steps)
     else:
         text = episodes(a.scenarios, a.planners, a.seeds, a.max_steps)
     print(text)

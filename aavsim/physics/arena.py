@@ -97,7 +97,7 @@ TERRAIN_FRICTION = (1.0, 0.005, 0.0001)
 TERRAIN_COLLISIONS = ("planes", "heightfield")
 #: Wheel–terrain contact: normal reference (tyre compliance, see models/aav/README.md) and the
 #: friction reference (tyre relaxation).
-WHEEL_SOLREF = (0.04, 1.0)
+WHEEL_SOLREF = (0.08, 1.0)
 WHEEL_SOLREF_FRICTION = (0.1, 1.0)
 #: ... and its impedance: stiff (d → 0.999), so that a braked vehicle does not creep on the slope.
 WHEEL_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)

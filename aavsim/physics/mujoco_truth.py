@@ -274,7 +274,8 @@ class MujocoTruth:
         # Added mass into the free joints' armature: world x, y, z and the body-frame yaw dof.
         six = np.vstack([self._veh_dof6, dofs(self._vic, 6)])
         self._arm_dofs = six[:, [0, 1, 2, 5]].ravel()
-        self._arm_base = self.model.dof_armature[self._arm_dofs].copy()
+        self._arm_base_l = self.model.dof_armature[self._arm_dofs].reshape(-1, 4).tolist()
+        self._am_l = self.water.added_mass.tolist()
 
     def _init_state(self) -> None:
         """Victims at the local river velocity (as in the kinematic world), water at d_ref."""
@@ -382,12 +383,12 @@ class MujocoTruth:
         for u in range(self._n_updates):
             level = d_start + (d_end - d_start) * (u + 1) / self._n_updates
             d.mocap_pos[self._water_mocap, 2] = level
-            speeds, headings, yaws, resists, wheels = self._control_inputs(level)
-            self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists,
-                                   wheels)
             if len(self._vic):  # the turbulent perturbation at the middle of this hold
                 self.water.water_velocity_mps[self._nv:] = self._u0 + self._du * ((u + 0.5) / self._n_updates)
             self.water.apply(d, level, self._lead_s)
+            speeds, headings, yaws, resists, wheels = self._control_inputs(level)
+            self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists,
+                                   wheels)
             self._set_added_mass()
             if self._parked.size:  # hold parked victims against gravity
                 d.xfrc_applied[self._parked] = self._park_wrench
@@ -432,18 +433,17 @@ class MujocoTruth:
     def _set_added_mass(self) -> None:
         """Added mass scaled by submersion into the free joints' armature: world x/y from the
         hull's surge and sway values by its heading (cos²/sin² mix; the small cross term of a
-        turned hull is left out), heave on world z, yaw on the body z dof."""
+        turned hull is left out), heave on world z, yaw on the body z dof. Plain floats."""
         w = self.water
-        sc = w.added_scale[:, None]
-        am = w.added_mass * sc
-        d = self.data
-        mat = d.xmat[w.body_ids]
-        cx2, cy2 = mat[:, 0] * mat[:, 0], mat[:, 3] * mat[:, 3]  # hull x axis in world x, y
-        c2 = cx2 / np.maximum(cx2 + cy2, 1e-12)
-        s2 = 1.0 - c2
-        arm = np.column_stack([am[:, 0] * c2 + am[:, 1] * s2, am[:, 0] * s2 + am[:, 1] * c2,
-                               am[:, 2], am[:, 3]])
-        self.model.dof_armature[self._arm_dofs] = self._arm_base + arm.ravel()
+        mats = self.data.xmat[w.body_ids][:, [0, 3]].tolist()
+        out = []
+        for (cx, cy), sc, (ms, mw, mh, my), base in zip(mats, w.added_scale.tolist(), self._am_l, self._arm_base_l,
+                                                          strict=True):
+            h = cx * cx + cy * cy
+            c2 = cx * cx / h if h > 1e-12 else 1.0
+            out += [base[0] + sc * (ms * c2 + mw * (1.0 - c2)), base[1] + sc * (ms * (1.0 - c2) + mw * c2),
+                    base[2] + sc * mh, base[3] + sc * my]
+        self.model.dof_armature[self._arm_dofs] = out
 
     def _control_inputs(self, level: float) -> tuple[list[float], list[float], list[float], list[float],
                                                      list[WheelState]]:
@@ -452,11 +452,11 @@ class MujocoTruth:
         the known resistance along the heading (slope gravity, R[2,0] = sin pitch with the nose
         up > 0, and the water model's hull drag at this speed), and the front wheels' loads and
         spin and the jets' submersion (:class:`WheelState`)."""
-        d, s = self.data, self.scenario
+        d = self.data
         mats, qv = d.xmat[self._veh_body].tolist(), d.qvel[self._veh_dof6].tolist()
-        w_cur = world.surface_speed(s.river, world.river_depth(
-            s.terrain, d.xpos[self._veh_body, 0], None, level)).tolist()
-        jets = np.clip((level - d.site_xpos[self._jet_sites, 2]) / (2.0 * JET_RADIUS_M) + 0.5, 0.0, 1.0).tolist()
+        w_cur = self.water.centre_speed_mps[:self._nv].tolist()  # eq (1) at the hull centres, this update
+        jet_z = d.site_xpos[self._jet_sites, 2].tolist()
+        k_jet = 0.5 / JET_RADIUS_M
         loads = self._contacts.wheel_loads_n[:, :2].tolist()
         spins = d.qvel[self._spin_dofs].tolist()
         frac = self.water.fraction.tolist()
@@ -472,8 +472,9 @@ class MujocoTruth:
             speeds.append(v)
             yaws.append(r[6] * w0 + r[7] * w1 + r[8] * w2)  # world z of the body-frame ω
             resists.append(weight[i] * r[6] + frac[i] * (lin_drag[i] + quad_drag[i] * abs(v)) * v)
+            jl, jr = ((level - z) * k_jet + 0.5 for z in jet_z[i])
             wheels.append(WheelState(loads[i][0], loads[i][1], spins[i][0], spins[i][1],
-                                     jets[i][0], jets[i][1]))
+                                     min(max(jl, 0.0), 1.0), min(max(jr, 0.0), 1.0)))
         return speeds, headings, yaws, resists, wheels
 
     def diagnostics(self) -> dict[str, Any]:

@@ -187,6 +187,8 @@ def added_mass(half_m: tuple[float, float, float], draft_m: float, rho: float
     return surge, sway, heave, sway * length * length / 12.0
 
 
+#: Hulls at least this long (m) sample the current at several stations along their length.
+MULTI_STATION_LENGTH_M = 2.0
 #: A zero wrench (dry or disabled body).
 _ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 #: Rows 0–2: the vertices' coordinates (in units of 2h); row 3: ones (sums over vertices).
@@ -342,6 +344,11 @@ class WaterForces:
         k = max(1, int(p.current_points))
         #: Current sample offsets along the hull x axis, as fractions of the half length.
         self._stations = ((2.0 * np.arange(k) + 1.0 - k) / k).tolist()
+        self._centre_station = k // 2  # offset 0 for odd K
+        #: Bodies longer than ``MULTI_STATION_LENGTH_M`` sample the current at every station;
+        #: shorter ones (victims) at the centre only (their shear moment is negligible).
+        self._multi = (2.0 * self.half[:, 0] > MULTI_STATION_LENGTH_M).tolist()
+        self.centre_speed_mps = np.zeros(n)
         fk_mass = 0.5 * (self.added_mass[:, 0] + self.added_mass[:, 1])
         # Per-body constants as Python floats for the scalar hot path (see :meth:`compute`).
         self._consts = [tuple(float(x) for x in row) for row in np.column_stack(
@@ -392,7 +399,11 @@ class WaterForces:
         enabled = self.enabled.tolist()
         loss = (self.buoyancy_loss_m3 / self.box_volume_m3).tolist()
         extra = np.column_stack([self.water_velocity_mps, self.water_accel_mps2]).tolist()
-        w_cur = self._surface_speeds(xpos[ids], xmat[ids], depth_ref_m).tolist()
+        w_all = self._surface_speeds(xpos[ids], xmat[ids], depth_ref_m)
+        #: Surface speed at each hull's centre (m/s), for callers that need the current there.
+        self.centre_speed_mps = w_all[:, self._centre_station]
+        w_cur = [w_all[b].tolist() if self._multi[b] else [float(w_all[b, self._centre_station])]
+                 for b in range(len(enabled))]
         rows: list[tuple[float, ...]] = []
         fracs: list[float] = []
         scales: list[float] = []
@@ -481,6 +492,7 @@ class WaterForces:
         w0, w1, w2 = omega
         nk = len(w_cur)
         fs = f / nk
+        stations = self._stations if nk > 1 else (0.0,)
         fx = fy = fz = tx = ty = tz = 0.0
         for j, w in enumerate(w_cur):
             vy = v1 + w  # velocity relative to the surface current (0, −w) at this station
@@ -493,7 +505,7 @@ class WaterForces:
             gx = r00 * fl0 + r01 * fl1 + r02 * fl2
             gy = r10 * fl0 + r11 * fl1 + r12 * fl2
             gz = r20 * fl0 + r21 * fl1 + r22 * fl2
-            s = self._stations[j] * h0
+            s = stations[j] * h0
             ax, ay, az = arm[0] + r00 * s, arm[1] + r10 * s, arm[2] + r20 * s
             fx, fy, fz = fx + gx, fy + gy, fz + gz
             tx, ty, tz = tx + ay * gz - az * gy, ty + az * gx - ax * gz, tz + ax * gy - ay * gx

@@ -22,9 +22,10 @@
           <geom type="box" contype="3" conaffinity="2" friction="0.6 0.005 0.0001"/>
         </default>
         <default class="wheel_collision">
-          <!-- Tyre compliance: ~250 kN/m against a quarter of the vehicle (solref time constant
-               1/ω = sqrt(m_corner / k) ≈ 0.04 s), a 1.5 cm static deflection. -->
-          <geom type="sphere" size="0.4" solref="0.04 1"/>
+          <!-- Tyre compliance: a low-pressure flotation tyre, ~60 kN/m against a quarter of the
+               vehicle (375 kg): solref time constant 1/ω = sqrt(m / k) ≈ 0.08 s, a 6 cm static
+               deflection. -->
+          <geom type="sphere" size="0.4" solref="0.08 1"/>
         </default>
       </default>
       <default class="wheel_visual">
