@@ -6,7 +6,6 @@ Usage::
     python benchmarks/physics.py validate
     python benchmarks/physics.py episodes    [--seeds 0 1 2] [--planners greedy nbo] [--scenarios I II III]
     python benchmarks/physics.py sanity      [--seeds 0 … 9] [--planners greedy nbo] [--timesteps 0.004 0.01 0.02]
-    python benchmarks/physics.py timestep    [--seeds 0 … 29] [--planners greedy nbo] [--timesteps 0.004 0.01 0.02]
 
 ``speed`` runs Scenario III (3 vehicles, 3 victims) physics alone — low-level control and water
 forces included, no planner — for several (timestep, control_substeps) settings and three
@@ -20,9 +19,10 @@ reports the average rescue time per scenario and planner.
 
 ``sanity`` runs every episode of the given scenarios × planners × seeds at each timestep and
 checks the physics diagnostics against the validation limits (every contact force ≤ 3× the
-vehicle's weight, chassis ≤ 2 g, no MuJoCo warning); ``timestep`` is the timestep study: the
-mean average rescue time with its 95 % confidence interval per scenario × planner × timestep
-(the default timestep should be the largest whose distributions agree with 4 ms).
+vehicle's weight, chassis ≤ 2 g, no MuJoCo warning); from the same episodes it gives the
+timestep study: the mean average rescue time with its 95 % confidence interval per scenario ×
+planner × timestep (the default timestep should be the largest whose distributions agree with
+4 ms; the issue's study is 30 seeds: ``--seeds $(seq 0 29)``).
 
 Each mode appends its markdown section to ``--out`` when given (the results file is assembled
 from the three runs).
@@ -86,7 +86,7 @@ class _Recorder:
 
 
 def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
-                truth_cls: Any = None) -> dict[str, Any]:
+                truth_cls: Any = None, terrain: str = "planes") -> dict[str, Any]:
     """Time ``periods`` periods of Scenario III physics (after ``warmup`` periods) ``repeats`` times
     from the same start state, alternating with an ``mj_step``-only baseline that replays the same
     controls and water forces from the same state (the same trajectory, nothing else); keeps the
@@ -97,7 +97,8 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
     truth_cls = truth_cls or MujocoTruth
     mt: Any = sys.modules[truth_cls.__module__]
     s = load_scenario("III")
-    truth = truth_cls(s, np.random.default_rng(0), timestep_s=dt, control_substeps=hold)
+    truth = truth_cls(s, np.random.default_rng(0), timestep_s=dt, control_substeps=hold,
+                      terrain_collision=terrain)
     controls = np.array([[1.0, 0.0], [1.0, 0.1], [1.0, -0.1]])
     active = np.ones(3, dtype=bool)
     for _ in range(warmup):  # vehicles driving from the banks towards the river
@@ -150,7 +151,7 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
         best["base_s"] = min(best["base_s"], time.process_time() - t1)
     wall, n_updates = best["wall_s"], n_steps // hold
     return {
-        "dt": dt, "hold": hold, "window": f"{warmup}–{warmup + periods} s",
+        "dt": dt, "hold": hold, "terrain": terrain, "window": f"{warmup}–{warmup + periods} s",
         "steps_per_s": n_steps / wall, "rtf": sim / wall,
         "water_share": best["water"] / wall, "control_share": best["control"] / wall,
         "mjstep_share": best["mjstep"] / wall, "baseline_rtf": sim / best["base_s"],
@@ -160,9 +161,10 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
     }
 
 
-#: (timestep s, physics steps per control / water-force update) measured by ``speed``; the
-#: first is the default.
-SPEED_CASES = ((0.01, 4), (0.004, 10), (0.005, 8), (0.01, 10), (0.02, 2))
+#: (timestep s, physics steps per control / water-force update, terrain collision) measured by
+#: ``speed``; the first is the default, the second the previous default (40 ms updates).
+SPEED_CASES = ((0.01, 10, "planes"), (0.01, 4, "planes"), (0.01, 10, "heightfield"), (0.01, 4, "heightfield"),
+               (0.02, 5, "planes"), (0.02, 2, "planes"), (0.004, 25, "planes"))
 #: (warm-up periods, timed periods): with the benchmark's commands the vehicles drive on the
 #: banks for the first ~6 s (12–16 wheel/terrain contacts) and float from ~7 s on (none); the
 #: middle window is the previous benchmark's.
@@ -171,8 +173,8 @@ WINDOWS = ((0, 5), (3, 10), (8, 10))
 
 def speed(periods: int, repeats: int = 5) -> str:
     """``periods`` only scales the windows (10 = the windows of :data:`WINDOWS`)."""
-    rows = [_speed_case(dt, hold, w, max(1, round(n * periods / 10)), repeats)
-            for dt, hold in SPEED_CASES for w, n in WINDOWS]
+    rows = [_speed_case(dt, hold, w, max(1, round(n * periods / 10)), repeats, terrain=terrain)
+            for dt, hold, terrain in SPEED_CASES for w, n in WINDOWS]
     load = os.getloadavg()
     lines = ["## Speed: Scenario III physics alone (3 AAVs + 3 victims, water forces and control)", "",
              f"Load average during the run: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on "
@@ -181,19 +183,21 @@ def speed(periods: int, repeats: int = 5) -> str:
              "alternating with its `mj_step`-only baseline. Windows: 0–5 s the vehicles drive on the "
              "banks (12–16 wheel/terrain contacts), 8–18 s they float (no contacts), 3–13 s is the "
              "previous benchmark's mixed window.", "",
-             "| timestep | substeps per update | simulated window | steps/s | real-time factor | mj_step-alone RTF "
+             "| timestep | substeps per update | terrain collision | simulated window | steps/s "
+             "| real-time factor | mj_step-alone RTF "
              "| water force share | controller share | mj_step share | water µs/update "
              "| controller µs/update | mj_step µs/update | all Python µs/update |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
-        lines.append(f"| {r['dt'] * 1e3:g} ms | {r['hold']} | {r['window']} | {r['steps_per_s']:.0f} | {r['rtf']:.1f}× "
+        lines.append(f"| {r['dt'] * 1e3:g} ms | {r['hold']} | {r['terrain']} | {r['window']} "
+                     f"| {r['steps_per_s']:.0f} | {r['rtf']:.1f}× "
                      f"| {r['baseline_rtf']:.1f}× | {100 * r['water_share']:.1f} % "
                      f"| {100 * r['control_share']:.1f} % | {100 * r['mjstep_share']:.1f} % "
                      f"| {r['water_us']:.0f} | {r['control_us']:.0f} | {r['mjstep_us']:.0f} "
                      f"| {r['python_us']:.0f} |")
     lines += ["", "Shares are of the physics loop's CPU time; other Python (vehicle state, checks, loop) = "
               "the rest; \"all Python\" is everything but `mj_step`. The first row is the default "
-              "(`physics.timestep_s` = 10 ms, water forces and control updated every 40 ms). "
+              "(`physics.timestep_s` = 10 ms, water forces and control updated every 100 ms). "
               "`mj_step`-alone RTF: the same model stepped from the same start state with nothing else."]
     return "\n".join(lines) + "\n"
 
@@ -364,16 +368,19 @@ def _episode(sc: str, pl: str, seed: int, dt: float, max_steps: int | None) -> t
 
 def sanity(scenarios: list[str], planners: list[str], seeds: list[int], timesteps: list[float],
            max_steps: int | None) -> str:
-    """Every episode: peak contact force / weight, peak acceleration / g, warnings."""
+    """Every episode: peak contact force / weight, peak acceleration / g, warnings; and, from the
+    same episodes, the timestep study (mean average rescue time with its 95 % CI)."""
     out = ["## Physics sanity over whole episodes (limits: contact ≤ 3 W, chassis ≤ 2 g, no warning)", "",
            "| scenario | planner | timestep | seeds | worst contact / W (body) | worst accel / g | warnings "
            "| failed | episodes within limits | sim s per CPU s |",
            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    study: dict[tuple[str, str], list[str]] = {}
     for sc in scenarios:
         weight = load_scenario(sc).physics.vehicle_mass_kg * 9.81
         for pl in planners:
             for dt in timesteps:
                 worst_f, body, worst_a, warns, failed, ok, sim, cpu = 0.0, "", 0.0, 0, 0, 0, 0.0, 0.0
+                times = []
                 for seed in seeds:
                     r, diag, c = _episode(sc, pl, seed, dt, max_steps)
                     f, a = diag["peak_contact_force_N"] / weight, diag["peak_accel_mps2"] / 9.81
@@ -384,33 +391,25 @@ def sanity(scenarios: list[str], planners: list[str], seeds: list[int], timestep
                     failed += r.status != "ok"
                     ok += f <= 3.0 and a <= 2.0 and not diag["warnings"] and r.status == "ok"
                     sim, cpu = sim + r.steps * load_scenario(sc).episode.step_s, cpu + c
-                    print(sc, pl, dt, seed, r.status, f"{f:.2f} W", f"{a:.2f} g", diag["warnings"], flush=True)
+                    times.append(r.avg_rescue_time)
+                    print(sc, pl, dt, seed, r.status, f"{f:.2f} W ({diag['peak_contact_body']})", f"{a:.2f} g",
+                          diag["warnings"], r.avg_rescue_time, flush=True)
                 out.append(f"| {sc} | {pl} | {dt * 1e3:g} ms | {seeds[0]}–{seeds[-1]} | {worst_f:.2f} ({body}) "
                            f"| {worst_a:.2f} | {warns} | {failed} | {ok}/{len(seeds)} | {sim / cpu:.0f}× |")
-    return "\n".join(out) + "\n"
-
-
-def timestep_study(scenarios: list[str], planners: list[str], seeds: list[int], timesteps: list[float],
-                   max_steps: int | None) -> str:
-    """Mean average rescue time ± 95 % CI (normal approximation) per timestep."""
-    out = ["## Timestep study: mean average rescue time (steps) with 95 % CI", "",
-           "| scenario | planner | seeds | " + " | ".join(f"{dt * 1e3:g} ms" for dt in timesteps) + " |",
-           "| --- | --- | --- | " + " | ".join("---" for _ in timesteps) + " |"]
-    for sc in scenarios:
-        for pl in planners:
-            cells = []
-            for dt in timesteps:
-                vals = np.array([_episode(sc, pl, seed, dt, max_steps)[0].avg_rescue_time for seed in seeds])
+                vals = np.array(times, dtype=float)
                 half = 1.96 * vals.std(ddof=1) / math.sqrt(len(vals)) if len(vals) > 1 else math.nan
-                cells.append(f"{vals.mean():.1f} ± {half:.1f}")
-                print(sc, pl, dt, cells[-1], flush=True)
-            out.append(f"| {sc} | {pl} | {seeds[0]}–{seeds[-1]} | " + " | ".join(cells) + " |")
+                study.setdefault((sc, pl), []).append(f"{vals.mean():.1f} ± {half:.1f}")
+    out += ["", "## Timestep study (the same episodes): mean average rescue time (steps), 95 % CI", "",
+            "| scenario | planner | seeds | " + " | ".join(f"{dt * 1e3:g} ms" for dt in timesteps) + " |",
+            "| --- | --- | --- | " + " | ".join("---" for _ in timesteps) + " |"]
+    out += [f"| {sc} | {pl} | {seeds[0]}–{seeds[-1]} | " + " | ".join(cells) + " |"
+            for (sc, pl), cells in study.items()]
     return "\n".join(out) + "\n"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("mode", choices=["speed", "validate", "episodes", "sanity", "timestep"])
+    ap.add_argument("mode", choices=["speed", "validate", "episodes", "sanity"])
     ap.add_argument("--timesteps", type=float, nargs="+", default=[0.004, 0.01, 0.02])
     ap.add_argument("--periods", type=int, default=20)
     ap.add_argument("--repeats", type=int, default=5)
@@ -426,8 +425,7 @@ def main() -> None:
         text = validate()
     elif a.mode == "sanity":
         text = sanity(a.scenarios, a.planners, a.seeds, a.timesteps, a.max_steps)
-    elif a.mode == "timestep":
-        text = timestep_study(a.scenarios, a.planners, a.seeds, a.timesteps, a.max_steps)
+
     else:
         text = episodes(a.scenarios, a.planners, a.seeds, a.max_steps)
     print(text)

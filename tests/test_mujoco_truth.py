@@ -142,7 +142,7 @@ def test_forced_divergence_is_a_physics_error() -> None:
     t = MujocoTruth(_small(), np.random.default_rng(0))
     wheel = t.arena.vehicles[0].wheel_bodies[0]
     t.data.xfrc_applied[wheel, :3] = 1e300  # an absurd force
-    with pytest.raises(PhysicsError, match=r"^MuJoCo warning BADQACC \(index \d+\) at t = 0\.040 s \(update 1 of 25"):
+    with pytest.raises(PhysicsError, match=r"^MuJoCo warning BADQACC \(index \d+\) at t = 0\.100 s \(update 1 of 10"):
         t.step(np.zeros((1, 2)), np.array([True]), np.array([False]))
 
 

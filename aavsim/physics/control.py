@@ -6,8 +6,10 @@ Over the period the controller tracks what that model predicts, for all vehicles
 - speed reference, eq (19)/(21): ``v_ref(t) = clip(v_k + f cos φ · t, 0, v_max)`` for
   ``t ∈ [0, T]``, with ``(f, φ)`` first clipped to the medium's box (land or water, as the
   planner does) and ``v_k`` the measured speed at the start of the period;
-- heading reference: ``θ_ref(t) = θ_k + r t`` with the kinematic turn rate
-  ``r = −2 f T L sin φ / (W² + L²)`` (θ CCW from +p, so φ > 0 turns right when f > 0).
+- heading reference: ``θ_ref(t) = θ_k + r t`` with the world model's turn over the period,
+  ``r = (θ_{k+1} − θ_k) / T`` from :func:`aavsim.world.vehicle_step` (eq 19:
+  ``−2 f T L sin φ / (W² + L²)``, plus any rule the model applies where its speed clip binds;
+  θ CCW from +p, so φ > 0 turns right when f > 0).
 
 A PI loop on speed gives the longitudinal force demand (vehicle mass m)::
 
@@ -17,20 +19,32 @@ with the known resistance fed forward, ``F_res = m g sin(pitch) + f_sub (b_x v +
 (slope gravity along the heading and the water model's hull drag at the measured speed; the
 integral only mops up the rest: wheel drag, rolling resistance, contact losses)
 
-which goes to the two front-wheel drive motors on land (τ = F r_wheel / 2 each) and, in water,
-also to the two jets (F / 2 each). ``v`` is the speed over ground along the heading on land and
-the speed through the water along the heading in the river (the kinematic model adds the current
-separately). The steering angle follows the bicycle model with heading feedback::
+(m is m + Σ I_spin / r² on land, the rolling wheels' inertia, and m + a₁₁ afloat, the surge
+added mass, in the feed-forward term) which goes to the two front-wheel drive motors
+(τ = F r_wheel / 2 each) and, in water, also to the two jets (F / 2 each):
+
+- drive torque only on a loaded wheel and at most ``traction_mu · N · r`` (N the wheel's
+  contact load measured at the last update), and none while the wheel's surface speed ω r runs
+  more than ``slip_limit_mps`` ahead of the vehicle in the direction of the torque: afloat the
+  unloaded wheels get no torque and do not spin up;
+- each jet's thrust times its own submersion (:class:`WheelState`, recomputed every update):
+  none in air.
+
+``v`` is the speed over ground along the heading on land and the speed through the water along
+the heading in the river (the kinematic model adds the current separately). The steering angle
+follows the bicycle model with heading feedback::
 
     r_cmd = r + k_θ wrap(θ_ref − θ),   δ = atan(L r_cmd / max(v, v_min))
 
 split into Ackermann angles for the two front wheels and clipped to the medium's steering limit
 (in water the same angle vectors the jets). In water a differential jet thrust
 ``±k_yaw (r_cmd − r)`` (left −, right +) adds a yaw moment without net thrust, so a vehicle
-can turn while slow through the water, as the kinematic model lets it. ``steer_mode="direct"`` instead sets δ = −φ (the
-paper's φ taken literally as the wheel angle; turning radius L / tan φ). Every command is
-clipped to the actuator ``ctrlrange`` of the compiled model. Brakes hold a (nearly) stopped
-vehicle on land that is not commanded to accelerate.
+can turn while slow through the water, as the kinematic model lets it. ``steer_mode="direct"``
+instead sets δ = −φ (the paper's φ taken literally as the wheel angle; turning radius
+L / tan φ). Every command is clipped to the actuator ``ctrlrange`` of the compiled model.
+Brakes hold a (nearly) stopped vehicle on land that is not commanded to accelerate: a bounded
+dry-friction torque ``brake_mu · m g r / 4`` on every spin joint (``dof_frictionloss``), a
+constraint and so stable at any timestep.
 
 :meth:`Controller.set_command` (once per period) is numpy; :meth:`Controller.update` (every
 control update, the hot path) runs per vehicle in plain Python floats and writes all actuators

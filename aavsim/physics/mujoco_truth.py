@@ -9,7 +9,7 @@ One period T (the planner's step) is ``T / (Δt · n_hold)`` control updates; ea
 3. computes the water forces (:mod:`aavsim.physics.water`) into ``data.xfrc_applied`` and the
    added mass (scaled by submersion) into the free joints' ``dof_armature``,
 4. advances MuJoCo ``n_hold`` steps of Δt in one ``mj_step(..., nstep=n_hold)`` call
-   (controls and water forces are held over them: a zero-order hold, by default 40 ms; the
+   (controls and water forces are held over them: a zero-order hold, by default 100 ms; the
    submerged volume is evaluated at the hull heights and tilts extrapolated half an interval
    ahead, which cancels the hold's half-interval lag that would otherwise eat the heave damping),
 5. checks for divergence (non-finite ``qpos``/``qvel``, MuJoCo warnings such as bad QACC) and
@@ -93,7 +93,7 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 #: Default interval between control / water-force updates (s); see ``control_substeps``.
-DEFAULT_UPDATE_S = 0.04
+DEFAULT_UPDATE_S = 0.1
 #: Where parked (rescued or lost) victims wait, far north of any map and high above the valley
 #: planes (which are infinite) (m).
 PARK_POS_M = (0.0, 1.0e4, 1.0e3)
@@ -116,7 +116,7 @@ class MujocoOptions:
     Attributes:
         timestep_s: MuJoCo timestep Δt (s); default the scenario's ``physics.timestep_s``.
         control_substeps: physics steps per control / water-force update (zero-order hold);
-            0 means ``round(0.04 s / Δt)``.
+            0 means ``round(0.1 s / Δt)``.
         victims_in_scene: build the victims as MuJoCo bodies; when false the scene has none and
             the caller carries the victims (:class:`MujocoTruth`).
         terrain_collision: ``"planes"`` (the V-valley's two planes) or ``"heightfield"``

@@ -40,13 +40,19 @@ a compensated one; the draft and period stay within 1.5 %.
 
 **Forces** (ρ water density, g gravity, ``f = V_sub / V_box`` submersion fraction)::
 
-    buoyancy   F_b = ρ g V_sub ẑ                        at the submerged centroid
-    drag       F_i = −f (b_i u_i + ½ ρ C_d,i A_i |u_i| u_i)  per hull axis i, at the same point,
-               u = R^T (v_hull − w(p, q)),  w = (0, −w(p,q), 0) the true river surface current
-               (eq (1) of :func:`aavsim.world.current_velocity` with the true d_ref and river
-               constants; :meth:`WaterForces.surface_speed` is the same formula in fewer numpy
-               calls, tested equal)
-    rotation   τ_i = −f (k_i ω_i + κ_i |ω_i| ω_i)         per hull axis, ω in the hull frame
+    buoyancy   F_b = ρ g V_sub (1 − ΔV_lost / V_box) ẑ        at the submerged centroid
+    drag       F_i = −(f/K) Σ_k (b_i u_ik + ½ ρ C_d,i A_i |u_ik| u_ik)   per hull axis i,
+               u_k = R^T (v_hull − w(p_k, q_k) − u_turb),  w = (0, −w(p,q), 0) the true river
+               surface current (eq (1), :func:`aavsim.world.surface_speed`) at K stations
+               p_k along the hull's length (``current_points``, centres of K equal segments),
+               each force at the submerged centroid shifted to its station: a shear in the
+               current gives a yaw moment; bodies shorter than 2 m use the centre only
+    rotation   τ_i = −f (k_i ω_i + κ_i |ω_i| ω_i)           per hull axis, ω in the hull frame
+    flow accel F = (ρ V_sub + a_h) a_turb                     the Froude–Krylov and added-mass
+               force of the victims' turbulent water velocity u_turb (``water_velocity_mps``)
+               changing at a_turb (``water_accel_mps2``); a_h the mean of surge and sway added mass
+    added mass (surge, sway, heave, yaw) at the floating draft × min(1, V_sub / V_float):
+               :func:`added_mass`, applied by the MuJoCo world as ``dof_armature``
 
 ``A_i`` is the hull's full cross-section normal to axis ``i``; ``b_i = β_i A_i`` with linear
 coefficients β_i (N·s/m³). The rotational coefficients integrate the same drag laws over the four
@@ -59,13 +65,14 @@ Torques are taken about the body's centre of mass (``data.xipos``), as MuJoCo ap
 Only the hull box floats and feels drag: the wheels (four 0.4 m spheres) add no buoyancy or drag
 (flooded wheel wells); the draft is that of the hull carrying the whole vehicle mass.
 
-**Sinking victims.** The line-of-sight model says when a victim is under water; such a body
-then feels buoyancy against a virtual plane ``sink_depth_m`` below the true surface, so it ducks
-under, and floats back up when released. Drag still uses the true plane.
+**Sinking victims.** A victim the sensing model says is sinking loses ``sink_volume_loss_m3``
+of buoyant volume (``buoyancy_loss_m3``) for the period: it goes under, and floats back up
+when the volume is restored.
 
 Coefficients and sources (:class:`WaterParams`):
 
-- ρ = 1000 kg/m³ (fresh water), g = 9.81 m/s².
+- ρ = 1000 kg/m³ (fresh water) by default; the MuJoCo world passes the scenario's
+  ``physics.water_density_kgpm3``. g = 9.81 m/s².
 - Vehicle hull ``C_d = (0.9, 1.0, 1.2)`` (fwd, side, vertical): Hoerner, *Fluid-Dynamic Drag*
   (1965), ch. 3 — blunt flat-faced bodies 0.8–1.0, flat plate normal to the flow 1.17.
 - Victim ``C_d = 1.0`` all axes: a person-sized bluff body; order-one drag coefficients for
@@ -73,12 +80,13 @@ Coefficients and sources (:class:`WaterParams`):
 - Linear coefficients β (N·s/m³ of cross-section): skin friction and wave-radiation damping
   lumped as a linear term (Fossen, *Handbook of Marine Craft Hydrodynamics and Motion Control*,
   2011: linear damping dominates at low speed, quadratic at high speed; potential (radiation)
-  damping is large in heave, roll and pitch of a barge-like hull). Vehicle β = (150, 150, 1300):
-  the vertical value gives the 1500 kg, 6.48 m² hull a heave damping ratio ζ ≈ 0.1 at its
-  0.23 m draft (c = 2ζ√(ρgA_w m)).
+  damping is large in heave, roll and pitch of a barge-like hull). Vehicle β = (150, 150, 1750):
+  the vertical value gives the 1500 kg, 6.48 m² hull with its 3467 kg heave added mass a heave
+  damping ratio ζ = f β A_w / (2√(ρ g A_w (m + a₃₃))) ≈ 0.074 at its 0.23 m draft.
   Victim β = 150 on all axes (ζ ≈ 0.08 in heave; a near-neutral body would otherwise take tens of
   seconds to resurface).
-- ``sink_depth_m`` = 0.5 m: a sinking victim's top ends about half a metre under the surface.
+- ``sink_volume_loss_m3`` = 0.004 m³: a breath let out (vital capacity ≈ 4–5 l); the 75 kg,
+  0.0765 m³ victim then weighs 2.5 kg net fully under and sinks at ≈ 0.2 m/s.
 """
 
 from __future__ import annotations
