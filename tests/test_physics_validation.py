@@ -184,3 +184,36 @@ def test_analytic_line_of_sight_equals_the_ray_cast_on_the_heightfield() -> None
     analytic = t.line_of_sight_points(0, pts)
     assert analytic.any() and not analytic.all()
     np.testing.assert_array_equal(analytic, t.ray_line_of_sight(0, pts))
+
+
+def test_heave_period_includes_the_added_mass() -> None:
+    s = _small(vehicles=[{"p_m": 0.0, "q_m": 0.0, "heading_rad": 1.5707963}],
+               target_motion={"accel_noise_m2ps3": 0.0})
+    t = MujocoTruth(s, np.random.default_rng(0), timestep_s=0.004, control_substeps=5)
+    h = t.arena.vehicles[0]
+    t.data.qpos[h.qpos_adr + 2] += 0.05  # lift it 5 cm off its draft and let go
+    zs: list[tuple[float, float]] = []
+    _step(t, (0.0, 0.0), 6, on_substep=lambda ts: zs.append((ts, float(t.data.xpos[h.body_id][2]))))
+    time_s, z = np.array(zs).T
+    z = z - z[len(z) // 2:].mean()
+    up = np.flatnonzero((z[:-1] < 0.0) & (z[1:] >= 0.0))  # upward zero crossings, interpolated
+    crossings = time_s[up] - z[up] * (time_s[up + 1] - time_s[up]) / (z[up + 1] - z[up])
+    a33 = t.water.added_mass[0, 2]
+    m, rho = s.physics.vehicle_mass_kg, s.physics.water_density_kgpm3
+    period = 2.0 * math.pi * math.sqrt((m + a33) / (rho * G * 3.6 * 1.8))
+    assert float(np.diff(crossings[:3]).mean()) == pytest.approx(period, rel=0.05)
+
+
+@pytest.mark.parametrize(("stations", "turns"), [(1, False), (3, True)])
+def test_current_shear_along_the_hull_turns_a_drifting_vehicle(stations: int, turns: bool) -> None:
+    from aavsim.physics.water import WaterParams
+
+    # Afloat across the current, bow towards the deeper (faster) water: the bow is carried
+    # downstream (−q) faster than the stern, a clockwise (negative) yaw.
+    s = _small(vehicles=[{"p_m": -8.0, "q_m": 0.0, "heading_rad": 0.0}],
+               river={"depth_ref_m": 3.0, "depth_walk_var_m2": 0.0}, target_motion={"accel_noise_m2ps3": 0.0})
+    t = MujocoTruth(s, np.random.default_rng(0), water=WaterParams(current_points=stations),
+                    gains={"heading_k_per_s": 0.0, "yaw_thrust_n_per_radps": 0.0})
+    _step(t, (0.0, 0.0), 5)
+    yaw = t.vehicle_states()[0, 3]
+    assert (yaw < -0.04) if turns else (abs(yaw) < 0.005)
