@@ -353,10 +353,13 @@ class WaterForces:
         #: Current sample offsets along the hull x axis, as fractions of the half length.
         self._stations = ((2.0 * np.arange(k) + 1.0 - k) / k).tolist()
         self._centre_station = k // 2  # offset 0 for odd K
+        self._station_m = np.asarray(self._stations)[None, :] * self.half[:, :1]
+        self._off_centre = bool(np.any(self.center))
         #: Bodies longer than ``MULTI_STATION_LENGTH_M`` sample the current at every station;
         #: shorter ones (victims) at the centre only (their shear moment is negligible).
         self._multi = (2.0 * self.half[:, 0] > MULTI_STATION_LENGTH_M).tolist()
         self.centre_speed_mps = np.zeros(n)
+        self._zeros_l = [0.0] * n
         fk_mass = 0.5 * (self.added_mass[:, 0] + self.added_mass[:, 1])
         # Per-body constants as Python floats for the scalar hot path (see :meth:`compute`).
         self._consts = [tuple(float(x) for x in row) for row in np.column_stack(
@@ -402,16 +405,19 @@ class WaterForces:
                 hold, which would otherwise eat the heave, roll and pitch damping).
         """
         ids = self.body_ids
-        xp, xm, xi = xpos[ids].tolist(), xmat[ids].tolist(), xipos[ids].tolist()
+        rot = xmat[ids]
+        xp, xm, xi = xpos[ids].tolist(), rot.tolist(), xipos[ids].tolist()
         qv = qvel[self._dof6].tolist()
         enabled = self.enabled.tolist()
-        loss = (self.buoyancy_loss_m3 / self.box_volume_m3).tolist()
-        extra = np.column_stack([self.water_velocity_mps, self.water_accel_mps2]).tolist()
-        w_all = self._surface_speeds(xpos[ids], xmat[ids], depth_ref_m)
+        loss = (self.buoyancy_loss_m3 / self.box_volume_m3).tolist() if self.buoyancy_loss_m3.any() \
+            else self._zeros_l
+        vel, acc = self.water_velocity_mps.tolist(), self.water_accel_mps2.tolist()
+        w_all = self._surface_speeds(xpos[ids], rot, depth_ref_m)
         #: Surface speed at each hull's centre (m/s), for callers that need the current there.
         self.centre_speed_mps = w_all[:, self._centre_station]
-        w_cur = [w_all[b].tolist() if self._multi[b] else [float(w_all[b, self._centre_station])]
-                 for b in range(len(enabled))]
+        w_l = w_all.tolist()
+        c = self._centre_station
+        w_cur = [w_l[b] if self._multi[b] else [w_l[b][c]] for b in range(len(enabled))]
         rows: list[tuple[float, ...]] = []
         fracs: list[float] = []
         scales: list[float] = []
@@ -422,7 +428,7 @@ class WaterForces:
                 scales.append(0.0)
                 continue
             row, f, sc = self._body_wrench(k, xm[b], xp[b], qv[b], xi[b], depth_ref_m, loss[b],
-                                           lead_s, w_cur[b], extra[b])
+                                           lead_s, w_cur[b], vel[b] + acc[b])
             rows.append(row)
             fracs.append(f)
             scales.append(sc)
@@ -433,10 +439,8 @@ class WaterForces:
     def _surface_speeds(self, pos: FloatArray, rot: FloatArray, level: float) -> FloatArray:
         """(B, K) eq (1) surface speed w at the current stations along each hull (the world
         model's kernel; the current is (0, −w))."""
-        x_axis = rot[:, [0, 3]]  # hull x axis (world x and y components): its p component is [:, 0]
-        centre_p = pos[:, 0] + (rot[:, 0:3] * self.center).sum(axis=1)
-        st = np.asarray(self._stations)[None, :] * self.half[:, :1]
-        p = centre_p[:, None] + st * x_axis[:, :1]
+        centre_p = pos[:, 0] + (rot[:, 0:3] * self.center).sum(axis=1) if self._off_centre else pos[:, 0]
+        p = centre_p[:, None] + self._station_m * rot[:, :1]  # rot[:, 0]: the hull x axis' p component
         return world.surface_speed(self.river, world.river_depth(self.terrain, p, None, level))
 
     def _body_wrench(self, k: tuple[float, ...], rot: list[float], pos: list[float], qv: list[float],
