@@ -244,8 +244,9 @@ def test_sweep_grid_columns_and_plots(tmp_path: Path, plugin: Path) -> None:
         assert (out / name).stat().st_size > 0
     with pytest.raises(ConfigError) as err:
         _run(out, plugin, "--planners", "pursuit", "--scenarios", "I")
-    tail = ("scenario, planner, fidelity, seed, avg_rescue_time, rescued, n_targets, steps, "
-            "planner_ms_median, wall_s, status, reason")
+    tail = ("scenario, planner, fidelity, vehicles, victims, sensing, seed, avg_rescue_time, "
+            "rescued, n_targets, steps, planner_ms_median, wall_s, status, reason, "
+            "peak_contact_force_N, peak_accel_mps2, physics_warnings")
     assert str(err.value) == (f"--out {out}: results.csv: has columns river.c1_mps, "
                               f"sensor.sink_steps, {tail}; this campaign writes {tail}; "
                               "use another --out")

@@ -35,11 +35,15 @@ from typing import Any
 
 from aavsim.config import Scenario
 from aavsim.errors import AavsimError, ConfigError
+from aavsim.sim.factors import Factors
 
 #: Times an episode may kill its worker when run alone before it is recorded as an error.
 ISOLATED_ATTEMPTS = 2
 #: Ray retries of a task whose worker died.
 RAY_MAX_RETRIES = 3
+
+#: ``results.csv`` columns from ``summary.json["physics"]`` (empty without physics).
+PHYSICS_COLUMNS = ("peak_contact_force_N", "peak_accel_mps2", "physics_warnings")
 
 Row = dict[str, Any]
 OnRow = Callable[[Row], None]
@@ -50,16 +54,18 @@ class EpisodeSpec:
     """One episode of a campaign, everything a worker needs (picklable).
 
     Attributes:
-        key: the row key (sweep values as written in the CSV, scenario, planner, fidelity, seed).
+        key: the row key (sweep values as written in the CSV, scenario, planner, fidelity,
+            vehicles, victims, sensing, seed).
         sweep: dotted field -> value applied on top of the scenario (already in ``scenario``).
         scenario_label: the scenario as the user named it (``"I"`` or a TOML path).
         scenario: the validated scenario with the sweep applied.
         planner: registered planner name.
-        fidelity: ``"kinematic"`` or ``"mujoco"``.
+        fidelity: the preset's name of ``factors`` or ``"custom"``.
         seed: the episode seed.
         max_steps: episode limit override (``None``: the scenario's).
         planner_options: keyword options of the planner's config.
         plugins: Python files or modules to import before running (they register planners).
+        factors: the true world's factors (default: the preset ``fidelity``).
     """
 
     key: tuple[str, ...]
@@ -72,6 +78,14 @@ class EpisodeSpec:
     max_steps: int | None = None
     planner_options: Mapping[str, Any] = field(default_factory=dict)
     plugins: tuple[str, ...] = ()
+    factors: Factors | None = None
+
+    @property
+    def world(self) -> Factors:
+        """The true world's factors."""
+        from aavsim.sim.factors import PRESETS
+
+        return self.factors if self.factors is not None else PRESETS[self.fidelity]
 
 
 def load_plugins(plugins: Sequence[str]) -> None:
@@ -110,7 +124,7 @@ def base_row(spec: EpisodeSpec) -> Row:
     """The identifying columns of a spec's row."""
     row: Row = {f: v for f, v in spec.sweep}
     row.update(scenario=spec.scenario_label, planner=spec.planner, fidelity=spec.fidelity,
-               seed=spec.seed)
+               **spec.world.as_dict(), seed=spec.seed)
     return row
 
 
@@ -129,7 +143,7 @@ def run_spec(spec: EpisodeSpec) -> Row:
     t0 = time.perf_counter()
     try:
         load_plugins(spec.plugins)
-        result = run_episode(spec.scenario, spec.planner, spec.fidelity, spec.seed,
+        result = run_episode(spec.scenario, spec.planner, spec.world, spec.seed,
                              planner_options=dict(spec.planner_options), max_steps=spec.max_steps)
         s = result.summary()
     except Exception as exc:  # the campaign records every failure and goes on
@@ -139,8 +153,19 @@ def run_spec(spec: EpisodeSpec) -> Row:
     row = base_row(spec)
     row.update(avg_rescue_time=s["avg_rescue_time"], rescued=s["rescued"], n_targets=s["n_targets"],
                steps=s["steps"], planner_ms_median=s["planner_ms"]["median"], wall_s=s["wall_s"],
-               status=s["status"], reason=s["reason"])
+               status=s["status"], reason=s["reason"], **physics_columns(s.get("physics")))
     return row
+
+
+def physics_columns(physics: Mapping[str, Any] | None) -> Row:
+    """The physics diagnostics' ``results.csv`` columns (``None`` each without physics)."""
+    if physics is None:
+        return dict.fromkeys(PHYSICS_COLUMNS)
+    warnings = physics.get("warnings")
+    return {"peak_contact_force_N": physics.get("peak_contact_force_N"),
+            "peak_accel_mps2": physics.get("peak_accel_mps2"),
+            "physics_warnings": "; ".join(map(str, warnings)) if isinstance(warnings, (list, tuple))
+            else warnings}
 
 
 def run_serial(specs: Sequence[EpisodeSpec], on_row: OnRow) -> None:

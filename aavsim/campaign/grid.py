@@ -39,20 +39,21 @@ from pathlib import Path
 from typing import IO, Any
 
 from aavsim.campaign import backends, report
-from aavsim.campaign.backends import EpisodeSpec, Row
+from aavsim.campaign.backends import PHYSICS_COLUMNS, EpisodeSpec, Row
 from aavsim.config import Scenario, load_scenario, parse_value, with_overrides
 from aavsim.errors import AavsimError, ConfigError
+from aavsim.sim.factors import FACTOR_NAMES, LADDER, Factors, resolve
 
 FIDELITY_CHOICES = ("kinematic", "mujoco", "both")
 BACKENDS = ("local", "ray")
-KEY_COLUMNS = ("scenario", "planner", "fidelity", "seed")
+KEY_COLUMNS = ("scenario", "planner", "fidelity", *FACTOR_NAMES, "seed")
 RESULT_COLUMNS = ("avg_rescue_time", "rescued", "n_targets", "steps", "planner_ms_median",
-                  "wall_s", "status", "reason")
+                  "wall_s", "status", "reason", *PHYSICS_COLUMNS)
 #: Columns that differ between identical runs.
 TIMING_COLUMNS = ("planner_ms_median", "wall_s")
 STATUSES = ("ok", "failed", "error")
 
-#: ``--preset`` name -> one-factor axes ``(field, values, fidelities it applies to)``.
+#: ``--preset`` name -> one-factor axes ``(field, values, vehicles it applies to)``.
 PRESETS: dict[str, tuple[tuple[str, tuple[float, ...], tuple[str, ...]], ...]] = {
     "robustness": (
         ("river.c1_mps", (0.3, 0.6, 0.9, 1.2), ("kinematic", "mujoco")),
@@ -62,6 +63,8 @@ PRESETS: dict[str, tuple[tuple[str, tuple[float, ...], tuple[str, ...]], ...]] =
         ("planner_model.river_c1_factor", (0.7, 1.0, 1.3), ("kinematic", "mujoco")),
     ),
 }
+#: The preset that runs every episode on each rung of the fidelity ladder (:data:`LADDER`).
+LADDER_PRESET = "fidelity-ladder"
 
 SweepPoint = tuple[tuple[str, Any], ...]
 
@@ -73,7 +76,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--planners", default="nbo,greedy",
                         help="comma-separated planner names (default: nbo,greedy)")
     parser.add_argument("--fidelity", choices=FIDELITY_CHOICES, default="kinematic",
-                        help="world fidelity; 'both' runs every episode at each (default: kinematic)")
+                        help="preset of the true world; 'both' runs every episode at each "
+                             "(default: kinematic)")
+    parser.add_argument("--vehicles", default=None, metavar="KIND",
+                        help="override the preset's vehicles: kinematic or mujoco")
+    parser.add_argument("--victims", default=None, metavar="KIND",
+                        help="override the preset's victims: paper, current or mujoco")
+    parser.add_argument("--sensing", default=None, metavar="KIND",
+                        help="override the preset's sensing: paper or ray")
     parser.add_argument("--runs", type=int, default=50,
                         help="seeds 0..RUNS-1, the same for every planner (default: 50)")
     parser.add_argument("--out", type=Path, default=Path("campaign"),
@@ -87,9 +97,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Ray cluster to join ('auto' or HOST:PORT); default: start a local Ray")
     parser.add_argument("--sweep", action="append", default=[], metavar="FIELD=V1,V2,...",
                         help="sweep a dotted scenario field (repeatable; the grid is the product)")
-    parser.add_argument("--preset", choices=sorted(PRESETS), default=None,
-                        help="built-in one-factor-at-a-time sweeps (robustness: current, sensor "
-                             "noise, line-of-sight loss, vehicle mass (mujoco), model mismatch)")
+    parser.add_argument("--preset", choices=sorted([*PRESETS, LADDER_PRESET]), default=None,
+                        help="robustness: built-in one-factor-at-a-time sweeps (current, sensor "
+                             "noise, line-of-sight loss, vehicle mass (mujoco), model mismatch); "
+                             f"{LADDER_PRESET}: every episode on each rung paper world -> victims "
+                             "current -> + vehicles and victims mujoco -> + sensing ray "
+                             "(combines with --sweep)")
     parser.add_argument("--max-steps", type=int, default=None,
                         help="episode limit override (default: each scenario's)")
     parser.add_argument("--planner-opt", action="append", default=[], metavar="PLANNER.KEY=VALUE",
@@ -107,14 +120,15 @@ class CampaignConfig:
     Attributes:
         scenarios: comma-separated built-in names or TOML paths.
         planners: comma-separated planner names.
-        fidelity: ``kinematic``, ``mujoco`` or ``both``.
+        fidelity: ``kinematic``, ``mujoco`` or ``both`` (presets of the three factors).
+        vehicles, victims, sensing: override the presets' factor (``None``: the preset's).
         runs: seeds ``0..runs−1``.
         out: output directory (re-running on it resumes).
         workers: parallel episodes.
         backend: ``local`` or ``ray``.
         ray_address: Ray cluster to join (``None``: start a local Ray).
         sweep: ``FIELD=V1,V2,...`` texts (the grid is their product).
-        preset: a built-in sweep preset name, or ``None``.
+        preset: ``robustness``, ``fidelity-ladder`` or ``None``.
         max_steps: episode limit override (``None``: each scenario's).
         planner_opt: ``PLANNER.KEY=VALUE`` texts.
         plugin: Python files or modules that register planners.
@@ -124,6 +138,9 @@ class CampaignConfig:
     scenarios: str = "I,II,III"
     planners: str = "nbo,greedy"
     fidelity: str = "kinematic"
+    vehicles: str | None = None
+    victims: str | None = None
+    sensing: str | None = None
     runs: int = 50
     out: Path = Path("campaign")
     workers: int = 1
@@ -206,13 +223,15 @@ def _csv_value(v: Any) -> str:
     return json.dumps(v)
 
 
-def _sweep_points(config: CampaignConfig, fidelity: str) -> tuple[list[SweepPoint], str]:
-    if config.preset and config.sweep:
-        raise ConfigError("--preset", config.preset, "cannot be combined with --sweep")
-    if config.preset:
-        points: list[SweepPoint] = [((f, v),) for f, values, fids in PRESETS[config.preset]
-                                    if fidelity in fids for v in values]
-        return points, f"--preset {config.preset}"
+def _sweep_points(config: CampaignConfig, vehicles: str) -> tuple[list[SweepPoint], str]:
+    """The sweep points for worlds with ``vehicles`` (a preset's fields may need physics)."""
+    preset = config.preset if config.preset in PRESETS else None
+    if preset and config.sweep:
+        raise ConfigError("--preset", preset, "cannot be combined with --sweep")
+    if preset:
+        points: list[SweepPoint] = [((f, v),) for f, values, kinds in PRESETS[preset]
+                                    if vehicles in kinds for v in values]
+        return points, f"--preset {preset}"
     axes = [parse_sweep(t) for t in config.sweep]
     fields = [f for f, _ in axes]
     dup = sorted({f for f in fields if fields.count(f) > 1})
@@ -226,17 +245,46 @@ def _check_mujoco() -> None:
     try:
         from aavsim.physics import MujocoTruth  # noqa: F401
     except ImportError as exc:
-        raise AavsimError(f"--fidelity mujoco: the MuJoCo world is not available ({exc})") from None
+        raise AavsimError(f"--vehicles mujoco: the MuJoCo world is not available ({exc})") from None
 
 
-def build_campaign(config: CampaignConfig) -> Campaign:
-    """Validate every option and list the campaign's episodes; nothing runs, nothing is written.
+def campaign_worlds(config: CampaignConfig) -> tuple[Factors, ...]:
+    """The true worlds the campaign runs every episode in: the fidelity ladder's rungs, or
+    each ``--fidelity`` preset (``both``: kinematic and mujoco) with the factor overrides.
 
     Raises:
-        ConfigError, UnknownNameError: a bad scenario, planner, sweep field or value, option.
+        ConfigError, UnknownNameError: an unknown factor, a combination that cannot exist, or a
+            factor override given with the ladder (which sets every factor itself).
     """
+    overrides = {"vehicles": config.vehicles, "victims": config.victims, "sensing": config.sensing}
+    if config.preset == LADDER_PRESET:
+        given = next((k for k, v in overrides.items() if v is not None), None)
+        if given:
+            raise ConfigError(f"--{given}", str(overrides[given]),
+                              f"cannot be combined with --preset {LADDER_PRESET} (its rungs set "
+                              "every factor)")
+        worlds = tuple(f for _, f in LADDER)
+    else:
+        presets = ["kinematic", "mujoco"] if config.fidelity == "both" else [config.fidelity]
+        worlds = tuple(dict.fromkeys(resolve(p, source="--", **overrides) for p in presets))
+    if any(w.physics_scene for w in worlds):
+        _check_mujoco()
+    return worlds
+
+
+def _validated_planners(config: CampaignConfig) -> tuple[list[str], dict[str, dict[str, Any]]]:
     from planners.base import make_planner
 
+    planners = [p for p in _split_list(config.planners) if p]
+    if not planners:
+        raise ConfigError("--planners", config.planners, "expected at least one planner")
+    popts = _parse_planner_opts(config.planner_opt, planners)
+    for p in planners:
+        make_planner(p, **popts[p])
+    return planners, popts
+
+
+def _check_numbers(config: CampaignConfig) -> None:
     if config.runs < 1:
         raise ConfigError("--runs", str(config.runs), "expected an integer >= 1")
     if config.workers < 1:
@@ -245,47 +293,48 @@ def build_campaign(config: CampaignConfig) -> Campaign:
         raise ConfigError("--max-steps", str(config.max_steps), "expected an integer >= 1")
     if config.ray_address is not None and config.backend != "ray":
         raise ConfigError("--ray-address", config.ray_address, "only with --backend ray")
+
+
+def build_campaign(config: CampaignConfig) -> Campaign:
+    """Validate every option and list the campaign's episodes; nothing runs, nothing is written.
+
+    Raises:
+        ConfigError, UnknownNameError: a bad scenario, planner, sweep field or value, option,
+            factor or combination of factors.
+    """
+    _check_numbers(config)
     if config.backend == "ray":
         backends.require_ray()
     plugins = tuple(str(Path(p).resolve()) if p.endswith(".py") else p for p in config.plugin)
     backends.load_plugins(plugins)
     scen_labels = [s for s in _split_list(config.scenarios) if s]
-    planners = [p for p in _split_list(config.planners) if p]
     if not scen_labels:
         raise ConfigError("--scenarios", config.scenarios, "expected at least one scenario")
-    if not planners:
-        raise ConfigError("--planners", config.planners, "expected at least one planner")
-    popts = _parse_planner_opts(config.planner_opt, planners)
-    for p in planners:
-        make_planner(p, **popts[p])
-    fidelities = ["kinematic", "mujoco"] if config.fidelity == "both" else [config.fidelity]
-    if "mujoco" in fidelities:
-        _check_mujoco()
+    planners, popts = _validated_planners(config)
+    worlds = campaign_worlds(config)
     scenarios: dict[str, Scenario] = {label: load_scenario(label) for label in scen_labels}
-    points_by_fid: dict[str, list[SweepPoint]] = {}
+    points_by_world: dict[Factors, list[SweepPoint]] = {}
     checked: dict[tuple[str, str], Scenario] = {}  # (label, point as JSON): values may be lists
-    for fid in fidelities:
-        points, source = _sweep_points(config, fid)
-        points_by_fid[fid] = points
+    for w in worlds:
+        points, source = _sweep_points(config, w.vehicles)
+        points_by_world[w] = points
         for label, scen in scenarios.items():
             for pt in points:
                 ck = (label, json.dumps(pt))
                 if ck not in checked:
                     checked[ck] = with_overrides(scen, dict(pt), source=source) if pt else scen
-    sweep_fields = tuple(dict.fromkeys(f for pts in points_by_fid.values() for pt in pts for f, _ in pt))
+    sweep_fields = tuple(dict.fromkeys(f for pts in points_by_world.values() for pt in pts for f, _ in pt))
     specs = []
-    for fid in fidelities:
-        for pt in points_by_fid[fid]:
+    for w in worlds:
+        for pt, label, planner, seed in itertools.product(points_by_world[w], scen_labels, planners,
+                                                          range(config.runs)):
             values = dict(pt)
-            for label in scen_labels:
-                for planner in planners:
-                    for seed in range(config.runs):
-                        key = (*(_csv_value(values.get(f)) for f in sweep_fields), label, planner,
-                               fid, str(seed))
-                        specs.append(EpisodeSpec(
-                            key=key, sweep=pt, scenario_label=label, scenario=checked[(label, json.dumps(pt))],
-                            planner=planner, fidelity=fid, seed=seed, max_steps=config.max_steps,
-                            planner_options=popts[planner], plugins=plugins))
+            key = (*(_csv_value(values.get(f)) for f in sweep_fields), label, planner, w.fidelity,
+                   w.vehicles, w.victims, w.sensing, str(seed))
+            specs.append(EpisodeSpec(
+                key=key, sweep=pt, scenario_label=label, scenario=checked[(label, json.dumps(pt))],
+                planner=planner, fidelity=w.fidelity, seed=seed, max_steps=config.max_steps,
+                planner_options=popts[planner], plugins=plugins, factors=w))
     manifest = {"max_steps": config.max_steps, "planner_options": {p: popts[p] for p in planners}}
     columns = (*sweep_fields, *KEY_COLUMNS, *RESULT_COLUMNS)
     return Campaign(tuple(specs), sweep_fields, columns, manifest)
@@ -396,16 +445,21 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 def write_outputs(out: Path, rows: Sequence[Mapping[str, str]], sweep_fields: Sequence[str]) -> str:
-    """Write ``summary.json``, ``summary.md`` and the plots; return the markdown table."""
+    """Write ``summary.json``, ``summary.md`` and the plots; return the markdown."""
     cells = report.summarise(rows, sweep_fields)
-    md = report.summary_markdown(cells, sweep_fields)
-    _write_atomic(out / "summary.json", json.dumps(
-        {"episodes": len(rows), "sweep_fields": list(sweep_fields), "cells": cells}, indent=2) + "\n")
+    steps = report.ladder(rows, sweep_fields)
+    md = report.summary_markdown(cells, sweep_fields) + report.ladder_markdown(steps, sweep_fields)
+    summary: dict[str, Any] = {"episodes": len(rows), "sweep_fields": list(sweep_fields), "cells": cells}
+    if steps:
+        summary["ladder"] = steps
+    _write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     _write_atomic(out / "summary.md", md)
     if rows:
         report.plot_cdfs(rows, out, pooled_over_sweep=bool(sweep_fields))
         if sweep_fields:
             report.plot_sweeps(rows, sweep_fields, out)
+        if steps:
+            report.plot_ladder(steps, out, sweep_fields)
     return md
 
 

@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from aavsim.sim.factors import FACTOR_NAMES, LADDER, Factors
+
 #: The paper's average rescue times (steps), Figs 3–8.
 PAPER: dict[str, dict[str, float]] = {
     "I": {"nbo": 36.0, "greedy": 64.0},
@@ -57,8 +59,16 @@ def _num(text: str) -> float | None:
     return float(text) if text not in ("", None) else None
 
 
+def world_label(row: Mapping[str, str]) -> str:
+    """A row's true world: the preset's name, or ``vehicles/victims/sensing`` when custom."""
+    fid = row.get("fidelity", "")
+    if fid != "custom":
+        return fid
+    return "/".join(row.get(f, "") for f in FACTOR_NAMES)
+
+
 def _cell_key(row: Mapping[str, str], sweep_fields: Sequence[str]) -> tuple[str, ...]:
-    return (*(row.get(f, "") for f in sweep_fields), row["scenario"], row["fidelity"],
+    return (*(row.get(f, "") for f in sweep_fields), row["scenario"], world_label(row),
             row["planner"])
 
 
@@ -84,7 +94,9 @@ def summarise(rows: Sequence[Mapping[str, str]], sweep_fields: Sequence[str]) ->
         paper = _paper_name(scen)
         cells.append({
             "sweep": {f: json.loads(v) if v else None for f, v in zip(sweep_fields, key, strict=False)},
-            "scenario": scen, "fidelity": fid, "planner": planner,
+            "scenario": scen, "fidelity": grp[0].get("fidelity"), "world": fid,
+            **{f: grp[0].get(f) for f in FACTOR_NAMES},
+            "planner": planner,
             "n": len(grp), "n_ok": sum(r["status"] == "ok" for r in grp),
             "n_failed": sum(r["status"] == "failed" for r in grp),
             "n_error": len(grp) - len(good),
@@ -119,7 +131,7 @@ def _fmt(v: Any, digits: int = 1) -> str:
 
 def summary_markdown(cells: Sequence[Mapping[str, Any]], sweep_fields: Sequence[str]) -> str:
     """The ``summary.md`` table (average rescue time in steps)."""
-    head = [*sweep_fields, "scenario", "fidelity", "planner", "n", "errors", "mean", "median",
+    head = [*sweep_fields, "scenario", "world", "planner", "n", "errors", "mean", "median",
             "95 % CI of mean", "rescue rate", "ratio to greedy", "paper", "paper ratio"]
     lines = ["# Campaign summary", "",
              "Average rescue time per episode, in steps (unrescued targets count as the episode "
@@ -129,7 +141,7 @@ def summary_markdown(cells: Sequence[Mapping[str, Any]], sweep_fields: Sequence[
         ci = c["ci95"]
         vals = [*(_fmt(c["sweep"].get(f), 3) if c["sweep"].get(f) is not None else "–"
                   for f in sweep_fields),
-                c["scenario"], c["fidelity"], c["planner"], str(c["n"]), str(c["n_error"]),
+                c["scenario"], c["world"], c["planner"], str(c["n"]), str(c["n_error"]),
                 _fmt(c["mean"]), _fmt(c["median"]),
                 f"[{ci[0]:.1f}, {ci[1]:.1f}]" if ci else "–",
                 f"{100 * c['rescue_rate']:.0f} %" if c["rescue_rate"] is not None else "–",
@@ -153,39 +165,16 @@ def _figure(ncols: int = 1) -> tuple[Any, Any]:
     return fig, axes
 
 
-def _plot_cdf_fallback(values_by_planner: Mapping[str, Sequence[float]], path: str | Path,
-                       title: str, paper: Mapping[str, float] | None = None) -> Path:
-    """Used when :mod:`aavsim.output.plots` is missing (same signature as its ``plot_cdf``)."""
-    fig, (ax,) = _figure()
-    for label, vals in values_by_planner.items():
-        x = np.sort(np.asarray(vals, dtype=float))
-        if x.size == 0:
-            continue
-        fig_label = label if not paper or label not in paper else f"{label} (paper: {paper[label]:g})"
-        ax.step(x, np.arange(1, x.size + 1) / x.size, where="post", label=fig_label)
-    ax.set_xlabel("average rescue time (steps)")
-    ax.set_ylabel("cumulative frequency")
-    ax.set_title(title)
-    ax.set_ylim(0.0, 1.02)
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path)
-    return Path(path)
-
-
 def plot_cdfs(rows: Sequence[Mapping[str, str]], out: Path, pooled_over_sweep: bool) -> list[Path]:
     """``cdf_<scenario>.png``: the CDF of average rescue time per planner (Figs 9–11)."""
-    try:
-        from aavsim.output.plots import plot_cdf
-    except ImportError:
-        plot_cdf = _plot_cdf_fallback
-    fidelities = sorted({r["fidelity"] for r in rows})
+    from aavsim.output.plots import plot_cdf
+
+    fidelities = sorted({world_label(r) for r in rows})
     by_scen: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     for r in rows:
         if r["status"] == "error":
             continue
-        label = r["planner"] if len(fidelities) == 1 else f"{r['planner']} ({r['fidelity']})"
+        label = r["planner"] if len(fidelities) == 1 else f"{r['planner']} ({world_label(r)})"
         by_scen[r["scenario"]][label].append(float(r["avg_rescue_time"]))
     paths = []
     for scen in sorted(by_scen):
@@ -206,7 +195,7 @@ def plot_sweeps(rows: Sequence[Mapping[str, str]], sweep_fields: Sequence[str], 
     swept fields in one grid, each plot pools over the other fields."""
     paths = []
     scenarios = sorted({r["scenario"] for r in rows})
-    fidelities = sorted({r["fidelity"] for r in rows})
+    fidelities = sorted({world_label(r) for r in rows})
     for fld in sweep_fields:
         fig, axes = _figure(len(scenarios))
         for ax, scen in zip(axes, scenarios, strict=True):
@@ -214,7 +203,7 @@ def plot_sweeps(rows: Sequence[Mapping[str, str]], sweep_fields: Sequence[str], 
             for r in rows:
                 if r["scenario"] != scen or r["status"] == "error" or r.get(fld, "") == "":
                     continue
-                label = r["planner"] if len(fidelities) == 1 else f"{r['planner']} ({r['fidelity']})"
+                label = r["planner"] if len(fidelities) == 1 else f"{r['planner']} ({world_label(r)})"
                 groups[label][r[fld]].append(float(r["avg_rescue_time"]))
             for label in sorted(groups):
                 by_val = groups[label]
@@ -249,3 +238,112 @@ def _is_number(text: str) -> bool:
 
 def _sort_num(text: str) -> float:
     return float(json.loads(text)) if _is_number(text) else 0.0
+
+
+def paired_change(before: Mapping[str, float], after: Mapping[str, float]) -> dict[str, Any] | None:
+    """The mean of ``after[s] − before[s]`` over the seeds s in both, with its 95 % bootstrap
+    interval (resampling the paired differences; :func:`bootstrap_ci`); ``None`` without a
+    common seed."""
+    seeds = sorted(set(before) & set(after), key=lambda s: (len(s), s))
+    if not seeds:
+        return None
+    d = [after[s] - before[s] for s in seeds]
+    lo, hi = bootstrap_ci(d)
+    return {"n_paired": len(d), "mean": round(float(np.mean(d)), 3), "ci95": [round(lo, 3), round(hi, 3)]}
+
+
+def _rung(row: Mapping[str, str]) -> int | None:
+    f = Factors(*(row.get(n, "") for n in FACTOR_NAMES))
+    return next((i for i, (_, g) in enumerate(LADDER) if g == f), None)
+
+
+def ladder(rows: Sequence[Mapping[str, str]], sweep_fields: Sequence[str]) -> list[dict[str, Any]]:
+    """The fidelity ladder per sweep cell, scenario and planner (empty below two rungs).
+
+    For each rung present (:data:`aavsim.sim.factors.LADDER`, in order): the mean average rescue
+    time with its 95 % bootstrap interval, and its change from the rung before it (the previous
+    rung present) paired by seed, with the 95 % bootstrap interval of the paired differences;
+    ``total`` is the paired change from the first rung present to the last.
+    """
+    groups: dict[tuple[str, ...], dict[int, dict[str, float]]] = defaultdict(lambda: defaultdict(dict))
+    for r in rows:
+        i = _rung(r)
+        if i is None or r["status"] == "error":
+            continue
+        key = (*(r.get(f, "") for f in sweep_fields), r["scenario"], r["planner"])
+        groups[key][i][r["seed"]] = float(r["avg_rescue_time"])
+    if len({i for g in groups.values() for i in g}) < 2:
+        return []
+    out = []
+    for key in sorted(groups):
+        by_rung = groups[key]
+        present = sorted(by_rung)
+        rungs = []
+        for n, i in enumerate(present):
+            x = list(by_rung[i].values())
+            lo, hi = bootstrap_ci(x)
+            rungs.append({"rung": LADDER[i][0], "factors": LADDER[i][1].as_dict(), "n": len(x),
+                          "mean": round(float(np.mean(x)), 3), "ci95": [round(lo, 3), round(hi, 3)],
+                          "change": paired_change(by_rung[present[n - 1]], by_rung[i]) if n else None})
+        out.append({
+            "sweep": {f: json.loads(v) if v else None for f, v in zip(sweep_fields, key, strict=False)},
+            "scenario": key[-2], "planner": key[-1], "rungs": rungs,
+            "total": paired_change(by_rung[present[0]], by_rung[present[-1]]),
+        })
+    return out
+
+
+def _ci(c: Sequence[float] | None, signed: bool = False) -> str:
+    if not c:
+        return "–"
+    return f"[{c[0]:+.1f}, {c[1]:+.1f}]" if signed else f"[{c[0]:.1f}, {c[1]:.1f}]"
+
+
+def ladder_markdown(entries: Sequence[Mapping[str, Any]], sweep_fields: Sequence[str]) -> str:
+    """The ``summary.md`` section of the fidelity ladder (empty when there is none)."""
+    if not entries:
+        return ""
+    head = [*sweep_fields, "scenario", "planner", "rung", "n", "mean", "95 % CI of mean",
+            "change", "95 % CI of change (paired by seed)"]
+    lines = ["", "## Fidelity ladder", "",
+             "Average rescue time (steps) on each rung; a rung's change is from the rung above "
+             "it, paired by seed.", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for e in entries:
+        sweep = [_fmt(e["sweep"].get(f), 3) if e["sweep"].get(f) is not None else "–"
+                 for f in sweep_fields]
+        for r in [*e["rungs"], {"rung": "total", "n": None, "mean": None, "ci95": None,
+                                "change": e["total"]}]:
+            ch = r["change"]
+            lines.append("| " + " | ".join([
+                *sweep, e["scenario"], e["planner"], r["rung"], _fmt(r["n"]), _fmt(r["mean"]),
+                _ci(r["ci95"]), f"{ch['mean']:+.1f}" if ch else "–",
+                _ci(ch["ci95"], signed=True) if ch else "–"]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_ladder(entries: Sequence[Mapping[str, Any]], out: Path,
+                sweep_fields: Sequence[str]) -> list[Path]:
+    """``ladder_<scenario>.png``: the mean average rescue time with its 95 % interval on each
+    rung, a line per planner (and sweep cell)."""
+    paths = []
+    names = [name for name, _ in LADDER]
+    for scen in sorted({e["scenario"] for e in entries}):
+        fig, (ax,) = _figure()
+        for e in (e for e in entries if e["scenario"] == scen):
+            xs = [names.index(r["rung"]) for r in e["rungs"]]
+            means = np.array([r["mean"] for r in e["rungs"]])
+            cis = np.array([r["ci95"] for r in e["rungs"]])
+            tag = ", ".join(f"{f}={e['sweep'][f]}" for f in sweep_fields if e["sweep"].get(f) is not None)
+            ax.errorbar(xs, means, yerr=[means - cis[:, 0], cis[:, 1] - means], marker="o",
+                        capsize=3, label=e["planner"] + (f" ({tag})" if tag else ""))
+        ax.set_xticks(range(len(names)), [n.replace(" ", "\n", 1) for n in names], fontsize=8)
+        ax.set_ylabel("average rescue time (steps)")
+        ax.set_title(f"Scenario {scen}: fidelity ladder")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out / f"ladder_{_safe(scen)}.png"
+        fig.savefig(path)
+        paths.append(path)
+    return paths

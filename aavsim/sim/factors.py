@@ -116,3 +116,13 @@ def resolve(fidelity: str = "kinematic", *, vehicles: str | None = None, victims
     base = PRESETS[fidelity]
     f = Factors(vehicles or base.vehicles, victims or base.victims, sensing or base.sensing)
     return check(f, source)
+
+
+#: The fidelity ladder: one modelling gap closed per rung, from the paper's world to the full
+#: MuJoCo world, as ``(rung name, factors)``.
+LADDER: tuple[tuple[str, Factors], ...] = (
+    ("paper world", Factors("kinematic", "paper", "paper")),
+    ("victims current", Factors("kinematic", "current", "paper")),
+    ("vehicles+victims mujoco", Factors("mujoco", "mujoco", "paper")),
+    ("sensing ray", Factors("mujoco", "mujoco", "ray")),
+)

@@ -1,0 +1,171 @@
+"""The true world's three factors: combinations, refusals, `current` victims' drift, pairing."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from aavsim import cli, world
+from aavsim.config import Scenario, TargetStart, load_scenario, with_overrides
+from aavsim.errors import ConfigError
+from aavsim.sim.episode import TIMING_KEYS, run_episode
+from aavsim.sim.factors import LADDER, PRESETS, Factors, resolve
+from aavsim.sim.truth import CompositeTruth, KinematicTruth
+from aavsim.sim.victims import CurrentVictims, PaperVictims
+from planners.base import Belief, Plan
+
+#: Every combination that runs without the MuJoCo world's victims_in_scene option.
+RUNNABLE = [f for _, f in LADDER]
+
+
+def _strip(summary: dict) -> dict:
+    return {k: v for k, v in summary.items() if k not in TIMING_KEYS}
+
+
+@pytest.mark.parametrize("factors", RUNNABLE, ids=[f.label() for f in RUNNABLE])
+def test_each_combination_runs_is_recorded_and_is_deterministic_per_seed(factors: Factors) -> None:
+    s = load_scenario("I")
+    a, b = (run_episode(s, "greedy", factors, seed=4, max_steps=12) for _ in range(2))
+    assert _strip(a.summary()) == _strip(b.summary())
+    np.testing.assert_array_equal(a.target_paths, b.target_paths)
+    summary = a.summary()
+    assert {k: summary[k] for k in ("vehicles", "victims", "sensing")} == factors.as_dict()
+    assert summary["fidelity"] == factors.fidelity
+    if factors.vehicles == "kinematic":
+        assert "physics" not in summary  # no physics, no diagnostics
+
+
+def test_presets_and_overrides() -> None:
+    assert PRESETS["kinematic"] == Factors("kinematic", "paper", "paper")
+    assert PRESETS["mujoco"] == Factors("mujoco", "mujoco", "ray")
+    assert resolve("mujoco", sensing="paper") == Factors("mujoco", "mujoco", "paper")
+    assert resolve("kinematic", victims="current").fidelity == "custom"
+    assert resolve("mujoco", vehicles="mujoco").fidelity == "mujoco"
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--fidelity", "kinematic", "--victims", "mujoco"],
+     "--victims: mujoco: needs a MuJoCo scene; with vehicles kinematic allowed: paper, current"),
+    (["--fidelity", "mujoco", "--vehicles", "kinematic"],
+     "--victims: mujoco: needs a MuJoCo scene; with vehicles kinematic allowed: paper, current"),
+    (["--fidelity", "kinematic", "--sensing", "ray"],
+     "--sensing: ray: casts rays to victims in a MuJoCo scene; with vehicles kinematic and victims "
+     "paper allowed: paper"),
+    (["--fidelity", "mujoco", "--victims", "current"],
+     "--sensing: ray: casts rays to victims in a MuJoCo scene; with vehicles mujoco and victims "
+     "current allowed: paper"),
+    (["--victims", "river"], "unknown victims 'river'; allowed: paper, current, mujoco"),
+])
+def test_a_refused_combination_exits_2_with_one_line(argv: list[str], message: str, tmp_path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    for command in (["run", "--out", str(tmp_path / "r")], ["campaign", "--out", str(tmp_path / "c")]):
+        assert cli.main([*command, *argv]) == 2
+        err = capsys.readouterr().err
+        assert err == f"aavsim: error: {message}\n"
+    assert not (tmp_path / "r").exists() and not (tmp_path / "c").exists()
+
+
+def _many_victims(n: int) -> Scenario:
+    """A wide, straight river (half-width 500 m at d_ref 5 m) holding ``n`` victims."""
+    s = with_overrides(load_scenario("I"), {"terrain.slope_west": 0.01, "terrain.slope_east": 0.01},
+                       source="test")
+    p = np.linspace(-200.0, 200.0, n)
+    return dataclasses.replace(s, targets=tuple(TargetStart(float(x), 0.0) for x in p))
+
+
+def test_current_victims_drift_with_the_current_and_eq5_variance_growth() -> None:
+    """≥ 100 victims × 60 s: the mean velocity is the local current within 2 %, and the spread
+    of the velocity about it grows as q_a·t within 15 % (the OU process's 0.906·q_a·t)."""
+    s = _many_victims(4000)
+    d_ref = s.river.depth_ref_m
+    qa, dt = s.target_motion.accel_noise_m2ps3, s.episode.step_s
+    vic = CurrentVictims(s, d_ref)
+    rng = np.random.default_rng(11)
+    start = vic.states()
+    active = np.ones(s.n_targets, dtype=bool)
+    local = []
+    for _ in range(60):
+        x = vic.states()
+        local.append(world.current_velocity(s.terrain, s.river, x[:, 0], x[:, 2], d_ref))
+        vic.step(active, d_ref, rng)
+    end = vic.states()
+    mean_velocity = (end[:, [0, 2]] - start[:, [0, 2]]).mean(axis=0) / (60 * dt)
+    mean_current = np.mean(local, axis=(0, 1))
+    assert abs(mean_velocity[1] - mean_current[1]) <= 0.02 * abs(mean_current[1])
+    assert abs(mean_velocity[0]) <= 0.02 * abs(mean_current[1])
+    here = world.current_velocity(s.terrain, s.river, end[:, 0], end[:, 2], d_ref)
+    spread = (end[:, [1, 3]] - here).var(axis=0)
+    np.testing.assert_allclose(spread, qa * 60 * dt, rtol=0.15)
+
+
+def test_paper_and_current_victims_share_the_river_of_a_seed() -> None:
+    """Both draw eq (5)'s normals before eq (4)'s, so ladder rungs are paired on the same river."""
+    s = load_scenario("III")
+    a = run_episode(s, "greedy", "kinematic", seed=3, max_steps=40)
+    b = run_episode(s, "greedy", resolve("kinematic", victims="current"), seed=3, max_steps=40)
+    k = min(a.steps, b.steps)
+    np.testing.assert_array_equal(a.depth_ref_true[: k + 1], b.depth_ref_true[: k + 1])
+    assert not np.array_equal(a.target_paths[: k + 1], b.target_paths[: k + 1])
+
+
+class _Recorder:
+    name = "recorder"
+
+    def __init__(self) -> None:
+        self.beliefs: list[Belief] = []
+
+    def reset(self, rng: np.random.Generator) -> None:
+        pass
+
+    def plan(self, b: Belief) -> Plan:
+        self.beliefs.append(b)
+        n = b.n_vehicles
+        return Plan(np.zeros((n, 2)), np.zeros(n, dtype=np.int64), np.zeros((n, 1, 2)),
+                    np.zeros((b.n_targets, 1, 2)), 0.0)
+
+
+def test_the_planners_belief_depends_on_the_victims_only_through_observations() -> None:
+    s = load_scenario("I")
+    seen = []
+    for victims in ("paper", "current"):
+        rec = _Recorder()
+        run_episode(s, rec, resolve("kinematic", victims=victims), seed=1, max_steps=3)
+        seen.append(rec.beliefs[0])
+    a, b = seen  # the same start and sensor noise: the same first belief, and the same model
+    np.testing.assert_array_equal(a.target_means, b.target_means)
+    np.testing.assert_array_equal(a.target_covs, b.target_covs)
+    assert a.model == b.model
+
+
+class _NoVictims:
+    def states(self) -> np.ndarray:
+        return np.zeros((0, 4))
+
+    def step(self, active: np.ndarray, d_ref_m: float, rng: np.random.Generator) -> None:
+        pass
+
+
+def test_composite_truth_moves_victims_first_then_the_vehicles_world() -> None:
+    """Numpy victims beside another world's vehicles draw exactly what KinematicTruth draws."""
+    s = load_scenario("II")
+    whole = KinematicTruth(s, np.random.default_rng(7))
+    rng = np.random.default_rng(7)
+    vehicles = KinematicTruth(s, rng)
+    vehicles.victims = _NoVictims()
+    parts = CompositeTruth(vehicles, PaperVictims(s, s.river.depth_ref_m), rng)
+    ctrl = np.tile([0.5, 0.1], (s.n_vehicles, 1))
+    active = np.ones(s.n_targets, dtype=bool)
+    for _ in range(5):
+        whole.step(ctrl, active, ~active)
+        parts.step(ctrl, active, ~active)
+    np.testing.assert_array_equal(parts.target_states(), whole.target_states())
+    np.testing.assert_array_equal(parts.vehicle_states(), whole.vehicle_states())
+    assert parts.depth_ref() == whole.depth_ref() and parts.sim_time_s == whole.sim_time_s
+    assert parts.scene is None and parts.diagnostics() is None
+
+
+def test_python_api_refuses_like_the_cli() -> None:
+    with pytest.raises(ConfigError, match=r"^victims: mujoco: needs a MuJoCo scene"):
+        run_episode(load_scenario("I"), "greedy", "kinematic", victims="mujoco", max_steps=1)
