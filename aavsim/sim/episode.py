@@ -323,6 +323,13 @@ def _begin(scenario: Scenario, planner: Planner, truth: Truth, factors: Factors,
                     _substep_callback(observers, truth))
 
 
+def _planner(planner: str | Planner, options: Mapping[str, Any] | None,
+             rng: np.random.Generator) -> Planner:
+    pl = make_planner(planner, **dict(options or {})) if isinstance(planner, str) else planner
+    pl.reset(rng)
+    return pl
+
+
 def run_episode(
     scenario: Scenario,
     planner: str | Planner = "nbo",
@@ -345,24 +352,22 @@ def run_episode(
         fidelity: a preset name (``"kinematic"``, ``"mujoco"``) or the :class:`Factors`.
         seed: fixes every random draw of the episode.
         vehicles, victims, sensing: override the preset's factor (:mod:`aavsim.sim.factors`).
-        planner_options: keyword options for the planner's config (when given by name).
-        fidelity_options: keyword options for the MuJoCo world (e.g. its timestep).
+        planner_options, fidelity_options: keyword options of the planner's config (when given by
+            name) and of the MuJoCo world (e.g. its timestep).
         observers: recorders that watch the episode.
         max_steps: override of ``scenario.episode.max_steps`` (for short runs).
 
     Returns:
         The result; a physics failure gives ``status="failed"`` and its ``reason``.
-
     Raises:
-        UnknownNameError, ConfigError: an unknown factor or a combination that cannot exist.
+        UnknownNameError, ConfigError: an unknown factor, or factors that cannot go together.
     """
     t_wall = time.perf_counter()
     factors = fidelity if isinstance(fidelity, Factors) else resolve(
         fidelity, vehicles=vehicles, victims=victims, sensing=sensing)
     rngs = streams(seed)
     limit = int(max_steps if max_steps is not None else scenario.episode.max_steps)
-    pl = make_planner(planner, **dict(planner_options or {})) if isinstance(planner, str) else planner
-    pl.reset(rngs["planner"])
+    pl = _planner(planner, planner_options, rngs["planner"])
     truth = make_truth(factors, scenario, rngs["world"], **dict(fidelity_options or {}))
     try:
         ep = _begin(scenario, pl, truth, factors, rngs, limit, observers)
