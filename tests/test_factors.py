@@ -169,3 +169,17 @@ def test_composite_truth_moves_victims_first_then_the_vehicles_world() -> None:
 def test_python_api_refuses_like_the_cli() -> None:
     with pytest.raises(ConfigError, match=r"^victims: mujoco: needs a MuJoCo scene"):
         run_episode(load_scenario("I"), "greedy", "kinematic", victims="mujoco", max_steps=1)
+
+
+def test_aavsim_run_takes_the_factor_options_and_records_them(tmp_path,
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    out = tmp_path / "run"
+    argv = ["run", "--fidelity", "kinematic", "--victims", "current", "--planner", "greedy",
+            "--max-steps", "5", "--no-rerun", "--out", str(out)]
+    assert cli.main(argv) == 0
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert [summary[k] for k in ("fidelity", "vehicles", "victims", "sensing")] == [
+        "custom", "kinematic", "current", "paper"]
+    assert "fidelity custom (vehicles kinematic, victims current, sensing paper)" in capsys.readouterr().out

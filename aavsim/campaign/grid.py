@@ -1,9 +1,16 @@
 """``aavsim campaign``: Monte Carlo comparisons and robustness sweeps, resumable and parallel.
 
-A campaign is the grid ``sweep points × scenarios × planners × fidelities × seeds`` with seeds
-``0..runs−1`` shared by every planner, so planners are compared on the same worlds (the
-episode seed fixes the world and sensor noise independently of the planner, see
+A campaign is the grid ``worlds × sweep points × scenarios × planners × seeds`` with seeds
+``0..runs−1`` shared by every planner and world, so planners and worlds are compared on the same
+seeds (the episode seed fixes the world and sensor noise independently of the planner, see
 :func:`aavsim.sim.episode.streams`).
+
+Worlds (:mod:`aavsim.sim.factors`): each ``--fidelity`` preset (``both``: kinematic and mujoco)
+with any of ``--vehicles``, ``--victims``, ``--sensing`` overriding its factor, or, with
+``--preset fidelity-ladder``, the ladder's four rungs (paper world -> victims ``current`` ->
+vehicles and victims ``mujoco`` -> sensing ``ray``); the report then gives each rung's change
+paired by seed (:func:`aavsim.campaign.report.ladder`). The ladder combines with ``--sweep``
+(e.g. a ``planner_model`` mismatch).
 
 Sweep points:
 
@@ -12,14 +19,14 @@ Sweep points:
 - ``--preset robustness``: one factor at a time from the scenario's own values (the union of
   one-field sweeps, not their product): river current ``river.c1_mps``, sensor noise
   ``sensor.target_sigma_m``, line-of-sight loss ``sensor.sink_prob``, vehicle mass
-  ``physics.vehicle_mass_kg`` (mujoco fidelity only: the kinematic world has no mass) and
+  ``physics.vehicle_mass_kg`` (mujoco vehicles only: kinematic vehicles have no mass) and
   model mismatch ``planner_model.river_c1_factor`` (the planner's river current off by ±30 %).
 
 Durability: every finished episode is one CSV line written by this (parent) process, flushed
 and fsync'd as it arrives, so a SIGKILL loses at most the episodes in flight. Re-running the
 same command on the same ``--out`` reads ``results.csv``, drops a torn last line, skips every
-episode whose key (sweep values, scenario, planner, fidelity, seed) is present and runs the
-rest. Summaries and plots are recomputed from the whole file at the end of each run.
+episode whose key (sweep values, scenario, planner, fidelity, vehicles, victims, sensing, seed)
+is present and runs the rest. Summaries and plots are recomputed from the whole file at the end of each run.
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """Campaign summaries and plots from ``results.csv`` rows.
 
-Per cell (sweep values × scenario × planner × fidelity), over the episodes that produced a
+Per cell (sweep values × scenario × planner × world: the preset's name, or
+``vehicles/victims/sensing``), over the episodes that produced a
 result (``status`` ``ok`` or ``failed``; ``error`` rows are counted but carry no number):
 
 - mean and median of the per-episode average rescue time ``x_s`` (steps; an unrescued target
@@ -12,7 +13,10 @@ result (``status`` ``ok`` or ``failed``; ``error`` rows are counted but carry no
 - the ratio of each planner's mean to the greedy planner's mean in the same sweep cell,
   scenario and fidelity (``nbo/greedy``; the paper's single-run figures give 36/64, 45/62,
   48/76 for scenarios I–III);
-- the paper's figure for scenarios I–III (Figs 3–8, one run each) beside ours.
+- the paper's figure for scenarios I–III (Figs 3–8, one run each) beside ours;
+- with two or more rungs of the fidelity ladder, per sweep cell × scenario × planner: each
+  rung's mean and its change from the rung before, paired by seed, with a 95 % bootstrap
+  interval of the paired differences (:func:`ladder`).
 """
 
 from __future__ import annotations
