@@ -11,13 +11,14 @@ from aavsim import cli, world
 from aavsim.config import Scenario, TargetStart, load_scenario, with_overrides
 from aavsim.errors import ConfigError
 from aavsim.sim.episode import TIMING_KEYS, run_episode
-from aavsim.sim.factors import LADDER, PRESETS, Factors, resolve
+from aavsim.sim.factors import PRESETS, Factors, resolve
 from aavsim.sim.truth import CompositeTruth, KinematicTruth
 from aavsim.sim.victims import CurrentVictims, PaperVictims
 from planners.base import Belief, Plan
 
-#: Every combination that runs without the MuJoCo world's victims_in_scene option.
-RUNNABLE = [f for _, f in LADDER]
+#: Every combination that can exist.
+RUNNABLE = [Factors("kinematic", v, "paper") for v in ("paper", "current")] + [
+    Factors("mujoco", v, s) for v in ("paper", "current", "mujoco") for s in ("paper", "ray")]
 
 
 def _strip(summary: dict) -> dict:
@@ -51,11 +52,9 @@ def test_presets_and_overrides() -> None:
     (["--fidelity", "mujoco", "--vehicles", "kinematic"],
      "--victims: mujoco: needs a MuJoCo scene; with vehicles kinematic allowed: paper, current"),
     (["--fidelity", "kinematic", "--sensing", "ray"],
-     "--sensing: ray: casts rays to victims in a MuJoCo scene; with vehicles kinematic and victims "
-     "paper allowed: paper"),
-    (["--fidelity", "mujoco", "--victims", "current"],
-     "--sensing: ray: casts rays to victims in a MuJoCo scene; with vehicles mujoco and victims "
-     "current allowed: paper"),
+     "--sensing: ray: casts rays in a MuJoCo scene; with vehicles kinematic allowed: paper"),
+    (["--fidelity", "mujoco", "--vehicles", "kinematic", "--victims", "current"],
+     "--sensing: ray: casts rays in a MuJoCo scene; with vehicles kinematic allowed: paper"),
     (["--victims", "river"], "unknown victims 'river'; allowed: paper, current, mujoco"),
 ])
 def test_a_refused_combination_exits_2_with_one_line(argv: list[str], message: str, tmp_path,
@@ -183,3 +182,16 @@ def test_aavsim_run_takes_the_factor_options_and_records_them(tmp_path,
     assert [summary[k] for k in ("fidelity", "vehicles", "victims", "sensing")] == [
         "custom", "kinematic", "current", "paper"]
     assert "fidelity custom (vehicles kinematic, victims current, sensing paper)" in capsys.readouterr().out
+
+
+def test_numpy_victims_beside_mujoco_vehicles_follow_the_paper_worlds_draws() -> None:
+    """MuJoCo vehicles with ``paper`` victims: the same river and, while every victim remains, the
+    same victim paths as the paper world of that seed (only the vehicles differ)."""
+    s = load_scenario("I")
+    a = run_episode(s, "greedy", "kinematic", seed=2, max_steps=15)
+    b = run_episode(s, "greedy", Factors("mujoco", "paper", "paper"), seed=2, max_steps=15)
+    k = min(a.steps, b.steps)
+    np.testing.assert_array_equal(a.depth_ref_true[: k + 1], b.depth_ref_true[: k + 1])
+    both = int(np.argmin(a.active.all(axis=1) & b.active.all(axis=1))) or k
+    np.testing.assert_array_equal(a.target_paths[:both], b.target_paths[:both])
+    assert not np.array_equal(a.vehicle_paths[1: k + 1], b.vehicle_paths[1: k + 1])

@@ -26,39 +26,58 @@ Durability: every finished episode is one CSV line written by this (parent) proc
 and fsync'd as it arrives, so a SIGKILL loses at most the episodes in flight. Re-running the
 same command on the same ``--out`` reads ``results.csv``, drops a torn last line, skips every
 episode whose key (sweep values, scenario, planner, fidelity, vehicles, victims, sensing, seed)
-is present and runs the rest. Summaries and plots are recomputed from the whole file at the end of each run.
+is present and runs the rest. Summaries and plots are recomputed from the whole file at the end of each run. Sweep
+values are keyed as the validated scenario holds them (``1`` and ``1.0`` of a float field are
+one value). The folder is locked while a campaign runs on it, and its manifest refuses a resume
+whose scenarios, planner options or limits changed (:mod:`aavsim.campaign.store`).
+
+Processes: local workers die with the campaign however it ends (a parent-death signal), and
+SIGTERM is handled like Ctrl-C (workers stopped, a local Ray shut down, outputs written; exit
+143).
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
-import io
+import hashlib
 import itertools
 import json
+import math
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
-from aavsim.campaign import backends, report
-from aavsim.campaign.backends import PHYSICS_COLUMNS, EpisodeSpec, Row
-from aavsim.config import Scenario, load_scenario, parse_value, with_overrides
-from aavsim.errors import AavsimError, ConfigError
-from aavsim.sim.factors import FACTOR_NAMES, LADDER, Factors, resolve
+from aavsim.campaign import backends
+from aavsim.campaign.backends import EpisodeSpec, Row
+from aavsim.campaign.store import (
+    KEY_COLUMNS,
+    RESULT_COLUMNS,
+    ResultStore,
+    csv_value,
+    open_campaign_out,
+    write_outputs,
+)
+from aavsim.config import (
+    MAX_STEPS,
+    Scenario,
+    check_mujoco_limits,
+    load_scenario,
+    parse_value,
+    scenario_to_dict,
+    with_overrides,
+)
+from aavsim.errors import ConfigError
+from aavsim.sim.factors import LADDER, Factors, resolve
 
 FIDELITY_CHOICES = ("kinematic", "mujoco", "both")
 BACKENDS = ("local", "ray")
-KEY_COLUMNS = ("scenario", "planner", "fidelity", *FACTOR_NAMES, "seed")
-RESULT_COLUMNS = ("avg_rescue_time", "rescued", "n_targets", "steps", "planner_ms_median",
-                  "wall_s", "status", "reason", *PHYSICS_COLUMNS)
-#: Columns that differ between identical runs.
-TIMING_COLUMNS = ("planner_ms_median", "wall_s")
-STATUSES = ("ok", "failed", "error")
 
 #: ``--preset`` name -> one-factor axes ``(field, values, vehicles it applies to)``.
 PRESETS: dict[str, tuple[tuple[str, tuple[float, ...], tuple[str, ...]], ...]] = {
@@ -74,6 +93,8 @@ PRESETS: dict[str, tuple[tuple[str, tuple[float, ...], tuple[str, ...]], ...]] =
 LADDER_PRESET = "fidelity-ladder"
 
 SweepPoint = tuple[tuple[str, Any], ...]
+#: Episodes one campaign may hold (each is a spec and a row in memory, about 2 kB together).
+MAX_EPISODES = 1_000_000
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -117,6 +138,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plugin", action="append", default=[], metavar="FILE.py|MODULE",
                         help="import a module that registers extra planners (repeatable)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A validated campaign: its episodes and output layout."""
+
+    specs: tuple[EpisodeSpec, ...]
+    sweep_fields: tuple[str, ...]
+    columns: tuple[str, ...]
+    manifest: Mapping[str, Any]
 
 
 @dataclass(frozen=True)
@@ -169,16 +200,6 @@ class CampaignConfig:
         return cls(**values)
 
 
-@dataclass(frozen=True)
-class Campaign:
-    """A validated campaign: its episodes and output layout."""
-
-    specs: tuple[EpisodeSpec, ...]
-    sweep_fields: tuple[str, ...]
-    columns: tuple[str, ...]
-    manifest: Mapping[str, Any]
-
-
 def _split_list(text: str) -> list[str]:
     """Split on commas outside brackets (``[1,3],[2,4]`` is two values)."""
     parts, depth, cur = [], 0, ""
@@ -222,14 +243,6 @@ def _parse_planner_opts(items: Sequence[str], planners: Sequence[str]) -> dict[s
     return opts
 
 
-def _csv_value(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, str):
-        return v.replace("\r", " ").replace("\n", " | ")
-    return json.dumps(v)
-
-
 def _sweep_points(config: CampaignConfig, vehicles: str) -> tuple[list[SweepPoint], str]:
     """The sweep points for worlds with ``vehicles`` (a preset's fields may need physics)."""
     preset = config.preset if config.preset in PRESETS else None
@@ -244,15 +257,62 @@ def _sweep_points(config: CampaignConfig, vehicles: str) -> tuple[list[SweepPoin
     dup = sorted({f for f in fields if fields.count(f) > 1})
     if dup:
         raise ConfigError("--sweep", dup[0], "swept twice; give all its values in one --sweep")
+    n_points = math.prod(len(v) for _, v in axes)
+    if n_points > MAX_EPISODES:
+        sizes = " x ".join(str(len(v)) for _, v in axes)
+        raise ConfigError("--sweep", ", ".join(fields), f"{n_points} sweep points ({sizes} values); "
+                          f"at most {MAX_EPISODES} episodes fit in one campaign")
     return [tuple(zip(fields, combo, strict=True))
             for combo in itertools.product(*(v for _, v in axes))], "--sweep"
 
 
-def _check_mujoco() -> None:
-    try:
-        from aavsim.physics import MujocoTruth  # noqa: F401
-    except ImportError as exc:
-        raise AavsimError(f"--vehicles mujoco: the MuJoCo world is not available ({exc})") from None
+def _plain(value: Any) -> Any:
+    """A validated field value as JSON data (dataclasses as tables, tuples as arrays)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _normalised(scenario: Scenario, point: SweepPoint) -> SweepPoint:
+    """The point's values as the validated scenario holds them (``1`` -> ``1.0`` for a float
+    field), so one episode has one key however its values were written."""
+    out = []
+    for dotted, _value in point:
+        node: Any = scenario
+        for part in dotted.split("."):
+            node = getattr(node, part)
+        out.append((dotted, _plain(node)))
+    return tuple(out)
+
+
+def scenario_hash(scenario: Scenario) -> str:
+    """SHA-256 of the validated scenario's content (not its path): what its rows depend on."""
+    text = json.dumps(scenario_to_dict(scenario), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _check_size(config: CampaignConfig, n_points: int, n_scen: int, n_planners: int) -> None:
+    n = n_points * n_scen * n_planners * config.runs
+    if n > MAX_EPISODES:
+        raise ConfigError("aavsim campaign", "grid",
+                          f"{n} episodes ({n_points} sweep points x {n_scen} scenarios x "
+                          f"{n_planners} planners x {config.runs} runs); at most {MAX_EPISODES} fit "
+                          "in one campaign (each is a row held in memory): lower --runs or split it")
+
+
+def _check_options(config: CampaignConfig) -> None:
+    if config.runs < 1:
+        raise ConfigError("--runs", str(config.runs), "expected an integer >= 1")
+    if config.workers < 1:
+        raise ConfigError("--workers", str(config.workers), "expected an integer >= 1")
+    if config.max_steps is not None and not 1 <= config.max_steps <= MAX_STEPS:
+        raise ConfigError("--max-steps", str(config.max_steps), f"expected an integer in [1, {MAX_STEPS}]")
+    if config.ray_address is not None and config.backend != "ray":
+        raise ConfigError("--ray-address", config.ray_address, "only with --backend ray")
+    if config.backend == "ray":
+        backends.require_ray()
 
 
 def campaign_worlds(config: CampaignConfig) -> tuple[Factors, ...]:
@@ -270,36 +330,29 @@ def campaign_worlds(config: CampaignConfig) -> tuple[Factors, ...]:
             raise ConfigError(f"--{given}", str(overrides[given]),
                               f"cannot be combined with --preset {LADDER_PRESET} (its rungs set "
                               "every factor)")
-        worlds = tuple(f for _, f in LADDER)
-    else:
-        presets = ["kinematic", "mujoco"] if config.fidelity == "both" else [config.fidelity]
-        worlds = tuple(dict.fromkeys(resolve(p, source="--", **overrides) for p in presets))
-    if any(w.physics_scene for w in worlds):
-        _check_mujoco()
-    return worlds
+        return tuple(f for _, f in LADDER)
+    presets = ["kinematic", "mujoco"] if config.fidelity == "both" else [config.fidelity]
+    return tuple(dict.fromkeys(resolve(p, source="--", **overrides) for p in presets))
 
 
-def _validated_planners(config: CampaignConfig) -> tuple[list[str], dict[str, dict[str, Any]]]:
-    from planners.base import make_planner
-
-    planners = [p for p in _split_list(config.planners) if p]
-    if not planners:
-        raise ConfigError("--planners", config.planners, "expected at least one planner")
-    popts = _parse_planner_opts(config.planner_opt, planners)
-    for p in planners:
-        make_planner(p, **popts[p])
-    return planners, popts
-
-
-def _check_numbers(config: CampaignConfig) -> None:
-    if config.runs < 1:
-        raise ConfigError("--runs", str(config.runs), "expected an integer >= 1")
-    if config.workers < 1:
-        raise ConfigError("--workers", str(config.workers), "expected an integer >= 1")
-    if config.max_steps is not None and config.max_steps < 1:
-        raise ConfigError("--max-steps", str(config.max_steps), "expected an integer >= 1")
-    if config.ray_address is not None and config.backend != "ray":
-        raise ConfigError("--ray-address", config.ray_address, "only with --backend ray")
+def _points(config: CampaignConfig, worlds: Sequence[Factors], scenarios: Mapping[str, Scenario],
+            n_planners: int) -> tuple[dict[str, list[SweepPoint]], dict[tuple[str, str], Scenario]]:
+    """Validated, normalised sweep points per kind of vehicles and the scenario of each
+    (label, point)."""
+    points_by_fid: dict[str, list[SweepPoint]] = {}
+    checked: dict[tuple[str, str], Scenario] = {}  # (label, point as JSON): values may be lists
+    raw = {kind: _sweep_points(config, kind) for kind in dict.fromkeys(w.vehicles for w in worlds)}
+    _check_size(config, sum(len(raw[w.vehicles][0]) for w in worlds), len(scenarios), n_planners)
+    for fid, (points, source) in raw.items():
+        normal: dict[str, SweepPoint] = {}
+        for label, scen in scenarios.items():
+            for pt in points:
+                swept = with_overrides(scen, dict(pt), source=source) if pt else scen
+                npt = _normalised(swept, pt)
+                normal.setdefault(json.dumps(npt), npt)
+                checked.setdefault((label, json.dumps(npt)), swept)
+        points_by_fid[fid] = list(normal.values())
+    return points_by_fid, checked
 
 
 def build_campaign(config: CampaignConfig) -> Campaign:
@@ -307,244 +360,159 @@ def build_campaign(config: CampaignConfig) -> Campaign:
 
     Raises:
         ConfigError, UnknownNameError: a bad scenario, planner, sweep field or value, option,
-            factor or combination of factors.
+            factor or combination of factors, or a grid too large to hold.
     """
-    _check_numbers(config)
-    if config.backend == "ray":
-        backends.require_ray()
+    from planners.base import make_planner
+
+    _check_options(config)
     plugins = tuple(str(Path(p).resolve()) if p.endswith(".py") else p for p in config.plugin)
     backends.load_plugins(plugins)
-    scen_labels = [s for s in _split_list(config.scenarios) if s]
+    scen_labels = list(dict.fromkeys(s for s in _split_list(config.scenarios) if s))
+    planners = list(dict.fromkeys(p for p in _split_list(config.planners) if p))
     if not scen_labels:
         raise ConfigError("--scenarios", config.scenarios, "expected at least one scenario")
-    planners, popts = _validated_planners(config)
+    if not planners:
+        raise ConfigError("--planners", config.planners, "expected at least one planner")
+    popts = _parse_planner_opts(config.planner_opt, planners)
+    for p in planners:
+        make_planner(p, **popts[p])
     worlds = campaign_worlds(config)
     scenarios: dict[str, Scenario] = {label: load_scenario(label) for label in scen_labels}
-    points_by_world: dict[Factors, list[SweepPoint]] = {}
-    checked: dict[tuple[str, str], Scenario] = {}  # (label, point as JSON): values may be lists
-    for w in worlds:
-        points, source = _sweep_points(config, w.vehicles)
-        points_by_world[w] = points
-        for label, scen in scenarios.items():
-            for pt in points:
-                ck = (label, json.dumps(pt))
-                if ck not in checked:
-                    checked[ck] = with_overrides(scen, dict(pt), source=source) if pt else scen
-    sweep_fields = tuple(dict.fromkeys(f for pts in points_by_world.values() for pt in pts for f, _ in pt))
+    if any(w.physics_scene for w in worlds):
+        for scen in scenarios.values():
+            check_mujoco_limits(scen)
+    points_by_fid, checked = _points(config, worlds, scenarios, len(planners))
+    sweep_fields = tuple(dict.fromkeys(f for pts in points_by_fid.values() for pt in pts for f, _ in pt))
     specs = []
     for w in worlds:
-        for pt, label, planner, seed in itertools.product(points_by_world[w], scen_labels, planners,
-                                                          range(config.runs)):
+        for pt, label, planner, seed in itertools.product(points_by_fid[w.vehicles], scen_labels,
+                                                          planners, range(config.runs)):
             values = dict(pt)
-            key = (*(_csv_value(values.get(f)) for f in sweep_fields), label, planner, w.fidelity,
+            key = (*(csv_value(values.get(f)) for f in sweep_fields), label, planner, w.fidelity,
                    w.vehicles, w.victims, w.sensing, str(seed))
             specs.append(EpisodeSpec(
                 key=key, sweep=pt, scenario_label=label, scenario=checked[(label, json.dumps(pt))],
                 planner=planner, fidelity=w.fidelity, seed=seed, max_steps=config.max_steps,
                 planner_options=popts[planner], plugins=plugins, factors=w))
-    manifest = {"max_steps": config.max_steps, "planner_options": {p: popts[p] for p in planners}}
+    sweep = {f: list(dict.fromkeys(json.dumps(v) for pts in points_by_fid.values() for pt in pts
+                                   for g, v in pt if g == f)) for f in sweep_fields}
+    manifest = {"max_steps": config.max_steps, "planner_options": {p: popts[p] for p in planners},
+                "scenarios": {label: scenario_hash(scen) for label, scen in scenarios.items()},
+                "sweep": {f: [json.loads(v) for v in vals] for f, vals in sweep.items()}}
     columns = (*sweep_fields, *KEY_COLUMNS, *RESULT_COLUMNS)
     return Campaign(tuple(specs), sweep_fields, columns, manifest)
 
 
-class ResultStore:
-    """``results.csv``: read what exists (dropping a torn last line), append rows durably."""
-
-    def __init__(self, out: Path, columns: Sequence[str]) -> None:
-        self.path = out / "results.csv"
-        self.columns = tuple(columns)
-        self.key_columns = tuple(c for c in self.columns if c not in RESULT_COLUMNS)
-        self.rows: dict[tuple[str, ...], dict[str, str]] = {}
-        self.dropped_torn = False
-        self._file: IO[str] | None = None
-
-    def key_of(self, row: Mapping[str, str]) -> tuple[str, ...]:
-        return tuple(row[c] for c in self.key_columns)
-
-    def open(self) -> None:
-        """Load existing rows and open for appending (writing the header to a new file).
-
-        Raises:
-            ConfigError: the existing file has other columns (a different sweep).
-        """
-        if self.path.exists():
-            data = self.path.read_bytes()
-            if data and not data.endswith(b"\n"):
-                # A SIGKILL mid-write leaves a partial last line: cut it off.
-                cut = data.rfind(b"\n") + 1
-                with self.path.open("r+b") as f:
-                    f.truncate(cut)
-                    f.flush()
-                    os.fsync(f.fileno())
-                self.dropped_torn = True
-                data = data[:cut]
-            text = data.decode("utf-8")
-            if text:
-                reader = csv.reader(io.StringIO(text))
-                header = tuple(next(reader))
-                if header != self.columns:
-                    raise ConfigError(f"--out {self.path.parent}", "results.csv",
-                                      f"has columns {', '.join(header)}; this campaign writes "
-                                      f"{', '.join(self.columns)}; use another --out")
-                for fields in reader:
-                    if len(fields) != len(self.columns):
-                        continue
-                    row = dict(zip(self.columns, fields, strict=True))
-                    if row["status"] in STATUSES:
-                        self.rows.setdefault(self.key_of(row), row)
-        new = not self.path.exists() or self.path.stat().st_size == 0
-        self._file = self.path.open("a", encoding="utf-8", newline="")
-        if new:
-            self._write_line(self.columns)
-
-    def _write_line(self, fields: Sequence[str]) -> None:
-        assert self._file is not None
-        buf = io.StringIO()
-        csv.writer(buf, lineterminator="\n").writerow(fields)
-        self._file.write(buf.getvalue())  # one write per row: a crash tears at most this line
-        self._file.flush()
-        os.fsync(self._file.fileno())
-
-    def append(self, row: Row) -> dict[str, str] | None:
-        """Write one finished episode; returns the stored row, or ``None`` if already present."""
-        text = {c: _csv_value(row.get(c)) for c in self.columns}
-        key = self.key_of(text)
-        if key in self.rows:
-            return None
-        self._write_line([text[c] for c in self.columns])
-        self.rows[key] = text
-        return text
-
-    def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+def _workers(config: CampaignConfig, n_todo: int) -> int:
+    """``--workers`` capped at the episodes to run; a warning (once) above the CPU count."""
+    cpus = os.cpu_count() or 1
+    if config.workers > cpus:
+        print(f"aavsim campaign: warning: --workers {config.workers} is more than the {cpus} CPUs "
+              "of this machine; episodes will share them", file=sys.stderr)
+    return max(1, min(config.workers, n_todo))
 
 
-def _check_manifest(out: Path, manifest: Mapping[str, Any]) -> None:
-    """Refuse to mix results made with other settings into ``out``; record the settings.
-
-    ``max_steps`` must match, and so must the options of every planner both runs use; a planner
-    new to ``out`` is added to its record (so a campaign can grow by a planner or by seeds).
-    """
-    path = out / "campaign.json"
-    new = json.loads(json.dumps(manifest))
-    if not path.exists():
-        _write_atomic(path, json.dumps(new, indent=2) + "\n")
+def _dispatch(config: CampaignConfig, todo: Sequence[EpisodeSpec], workers: int, on_row: backends.OnRow,
+              ray: backends.RaySession | None) -> None:
+    if not todo:
         return
-    old = json.loads(path.read_text(encoding="utf-8"))
-    old_opts, new_opts = old.get("planner_options", {}), new["planner_options"]
-    clash = old.get("max_steps") != new["max_steps"] or any(
-        old_opts[p] != o for p, o in new_opts.items() if p in old_opts)
-    if clash:
-        raise ConfigError(f"--out {out}", "campaign.json",
-                          f"was run with {json.dumps(old)}; this run has {json.dumps(new)}; "
-                          "use another --out")
-    if set(new_opts) - set(old_opts):
-        merged = {**old, "planner_options": {**old_opts, **new_opts}}
-        _write_atomic(path, json.dumps(merged, indent=2) + "\n")
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def write_outputs(out: Path, rows: Sequence[Mapping[str, str]], sweep_fields: Sequence[str]) -> str:
-    """Write ``summary.json``, ``summary.md`` and the plots; return the markdown."""
-    cells = report.summarise(rows, sweep_fields)
-    steps = report.ladder(rows, sweep_fields)
-    md = report.summary_markdown(cells, sweep_fields) + report.ladder_markdown(steps, sweep_fields)
-    summary: dict[str, Any] = {"episodes": len(rows), "sweep_fields": list(sweep_fields), "cells": cells}
-    if steps:
-        summary["ladder"] = steps
-    _write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-    _write_atomic(out / "summary.md", md)
-    if rows:
-        report.plot_cdfs(rows, out, pooled_over_sweep=bool(sweep_fields))
-        if sweep_fields:
-            report.plot_sweeps(rows, sweep_fields, out)
-        if steps:
-            report.plot_ladder(steps, out, sweep_fields)
-    return md
+    if ray is not None:
+        backends.run_ray_tasks(todo, on_row)
+    elif workers == 1:
+        backends.run_serial(todo, on_row)
+    else:
+        backends.run_local(todo, workers, on_row, todo[0].plugins)
 
 
 def run_campaign(config: CampaignConfig) -> dict[str, int]:
     """Validate, run the missing episodes, write the outputs.
 
+    Order: validate everything (:func:`build_campaign`), join or start Ray, then lock and check
+    ``--out`` (:func:`aavsim.campaign.store.open_campaign_out`); a refusal at any of these writes
+    nothing.
+
     Returns:
         Counts: ``total``, ``skipped`` (already in results.csv), ``ran``, ``errors``.
 
     Raises:
-        ConfigError, UnknownNameError: bad options (before anything is written).
+        ConfigError, UnknownNameError: bad options, a refusing ``--out``, a failed write.
         KeyboardInterrupt: the rows finished so far are saved; the outputs are written first.
     """
+    camp = build_campaign(config)
+    workers = _workers(config, len(camp.specs))
+    ray = backends.RaySession(workers, config.ray_address) if config.backend == "ray" else None
+    try:
+        with open_campaign_out(config.out, camp.manifest, camp.columns) as store:
+            return _run_missing(config, camp, store, workers, ray)
+    finally:
+        if ray is not None:
+            ray.close()
+
+
+def _run_missing(config: CampaignConfig, camp: Campaign, store: ResultStore, workers: int,
+                 ray: backends.RaySession | None) -> dict[str, int]:
     from tqdm import tqdm
 
-    camp = build_campaign(config)
-    out: Path = config.out
-    out.mkdir(parents=True, exist_ok=True)
-    _check_manifest(out, camp.manifest)
-    store = ResultStore(out, camp.columns)
-    store.open()
-    try:
-        todo = [s for s in camp.specs if s.key not in store.rows]
-        wanted = {s.key for s in camp.specs}
-        done_before = len(camp.specs) - len(todo)
-        failures = sum(1 for k, r in store.rows.items() if k in wanted and r["status"] != "ok")
-        counts = {"total": len(camp.specs), "skipped": done_before, "ran": 0, "errors": 0}
-        bar = tqdm(total=len(camp.specs), initial=done_before, file=sys.stderr, unit="ep",
-                   disable=config.quiet, dynamic_ncols=True, desc="campaign")
+    todo = [s for s in camp.specs if s.key not in store.rows]
+    wanted = {s.key for s in camp.specs}
+    done_before = len(camp.specs) - len(todo)
+    failures = sum(1 for k, r in store.rows.items() if k in wanted and r["status"] != "ok")
+    counts = {"total": len(camp.specs), "skipped": done_before, "ran": 0, "errors": 0}
+    bar = tqdm(total=len(camp.specs), initial=done_before, file=sys.stderr, unit="ep",
+               disable=config.quiet, dynamic_ncols=True, desc="campaign")
+    bar.set_postfix(failures=failures)
+
+    def on_row(row: Row) -> None:
+        nonlocal failures
+        stored = store.append(row)
+        if stored is None:
+            return
+        counts["ran"] += 1
+        if stored["status"] != "ok":
+            failures += 1
+            counts["errors"] += stored["status"] == "error"
+        bar.update(1)
         bar.set_postfix(failures=failures)
 
-        def on_row(row: Row) -> None:
-            nonlocal failures
-            stored = store.append(row)
-            if stored is None:
-                return
-            counts["ran"] += 1
-            if stored["status"] != "ok":
-                failures += 1
-                counts["errors"] += stored["status"] == "error"
-            bar.update(1)
-            bar.set_postfix(failures=failures)
-
-        try:
-            if not todo:
-                pass
-            elif config.backend == "ray":
-                backends.run_ray(todo, config.workers, on_row, config.ray_address,
-                                 todo[0].plugins)
-            elif config.workers == 1:
-                backends.run_serial(todo, on_row)
-            else:
-                backends.run_local(todo, config.workers, on_row, todo[0].plugins)
-        finally:
-            bar.close()
-            store.close()
-            write_outputs(out, list(store.rows.values()), camp.sweep_fields)
+    try:
+        _dispatch(config, todo, min(workers, max(len(todo), 1)), on_row, ray)
     finally:
+        bar.close()
         store.close()
+        write_outputs(config.out, list(store.rows.values()), camp.sweep_fields)
     return counts
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so that the cleanup of an interrupt runs (the pool's
+    workers are stopped, a local Ray is shut down, the outputs are written)."""
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second TERM must not cut the cleanup short
+    raise _Terminated()
+
+
 def main(config: CampaignConfig) -> int:
-    """Entry point of ``aavsim campaign``; returns the exit code (130 when interrupted).
+    """Entry point of ``aavsim campaign``; returns the exit code (130 on SIGINT, 143 on SIGTERM).
 
     Raises:
         AavsimError: bad options (the CLI prints one line and exits 2).
     """
     t0 = time.perf_counter()
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
     try:
         counts = run_campaign(config)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print(f"aavsim campaign: interrupted; finished episodes are in {config.out / 'results.csv'}; "
               "re-run the same command to finish", file=sys.stderr)
-        return 130
+        return 143 if isinstance(exc, _Terminated) else 130
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
     md = (config.out / "summary.md").read_text(encoding="utf-8")
     print(md, end="")
     print(f"\n{counts['ran']} episodes run, {counts['skipped']} already done, "
           f"{counts['errors']} errors, in {time.perf_counter() - t0:.1f} s; outputs in {config.out}")
     return 0
-

@@ -37,7 +37,7 @@ from aavsim.sim.history import History
 from aavsim.sim.sensing import Sensors
 from aavsim.sim.task import RescueTask
 from aavsim.sim.tracking import Tracker
-from aavsim.sim.truth import SubstepCallback, Truth, diagnostics, make_truth
+from aavsim.sim.truth import SubstepCallback, Truth, make_truth
 from planners.base import Belief, Plan, Planner, make_planner
 
 FloatArray = NDArray[np.float64]
@@ -222,6 +222,18 @@ def _belief(scenario: Scenario, model: world.WorldModel, vehicles: FloatArray, t
     )
 
 
+def _visibility(truth: Truth, sunk: BoolArray, active: BoolArray, n_vehicles: int) -> BoolArray:
+    """(N, M) line of sight with ``ray`` sensing: remaining, surfaced targets the world's
+    :meth:`~aavsim.sim.truth.Truth.line_of_sight` clears (the environments' stepper uses it)."""
+    m = sunk.shape[0]
+    visible = np.zeros((n_vehicles, m), dtype=bool)
+    ids = np.flatnonzero(active & ~sunk).astype(np.int64)
+    if ids.size:
+        for i in range(n_vehicles):
+            visible[i, ids] = truth.line_of_sight(i, ids)
+    return visible
+
+
 @dataclass
 class _Episode:
     """The parts of one running episode: the world, the task, the sensors, the planner's
@@ -378,7 +390,7 @@ def run_episode(
             status=status, reason=reason, steps=k, n_targets=scenario.n_targets,
             rescue_times=ep.task.rescue_times, max_steps=limit,
             wall_s=time.perf_counter() - t_wall, rescue_points=ep.task.rescue_points,
-            lost=ep.task.lost, factors=factors, physics=diagnostics(truth), **ep.history.arrays(),
+            lost=ep.task.lost, factors=factors, physics=truth.diagnostics(), **ep.history.arrays(),
         )
         for ob in observers:
             ob.on_end(result)

@@ -8,8 +8,8 @@
 - ``sensing``: ``paper`` (only sinking hides a victim) or ``ray`` (plus the terrain
   line-of-sight ray cast in the physics scene).
 
-``mujoco`` victims and ``ray`` sensing live in a MuJoCo scene, so they need ``mujoco`` vehicles;
-the ray is cast to the victims' bodies, so ``ray`` also needs ``mujoco`` victims. Presets:
+``mujoco`` victims and ``ray`` sensing live in a MuJoCo scene, so they need ``mujoco`` vehicles
+(with numpy victims the ray goes to each victim's point at the surface). Presets:
 ``kinematic`` = kinematic/paper/paper, ``mujoco`` = mujoco/mujoco/ray; any other combination
 is recorded as fidelity ``custom``. The planner's model is not a factor of the true world: it is
 the scenario's ``[planner_model]``, and the planner's belief depends on these factors only
@@ -65,11 +65,11 @@ PRESETS: dict[str, Factors] = {
 }
 
 
-def allowed(name: str, vehicles: str, victims: str) -> tuple[str, ...]:
-    """The values factor ``name`` (``victims`` or ``sensing``) may take with the others given."""
+def allowed(name: str, vehicles: str) -> tuple[str, ...]:
+    """The values factor ``name`` (``victims`` or ``sensing``) may take with ``vehicles``."""
     if name == "victims":
         return VICTIMS if vehicles == "mujoco" else ("paper", "current")
-    return SENSING if (vehicles, victims) == ("mujoco", "mujoco") else ("paper",)
+    return SENSING if vehicles == "mujoco" else ("paper",)
 
 
 def check(factors: Factors, source: str = "") -> Factors:
@@ -84,17 +84,16 @@ def check(factors: Factors, source: str = "") -> Factors:
     for name, values in zip(FACTOR_NAMES, (VEHICLES, VICTIMS, SENSING), strict=True):
         if getattr(factors, name) not in values:
             raise UnknownNameError(name, getattr(factors, name), values)
-    ok_victims = allowed("victims", factors.vehicles, factors.victims)
+    ok_victims = allowed("victims", factors.vehicles)
     if factors.victims not in ok_victims:
         raise ConfigError(f"{source}victims", factors.victims,
                           f"needs a MuJoCo scene; with vehicles {factors.vehicles} allowed: "
                           f"{', '.join(ok_victims)}")
-    ok_sensing = allowed("sensing", factors.vehicles, factors.victims)
+    ok_sensing = allowed("sensing", factors.vehicles)
     if factors.sensing not in ok_sensing:
         raise ConfigError(f"{source}sensing", factors.sensing,
-                          f"casts rays to victims in a MuJoCo scene; with vehicles "
-                          f"{factors.vehicles} and victims {factors.victims} allowed: "
-                          f"{', '.join(ok_sensing)}")
+                          f"casts rays in a MuJoCo scene; with vehicles {factors.vehicles} "
+                          f"allowed: {', '.join(ok_sensing)}")
     return factors
 
 
