@@ -339,11 +339,11 @@ def _points(config: CampaignConfig, worlds: Sequence[Factors], scenarios: Mappin
             n_planners: int) -> tuple[dict[str, list[SweepPoint]], dict[tuple[str, str], Scenario]]:
     """Validated, normalised sweep points per kind of vehicles and the scenario of each
     (label, point)."""
-    points_by_fid: dict[str, list[SweepPoint]] = {}
+    points_by_kind: dict[str, list[SweepPoint]] = {}
     checked: dict[tuple[str, str], Scenario] = {}  # (label, point as JSON): values may be lists
     raw = {kind: _sweep_points(config, kind) for kind in dict.fromkeys(w.vehicles for w in worlds)}
     _check_size(config, sum(len(raw[w.vehicles][0]) for w in worlds), len(scenarios), n_planners)
-    for fid, (points, source) in raw.items():
+    for kind, (points, source) in raw.items():
         normal: dict[str, SweepPoint] = {}
         for label, scen in scenarios.items():
             for pt in points:
@@ -351,8 +351,8 @@ def _points(config: CampaignConfig, worlds: Sequence[Factors], scenarios: Mappin
                 npt = _normalised(swept, pt)
                 normal.setdefault(json.dumps(npt), npt)
                 checked.setdefault((label, json.dumps(npt)), swept)
-        points_by_fid[fid] = list(normal.values())
-    return points_by_fid, checked
+        points_by_kind[kind] = list(normal.values())
+    return points_by_kind, checked
 
 
 def build_campaign(config: CampaignConfig) -> Campaign:
@@ -381,11 +381,11 @@ def build_campaign(config: CampaignConfig) -> Campaign:
     if any(w.physics_scene for w in worlds):
         for scen in scenarios.values():
             check_mujoco_limits(scen)
-    points_by_fid, checked = _points(config, worlds, scenarios, len(planners))
-    sweep_fields = tuple(dict.fromkeys(f for pts in points_by_fid.values() for pt in pts for f, _ in pt))
+    points_by_kind, checked = _points(config, worlds, scenarios, len(planners))
+    sweep_fields = tuple(dict.fromkeys(f for pts in points_by_kind.values() for pt in pts for f, _ in pt))
     specs = []
     for w in worlds:
-        for pt, label, planner, seed in itertools.product(points_by_fid[w.vehicles], scen_labels,
+        for pt, label, planner, seed in itertools.product(points_by_kind[w.vehicles], scen_labels,
                                                           planners, range(config.runs)):
             values = dict(pt)
             key = (*(csv_value(values.get(f)) for f in sweep_fields), label, planner, w.fidelity,
@@ -394,7 +394,7 @@ def build_campaign(config: CampaignConfig) -> Campaign:
                 key=key, sweep=pt, scenario_label=label, scenario=checked[(label, json.dumps(pt))],
                 planner=planner, fidelity=w.fidelity, seed=seed, max_steps=config.max_steps,
                 planner_options=popts[planner], plugins=plugins, factors=w))
-    sweep = {f: list(dict.fromkeys(json.dumps(v) for pts in points_by_fid.values() for pt in pts
+    sweep = {f: list(dict.fromkeys(json.dumps(v) for pts in points_by_kind.values() for pt in pts
                                    for g, v in pt if g == f)) for f in sweep_fields}
     manifest = {"max_steps": config.max_steps, "planner_options": {p: popts[p] for p in planners},
                 "scenarios": {label: scenario_hash(scen) for label, scen in scenarios.items()},

@@ -5,8 +5,10 @@
 - ``victims``: ``paper`` (eq 5's constant-velocity random walk), ``current`` (carried by the true
   river current plus the turbulent perturbation of :mod:`aavsim.drift`, in numpy) or
   ``mujoco`` (floating bodies in the physics scene);
-- ``sensing``: ``paper`` (only sinking hides a victim) or ``ray`` (plus the terrain
-  line-of-sight ray cast in the physics scene).
+- ``sensing``: ``paper`` (only sinking hides a victim) or ``ray`` (plus the MuJoCo world's line
+  of sight, :meth:`aavsim.sim.truth.Truth.line_of_sight`: the terrain must not block the
+  segment from the vehicle's sensor and, for ``mujoco`` victims, the victim's top must be at
+  the surface).
 
 ``mujoco`` victims and ``ray`` sensing live in a MuJoCo scene, so they need ``mujoco`` vehicles
 (with numpy victims the ray goes to each victim's point at the surface). Presets:
