@@ -1,9 +1,16 @@
 """``aavsim campaign``: Monte Carlo comparisons and robustness sweeps, resumable and parallel.
 
-A campaign is the grid ``sweep points × scenarios × planners × fidelities × seeds`` with seeds
-``0..runs−1`` shared by every planner, so planners are compared on the same worlds (the
-episode seed fixes the world and sensor noise independently of the planner, see
+A campaign is the grid ``worlds × sweep points × scenarios × planners × seeds`` with seeds
+``0..runs−1`` shared by every planner and world, so planners and worlds are compared on the same
+seeds (the episode seed fixes the world and sensor noise independently of the planner, see
 :func:`aavsim.sim.episode.streams`).
+
+Worlds (:mod:`aavsim.sim.factors`): each ``--fidelity`` preset (``both``: kinematic and mujoco)
+with any of ``--vehicles``, ``--victims``, ``--sensing`` overriding its factor, or, with
+``--preset fidelity-ladder``, the ladder's four rungs (paper world -> victims ``current`` ->
+vehicles and victims ``mujoco`` -> sensing ``ray``); the report then gives each rung's change
+paired by seed (:func:`aavsim.campaign.report.ladder`). The ladder combines with ``--sweep``
+(e.g. a ``planner_model`` mismatch).
 
 Sweep points:
 
@@ -12,14 +19,14 @@ Sweep points:
 - ``--preset robustness``: one factor at a time from the scenario's own values (the union of
   one-field sweeps, not their product): river current ``river.c1_mps``, sensor noise
   ``sensor.target_sigma_m``, line-of-sight loss ``sensor.sink_prob``, vehicle mass
-  ``physics.vehicle_mass_kg`` (mujoco fidelity only: the kinematic world has no mass) and
+  ``physics.vehicle_mass_kg`` (mujoco vehicles only: kinematic vehicles have no mass) and
   model mismatch ``planner_model.river_c1_factor`` (the planner's river current off by ±30 %).
 
 Durability: every finished episode is one CSV line written by this (parent) process, flushed
 and fsync'd as it arrives, so a SIGKILL loses at most the episodes in flight. Re-running the
 same command on the same ``--out`` reads ``results.csv``, drops a torn last line, skips every
-episode whose key (sweep values, scenario, planner, fidelity, seed) is present and runs the
-rest. Summaries and plots are recomputed from the whole file at the end of each run. Sweep
+episode whose key (sweep values, scenario, planner, fidelity, vehicles, victims, sensing, seed)
+is present and runs the rest. Summaries and plots are recomputed from the whole file at the end of each run. Sweep
 values are keyed as the validated scenario holds them (``1`` and ``1.0`` of a float field are
 one value). The folder is locked while a campaign runs on it, and its manifest refuses a resume
 whose scenarios, planner options or limits changed (:mod:`aavsim.campaign.store`).
@@ -70,11 +77,12 @@ from aavsim.config import (
     with_overrides,
 )
 from aavsim.errors import AavsimError, ConfigError
+from aavsim.sim.factors import LADDER, Factors, resolve
 
 FIDELITY_CHOICES = ("kinematic", "mujoco", "both")
 BACKENDS = ("local", "ray")
 
-#: ``--preset`` name -> one-factor axes ``(field, values, fidelities it applies to)``.
+#: ``--preset`` name -> one-factor axes ``(field, values, vehicles it applies to)``.
 PRESETS: dict[str, tuple[tuple[str, tuple[float, ...], tuple[str, ...]], ...]] = {
     "robustness": (
         ("river.c1_mps", (0.3, 0.6, 0.9, 1.2), ("kinematic", "mujoco")),
@@ -84,6 +92,8 @@ PRESETS: dict[str, tuple[tuple[str, tuple[float, ...], tuple[str, ...]], ...]] =
         ("planner_model.river_c1_factor", (0.7, 1.0, 1.3), ("kinematic", "mujoco")),
     ),
 }
+#: The preset that runs every episode on each rung of the fidelity ladder (:data:`LADDER`).
+LADDER_PRESET = "fidelity-ladder"
 
 SweepPoint = tuple[tuple[str, Any], ...]
 #: Episodes one campaign may hold (each is a spec and a row in memory, about 2 kB together).
@@ -97,7 +107,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--planners", default="nbo,greedy",
                         help="comma-separated planner names (default: nbo,greedy)")
     parser.add_argument("--fidelity", choices=FIDELITY_CHOICES, default="kinematic",
-                        help="world fidelity; 'both' runs every episode at each (default: kinematic)")
+                        help="preset of the true world; 'both' runs every episode at each "
+                             "(default: kinematic)")
+    parser.add_argument("--vehicles", default=None, metavar="KIND",
+                        help="override the preset's vehicles: kinematic or mujoco")
+    parser.add_argument("--victims", default=None, metavar="KIND",
+                        help="override the preset's victims: paper, current or mujoco")
+    parser.add_argument("--sensing", default=None, metavar="KIND",
+                        help="override the preset's sensing: paper or ray")
     parser.add_argument("--runs", type=int, default=50,
                         help="seeds 0..RUNS-1, the same for every planner (default: 50)")
     parser.add_argument("--out", type=Path, default=Path("campaign"),
@@ -111,9 +128,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Ray cluster to join ('auto' or HOST:PORT); default: start a local Ray")
     parser.add_argument("--sweep", action="append", default=[], metavar="FIELD=V1,V2,...",
                         help="sweep a dotted scenario field (repeatable; the grid is the product)")
-    parser.add_argument("--preset", choices=sorted(PRESETS), default=None,
-                        help="built-in one-factor-at-a-time sweeps (robustness: current, sensor "
-                             "noise, line-of-sight loss, vehicle mass (mujoco), model mismatch)")
+    parser.add_argument("--preset", choices=sorted([*PRESETS, LADDER_PRESET]), default=None,
+                        help="robustness: built-in one-factor-at-a-time sweeps (current, sensor "
+                             "noise, line-of-sight loss, vehicle mass (mujoco), model mismatch); "
+                             f"{LADDER_PRESET}: every episode on each rung paper world -> victims "
+                             "current -> + vehicles and victims mujoco -> + sensing ray "
+                             "(combines with --sweep)")
     parser.add_argument("--max-steps", type=int, default=None,
                         help="episode limit override (default: each scenario's)")
     parser.add_argument("--planner-opt", action="append", default=[], metavar="PLANNER.KEY=VALUE",
@@ -141,14 +161,15 @@ class CampaignConfig:
     Attributes:
         scenarios: comma-separated built-in names or TOML paths.
         planners: comma-separated planner names.
-        fidelity: ``kinematic``, ``mujoco`` or ``both``.
+        fidelity: ``kinematic``, ``mujoco`` or ``both`` (presets of the three factors).
+        vehicles, victims, sensing: override the presets' factor (``None``: the preset's).
         runs: seeds ``0..runs−1``.
         out: output directory (re-running on it resumes).
         workers: parallel episodes.
         backend: ``local`` or ``ray``.
         ray_address: Ray cluster to join (``None``: start a local Ray).
         sweep: ``FIELD=V1,V2,...`` texts (the grid is their product).
-        preset: a built-in sweep preset name, or ``None``.
+        preset: ``robustness``, ``fidelity-ladder`` or ``None``.
         max_steps: episode limit override (``None``: each scenario's).
         planner_opt: ``PLANNER.KEY=VALUE`` texts.
         plugin: Python files or modules that register planners.
@@ -158,13 +179,16 @@ class CampaignConfig:
     scenarios: str = spec("I,II,III")
     planners: str = spec("nbo,greedy")
     fidelity: str = spec("kinematic", choices=FIDELITY_CHOICES)
+    vehicles: str | None = None
+    victims: str | None = None
+    sensing: str | None = None
     runs: int = spec(50, lo=1)
     out: Path = Path("campaign")
     workers: int = spec(1, lo=1)
     backend: str = spec("local", choices=BACKENDS)
     ray_address: str | None = None
     sweep: tuple[str, ...] = ()
-    preset: str | None = spec(None, choices=tuple(sorted(PRESETS)))
+    preset: str | None = spec(None, choices=(*sorted(PRESETS), LADDER_PRESET))
     max_steps: int | None = spec(None, lo=1, hi=MAX_STEPS, why_hi="the episode history is held in memory")
     planner_opt: tuple[str, ...] = ()
     plugin: tuple[str, ...] = ()
@@ -232,13 +256,15 @@ def _parse_planner_opts(items: Sequence[str], planners: Sequence[str]) -> dict[s
     return opts
 
 
-def _sweep_points(config: CampaignConfig, fidelity: str) -> tuple[list[SweepPoint], str]:
-    if config.preset and config.sweep:
-        raise ConfigError("--preset", config.preset, "cannot be combined with --sweep")
-    if config.preset:
-        points: list[SweepPoint] = [((f, v),) for f, values, fids in PRESETS[config.preset]
-                                    if fidelity in fids for v in values]
-        return points, f"--preset {config.preset}"
+def _sweep_points(config: CampaignConfig, vehicles: str) -> tuple[list[SweepPoint], str]:
+    """The sweep points for worlds with ``vehicles`` (a preset's fields may need physics)."""
+    preset = config.preset if config.preset in PRESETS else None
+    if preset and config.sweep:
+        raise ConfigError("--preset", preset, "cannot be combined with --sweep")
+    if preset:
+        points: list[SweepPoint] = [((f, v),) for f, values, kinds in PRESETS[preset]
+                                    if vehicles in kinds for v in values]
+        return points, f"--preset {preset}"
     axes = [parse_sweep(t) for t in config.sweep]
     fields = [f for f, _ in axes]
     dup = sorted({f for f in fields if fields.count(f) > 1})
@@ -297,14 +323,35 @@ def _check_options(config: CampaignConfig) -> None:
         backends.require_ray()
 
 
-def _points(config: CampaignConfig, fidelities: Sequence[str], scenarios: Mapping[str, Scenario],
+def campaign_worlds(config: CampaignConfig) -> tuple[Factors, ...]:
+    """The true worlds the campaign runs every episode in: the fidelity ladder's rungs, or
+    each ``--fidelity`` preset (``both``: kinematic and mujoco) with the factor overrides.
+
+    Raises:
+        ConfigError, UnknownNameError: an unknown factor, a combination that cannot exist, or a
+            factor override given with the ladder (which sets every factor itself).
+    """
+    overrides = {"vehicles": config.vehicles, "victims": config.victims, "sensing": config.sensing}
+    if config.preset == LADDER_PRESET:
+        given = next((k for k, v in overrides.items() if v is not None), None)
+        if given:
+            raise ConfigError(f"--{given}", str(overrides[given]),
+                              f"cannot be combined with --preset {LADDER_PRESET} (its rungs set "
+                              "every factor)")
+        return tuple(f for _, f in LADDER)
+    presets = ["kinematic", "mujoco"] if config.fidelity == "both" else [config.fidelity]
+    return tuple(dict.fromkeys(resolve(p, source="--", **overrides) for p in presets))
+
+
+def _points(config: CampaignConfig, worlds: Sequence[Factors], scenarios: Mapping[str, Scenario],
             n_planners: int) -> tuple[dict[str, list[SweepPoint]], dict[tuple[str, str], Scenario]]:
-    """Validated, normalised sweep points per fidelity and the scenario of each (label, point)."""
-    points_by_fid: dict[str, list[SweepPoint]] = {}
+    """Validated, normalised sweep points per kind of vehicles and the scenario of each
+    (label, point)."""
+    points_by_kind: dict[str, list[SweepPoint]] = {}
     checked: dict[tuple[str, str], Scenario] = {}  # (label, point as JSON): values may be lists
-    raw = {fid: _sweep_points(config, fid) for fid in fidelities}
-    _check_size(config, sum(len(p) for p, _ in raw.values()), len(scenarios), n_planners)
-    for fid, (points, source) in raw.items():
+    raw = {kind: _sweep_points(config, kind) for kind in dict.fromkeys(w.vehicles for w in worlds)}
+    _check_size(config, sum(len(raw[w.vehicles][0]) for w in worlds), len(scenarios), n_planners)
+    for kind, (points, source) in raw.items():
         normal: dict[str, SweepPoint] = {}
         for label, scen in scenarios.items():
             for pt in points:
@@ -312,16 +359,16 @@ def _points(config: CampaignConfig, fidelities: Sequence[str], scenarios: Mappin
                 npt = _normalised(swept, pt)
                 normal.setdefault(json.dumps(npt), npt)
                 checked.setdefault((label, json.dumps(npt)), swept)
-        points_by_fid[fid] = list(normal.values())
-    return points_by_fid, checked
+        points_by_kind[kind] = list(normal.values())
+    return points_by_kind, checked
 
 
 def build_campaign(config: CampaignConfig) -> Campaign:
     """Validate every option and list the campaign's episodes; nothing runs, nothing is written.
 
     Raises:
-        ConfigError, UnknownNameError: a bad scenario, planner, sweep field or value, option, or a
-            grid too large to hold.
+        ConfigError, UnknownNameError: a bad scenario, planner, sweep field or value, option,
+            factor or combination of factors, or a grid too large to hold.
     """
     from planners.base import make_planner
 
@@ -338,27 +385,25 @@ def build_campaign(config: CampaignConfig) -> Campaign:
     popts = _parse_planner_opts(config.planner_opt, planners)
     for p in planners:
         make_planner(p, **popts[p])
-    fidelities = ["kinematic", "mujoco"] if config.fidelity == "both" else [config.fidelity]
+    worlds = campaign_worlds(config)
     scenarios: dict[str, Scenario] = {label: load_scenario(label) for label in scen_labels}
-    if "mujoco" in fidelities:
+    if any(w.physics_scene for w in worlds):
         for scen in scenarios.values():
             check_mujoco_limits(scen)
-    points_by_fid, checked = _points(config, fidelities, scenarios, len(planners))
-    sweep_fields = tuple(dict.fromkeys(f for pts in points_by_fid.values() for pt in pts for f, _ in pt))
+    points_by_kind, checked = _points(config, worlds, scenarios, len(planners))
+    sweep_fields = tuple(dict.fromkeys(f for pts in points_by_kind.values() for pt in pts for f, _ in pt))
     specs = []
-    for fid in fidelities:
-        for pt in points_by_fid[fid]:
+    for w in worlds:
+        for pt, label, planner, seed in itertools.product(points_by_kind[w.vehicles], scen_labels,
+                                                          planners, range(config.runs)):
             values = dict(pt)
-            for label in scen_labels:
-                for planner in planners:
-                    for seed in range(config.runs):
-                        key = (*(csv_value(values.get(f)) for f in sweep_fields), label, planner,
-                               fid, str(seed))
-                        specs.append(EpisodeSpec(
-                            key=key, sweep=pt, scenario_label=label, scenario=checked[(label, json.dumps(pt))],
-                            planner=planner, fidelity=fid, seed=seed, max_steps=config.max_steps,
-                            planner_options=popts[planner], plugins=plugins))
-    sweep = {f: list(dict.fromkeys(json.dumps(v) for pts in points_by_fid.values() for pt in pts
+            key = (*(csv_value(values.get(f)) for f in sweep_fields), label, planner, w.fidelity,
+                   w.vehicles, w.victims, w.sensing, str(seed))
+            specs.append(EpisodeSpec(
+                key=key, sweep=pt, scenario_label=label, scenario=checked[(label, json.dumps(pt))],
+                planner=planner, fidelity=w.fidelity, seed=seed, max_steps=config.max_steps,
+                planner_options=popts[planner], plugins=plugins, factors=w))
+    sweep = {f: list(dict.fromkeys(json.dumps(v) for pts in points_by_kind.values() for pt in pts
                                    for g, v in pt if g == f)) for f in sweep_fields}
     manifest = {"max_steps": config.max_steps, "planner_options": {p: popts[p] for p in planners},
                 "scenarios": {label: scenario_hash(scen) for label, scen in scenarios.items()},

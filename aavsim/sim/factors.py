@@ -5,11 +5,13 @@
 - ``victims``: ``paper`` (eq 5's constant-velocity random walk), ``current`` (carried by the true
   river current plus the turbulent perturbation of :mod:`aavsim.drift`, in numpy) or
   ``mujoco`` (floating bodies in the physics scene);
-- ``sensing``: ``paper`` (only sinking hides a victim) or ``ray`` (plus the terrain
-  line-of-sight ray cast in the physics scene).
+- ``sensing``: ``paper`` (only sinking hides a victim) or ``ray`` (plus the MuJoCo world's line
+  of sight, :meth:`aavsim.sim.truth.Truth.line_of_sight`: the terrain must not block the
+  segment from the vehicle's sensor and, for ``mujoco`` victims, the victim's top must be at
+  the surface).
 
-``mujoco`` victims and ``ray`` sensing live in a MuJoCo scene, so they need ``mujoco`` vehicles;
-the ray is cast to the victims' bodies, so ``ray`` also needs ``mujoco`` victims. Presets:
+``mujoco`` victims and ``ray`` sensing live in a MuJoCo scene, so they need ``mujoco`` vehicles
+(with numpy victims the ray goes to each victim's point at the surface). Presets:
 ``kinematic`` = kinematic/paper/paper, ``mujoco`` = mujoco/mujoco/ray; any other combination
 is recorded as fidelity ``custom``. The planner's model is not a factor of the true world: it is
 the scenario's ``[planner_model]``, and the planner's belief depends on these factors only
@@ -65,11 +67,11 @@ PRESETS: dict[str, Factors] = {
 }
 
 
-def allowed(name: str, vehicles: str, victims: str) -> tuple[str, ...]:
-    """The values factor ``name`` (``victims`` or ``sensing``) may take with the others given."""
+def allowed(name: str, vehicles: str) -> tuple[str, ...]:
+    """The values factor ``name`` (``victims`` or ``sensing``) may take with ``vehicles``."""
     if name == "victims":
         return VICTIMS if vehicles == "mujoco" else ("paper", "current")
-    return SENSING if (vehicles, victims) == ("mujoco", "mujoco") else ("paper",)
+    return SENSING if vehicles == "mujoco" else ("paper",)
 
 
 def check(factors: Factors, source: str = "") -> Factors:
@@ -84,17 +86,16 @@ def check(factors: Factors, source: str = "") -> Factors:
     for name, values in zip(FACTOR_NAMES, (VEHICLES, VICTIMS, SENSING), strict=True):
         if getattr(factors, name) not in values:
             raise UnknownNameError(name, getattr(factors, name), values)
-    ok_victims = allowed("victims", factors.vehicles, factors.victims)
+    ok_victims = allowed("victims", factors.vehicles)
     if factors.victims not in ok_victims:
         raise ConfigError(f"{source}victims", factors.victims,
                           f"needs a MuJoCo scene; with vehicles {factors.vehicles} allowed: "
                           f"{', '.join(ok_victims)}")
-    ok_sensing = allowed("sensing", factors.vehicles, factors.victims)
+    ok_sensing = allowed("sensing", factors.vehicles)
     if factors.sensing not in ok_sensing:
         raise ConfigError(f"{source}sensing", factors.sensing,
-                          f"casts rays to victims in a MuJoCo scene; with vehicles "
-                          f"{factors.vehicles} and victims {factors.victims} allowed: "
-                          f"{', '.join(ok_sensing)}")
+                          f"casts rays in a MuJoCo scene; with vehicles {factors.vehicles} "
+                          f"allowed: {', '.join(ok_sensing)}")
     return factors
 
 
@@ -116,3 +117,13 @@ def resolve(fidelity: str = "kinematic", *, vehicles: str | None = None, victims
     base = PRESETS[fidelity]
     f = Factors(vehicles or base.vehicles, victims or base.victims, sensing or base.sensing)
     return check(f, source)
+
+
+#: The fidelity ladder: one modelling gap closed per rung, from the paper's world to the full
+#: MuJoCo world, as ``(rung name, factors)``.
+LADDER: tuple[tuple[str, Factors], ...] = (
+    ("paper world", Factors("kinematic", "paper", "paper")),
+    ("victims current", Factors("kinematic", "current", "paper")),
+    ("vehicles+victims mujoco", Factors("mujoco", "mujoco", "paper")),
+    ("sensing ray", Factors("mujoco", "mujoco", "ray")),
+)

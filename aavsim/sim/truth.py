@@ -18,7 +18,7 @@ draws (also when nothing uses them), then the river's eq (4) draw.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Protocol, cast
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -115,6 +115,16 @@ class Truth(Protocol):
         """Release resources (renderers, models)."""
 
 
+class PointSightTruth(Truth, Protocol):
+    """A world that can also test the terrain line of sight to arbitrary points (victims it does
+    not carry itself)."""
+
+    def line_of_sight_points(self, vehicle: int, points_m: FloatArray) -> BoolArray:
+        """(K,) whether the terrain leaves the segment from the vehicle's sensor to each of the
+        points (K, 3) (m) clear."""
+        ...
+
+
 class KinematicTruth:
     """The paper's world: eq (4) river walk, eqs (19)/(21) vehicles, numpy victims.
 
@@ -180,6 +190,9 @@ class CompositeTruth:
     :class:`KinematicTruth`. The vehicles' world must hold no victims; it is stepped with empty
     ``active``/``sunk`` arrays.
 
+    Line of sight (used with ``ray`` sensing) is the vehicles' world's terrain test to each
+    victim's point at the surface: (p, q, max(z_terrain(p, q), d_ref)).
+
     Args:
         vehicles: the world that moves the vehicles and the river (e.g. a MuJoCo world built
             with ``victims_in_scene=False``).
@@ -187,10 +200,11 @@ class CompositeTruth:
         rng: the world stream (the victims' draws).
     """
 
-    def __init__(self, vehicles: Truth, victims: NumpyVictims, rng: np.random.Generator) -> None:
+    def __init__(self, vehicles: PointSightTruth, victims: NumpyVictims, rng: np.random.Generator) -> None:
         self.vehicles = vehicles
         self.victims = victims
         self.fidelity = vehicles.fidelity
+        self._terrain = victims.terrain
         self._rng = rng
         self._none = np.zeros(0, dtype=bool)
 
@@ -220,10 +234,13 @@ class CompositeTruth:
         self.vehicles.step(controls, self._none, self._none, on_substep)
 
     def line_of_sight(self, vehicle: int, targets: NDArray[np.int64]) -> BoolArray:
-        return np.ones(len(targets), dtype=bool)
+        x = self.victims.states()[np.asarray(targets, dtype=np.int64)]
+        p, q = x[:, world.TP], x[:, world.TQ]
+        z = np.maximum(world.elevation(self._terrain, p, q), self.depth_ref())
+        return self.vehicles.line_of_sight_points(vehicle, np.column_stack([p, q, z]))
 
     def diagnostics(self) -> dict[str, Any] | None:
-        return diagnostics(self.vehicles)
+        return self.vehicles.diagnostics()
 
     def close(self) -> None:
         self.vehicles.close()
@@ -250,16 +267,10 @@ def make_truth(factors: Factors | str, scenario: Scenario, rng: np.random.Genera
     from aavsim.physics import MujocoTruth  # imported only when asked for
 
     if factors.victims == "mujoco":
-        return cast(Truth, MujocoTruth(scenario, rng, **options))
-    vehicles = cast(Truth, MujocoTruth(scenario, rng, victims_in_scene=False, **options))
+        return MujocoTruth(scenario, rng, **options)
+    vehicles = MujocoTruth(scenario, rng, victims_in_scene=False, **options)
     return CompositeTruth(vehicles, make_victims(factors.victims, scenario, vehicles.depth_ref()), rng)
 
 
-def diagnostics(truth: Truth) -> dict[str, Any] | None:
-    """``truth.diagnostics()``, or ``None`` for a world that does not provide it yet."""
-    method = getattr(truth, "diagnostics", None)
-    return method() if callable(method) else None
-
-
-__all__ = ["FIDELITIES", "CompositeTruth", "KinematicTruth", "PhysicsScene", "Truth", "diagnostics",
+__all__ = ["FIDELITIES", "CompositeTruth", "KinematicTruth", "PhysicsScene", "PointSightTruth", "Truth",
            "make_truth", "strand_on_land"]
