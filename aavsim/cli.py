@@ -228,6 +228,8 @@ def _run_into(args: argparse.Namespace, scenario: Any, planner: Any, out: Path) 
     from aavsim.output.plots import plot_trajectories
     from aavsim.sim.episode import run_episode
 
+    if sys.stderr.isatty():  # a live bar on a terminal; nothing in logs and pipes
+        observers.append(_progress_bar(args.max_steps or scenario.episode.max_steps))
     result = run_episode(scenario, planner, args.fidelity, args.seed, observers=observers,
                          max_steps=args.max_steps)
     summary = result.summary()
@@ -239,6 +241,33 @@ def _run_into(args: argparse.Namespace, scenario: Any, planner: Any, out: Path) 
     else:
         print(_human_summary(summary, result, [f for f in files if f.exists()]))
     return 0 if result.status == "ok" else 1
+
+
+def _progress_bar(total_steps: int) -> Any:
+    """An episode observer showing a tqdm bar on stderr: steps done, victims rescued."""
+    from tqdm import tqdm
+
+    from aavsim.sim.episode import Observer
+
+    class ProgressBar(Observer):
+        def on_start(self, start: Any) -> None:
+            self.bar = tqdm(total=total_steps, desc=f"{start.scenario.name} {start.planner} {start.fidelity}",
+                            unit="step", file=sys.stderr, leave=False, dynamic_ncols=True)
+
+        def on_step(self, record: Any, truth: Any) -> None:
+            self.bar.update(1)
+            self.bar.set_postfix(rescued=int((record.rescued_by >= 0).sum()), refresh=False)
+
+        def on_end(self, result: Any) -> None:
+            self.close()
+
+        def close(self) -> None:
+            bar = getattr(self, "bar", None)
+            if bar is not None:
+                bar.close()
+                self.bar = None
+
+    return ProgressBar()
 
 
 def _human_summary(summary: dict[str, Any], result: Any, files: list[Path]) -> str:

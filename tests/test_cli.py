@@ -212,3 +212,20 @@ def test_video_at_kinematic_fidelity_is_refused_before_anything_is_written(
     assert len(err.splitlines()) == 1 and err.startswith("aavsim: error: ")
     assert "kinematic" in err
     assert not out.exists()
+
+
+def test_run_shows_a_progress_bar_only_on_a_terminal(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    import io
+
+    code, _, err = aavsim_here(capsys, "run", *FAST, "--max-steps", "4", "--out", str(tmp_path / "a"))
+    assert code == 0 and err == ""  # not a terminal: no bar, no \r in logs
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    term = Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    assert cli.main(["run", *FAST, "--max-steps", "4", "--out", str(tmp_path / "b")]) == 0
+    assert "4/4" in term.getvalue() and "rescued" in term.getvalue()

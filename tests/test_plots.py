@@ -61,3 +61,15 @@ def test_cdf_plot_accepts_a_single_run_and_a_paper_only_planner(tmp_path: Path) 
     out = plot_cdf({"nbo": [38.0]}, tmp_path / "one.png", "one run", paper={"greedy": 64.0})
     img = imread(out)
     assert _colour_fraction(img, "C0") > 1e-4 and _colour_fraction(img, "C1") > 1e-4
+
+
+def test_campaign_summary_notes_small_samples_beside_intervals() -> None:
+    from aavsim.campaign.report import summary_markdown
+
+    cell = {"sweep": {}, "scenario": "I", "fidelity": "kinematic", "planner": "nbo", "n_error": 0,
+            "mean": 30.0, "median": 30.0, "ci95": (28.0, 32.0), "rescue_rate": 1.0,
+            "ratio_to_greedy": None, "paper": None, "paper_ratio_to_greedy": None}
+    small = summary_markdown([{**cell, "n": 2}], [])
+    large = summary_markdown([{**cell, "n": 50}], [])
+    assert "[28.0, 32.0] (small sample, n < 10)" in small
+    assert "[28.0, 32.0] |" in large and "small sample" not in large

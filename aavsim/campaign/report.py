@@ -131,7 +131,7 @@ def summary_markdown(cells: Sequence[Mapping[str, Any]], sweep_fields: Sequence[
                   for f in sweep_fields),
                 c["scenario"], c["fidelity"], c["planner"], str(c["n"]), str(c["n_error"]),
                 _fmt(c["mean"]), _fmt(c["median"]),
-                f"[{ci[0]:.1f}, {ci[1]:.1f}]" if ci else "–",
+                (f"[{ci[0]:.1f}, {ci[1]:.1f}]" + (" (small sample, n < 10)" if c["n"] < 10 else "")) if ci else "–",
                 f"{100 * c['rescue_rate']:.0f} %" if c["rescue_rate"] is not None else "–",
                 _fmt(c["ratio_to_greedy"], 2), _fmt(c["paper"], 0), _fmt(c["paper_ratio_to_greedy"], 2)]
         lines.append("| " + " | ".join(vals) + " |")
