@@ -5,7 +5,7 @@ Layout of a campaign folder::
     campaign.lock   while a campaign runs on it: the pid of that process (POSIX record lock)
     campaign.json   the manifest: what the rows were made with
     results.csv     one line per finished episode
-    summary.json, summary.md, cdf_*.png, sweep_*.png   recomputed from results.csv at the end
+    summary.json, summary.md, cdf_*.png, sweep_*.png, ladder_*.png   recomputed from results.csv
 
 Integrity rules:
 
@@ -39,11 +39,13 @@ from pathlib import Path
 from typing import IO, Any
 
 from aavsim.campaign import report
+from aavsim.campaign.backends import PHYSICS_COLUMNS
 from aavsim.errors import ConfigError
+from aavsim.sim.factors import FACTOR_NAMES
 
-KEY_COLUMNS = ("scenario", "planner", "fidelity", "seed")
+KEY_COLUMNS = ("scenario", "planner", "fidelity", *FACTOR_NAMES, "seed")
 RESULT_COLUMNS = ("avg_rescue_time", "rescued", "n_targets", "steps", "planner_ms_median",
-                  "wall_s", "status", "reason")
+                  "wall_s", "status", "reason", *PHYSICS_COLUMNS)
 #: Columns that differ between identical runs.
 TIMING_COLUMNS = ("planner_ms_median", "wall_s")
 STATUSES = ("ok", "failed", "error")
@@ -441,11 +443,14 @@ def write_outputs(out: Path, rows: Sequence[Mapping[str, str]], sweep_fields: Se
         ConfigError: a file cannot be written (disk full, ...); ``results.csv`` is untouched.
     """
     cells = report.summarise(rows, sweep_fields)
-    md = report.summary_markdown(cells, sweep_fields)
+    steps = report.ladder(rows, sweep_fields)
+    md = report.summary_markdown(cells, sweep_fields) + report.ladder_markdown(steps, sweep_fields)
+    summary: dict[str, Any] = {"episodes": len(rows), "sweep_fields": list(sweep_fields), "cells": cells}
+    if steps:
+        summary["ladder"] = steps
     path = out / "summary.json"
     try:
-        write_atomic(path, json.dumps(
-            {"episodes": len(rows), "sweep_fields": list(sweep_fields), "cells": cells}, indent=2) + "\n")
+        write_atomic(path, json.dumps(summary, indent=2) + "\n")
         path = out / "summary.md"
         write_atomic(path, md)
         path = out / "plots"
@@ -453,6 +458,8 @@ def write_outputs(out: Path, rows: Sequence[Mapping[str, str]], sweep_fields: Se
             report.plot_cdfs(rows, out, pooled_over_sweep=bool(sweep_fields))
             if sweep_fields:
                 report.plot_sweeps(rows, sweep_fields, out)
+            if steps:
+                report.plot_ladder(steps, out, sweep_fields)
     except OSError as exc:
         raise write_error(path, exc, "; results.csv is complete: re-run the same command to "
                           "write the summaries") from None

@@ -33,6 +33,7 @@ from aavsim.config import Scenario
 from aavsim.errors import AavsimError, ConfigError
 from aavsim.sim import sensing
 from aavsim.sim.episode import EpisodeResult, StepRecord, _belief, _visibility, streams
+from aavsim.sim.factors import PRESETS
 from aavsim.sim.tracking import Tracker
 from aavsim.sim.truth import Truth, make_truth
 from planners.base import Belief, Plan
@@ -201,7 +202,8 @@ class EpisodeStepper:
             wall_s=time.perf_counter() - self._t_wall, vehicle_paths=np.array(v),
             target_paths=np.array(t), active=np.array(a), rescue_points=list(self.rescue_points),
             lost=list(self.lost), nominal_paths=[], assignments=[], objectives=[],
-            depth_ref_true=np.array(d_true), depth_ref_est=np.array(d_est))
+            depth_ref_true=np.array(d_true), depth_ref_est=np.array(d_est),
+            factors=PRESETS[self.fidelity], physics=self.truth.diagnostics())
 
     def close(self) -> None:
         """Release the true world (renderers, MuJoCo)."""

@@ -40,13 +40,19 @@ a compensated one; the draft and period stay within 1.5 %.
 
 **Forces** (ρ water density, g gravity, ``f = V_sub / V_box`` submersion fraction)::
 
-    buoyancy   F_b = ρ g V_sub ẑ                        at the submerged centroid
-    drag       F_i = −f (b_i u_i + ½ ρ C_d,i A_i |u_i| u_i)  per hull axis i, at the same point,
-               u = R^T (v_hull − w(p, q)),  w = (0, −w(p,q), 0) the true river surface current
-               (eq (1) of :func:`aavsim.world.current_velocity` with the true d_ref and river
-               constants; :meth:`WaterForces.surface_speed` is the same formula in fewer numpy
-               calls, tested equal)
-    rotation   τ_i = −f (k_i ω_i + κ_i |ω_i| ω_i)         per hull axis, ω in the hull frame
+    buoyancy   F_b = ρ g V_sub (1 − ΔV_lost / V_box) ẑ        at the submerged centroid
+    drag       F_i = −(f/K) Σ_k (b_i u_ik + ½ ρ C_d,i A_i |u_ik| u_ik)   per hull axis i,
+               u_k = R^T (v_hull − w(p_k, q_k) − u_turb),  w = (0, −w(p,q), 0) the true river
+               surface current (eq (1), :func:`aavsim.world.surface_speed`) at K stations
+               p_k along the hull's length (``current_points``, centres of K equal segments),
+               each force at the submerged centroid shifted to its station: a shear in the
+               current gives a yaw moment; bodies shorter than 2 m use the centre only
+    rotation   τ_i = −f (k_i ω_i + κ_i |ω_i| ω_i)           per hull axis, ω in the hull frame
+    flow accel F = (ρ V_sub + a_h) a_turb                     the Froude–Krylov and added-mass
+               force of the victims' turbulent water velocity u_turb (``water_velocity_mps``)
+               changing at a_turb (``water_accel_mps2``); a_h the mean of surge and sway added mass
+    added mass (surge, sway, heave, yaw) at the floating draft × min(1, V_sub / V_float):
+               :func:`added_mass`, applied by the MuJoCo world as ``dof_armature``
 
 ``A_i`` is the hull's full cross-section normal to axis ``i``; ``b_i = β_i A_i`` with linear
 coefficients β_i (N·s/m³). The rotational coefficients integrate the same drag laws over the four
@@ -59,13 +65,14 @@ Torques are taken about the body's centre of mass (``data.xipos``), as MuJoCo ap
 Only the hull box floats and feels drag: the wheels (four 0.4 m spheres) add no buoyancy or drag
 (flooded wheel wells); the draft is that of the hull carrying the whole vehicle mass.
 
-**Sinking victims.** The line-of-sight model says when a victim is under water; such a body
-then feels buoyancy against a virtual plane ``sink_depth_m`` below the true surface, so it ducks
-under, and floats back up when released. Drag still uses the true plane.
+**Sinking victims.** A victim the sensing model says is sinking loses ``sink_volume_loss_m3``
+of buoyant volume (``buoyancy_loss_m3``) for the period: it goes under, and floats back up
+when the volume is restored.
 
 Coefficients and sources (:class:`WaterParams`):
 
-- ρ = 1000 kg/m³ (fresh water), g = 9.81 m/s².
+- ρ = 1000 kg/m³ (fresh water) by default; the MuJoCo world passes the scenario's
+  ``physics.water_density_kgpm3``. g = 9.81 m/s².
 - Vehicle hull ``C_d = (0.9, 1.0, 1.2)`` (fwd, side, vertical): Hoerner, *Fluid-Dynamic Drag*
   (1965), ch. 3 — blunt flat-faced bodies 0.8–1.0, flat plate normal to the flow 1.17.
 - Victim ``C_d = 1.0`` all axes: a person-sized bluff body; order-one drag coefficients for
@@ -73,12 +80,13 @@ Coefficients and sources (:class:`WaterParams`):
 - Linear coefficients β (N·s/m³ of cross-section): skin friction and wave-radiation damping
   lumped as a linear term (Fossen, *Handbook of Marine Craft Hydrodynamics and Motion Control*,
   2011: linear damping dominates at low speed, quadratic at high speed; potential (radiation)
-  damping is large in heave, roll and pitch of a barge-like hull). Vehicle β = (150, 150, 1300):
-  the vertical value gives the 1500 kg, 6.48 m² hull a heave damping ratio ζ ≈ 0.1 at its
-  0.23 m draft (c = 2ζ√(ρgA_w m)).
+  damping is large in heave, roll and pitch of a barge-like hull). Vehicle β = (150, 150, 1750):
+  the vertical value gives the 1500 kg, 6.48 m² hull with its 3467 kg heave added mass a heave
+  damping ratio ζ = f β A_w / (2√(ρ g A_w (m + a₃₃))) ≈ 0.074 at its 0.23 m draft.
   Victim β = 150 on all axes (ζ ≈ 0.08 in heave; a near-neutral body would otherwise take tens of
   seconds to resurface).
-- ``sink_depth_m`` = 0.5 m: a sinking victim's top ends about half a metre under the surface.
+- ``sink_volume_loss_m3`` = 0.004 m³: a breath let out (vital capacity ≈ 4–5 l); the 75 kg,
+  0.0765 m³ victim then weighs 2.5 kg net fully under and sinks at ≈ 0.2 m/s.
 """
 
 from __future__ import annotations
@@ -124,7 +132,7 @@ class WaterParams:
     gravity_mps2: float = 9.81
     vehicle_cd: tuple[float, float, float] = (0.9, 1.0, 1.2)
     victim_cd: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    vehicle_linear_nspm3: tuple[float, float, float] = (150.0, 150.0, 1300.0)
+    vehicle_linear_nspm3: tuple[float, float, float] = (150.0, 150.0, 1750.0)
     victim_linear_nspm3: tuple[float, float, float] = (150.0, 150.0, 150.0)
     sink_volume_loss_m3: float = 0.004
     current_points: int = 3
@@ -187,6 +195,8 @@ def added_mass(half_m: tuple[float, float, float], draft_m: float, rho: float
     return surge, sway, heave, sway * length * length / 12.0
 
 
+#: Hulls at least this long (m) sample the current at several stations along their length.
+MULTI_STATION_LENGTH_M = 2.0
 #: A zero wrench (dry or disabled body).
 _ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 #: Rows 0–2: the vertices' coordinates (in units of 2h); row 3: ones (sums over vertices).
@@ -342,6 +352,14 @@ class WaterForces:
         k = max(1, int(p.current_points))
         #: Current sample offsets along the hull x axis, as fractions of the half length.
         self._stations = ((2.0 * np.arange(k) + 1.0 - k) / k).tolist()
+        self._centre_station = k // 2  # offset 0 for odd K
+        self._station_m = np.asarray(self._stations)[None, :] * self.half[:, :1]
+        self._off_centre = bool(np.any(self.center))
+        #: Bodies longer than ``MULTI_STATION_LENGTH_M`` sample the current at every station;
+        #: shorter ones (victims) at the centre only (their shear moment is negligible).
+        self._multi = (2.0 * self.half[:, 0] > MULTI_STATION_LENGTH_M).tolist()
+        self.centre_speed_mps = np.zeros(n)
+        self._zeros_l = [0.0] * n
         fk_mass = 0.5 * (self.added_mass[:, 0] + self.added_mass[:, 1])
         # Per-body constants as Python floats for the scalar hot path (see :meth:`compute`).
         self._consts = [tuple(float(x) for x in row) for row in np.column_stack(
@@ -387,12 +405,19 @@ class WaterForces:
                 hold, which would otherwise eat the heave, roll and pitch damping).
         """
         ids = self.body_ids
-        xp, xm, xi = xpos[ids].tolist(), xmat[ids].tolist(), xipos[ids].tolist()
+        rot = xmat[ids]
+        xp, xm, xi = xpos[ids].tolist(), rot.tolist(), xipos[ids].tolist()
         qv = qvel[self._dof6].tolist()
         enabled = self.enabled.tolist()
-        loss = (self.buoyancy_loss_m3 / self.box_volume_m3).tolist()
-        extra = np.column_stack([self.water_velocity_mps, self.water_accel_mps2]).tolist()
-        w_cur = self._surface_speeds(xpos[ids], xmat[ids], depth_ref_m).tolist()
+        loss = (self.buoyancy_loss_m3 / self.box_volume_m3).tolist() if self.buoyancy_loss_m3.any() \
+            else self._zeros_l
+        vel, acc = self.water_velocity_mps.tolist(), self.water_accel_mps2.tolist()
+        w_all = self._surface_speeds(xpos[ids], rot, depth_ref_m)
+        #: Surface speed at each hull's centre (m/s), for callers that need the current there.
+        self.centre_speed_mps = w_all[:, self._centre_station]
+        w_l = w_all.tolist()
+        c = self._centre_station
+        w_cur = [w_l[b] if self._multi[b] else [w_l[b][c]] for b in range(len(enabled))]
         rows: list[tuple[float, ...]] = []
         fracs: list[float] = []
         scales: list[float] = []
@@ -403,7 +428,7 @@ class WaterForces:
                 scales.append(0.0)
                 continue
             row, f, sc = self._body_wrench(k, xm[b], xp[b], qv[b], xi[b], depth_ref_m, loss[b],
-                                           lead_s, w_cur[b], extra[b])
+                                           lead_s, w_cur[b], vel[b] + acc[b])
             rows.append(row)
             fracs.append(f)
             scales.append(sc)
@@ -414,10 +439,8 @@ class WaterForces:
     def _surface_speeds(self, pos: FloatArray, rot: FloatArray, level: float) -> FloatArray:
         """(B, K) eq (1) surface speed w at the current stations along each hull (the world
         model's kernel; the current is (0, −w))."""
-        x_axis = rot[:, [0, 3]]  # hull x axis (world x and y components): its p component is [:, 0]
-        centre_p = pos[:, 0] + (rot[:, 0:3] * self.center).sum(axis=1)
-        st = np.asarray(self._stations)[None, :] * self.half[:, :1]
-        p = centre_p[:, None] + st * x_axis[:, :1]
+        centre_p = pos[:, 0] + (rot[:, 0:3] * self.center).sum(axis=1) if self._off_centre else pos[:, 0]
+        p = centre_p[:, None] + self._station_m * rot[:, :1]  # rot[:, 0]: the hull x axis' p component
         return world.surface_speed(self.river, world.river_depth(self.terrain, p, None, level))
 
     def _body_wrench(self, k: tuple[float, ...], rot: list[float], pos: list[float], qv: list[float],
@@ -481,6 +504,7 @@ class WaterForces:
         w0, w1, w2 = omega
         nk = len(w_cur)
         fs = f / nk
+        stations = self._stations if nk > 1 else (0.0,)
         fx = fy = fz = tx = ty = tz = 0.0
         for j, w in enumerate(w_cur):
             vy = v1 + w  # velocity relative to the surface current (0, −w) at this station
@@ -493,7 +517,7 @@ class WaterForces:
             gx = r00 * fl0 + r01 * fl1 + r02 * fl2
             gy = r10 * fl0 + r11 * fl1 + r12 * fl2
             gz = r20 * fl0 + r21 * fl1 + r22 * fl2
-            s = self._stations[j] * h0
+            s = stations[j] * h0
             ax, ay, az = arm[0] + r00 * s, arm[1] + r10 * s, arm[2] + r20 * s
             fx, fy, fz = fx + gx, fy + gy, fz + gz
             tx, ty, tz = tx + ay * gz - az * gy, ty + az * gx - ax * gz, tz + ax * gy - ay * gx

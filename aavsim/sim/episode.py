@@ -37,7 +37,7 @@ from aavsim.sim.history import History
 from aavsim.sim.sensing import Sensors
 from aavsim.sim.task import RescueTask
 from aavsim.sim.tracking import Tracker
-from aavsim.sim.truth import SubstepCallback, Truth, diagnostics, make_truth
+from aavsim.sim.truth import SubstepCallback, Truth, make_truth
 from planners.base import Belief, Plan, Planner, make_planner
 
 FloatArray = NDArray[np.float64]
@@ -222,6 +222,18 @@ def _belief(scenario: Scenario, model: world.WorldModel, vehicles: FloatArray, t
     )
 
 
+def _visibility(truth: Truth, sunk: BoolArray, active: BoolArray, n_vehicles: int) -> BoolArray:
+    """(N, M) line of sight with ``ray`` sensing: remaining, surfaced targets the world's
+    :meth:`~aavsim.sim.truth.Truth.line_of_sight` clears (the environments' stepper uses it)."""
+    m = sunk.shape[0]
+    visible = np.zeros((n_vehicles, m), dtype=bool)
+    ids = np.flatnonzero(active & ~sunk).astype(np.int64)
+    if ids.size:
+        for i in range(n_vehicles):
+            visible[i, ids] = truth.line_of_sight(i, ids)
+    return visible
+
+
 @dataclass
 class _Episode:
     """The parts of one running episode: the world, the task, the sensors, the planner's
@@ -323,6 +335,13 @@ def _begin(scenario: Scenario, planner: Planner, truth: Truth, factors: Factors,
                     _substep_callback(observers, truth))
 
 
+def _planner(planner: str | Planner, options: Mapping[str, Any] | None,
+             rng: np.random.Generator) -> Planner:
+    pl = make_planner(planner, **dict(options or {})) if isinstance(planner, str) else planner
+    pl.reset(rng)
+    return pl
+
+
 def run_episode(
     scenario: Scenario,
     planner: str | Planner = "nbo",
@@ -345,24 +364,22 @@ def run_episode(
         fidelity: a preset name (``"kinematic"``, ``"mujoco"``) or the :class:`Factors`.
         seed: fixes every random draw of the episode.
         vehicles, victims, sensing: override the preset's factor (:mod:`aavsim.sim.factors`).
-        planner_options: keyword options for the planner's config (when given by name).
-        fidelity_options: keyword options for the MuJoCo world (e.g. its timestep).
+        planner_options, fidelity_options: keyword options of the planner's config (when given by
+            name) and of the MuJoCo world (e.g. its timestep).
         observers: recorders that watch the episode.
         max_steps: override of ``scenario.episode.max_steps`` (for short runs).
 
     Returns:
         The result; a physics failure gives ``status="failed"`` and its ``reason``.
-
     Raises:
-        UnknownNameError, ConfigError: an unknown factor or a combination that cannot exist.
+        UnknownNameError, ConfigError: an unknown factor, or factors that cannot go together.
     """
     t_wall = time.perf_counter()
     factors = fidelity if isinstance(fidelity, Factors) else resolve(
         fidelity, vehicles=vehicles, victims=victims, sensing=sensing)
     rngs = streams(seed)
     limit = int(max_steps if max_steps is not None else scenario.episode.max_steps)
-    pl = make_planner(planner, **dict(planner_options or {})) if isinstance(planner, str) else planner
-    pl.reset(rngs["planner"])
+    pl = _planner(planner, planner_options, rngs["planner"])
     truth = make_truth(factors, scenario, rngs["world"], **dict(fidelity_options or {}))
     try:
         ep = _begin(scenario, pl, truth, factors, rngs, limit, observers)
@@ -373,7 +390,7 @@ def run_episode(
             status=status, reason=reason, steps=k, n_targets=scenario.n_targets,
             rescue_times=ep.task.rescue_times, max_steps=limit,
             wall_s=time.perf_counter() - t_wall, rescue_points=ep.task.rescue_points,
-            lost=ep.task.lost, factors=factors, physics=diagnostics(truth), **ep.history.arrays(),
+            lost=ep.task.lost, factors=factors, physics=truth.diagnostics(), **ep.history.arrays(),
         )
         for ob in observers:
             ob.on_end(result)

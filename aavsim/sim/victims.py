@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from aavsim import world
-from aavsim.config import Scenario
+from aavsim.config import Scenario, TerrainConfig
 from aavsim.drift import Turbulence
 
 FloatArray = NDArray[np.float64]
@@ -36,7 +36,13 @@ BoolArray = NDArray[np.bool_]
 
 
 class NumpyVictims(Protocol):
-    """Victims moved outside any physics scene."""
+    """Victims moved outside any physics scene.
+
+    Attributes:
+        terrain: the valley they move in.
+    """
+
+    terrain: TerrainConfig
 
     def states(self) -> FloatArray:
         """(M, 4) true (p_m, ṗ_mps, q_m, q̇_mps)."""
@@ -71,6 +77,7 @@ class PaperVictims:
 
     def __init__(self, scenario: Scenario, d_ref_m: float) -> None:
         self._s = scenario
+        self.terrain = scenario.terrain
         self._model = world.WorldModel.truth(scenario)
         self._x = world.initial_target_states(scenario, d_ref_m)
 
@@ -98,6 +105,7 @@ class CurrentVictims:
 
     def __init__(self, scenario: Scenario, d_ref_m: float, turbulence: Turbulence | None = None) -> None:
         self._s = scenario
+        self.terrain = scenario.terrain
         self._model = world.WorldModel.truth(scenario)
         self.turbulence = turbulence or Turbulence(scenario.target_motion.accel_noise_m2ps3)
         self._x = world.initial_target_states(scenario, d_ref_m)
