@@ -194,7 +194,7 @@ def test_an_identical_duplicate_row_is_kept_once(tmp_path: Path, capsys: pytest.
     path = out / "results.csv"
     lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
     timing = lines[1].rstrip("\n").split(",")
-    timing[9] = "99.0"  # the same result at another wall time
+    timing[lines[0].split(",").index("wall_s")] = "99.0"  # the same result at another wall time
     path.write_text("".join([*lines, ",".join(timing)]) + "\n", encoding="utf-8")
     capsys.readouterr()
     assert campaign.main(_config(*argv)) == 0
@@ -223,20 +223,24 @@ def _limit_file_size(limit: int) -> object:
 
 def test_a_full_disk_is_one_line_and_a_resume_recovers_every_finished_row(tmp_path: Path) -> None:
     out = tmp_path / "c"
-    argv = ["campaign", "--scenarios", "I,II", "--planners", "greedy", "--runs", "4", "--max-steps", "5",
+    argv = ["campaign", "--scenarios", "I,II", "--planners", "greedy", "--runs", "8", "--max-steps", "5",
             "--workers", "1", "--quiet", "--out", out]
-    proc = _cli(*argv, cwd=tmp_path, preexec=_limit_file_size(350))
+    ref = tmp_path / "ref"
+    assert _cli(*argv[:-1], ref, cwd=tmp_path).returncode == 0
+    # A file-size limit between the manifest and the whole results file: results.csv fills up.
+    results = (ref / "results.csv").read_bytes()
+    limit = max((ref / "campaign.json").stat().st_size + 1, results.index(b"\n") + 1 + 2 * 60)
+    assert limit < len(results) - 120
+    proc = _cli(*argv, cwd=tmp_path, preexec=_limit_file_size(limit))
     assert proc.returncode == 2
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"aavsim: error: --out {out}: results.csv: cannot be "
                                                    "written (File too large); the ")
     assert lines[0].endswith("episodes finished before it are saved: re-run the same command to finish")
     saved = len(_rows(out)) if (out / "results.csv").read_bytes().endswith(b"\n") else None
-    assert saved is None or 0 < saved < 8
+    assert saved is None or 0 < saved < 16
     proc = _cli(*argv, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    ref = tmp_path / "ref"
-    assert _cli(*argv[:-1], ref, cwd=tmp_path).returncode == 0
     assert _results(out) == _results(ref)  # every row once, the same as one uninterrupted run
 
 

@@ -407,7 +407,8 @@ def build_campaign(config: CampaignConfig) -> Campaign:
                                    for g, v in pt if g == f)) for f in sweep_fields}
     manifest = {"max_steps": config.max_steps, "planner_options": {p: popts[p] for p in planners},
                 "scenarios": {label: scenario_hash(scen) for label, scen in scenarios.items()},
-                "sweep": {f: [json.loads(v) for v in vals] for f, vals in sweep.items()}}
+                "sweep": {f: [json.loads(v) for v in vals] for f, vals in sweep.items()},
+                "factors": {w.label(): w.as_dict() for w in worlds}}
     columns = (*sweep_fields, *KEY_COLUMNS, *RESULT_COLUMNS)
     return Campaign(tuple(specs), sweep_fields, columns, manifest)
 
