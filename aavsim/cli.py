@@ -372,7 +372,8 @@ def _progress_bar(total_steps: int) -> Any:
     class ProgressBar(Observer):
         def on_start(self, start: Any) -> None:
             self.bar = tqdm(total=total_steps, desc=f"{start.scenario.name} {start.planner} {start.fidelity}",
-                            unit="step", file=sys.stderr, leave=False, dynamic_ncols=True)
+                            unit="step", file=sys.stderr, leave=False, dynamic_ncols=True,
+                            mininterval=0.0)  # a step takes milliseconds: show each one
 
         def on_step(self, record: Any, truth: Any) -> None:
             self.bar.update(1)
