@@ -16,14 +16,25 @@ Failure handling:
   :data:`ISOLATED_ATTEMPTS` deaths. The rest of the campaign continues in a new pool;
 - Ray: tasks are retried on worker loss (``max_retries``); a task that still fails becomes an
   error row.
+
+No process outlives the campaign: local workers get a parent-death signal
+(:func:`die_with_parent`); a local Ray started by :class:`RaySession` is shut down by its
+``close`` and, should the campaign be SIGKILLed, its remaining processes are stopped by a small
+watcher process (:func:`start_reaper`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import importlib
 import importlib.util
+import os
 import signal
+import socket
+import subprocess
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -35,11 +46,21 @@ from typing import Any
 
 from aavsim.config import Scenario
 from aavsim.errors import AavsimError, ConfigError
+from aavsim.sim.factors import Factors
 
 #: Times an episode may kill its worker when run alone before it is recorded as an error.
 ISOLATED_ATTEMPTS = 2
 #: Ray retries of a task whose worker died.
 RAY_MAX_RETRIES = 3
+#: ``prctl`` option: the signal a process gets when its parent thread dies (linux/prctl.h).
+PR_SET_PDEATHSIG = 1
+#: Seconds between parent checks of the watchdog used where ``prctl`` is not available.
+WATCHDOG_PERIOD_S = 1.0
+#: Seconds to wait for a Ray cluster address to accept a connection.
+RAY_CONNECT_TIMEOUT_S = 10.0
+
+#: ``results.csv`` columns from ``summary.json["physics"]`` (empty without physics).
+PHYSICS_COLUMNS = ("peak_contact_force_N", "peak_accel_mps2", "physics_warnings")
 
 Row = dict[str, Any]
 OnRow = Callable[[Row], None]
@@ -50,16 +71,18 @@ class EpisodeSpec:
     """One episode of a campaign, everything a worker needs (picklable).
 
     Attributes:
-        key: the row key (sweep values as written in the CSV, scenario, planner, fidelity, seed).
+        key: the row key (sweep values as written in the CSV, scenario, planner, fidelity,
+            vehicles, victims, sensing, seed).
         sweep: dotted field -> value applied on top of the scenario (already in ``scenario``).
         scenario_label: the scenario as the user named it (``"I"`` or a TOML path).
         scenario: the validated scenario with the sweep applied.
         planner: registered planner name.
-        fidelity: ``"kinematic"`` or ``"mujoco"``.
+        fidelity: the preset's name of ``factors`` or ``"custom"``.
         seed: the episode seed.
         max_steps: episode limit override (``None``: the scenario's).
         planner_options: keyword options of the planner's config.
         plugins: Python files or modules to import before running (they register planners).
+        factors: the true world's factors (default: the preset ``fidelity``).
     """
 
     key: tuple[str, ...]
@@ -72,6 +95,14 @@ class EpisodeSpec:
     max_steps: int | None = None
     planner_options: Mapping[str, Any] = field(default_factory=dict)
     plugins: tuple[str, ...] = ()
+    factors: Factors | None = None
+
+    @property
+    def world(self) -> Factors:
+        """The true world's factors."""
+        from aavsim.sim.factors import PRESETS
+
+        return self.factors if self.factors is not None else PRESETS[self.fidelity]
 
 
 def load_plugins(plugins: Sequence[str]) -> None:
@@ -110,7 +141,7 @@ def base_row(spec: EpisodeSpec) -> Row:
     """The identifying columns of a spec's row."""
     row: Row = {f: v for f, v in spec.sweep}
     row.update(scenario=spec.scenario_label, planner=spec.planner, fidelity=spec.fidelity,
-               seed=spec.seed)
+               **spec.world.as_dict(), seed=spec.seed)
     return row
 
 
@@ -129,7 +160,7 @@ def run_spec(spec: EpisodeSpec) -> Row:
     t0 = time.perf_counter()
     try:
         load_plugins(spec.plugins)
-        result = run_episode(spec.scenario, spec.planner, spec.fidelity, spec.seed,
+        result = run_episode(spec.scenario, spec.planner, spec.world, spec.seed,
                              planner_options=dict(spec.planner_options), max_steps=spec.max_steps)
         s = result.summary()
     except Exception as exc:  # the campaign records every failure and goes on
@@ -139,8 +170,19 @@ def run_spec(spec: EpisodeSpec) -> Row:
     row = base_row(spec)
     row.update(avg_rescue_time=s["avg_rescue_time"], rescued=s["rescued"], n_targets=s["n_targets"],
                steps=s["steps"], planner_ms_median=s["planner_ms"]["median"], wall_s=s["wall_s"],
-               status=s["status"], reason=s["reason"])
+               status=s["status"], reason=s["reason"], **physics_columns(s.get("physics")))
     return row
+
+
+def physics_columns(physics: Mapping[str, Any] | None) -> Row:
+    """The physics diagnostics' ``results.csv`` columns (``None`` each without physics)."""
+    if physics is None:
+        return dict.fromkeys(PHYSICS_COLUMNS)
+    warnings = physics.get("warnings")
+    return {"peak_contact_force_N": physics.get("peak_contact_force_N"),
+            "peak_accel_mps2": physics.get("peak_accel_mps2"),
+            "physics_warnings": "; ".join(map(str, warnings)) if isinstance(warnings, (list, tuple))
+            else warnings}
 
 
 def run_serial(specs: Sequence[EpisodeSpec], on_row: OnRow) -> None:
@@ -149,10 +191,36 @@ def run_serial(specs: Sequence[EpisodeSpec], on_row: OnRow) -> None:
         on_row(run_spec(spec))
 
 
-def _init_worker(plugins: tuple[str, ...]) -> None:
+def _init_worker(plugins: tuple[str, ...], parent_pid: int) -> None:
     # Ctrl-C goes to the whole process group: only the parent handles it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent_pid)
     load_plugins(plugins)
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Make this (worker) process die when ``parent_pid`` does, however the parent dies.
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``; elsewhere a daemon thread polls the parent
+    every :data:`WATCHDOG_PERIOD_S`. A parent already gone ends this process at once.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0:
+                if os.getppid() != parent_pid:  # the parent died before the prctl
+                    os._exit(1)
+                return
+        except (OSError, AttributeError):  # pragma: no cover - a libc without prctl
+            pass
+
+    def watch() -> None:  # pragma: no cover - used where prctl is not available
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            time.sleep(WATCHDOG_PERIOD_S)
+
+    threading.Thread(target=watch, name="aavsim-parent-watchdog", daemon=True).start()
 
 
 class _Pool:
@@ -160,7 +228,8 @@ class _Pool:
 
     def __init__(self, workers: int, plugins: tuple[str, ...]) -> None:
         self.workers = workers
-        self.executor = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(plugins,))
+        self.executor = ProcessPoolExecutor(workers, initializer=_init_worker,
+                                            initargs=(plugins, os.getpid()))
         self.in_flight: dict[Future[Row], EpisodeSpec] = {}
 
     def submit(self, spec: EpisodeSpec) -> None:
@@ -238,50 +307,205 @@ def require_ray() -> None:
                           "pip install 'aavsim[ray]'") from None
 
 
+def _check_ray_address(address: str) -> None:
+    """Refuse an address that is malformed or where nothing accepts a connection.
+
+    ``ray.init`` retries an unreachable address for minutes; a TCP connection with a timeout of
+    :data:`RAY_CONNECT_TIMEOUT_S` answers in seconds. ``auto`` is left to Ray (it reads the
+    address of a cluster started on this machine and fails at once without one).
+
+    Raises:
+        ConfigError: ``--ray-address``: not ``auto``/``HOST:PORT``/``ray://HOST:PORT``, or no
+            answer.
+    """
+    if address == "auto":
+        return
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConfigError("--ray-address", address, "expected auto, HOST:PORT or ray://HOST:PORT")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=RAY_CONNECT_TIMEOUT_S):
+            pass
+    except OSError as exc:
+        why = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise ConfigError("--ray-address", address,
+                          f"no Ray cluster answers there ({why}); start one with `ray start "
+                          "--head` or leave out --ray-address for a local Ray") from None
+
+
+#: A watcher of the local Ray's processes: reads "pid start-time" lines, then waits for the end
+#: of its stdin (the campaign closed it, or died however it died) and stops those still running.
+#: Ray ties its GCS and raylet to the process that started them, but its node agents outlive a
+#: SIGKILL of that process.
+_REAPER = r"""
+import os, signal, sys, time
+def start_time(pid):
+    try:
+        text = open(f"/proc/{pid}/stat").read()
+    except OSError:
+        return None
+    return text[text.rindex(")") + 2:].split()[19]
+pids = {}
+for line in sys.stdin:
+    if line.strip() == "watch":
+        break
+    pid, started = line.split()
+    pids[int(pid)] = started
+sys.stdin.read()
+for sig in (signal.SIGTERM, signal.SIGKILL):
+    alive = [p for p, started in pids.items() if start_time(p) == started]
+    for p in alive:
+        try:
+            os.kill(p, sig)
+        except OSError:
+            pass
+    if not alive:
+        break
+    time.sleep(1.0)
+"""
+
+
+def _proc_stat(pid: int) -> tuple[int, str] | None:
+    """(parent pid, start time in clock ticks) of a process from ``/proc``, or ``None``."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = text[text.rindex(")") + 2:].split()
+    return int(fields[1]), fields[19]
+
+
+def _descendants(root: int) -> dict[int, str]:
+    """Every process below ``root`` (Linux ``/proc``), pid -> start time."""
+    stats = {int(e.name): st for e in Path("/proc").iterdir()
+             if e.name.isdigit() and (st := _proc_stat(int(e.name))) is not None}
+    found: dict[int, str] = {}
+    todo = [root]
+    while todo:
+        parent = todo.pop()
+        for pid, (ppid, started) in stats.items():
+            if ppid == parent and pid not in found:
+                found[pid] = started
+                todo.append(pid)
+    return found
+
+
+def start_reaper(pids: Mapping[int, str]) -> subprocess.Popen[bytes] | None:
+    """Watch ``pids`` from a separate process that stops them once this process ends.
+
+    Returns:
+        The watcher (close its stdin to let it check and exit), or ``None`` without ``/proc``.
+    """
+    if not pids or not Path("/proc/self/stat").exists():
+        return None
+    proc = subprocess.Popen([sys.executable, "-c", _REAPER], stdin=subprocess.PIPE,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    assert proc.stdin is not None
+    proc.stdin.write("".join(f"{p} {t}\n" for p, t in pids.items()).encode() + b"watch\n")
+    proc.stdin.flush()
+    return proc
+
+
+class RaySession:
+    """Ray for one campaign: joined or started before ``--out`` is touched, shut down after.
+
+    A local Ray this session starts is shut down by :meth:`close` (call it from ``finally``; the
+    campaign turns SIGTERM into an exception so that it runs then too). A Ray already
+    initialised in this process is used as it is and left running.
+
+    Args:
+        workers: CPUs of the local Ray started when ``address`` is ``None``.
+        address: ``None`` starts a local Ray; ``"auto"`` or ``"HOST:PORT"`` joins a cluster.
+
+    Raises:
+        AavsimError: Ray is not installed (the ``ray`` extra).
+        ConfigError: the address is malformed, unreachable, or Ray refuses it.
+    """
+
+    def __init__(self, workers: int, address: str | None) -> None:
+        require_ray()
+        import ray
+
+        self.started = False
+        self._reaper: subprocess.Popen[bytes] | None = None
+        if ray.is_initialized():
+            return
+        if address is not None:
+            _check_ray_address(address)
+        in_main = threading.current_thread() is threading.main_thread()
+        sigterm = signal.getsignal(signal.SIGTERM) if in_main else None
+        try:
+            if address is None:
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+            else:
+                ray.init(address=address, log_to_driver=False)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ConfigError("--ray-address" if address else "--backend ray", address or "ray",
+                              f"Ray did not start ({first})") from None
+        finally:
+            if in_main and sigterm is not None:
+                signal.signal(signal.SIGTERM, sigterm)  # ray.init installs its own; keep the caller's
+        self.started = True
+        # Started here: whatever this process ends by, nothing of this Ray outlives it.
+        self._reaper = start_reaper(_descendants(os.getpid())) if address is None else None
+
+    def close(self) -> None:
+        """Shut down the Ray this session started (its raylet, GCS, agents and workers)."""
+        if self.started:
+            import ray
+
+            ray.shutdown()
+            self.started = False
+        if self._reaper is not None and self._reaper.stdin is not None:
+            self._reaper.stdin.close()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self._reaper.wait(timeout=10)
+            self._reaper = None
+
+
 def run_ray(specs: Sequence[EpisodeSpec], workers: int, on_row: OnRow, address: str | None,
             plugins: tuple[str, ...] = ()) -> None:
     """Run specs as Ray tasks (one CPU each), retried on worker loss.
 
     Args:
         specs: the episodes.
-        workers: CPUs of the local Ray started when ``address`` is ``None``.
+        workers: CPUs of the local Ray started when none is running in this process.
         on_row: called in this process with each finished row.
-        address: ``None`` starts a local Ray; ``"auto"`` or ``"HOST:PORT"`` joins a cluster.
-            A Ray already initialised in this process is used as it is.
+        address: used only when no Ray runs in this process yet (see :class:`RaySession`).
         plugins: imported inside each task before it runs.
 
     Raises:
         AavsimError: Ray is not installed (the ``ray`` extra).
+        ConfigError: the address is unreachable.
     """
-    require_ray()
+    session = RaySession(workers, address)
+    try:
+        run_ray_tasks(specs, on_row)
+    finally:
+        session.close()
+
+
+def run_ray_tasks(specs: Sequence[EpisodeSpec], on_row: OnRow) -> None:
+    """Run specs as tasks of the Ray initialised in this process (see :class:`RaySession`)."""
     import ray
     from ray.exceptions import RayError
 
-    started = False
-    if not ray.is_initialized():
-        if address is None:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        else:
-            ray.init(address=address, log_to_driver=False)
-        started = True
+    task = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES)(run_spec)
+    refs: dict[Any, EpisodeSpec] = {task.remote(spec): spec for spec in specs}
     try:
-        task = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES)(run_spec)
-        refs: dict[Any, EpisodeSpec] = {task.remote(spec): spec for spec in specs}
-        try:
-            while refs:
-                ready, _ = ray.wait(list(refs), num_returns=1)
-                for ref in ready:
-                    spec = refs.pop(ref)
-                    try:
-                        row = ray.get(ref)
-                    except RayError as exc:
-                        row = error_row(spec, f"ray: {type(exc).__name__}: "
-                                              f"{str(exc).splitlines()[0] if str(exc) else ''}")
-                    on_row(row)
-        except BaseException:
-            for ref in refs:
-                ray.cancel(ref, force=True)
-            raise
-    finally:
-        if started:
-            ray.shutdown()
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            for ref in ready:
+                spec = refs.pop(ref)
+                try:
+                    row = ray.get(ref)
+                except RayError as exc:
+                    row = error_row(spec, f"ray: {type(exc).__name__}: "
+                                          f"{str(exc).splitlines()[0] if str(exc) else ''}")
+                on_row(row)
+    except BaseException:
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        raise

@@ -6,10 +6,9 @@ Over the period the controller tracks what that model predicts, for all vehicles
 - speed reference, eq (19)/(21): ``v_ref(t) = clip(v_k + f cos φ · t, 0, v_max)`` for
   ``t ∈ [0, T]``, with ``(f, φ)`` first clipped to the medium's box (land or water, as the
   planner does) and ``v_k`` the measured speed at the start of the period;
-- heading reference: ``θ_ref(t) = θ_k + r t`` with the world model's turn over the period,
-  ``r = (θ_{k+1} − θ_k) / T`` from :func:`aavsim.world.vehicle_step` (eq 19:
-  ``−2 f T L sin φ / (W² + L²)``, plus any rule the model applies where its speed clip binds;
-  θ CCW from +p, so φ > 0 turns right when f > 0).
+- heading reference: ``θ_ref(t) = θ_k + r t`` with the kinematic turn rate
+  ``r = −2 f T L sin φ / (W² + L²)`` (θ CCW from +p, so φ > 0 turns right when f > 0), f the
+  acceleration the speed clip lets through (:func:`aavsim.world.heading_change`: no turn at rest).
 
 A PI loop on speed gives the longitudinal force demand (vehicle mass m)::
 
@@ -288,11 +287,8 @@ class Controller:
         self._v0 = np.clip(x[:, world.V], 0.0, bounds[:, 2])
         self._vmax = bounds[:, 2]
         self._steer_max = bounds[:, 1]
-        # Heading reference: the turn the world model predicts over the period (eq 19 and any
-        # rule it applies where the speed clip binds), as a constant rate.
-        pred = world.vehicle_step(np.column_stack([x[:, :2], self._v0, x[:, world.THETA]]), c,
-                                  depth_ref_m, self.scenario.terrain, self.scenario.river, veh, T)
-        self._rate = (pred[:, world.THETA] - x[:, world.THETA]) / T
+        k = world.kinematic_constants(self.scenario.terrain, self.scenario.river, self.scenario.vehicle, T)
+        self._rate = world.heading_change(self._v0, f, phi, self._vmax, k) / T
         self._theta0 = x[:, world.THETA].copy()
         self._wet = world.in_river(self.scenario.terrain, x[:, world.P], x[:, world.Q], depth_ref_m)
         self._may_hold = (self._a_ff <= 0.0) & ~self._wet
