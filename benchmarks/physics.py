@@ -362,7 +362,7 @@ def _episode(sc: str, pl: str, seed: int, dt: float, max_steps: int | None) -> t
     grab = _Grab()
     t = time.process_time()
     r = run_episode(load_scenario(sc), pl, "mujoco", seed, max_steps=max_steps,
-                    fidelity_options={"timestep_s": dt}, observers=[grab])
+                    fidelity_options={"timestep_s": dt, "diagnostics_every_step": True}, observers=[grab])
     return r, grab.truth.diagnostics(), time.process_time() - t
 
 

@@ -148,7 +148,8 @@ def test_forced_divergence_is_a_physics_error() -> None:
 
 def test_bad_options_are_config_errors() -> None:
     with pytest.raises(ConfigError, match=r"^fidelity options: speed: unknown option; allowed: timestep_s, "
-                                          r"control_substeps, victims_in_scene, terrain_collision$"):
+                                          r"control_substeps, victims_in_scene, terrain_collision, "
+                                          r"diagnostics_every_step$"):
         MujocoTruth(_small(), np.random.default_rng(0), speed=3)
     with pytest.raises(ConfigError, match=r"fidelity options: timestep_s: expected a number in \(0, 0.02\]"):
         MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.5)

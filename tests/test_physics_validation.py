@@ -60,7 +60,7 @@ def _assert_sane(t: MujocoTruth) -> None:
 
 @pytest.mark.parametrize("timestep_s", TIMESTEPS)
 def test_bank_river_bank_crossing_stays_within_3_weights_and_2_g(timestep_s: float) -> None:
-    t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=timestep_s)
+    t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=timestep_s, diagnostics_every_step=True)
     for _ in range(40):
         _step(t, (1.0, 0.0))
         if t.vehicle_states()[0, 0] > 28.0:
@@ -75,7 +75,7 @@ def test_bank_river_bank_crossing_stays_within_3_weights_and_2_g(timestep_s: flo
 def test_stop_from_6_mps_on_the_bank_without_a_load_spike(timestep_s: float) -> None:
     s = scenario_from_dict({"vehicles": [{"p_m": -70.0, "q_m": -300.0, "heading_rad": math.pi / 2}],
                             "targets": [{"p_m": 0.0, "q_m": 100.0}]}, "<test>")
-    t = MujocoTruth(s, np.random.default_rng(0), timestep_s=timestep_s)
+    t = MujocoTruth(s, np.random.default_rng(0), timestep_s=timestep_s, diagnostics_every_step=True)
     _step(t, (1.0, 0.0), 6)
     assert t.vehicle_states()[0, 2] == pytest.approx(6.0, abs=0.2)
     _step(t, (-1.0, 0.0), 8)
@@ -88,7 +88,7 @@ def test_brake_holds_on_the_steepest_slope_for_10_s(timestep_s: float) -> None:
     slope = 0.2  # steeper than any shipped map, facing downhill
     s = _small(terrain={"p_range_m": [-45.0, 45.0], "q_range_m": [-120.0, 40.0], "slope_west": slope},
                vehicles=[{"p_m": -30.0, "q_m": 0.0, "heading_rad": 0.0}])
-    t = MujocoTruth(s, np.random.default_rng(0), timestep_s=timestep_s)
+    t = MujocoTruth(s, np.random.default_rng(0), timestep_s=timestep_s, diagnostics_every_step=True)
     body = t.arena.vehicles[0]
     creep: list[float] = []
 
@@ -131,7 +131,8 @@ def test_short_greedy_episode_of_scenario_iii_stays_sane(timestep_s: float) -> N
             truths.append(start.truth)
 
     res = run_episode(load_scenario("III"), "greedy", "mujoco", 0, max_steps=25,
-                      fidelity_options={"timestep_s": timestep_s}, observers=[Grab()])
+                      fidelity_options={"timestep_s": timestep_s, "diagnostics_every_step": True},
+                      observers=[Grab()])
     assert res.status == "ok", res.reason
     _assert_sane(truths[0])
 

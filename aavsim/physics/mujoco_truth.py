@@ -122,12 +122,16 @@ class MujocoOptions:
         terrain_collision: ``"planes"`` (the V-valley's two planes) or ``"heightfield"``
             (:func:`aavsim.physics.arena.build_arena`); also selects the analytic or the ray-cast
             line of sight.
+        diagnostics_every_step: sample the contact forces and accelerations of
+            :meth:`MujocoTruth.diagnostics` after every physics step instead of after every
+            control update (slower: one ``mj_step`` call per step; for validation runs).
     """
 
     timestep_s: float = spec(0.01, lo=0.0, hi=0.02, lo_open=True)
     control_substeps: int = spec(0, lo=0)
     victims_in_scene: bool = True
     terrain_collision: str = spec("planes", choices=("planes", "heightfield"))
+    diagnostics_every_step: bool = False
 
 
 def _gains(value: Any) -> ControllerGains:
@@ -392,10 +396,15 @@ class MujocoTruth:
             self._set_added_mass()
             if self._parked.size:  # hold parked victims against gravity
                 d.xfrc_applied[self._parked] = self._park_wrench
-            mujoco.mj_step(m, d, self._hold)
+            if self.options.diagnostics_every_step:
+                for _ in range(self._hold):
+                    mujoco.mj_step(m, d)
+                    self._contacts.sample()
+            else:
+                mujoco.mj_step(m, d, self._hold)
+                self._contacts.sample()
             self.sim_time_s = t0 + (u + 1) * dt_update
             self._check(u + 1)
-            self._contacts.sample()
             if on_substep is not None:
                 on_substep(self.sim_time_s)
         self.sim_time_s = t0 + period
@@ -487,7 +496,8 @@ class MujocoTruth:
             chassis acceleration (m/s², the kinematic acceleration of the chassis origin, so
             gravity is excluded), every MuJoCo warning raised (name → count; a fatal one also
             ends the episode), and the MuJoCo timestep (s). Forces and accelerations are sampled
-            after every control update (the last physics step of each hold).
+            after every control update (the last physics step of each hold), or after every
+            physics step with ``diagnostics_every_step=True``.
         """
         return self._contacts.diagnostics()
 
