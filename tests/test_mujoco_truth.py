@@ -203,3 +203,10 @@ def test_diagnostics_report_peaks_warnings_and_the_timestep() -> None:
     assert 0.0 < diag["peak_contact_force_N"] < 3.0 * weight
     assert diag["peak_contact_body"].startswith("aav_0/") and diag["peak_accel_mps2"] > 0.0
     assert diag["warnings"] == {} and diag["timestep_s"] == t.scenario.physics.timestep_s
+
+
+def test_observers_are_called_at_least_every_50_ms_whatever_the_control_update() -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.02)  # 100 ms updates: 5 × 20 ms
+    seen: list[float] = []
+    t.step(np.zeros((1, 2)), np.array([True]), np.array([False]), seen.append)
+    assert seen[-1] == pytest.approx(1.0) and np.diff([0.0, *seen]).max() <= 0.05 + 1e-9

@@ -94,6 +94,8 @@ BoolArray = NDArray[np.bool_]
 
 #: Default interval between control / water-force updates (s); see ``control_substeps``.
 DEFAULT_UPDATE_S = 0.1
+#: Longest interval between two ``on_substep`` callbacks (s): observers sample at 20 Hz.
+CALLBACK_S = 0.05
 #: Where parked (rescued or lost) victims wait, far north of any map and high above the valley
 #: planes (which are infinite) (m).
 PARK_POS_M = (0.0, 1.0e4, 1.0e3)
@@ -223,6 +225,8 @@ class MujocoTruth:
         self._hold, self._n_updates = _updates_per_period(scenario.episode.step_s, self._dt,
                                                           opts.control_substeps)
         self._lead_s = 0.5 * self._dt * self._hold if self._hold > 1 else 0.0
+        size = max(1, math.floor(CALLBACK_S / self._dt + 1e-9))
+        self._chunks = [size] * (self._hold // size) + ([self._hold % size] if self._hold % size else [])
         self.arena = build_arena(scenario, victims=opts.victims_in_scene,
                                  terrain_collision=opts.terrain_collision)
         self.model = self.arena.model
@@ -383,7 +387,7 @@ class MujocoTruth:
         dt_update = self._dt * self._hold
         d_start = self._d_ref
         d_end = world.depth_ref_walk(d_start, s.river.depth_walk_var_m2, self._rng)
-        m, d = self.model, self.data
+        d = self.data
         for u in range(self._n_updates):
             level = d_start + (d_end - d_start) * (u + 1) / self._n_updates
             d.mocap_pos[self._water_mocap, 2] = level
@@ -396,20 +400,37 @@ class MujocoTruth:
             self._set_added_mass()
             if self._parked.size:  # hold parked victims against gravity
                 d.xfrc_applied[self._parked] = self._park_wrench
-            if self.options.diagnostics_every_step:
-                for _ in range(self._hold):
-                    mujoco.mj_step(m, d)
-                    self._contacts.sample()
-            else:
-                mujoco.mj_step(m, d, self._hold)
-                self._contacts.sample()
+            self._advance(t0 + u * dt_update, on_substep)
             self.sim_time_s = t0 + (u + 1) * dt_update
             self._check(u + 1)
-            if on_substep is not None:
-                on_substep(self.sim_time_s)
         self.sim_time_s = t0 + period
         self._d_ref = d_end
         self._u0 = self._u0 + self._du
+
+    def _advance(self, t_start: float, on_substep: SubstepCallback | None) -> None:
+        """One hold of ``n_hold`` physics steps; with a callback, in chunks of at most
+        ``CALLBACK_S`` (observers such as the video and the Rerun bridge sample at 20 Hz even when
+        the control updates are slower)."""
+        m, d = self.model, self.data
+        every = self.options.diagnostics_every_step
+        if on_substep is None and not every:
+            mujoco.mj_step(m, d, self._hold)
+            self._contacts.sample()
+            return
+        done = 0
+        for n in self._chunks:
+            if every:
+                for _ in range(n):
+                    mujoco.mj_step(m, d)
+                    self._contacts.sample()
+            else:
+                mujoco.mj_step(m, d, n)
+            done += n
+            if on_substep is not None:
+                self.sim_time_s = t_start + done * self._dt
+                on_substep(self.sim_time_s)
+        if not every:
+            self._contacts.sample()
 
     def _begin_period(self, controls: FloatArray, active: BoolArray, sunk: BoolArray) -> None:
         """Park newly removed victims, set the sinking victims' buoyancy loss, draw the victims'
