@@ -143,15 +143,25 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
         wall, water_s, ctrl_s = run(proxy, timed=True)
         if wall < best["wall_s"]:
             best.update(wall_s=wall, water=water_s, control=ctrl_s, mjstep=proxy.step.total)
-        mujoco.mj_copyData(base_d, m, snap)
-        t1 = time.process_time()
-        for ctrl_in, xfrc_in, mocap_in, nstep in recorder.inputs:
-            base_d.ctrl[:], base_d.xfrc_applied[:], base_d.mocap_pos[:] = ctrl_in, xfrc_in, mocap_in
-            mujoco.mj_step(m, base_d, nstep)
-        best["base_s"] = min(best["base_s"], time.process_time() - t1)
+        best["base_s"] = min(best["base_s"], _replay(m, base_d, snap, recorder.inputs))
+    return _speed_row(best, dt, hold, terrain, f"{warmup}–{warmup + periods} s", n_steps, sim)
+
+
+def _replay(m: Any, d: Any, snap: Any, inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]) -> float:
+    """CPU time of ``mj_step`` alone replaying the recorded inputs from ``snap``."""
+    mujoco.mj_copyData(d, m, snap)
+    t1 = time.process_time()
+    for ctrl_in, xfrc_in, mocap_in, nstep in inputs:
+        d.ctrl[:], d.xfrc_applied[:], d.mocap_pos[:] = ctrl_in, xfrc_in, mocap_in
+        mujoco.mj_step(m, d, nstep)
+    return time.process_time() - t1
+
+
+def _speed_row(best: dict[str, float], dt: float, hold: int, terrain: str, window: str, n_steps: int,
+               sim: float) -> dict[str, Any]:
     wall, n_updates = best["wall_s"], n_steps // hold
     return {
-        "dt": dt, "hold": hold, "terrain": terrain, "window": f"{warmup}–{warmup + periods} s",
+        "dt": dt, "hold": hold, "terrain": terrain, "window": window,
         "steps_per_s": n_steps / wall, "rtf": sim / wall,
         "water_share": best["water"] / wall, "control_share": best["control"] / wall,
         "mjstep_share": best["mjstep"] / wall, "baseline_rtf": sim / best["base_s"],
@@ -240,21 +250,29 @@ def _sim(m: mujoco.MjModel, d: mujoco.MjData, w: WaterForces, level: float, seco
     return np.array(z)
 
 
+def _row(out: list[str], name: str, hold: str, meas: float, ref: float) -> None:
+    out.append(f"| {name} | {hold} | {meas:.5g} | {ref:.5g} | {100 * (meas - ref) / ref:+.2f} % |")
+
+
 def validate() -> str:
     out = ["## Validation (measured vs analytic)", "",
            "| check | timestep × substeps per water update | measured | analytic | error |",
            "| --- | --- | --- | --- | --- |"]
+    _validate_volume(out)
+    for dt, hold in ((0.004, 1), (0.004, 10), (0.01, 4), (0.02, 2)):
+        _validate_floating(out, dt, hold)
+    _validate_controller(out)
+    return "\n".join(out) + "\n"
 
-    def row(name: str, hold: str, meas: float, ref: float) -> None:
-        out.append(f"| {name} | {hold} | {meas:.5g} | {ref:.5g} | {100 * (meas - ref) / ref:+.2f} % |")
 
-    mass, area = 1500.0, 4 * HULL[0] * HULL[1]
-    m, d = _box(mass, HULL, -3.0, (0.96, 0.2, 0.1, 0.15))
+def _validate_volume(out: list[str]) -> None:
+    """Archimedes on a submerged tilted hull; the closed-form volume against a grid."""
+    m, d = _box(1500.0, HULL, -3.0, (0.96, 0.2, 0.1, 0.15))
     w = _water(m, HULL)
     mujoco.mj_forward(m, d)
     vol = 8 * HULL[0] * HULL[1] * HULL[2]
-    row("Archimedes, submerged tilted hull: buoyancy (N)", "-",
-        w.compute(d.xpos, d.xmat, d.xipos, np.zeros(m.nv), 0.0)[0, 2], RHO * G * vol)
+    _row(out, "Archimedes, submerged tilted hull: buoyancy (N)", "-",
+         w.compute(d.xpos, d.xmat, d.xipos, np.zeros(m.nv), 0.0)[0, 2], RHO * G * vol)
     # Closed-form submerged volume vs a 200³ midpoint grid over random tilts and levels.
     from scipy.spatial.transform import Rotation
 
@@ -274,27 +292,35 @@ def validate() -> str:
         cerr.append(float(np.max(np.abs(cen[0] - pts[wet].mean(axis=0)))))
     out.append(f"| closed-form V_sub vs 8·10⁶-point grid, 8 random tilts: max rel. diff / centroid diff | - "
                f"| {max(errs):.1e} / {max(cerr) * 1e3:.2f} mm | 0 | (grid resolution) |")
-    for dt, hold in ((0.004, 1), (0.004, 10), (0.01, 4), (0.02, 2)):
-        tag = f"{dt * 1e3:g} ms × {hold}"
-        m, d = _box(RHO * vol, HULL, -2.0, dt=dt)
-        z = _sim(m, d, _water(m, HULL), 0.0, 5.0, hold)
-        out.append(f"| neutral body, max depth drift over 5 s (m) | {tag} | {np.max(np.abs(z + 2.0)):.2e} | 0 | - |")
-        m, d = _box(mass, HULL, 0.3, dt=dt)
-        z = _sim(m, d, _water(m, HULL), 0.0, 15.0, hold)
-        row("floating draft (m)", tag, -(z[-1] - HULL[2]), mass / (RHO * area))
-        eq = HULL[2] - mass / (RHO * area)
-        m, d = _box(mass, HULL, eq + 0.08, dt=dt)
-        z = _sim(m, d, _water(m, HULL), 0.0, 6.0, hold) - eq
-        up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
-        row("heave period (s)", tag, float(np.mean(np.diff(up))) * m.opt.timestep,
-            2 * math.pi * math.sqrt(mass / (RHO * G * area)))
-        first, later = np.max(np.abs(z[:up[0]])), np.max(np.abs(z[up[1]:up[2]]))
-        out.append(f"| heave amplitude ratio, 2nd/1st cycle | {tag} | {later / first:.3f} | < 1 | - |")
-        vic = (0.85, 0.225, 0.05)
-        m, d = _box(75.0, vic, 5.0 - 0.048, xy=(-10.0, 0.0), dt=dt)
-        _sim(m, d, _water(m, vic, victim=True), 5.0, 25.0, hold)
-        row("victim drift speed at p = -10 m (m/s)", tag, -d.qvel[1], 0.6 * (math.log(4.0) + 1.0))
-    # Turning radius and speed on flat ground, direct steering, via the controller test helpers.
+
+
+def _validate_floating(out: list[str], dt: float, hold: int) -> None:
+    """Neutral body, draft, heave period and decay (water forces alone, no added mass), drift."""
+    mass, area = 1500.0, 4 * HULL[0] * HULL[1]
+    vol = 8 * HULL[0] * HULL[1] * HULL[2]
+    tag = f"{dt * 1e3:g} ms × {hold}"
+    m, d = _box(RHO * vol, HULL, -2.0, dt=dt)
+    z = _sim(m, d, _water(m, HULL), 0.0, 5.0, hold)
+    out.append(f"| neutral body, max depth drift over 5 s (m) | {tag} | {np.max(np.abs(z + 2.0)):.2e} | 0 | - |")
+    m, d = _box(mass, HULL, 0.3, dt=dt)
+    z = _sim(m, d, _water(m, HULL), 0.0, 15.0, hold)
+    _row(out, "floating draft (m)", tag, -(z[-1] - HULL[2]), mass / (RHO * area))
+    eq = HULL[2] - mass / (RHO * area)
+    m, d = _box(mass, HULL, eq + 0.08, dt=dt)
+    z = _sim(m, d, _water(m, HULL), 0.0, 6.0, hold) - eq
+    up = np.flatnonzero((z[:-1] < 0) & (z[1:] >= 0))
+    _row(out, "heave period (s)", tag, float(np.mean(np.diff(up))) * m.opt.timestep,
+         2 * math.pi * math.sqrt(mass / (RHO * G * area)))
+    first, later = np.max(np.abs(z[:up[0]])), np.max(np.abs(z[up[1]:up[2]]))
+    out.append(f"| heave amplitude ratio, 2nd/1st cycle | {tag} | {later / first:.3f} | < 1 | - |")
+    vic = (0.85, 0.225, 0.05)
+    m, d = _box(75.0, vic, 5.0 - 0.048, xy=(-10.0, 0.0), dt=dt)
+    _sim(m, d, _water(m, vic, victim=True), 5.0, 25.0, hold)
+    _row(out, "victim drift speed at p = -10 m (m/s)", tag, -d.qvel[1], 0.6 * (math.log(4.0) + 1.0))
+
+
+def _validate_controller(out: list[str]) -> None:
+    """Turning radius and speed on flat ground, direct steering, via the controller test helpers."""
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
@@ -309,13 +335,12 @@ def validate() -> str:
             ctl = Controller(tc.SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange,
                              ControllerGains(steer_mode="direct"))
             rows = tc._drive(m, d, ctl, [(1.0, 0.0)] * 3 + [(0.0, phi)] * 12, hold)
-            row(f"turning radius, φ = {phi} (m)", tag, tc._circle_radius(rows[-round(8.0 / (dt * hold)):, :2]),
-                3.0 / math.tan(phi))
+            _row(out, f"turning radius, φ = {phi} (m)", tag,
+                 tc._circle_radius(rows[-round(8.0 / (dt * hold)):, :2]), 3.0 / math.tan(phi))
         m, d, h = tc._vehicle(dt)
         ctl = Controller(tc.SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange)
         rows = tc._drive(m, d, ctl, [(0.8, 0.0)] * 5, hold)
-        row("speed after 5 s of f = 0.8 m/s² (m/s)", tag, rows[-1, 2], 4.0)
-    return "\n".join(out) + "\n"
+        _row(out, "speed after 5 s of f = 0.8 m/s² (m/s)", tag, rows[-1, 2], 4.0)
 
 
 # -- episodes -----------------------------------------------------------------------------
