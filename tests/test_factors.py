@@ -195,3 +195,35 @@ def test_numpy_victims_beside_mujoco_vehicles_follow_the_paper_worlds_draws() ->
     both = int(np.argmin(a.active.all(axis=1) & b.active.all(axis=1))) or k
     np.testing.assert_array_equal(a.target_paths[:both], b.target_paths[:both])
     assert not np.array_equal(a.vehicle_paths[1: k + 1], b.vehicle_paths[1: k + 1])
+
+
+def _drift_statistics(states0: np.ndarray, states: list[np.ndarray], s: Scenario,
+                      d_ref: float) -> tuple[float, float, np.ndarray]:
+    """Mean along-stream velocity over 60 s, the mean local current along the paths, and the
+    variance of the velocity about the local current at the end, per axis."""
+    local = [world.current_velocity(s.terrain, s.river, x[:, 0], x[:, 2], d_ref)[:, 1]
+             for x in [states0, *states[:-1]]]
+    end = states[-1]
+    mean_velocity = float((end[:, 2] - states0[:, 2]).mean() / (len(states) * s.episode.step_s))
+    here = world.current_velocity(s.terrain, s.river, end[:, 0], end[:, 2], d_ref)
+    return mean_velocity, float(np.mean(local)), (end[:, [1, 3]] - here).var(axis=0)
+
+
+@pytest.mark.xfail(strict=True, reason="MuJoCo victims drift about 7 % slower than the local "
+                                       "surface current (1.33 vs 1.43 m/s over 100 victims x 60 s)")
+def test_mujoco_victims_have_the_drift_statistics_of_current_victims() -> None:
+    from aavsim.physics import MujocoTruth
+
+    s = with_overrides(load_scenario("I"), {"terrain.slope_west": 0.01, "terrain.slope_east": 0.01,
+                                            "river.depth_walk_var_m2": 0.0}, source="test")
+    s = dataclasses.replace(s, targets=tuple(TargetStart(float(x), 0.0)
+                                             for x in np.linspace(-200.0, 200.0, 100)))
+    truth = MujocoTruth(s, np.random.default_rng(5))
+    start, active, states = truth.target_states(), np.ones(s.n_targets, dtype=bool), []
+    for _ in range(60):
+        truth.step(np.zeros((s.n_vehicles, 2)), active, ~active)
+        states.append(truth.target_states())
+    mean_velocity, mean_current, spread = _drift_statistics(start, states, s, s.river.depth_ref_m)
+    qa = s.target_motion.accel_noise_m2ps3
+    np.testing.assert_allclose(spread, qa * 60 * s.episode.step_s, rtol=0.15)
+    assert abs(mean_velocity - mean_current) <= 0.02 * abs(mean_current)
