@@ -37,9 +37,17 @@ planner's kinematic model share L and W; the hull box stays 3.6 × 1.8 × 1.0 m.
 joint range and actuator ctrlrange are ±max(δ_land, δ_water) of the scenario (±0.6 rad).
 
 Vehicle placement: the chassis is tilted onto the least-squares plane through the terrain under
-its four wheels (heading kept about +z) and lowered until the lowest wheel clears the terrain by
-5 mm. Victims float at their equilibrium draft ``m / (ρ A)`` with the long axis along the river
-(+q), never below the terrain.
+its four wheels (heading kept about +z) and lowered until the lowest wheel touches the terrain.
+Victims float at their equilibrium draft ``m / (ρ A)`` with the long axis along the river
+(+q), never below the terrain (5 mm above it where the water is too shallow).
+
+Terrain collision: the V-valley is exactly two planes, so by default two plane geoms (group 3,
+invisible) carry the terrain contacts (exact, and far cheaper than the heightfield: no cell
+search, one contact per wheel); ``terrain_collision="heightfield"`` collides with the sampled
+heightfield instead, the form a non-planar terrain needs. Contacts use the elliptic friction
+cone: with the pyramidal cone a tyre landing with a sideways slip (a vehicle drifting with the
+current as its wheels touch the far bank) raised single-step normal-force spikes of 5–15× the
+wheel load.
 
 Composition detail: MuJoCo only allows a free joint on a child of the world body, so each model's
 own ``root`` free joint is removed and a free joint is added to its PyMJCF attachment frame. The
@@ -78,8 +86,23 @@ HFIELD_BASE_M = 1.0
 #: Terrain beyond each edge of the map, so that a vehicle at the map's edge does not drive off
 #: the world (m).
 HFIELD_MARGIN_M = 10.0
-#: Gap left between the lowest wheel (or victim) and the terrain at the start (m).
-START_CLEARANCE_M = 0.005
+#: Gap left between the lowest wheel and the terrain at the start (m): none, the vehicle starts
+#: touching (a drop, even of a few mm, is an impact on stiff tyres at a 10–20 ms step).
+START_CLEARANCE_M = 0.0
+#: Gap left between a stranded victim and the terrain at the start (m).
+VICTIM_CLEARANCE_M = 0.005
+#: Terrain contact friction (sliding, torsional, rolling), wheels and hulls alike.
+TERRAIN_FRICTION = (1.0, 0.005, 0.0001)
+#: How the vehicles and victims collide with the terrain (see :func:`build_arena`).
+TERRAIN_COLLISIONS = ("planes", "heightfield")
+#: Wheel–terrain contact: normal reference (tyre compliance, see models/aav/README.md) and the
+#: friction reference (tyre relaxation).
+WHEEL_SOLREF = (0.08, 1.0)
+WHEEL_SOLREF_FRICTION = (0.1, 1.0)
+#: ... and its impedance: stiff (d → 0.999), so that a braked vehicle does not creep on the slope.
+WHEEL_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
+#: Friction cone of the arena's contacts.
+ARENA_CONE = "elliptic"
 #: Offscreen framebuffer size, enough for 1080p video.
 OFFSCREEN_SIZE = (1920, 1080)
 
@@ -108,8 +131,8 @@ class VehicleHandles:
         wheel_radius_m: wheel (collision sphere) radius (m).
         sensor_site: roof site for line of sight.
         chase_camera: camera ``aav_<i>/chase``.
-        brake_actuators: wheel brakes (front_left, front_right, rear_left, rear_right): dampers,
-            ctrl ∈ [0, 1] scales a 20 000 N·m·s/rad damping of the spin joint (1 = parked).
+        jet_sites: the jets' thrust sites (front_left, front_right).
+        wheel_geoms: the wheels' collision geoms (front_left, front_right, rear_left, rear_right).
         knuckle_bodies: steering knuckle bodies (front_left, front_right).
         wheel_bodies: wheel bodies (front_left, front_right, rear_left, rear_right).
         geom_ids: every geom of this vehicle (visual and collision).
@@ -129,7 +152,8 @@ class VehicleHandles:
     wheel_radius_m: float
     sensor_site: int
     chase_camera: int
-    brake_actuators: tuple[int, int, int, int] = (-1, -1, -1, -1)
+    jet_sites: tuple[int, int] = (-1, -1)
+    wheel_geoms: tuple[int, int, int, int] = (-1, -1, -1, -1)
     knuckle_bodies: tuple[int, int] = (-1, -1)
     wheel_bodies: tuple[int, int, int, int] = (-1, -1, -1, -1)
     geom_ids: tuple[int, ...] = ()
@@ -167,6 +191,8 @@ class Arena:
         water_mocap: mocap index of the water-plane body ``water`` (set
             ``data.mocap_pos[water_mocap, 2] = d_ref`` to move the surface).
         terrain_geom: the heightfield geom id (geom group 0, alone in it).
+        terrain_collision_geoms: the geoms the vehicles and victims collide with as terrain
+            (the two valley planes, or the heightfield).
         top_camera: the ``top`` camera id.
         xml: the composed MJCF text (without the heightfield samples, which live in
             ``model.hfield_data``).
@@ -181,6 +207,7 @@ class Arena:
     top_camera: int
     xml: str
     hfield_id: int = 0
+    terrain_collision_geoms: tuple[int, ...] = ()
 
     def initial_data(self) -> mujoco.MjData:
         """Fresh data at the scenario's initial state (poses from the arena, zero velocities
@@ -319,6 +346,20 @@ def _terrain_fit_pose(scenario: Scenario, p: float, q: float,
     return pos, quat
 
 
+def _start_pose(scenario: Scenario, p: float, q: float, heading: float) -> tuple[FloatArray, FloatArray]:
+    """A vehicle's start: resting on the terrain, or floating level at its draft m/(ρ A) where
+    the river is deep enough to float it (a vehicle released from the river bed would shoot up
+    and bob)."""
+    pos, quat = _terrain_fit_pose(scenario, p, q, heading)
+    info = _aav_info()
+    hx, hy, hz = info.box_half_extents_m
+    draft = scenario.physics.vehicle_mass_kg / (scenario.physics.water_density_kgpm3 * 4.0 * hx * hy)
+    z_float = scenario.river.depth_ref_m - draft + hz - info.box_center_m[2]
+    if z_float <= pos[2]:
+        return pos, quat
+    return np.array([p, q, z_float]), np.array([math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)])
+
+
 def _victim_pose(scenario: Scenario, p: float, q: float) -> tuple[FloatArray, FloatArray]:
     """Victim centre at its floating draft, long axis along +q, not below the terrain."""
     hx, hy, hz = _victim_info().box_half_extents_m
@@ -327,7 +368,7 @@ def _victim_pose(scenario: Scenario, p: float, q: float) -> tuple[FloatArray, Fl
     z_float = scenario.river.depth_ref_m - draft + hz
     # Long axis along q: the box spans p ± hy.
     ground = float(np.max(elevation(scenario.terrain, np.array([p - hy, p + hy]))))
-    z = max(z_float, ground + hz + START_CLEARANCE_M)
+    z = max(z_float, ground + hz + VICTIM_CLEARANCE_M)
     quat = np.array([math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)])
     return np.array([p, q, z]), quat
 
@@ -373,12 +414,28 @@ def _attach_free(root: mjcf.RootElement, child: mjcf.RootElement, body_name: str
     frame.add("freejoint")
 
 
-def _compose(scenario: Scenario, grid: HeightfieldGrid) -> mjcf.RootElement:
+def _compose(scenario: Scenario, grid: HeightfieldGrid, victims: bool = True,
+             terrain_collision: str = "planes") -> mjcf.RootElement:
     """Build the PyMJCF tree of the arena (no heightfield samples yet)."""
     root = mjcf.RootElement(model=f"aavsim_{scenario.name}")
     root.compiler.autolimits = True
     root.compiler.angle = "radian"
+    _add_visual_settings(root, scenario, grid)
+    _add_terrain_and_water(root, scenario, grid, terrain_collision)
+    _add_top_camera(root, scenario)
+    wheels = _add_vehicles(root, scenario)
+    _add_wheel_pairs(root, wheels, terrain_collision)
+    if victims:
+        _add_victims(root, scenario)
+    # After the attachments: PyMJCF merges each child's <option> into the root.
+    root.option.timestep = scenario.physics.timestep_s
+    root.option.integrator = "implicitfast"
+    root.option.cone = ARENA_CONE
+    return root
 
+
+def _add_visual_settings(root: mjcf.RootElement, scenario: Scenario, grid: HeightfieldGrid) -> None:
+    """Statistic, headlight, clipping planes, shadows, offscreen size, haze, sky, materials."""
     (p0, p1), (q0, q1) = scenario.terrain.p_range_m, scenario.terrain.q_range_m
     extent = 0.5 * math.hypot(p1 - p0, q1 - q0)
     root.statistic.center = grid.center_m
@@ -392,7 +449,6 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid) -> mjcf.RootElement:
     root.visual.__getattr__("global").offwidth = OFFSCREEN_SIZE[0]
     root.visual.__getattr__("global").offheight = OFFSCREEN_SIZE[1]
     root.visual.rgba.haze = (0.6, 0.7, 0.8, 1.0)
-
     root.asset.add("texture", name="sky", type="skybox", builtin="gradient",
                    rgb1=(0.45, 0.6, 0.8), rgb2=(0.05, 0.1, 0.2), width=512, height=3072)
     root.asset.add("texture", name="terrain", type="2d", builtin="checker",
@@ -400,43 +456,84 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid) -> mjcf.RootElement:
     root.asset.add("material", name="terrain", texture="terrain", texrepeat=(1, 1),
                    texuniform=True, reflectance=0.0)
     root.asset.add("material", name="water", rgba=(0.15, 0.4, 0.65, 0.55), reflectance=0.2)
-    root.asset.add("hfield", name="terrain", nrow=grid.z_m.shape[0], ncol=grid.z_m.shape[1],
-                   size=grid.size)
-
     wb = root.worldbody
     wb.add("light", name="sun", directional=True, pos=(0, 0, 200), dir=(0.3, 0.2, -1.0),
            diffuse=(0.7, 0.7, 0.7), castshadow=True)
     wb.add("light", name="fill", directional=True, pos=(0, 0, 200), dir=(-0.3, -0.2, -1.0),
            diffuse=(0.25, 0.25, 0.25), castshadow=False)
+
+
+def _add_terrain_and_water(root: mjcf.RootElement, scenario: Scenario, grid: HeightfieldGrid,
+                           terrain_collision: str) -> None:
+    """The terrain heightfield geom (group 0; it collides unless ``terrain_collision`` is
+    ``"planes"``, then two invisible plane geoms in group 3 do) and the water-plane mocap body
+    (visual only)."""
+    root.asset.add("hfield", name="terrain", nrow=grid.z_m.shape[0], ncol=grid.z_m.shape[1],
+                   size=grid.size)
+    wb = root.worldbody
+    planes = terrain_collision == "planes"
     wb.add("geom", name="terrain", type="hfield", hfield="terrain", pos=grid.center_m,
-           material="terrain", group=0, contype=0, conaffinity=1, condim=3,
-           friction=(1.0, 0.005, 0.0001))
+           material="terrain", group=0, contype=0, conaffinity=0 if planes else 1, condim=3,
+           friction=TERRAIN_FRICTION)
+    if planes:  # z = slope_west·(−p) and z = slope_east·p: the V is the upper envelope of the two
+        t = scenario.terrain
+        for name, normal in (("terrain_west", (t.slope_west, 0.0, 1.0)), ("terrain_east", (-t.slope_east, 0.0, 1.0))):
+            wb.add("geom", name=name, type="plane", size=(0.0, 0.0, 1.0), pos=(0.0, 0.0, 0.0),
+                   zaxis=normal, group=3, contype=0, conaffinity=1, condim=3,
+                   friction=TERRAIN_FRICTION, rgba=(0.0, 0.0, 0.0, 0.0))
     water = wb.add("body", name="water", mocap=True,
                    pos=(grid.center_m[0], grid.center_m[1], scenario.river.depth_ref_m))
     water.add("geom", name="water_surface", type="plane",
               size=(grid.size[0], grid.size[1], 5.0), material="water", group=1,
               contype=0, conaffinity=0)
 
-    # Top camera: straight down, east to the right, north up; the map's width fills a
-    # 16:9 frame (fovy 45°), centred on the scenario's vehicles and victims.
+
+def _add_top_camera(root: mjcf.RootElement, scenario: Scenario) -> None:
+    """Straight down, east to the right, north up; the map's width fills a 16:9 frame
+    (fovy 45°), centred on the scenario's vehicles and victims."""
+    (p0, p1) = scenario.terrain.p_range_m
     starts_q = [v.q_m for v in scenario.vehicles] + [t.q_m for t in scenario.targets]
     half_w = 0.55 * (p1 - p0)
     tan_h = (16.0 / 9.0) * math.tan(math.radians(22.5))
-    wb.add("camera", name="top", mode="fixed", fovy=45,
-           pos=(0.5 * (p0 + p1), 0.5 * (min(starts_q) + max(starts_q)), half_w / tan_h),
-           xyaxes=(1, 0, 0, 0, 1, 0))
+    root.worldbody.add("camera", name="top", mode="fixed", fovy=45,
+                       pos=(0.5 * (p0 + p1), 0.5 * (min(starts_q) + max(starts_q)), half_w / tan_h),
+                       xyaxes=(1, 0, 0, 0, 1, 0))
 
+
+def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> list[mjcf.Element]:
+    """One ``aav_<i>`` copy per vehicle: masses scaled, wheels placed, resting on the terrain.
+    Returns the wheels' collision geoms (their terrain contacts are explicit pairs)."""
     aav = _aav_info()
     factor = scenario.physics.vehicle_mass_kg / aav.total_mass_kg
+    wheels = []
     for i, v in enumerate(scenario.vehicles):
         child = mjcf.from_xml_string(aav.text)
         child.model = f"aav_{i}"
         if factor != 1.0:
             _scale_masses(child, factor)
         _place_wheels(child, scenario)
-        pos, quat = _terrain_fit_pose(scenario, v.p_m, v.q_m, v.heading_rad)
+        for w in _WHEELS:
+            geom = child.find("geom", f"{w}_wheel")
+            geom.contype, geom.conaffinity = 0, 0
+            wheels.append(geom)
+        pos, quat = _start_pose(scenario, v.p_m, v.q_m, v.heading_rad)
         _attach_free(root, child, "chassis", pos, quat)
+    return wheels
 
+
+def _add_wheel_pairs(root: mjcf.RootElement, wheels: list[mjcf.Element], terrain_collision: str) -> None:
+    """Wheel–terrain contacts as explicit pairs with a softer friction reference
+    (``WHEEL_SOLREF_FRICTION``): a tyre's lateral force builds up over its relaxation length
+    instead of stopping a sideways slip within one step."""
+    names = ("terrain_west", "terrain_east") if terrain_collision == "planes" else ("terrain",)
+    for g in wheels:
+        for name in names:
+            root.contact.add("pair", geom1=g, geom2=name, condim=3, friction=(1.0, 1.0, 0.005, 0.0001, 0.0001),
+                             solref=WHEEL_SOLREF, solreffriction=WHEEL_SOLREF_FRICTION, solimp=WHEEL_SOLIMP)
+
+
+def _add_victims(root: mjcf.RootElement, scenario: Scenario) -> None:
+    """One ``victim_<j>`` copy per target, floating at its draft."""
     vic = _victim_info()
     vfactor = scenario.physics.victim_mass_kg / vic.total_mass_kg
     for j, t in enumerate(scenario.targets):
@@ -446,10 +543,6 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid) -> mjcf.RootElement:
             _scale_masses(child, vfactor)
         pos, quat = _victim_pose(scenario, t.p_m, t.q_m)
         _attach_free(root, child, "victim", pos, quat)
-    # After the attachments: PyMJCF merges each child's <option> into the root.
-    root.option.timestep = scenario.physics.timestep_s
-    root.option.integrator = "implicitfast"
-    return root
 
 
 def _free_joint_of(model: mujoco.MjModel, body_id: int) -> tuple[int, int]:
@@ -501,8 +594,10 @@ def _vehicle_handles(model: mujoco.MjModel, i: int) -> VehicleHandles:
         wheel_radius_m=aav.wheel_radius_m,
         sensor_site=_id(model, o.mjOBJ_SITE, ns + "sensor"),
         chase_camera=_id(model, o.mjOBJ_CAMERA, ns + "chase"),
-        brake_actuators=tuple(_id(model, o.mjOBJ_ACTUATOR,  # type: ignore[arg-type]
-                                  f"{ns}{w}_brake") for w in _WHEELS),
+        jet_sites=(_id(model, o.mjOBJ_SITE, ns + "front_left_jet"),
+                   _id(model, o.mjOBJ_SITE, ns + "front_right_jet")),
+        wheel_geoms=tuple(_id(model, o.mjOBJ_GEOM, f"{ns}{w}_wheel")  # type: ignore[arg-type]
+                          for w in _WHEELS),
         knuckle_bodies=(_id(model, o.mjOBJ_BODY, ns + "front_left_knuckle"),
                         _id(model, o.mjOBJ_BODY, ns + "front_right_knuckle")),
         wheel_bodies=tuple(_id(model, o.mjOBJ_BODY, f"{ns}{w}_wheel")  # type: ignore[arg-type]
@@ -534,7 +629,7 @@ def _victim_handles(model: mujoco.MjModel, j: int) -> VictimHandles:
     )
 
 
-def build_arena(scenario: Scenario) -> Arena:
+def build_arena(scenario: Scenario, *, victims: bool = True, terrain_collision: str = "planes") -> Arena:
     """Compose and compile the MuJoCo arena of ``scenario``.
 
     The compiled arena of the last few scenarios is cached (a campaign builds the same scenario
@@ -543,14 +638,21 @@ def build_arena(scenario: Scenario) -> Arena:
     Args:
         scenario: the scenario (terrain, river level, vehicle poses, victim positions,
             ``physics`` settings: timestep, masses, water density, heightfield cell).
+        victims: build the victim bodies (``False``: an arena of vehicles only, ``victims``
+            empty).
+        terrain_collision: ``"planes"`` (the V-valley is exactly two planes: collide with them,
+            exact and cheap) or ``"heightfield"`` (collide with the sampled heightfield, the
+            form any non-planar terrain needs). The heightfield is drawn either way.
 
     Returns:
         The compiled :class:`Arena`; ``arena.initial_data()`` gives the initial state.
     """
-    key = _arena_key(scenario)
+    if terrain_collision not in TERRAIN_COLLISIONS:
+        raise ValueError(f"terrain_collision: expected one of {', '.join(TERRAIN_COLLISIONS)}")
+    key = (*_arena_key(scenario), victims, terrain_collision)
     cached = _CACHE.pop(key, None)
     if cached is None:
-        cached = _build(scenario)
+        cached = _build(scenario, victims, terrain_collision)
     _CACHE[key] = cached
     while len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)
@@ -568,9 +670,9 @@ def _arena_key(s: Scenario) -> tuple[object, ...]:
     return (s.name, s.terrain, s.river.depth_ref_m, s.physics, s.vehicle, s.vehicles, s.targets)
 
 
-def _build(scenario: Scenario) -> Arena:
+def _build(scenario: Scenario, victims: bool = True, terrain_collision: str = "planes") -> Arena:
     grid = heightfield_grid(scenario)
-    root = _compose(scenario, grid)
+    root = _compose(scenario, grid, victims, terrain_collision)
     xml = root.to_xml_string()
     model = mujoco.MjModel.from_xml_string(xml)
     hid = _id(model, mujoco.mjtObj.mjOBJ_HFIELD, "terrain")
@@ -580,9 +682,11 @@ def _build(scenario: Scenario) -> Arena:
     return Arena(
         model=model,
         vehicles=tuple(_vehicle_handles(model, i) for i in range(scenario.n_vehicles)),
-        victims=tuple(_victim_handles(model, j) for j in range(scenario.n_targets)),
+        victims=tuple(_victim_handles(model, j) for j in range(scenario.n_targets if victims else 0)),
         water_mocap=int(model.body_mocapid[_id(model, mujoco.mjtObj.mjOBJ_BODY, "water")]),
         terrain_geom=_id(model, mujoco.mjtObj.mjOBJ_GEOM, "terrain"),
+        terrain_collision_geoms=tuple(_id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in (
+            ("terrain_west", "terrain_east") if terrain_collision == "planes" else ("terrain",))),
         top_camera=_id(model, mujoco.mjtObj.mjOBJ_CAMERA, "top"),
         xml=xml,
         hfield_id=hid,
