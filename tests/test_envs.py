@@ -4,7 +4,6 @@ planner drives it, the reward's sum equal to minus the total rescue time, and Mu
 
 from __future__ import annotations
 
-import inspect
 import warnings
 from typing import Any
 
@@ -19,7 +18,6 @@ from aavsim.config import load_scenario
 from aavsim.envs import DmEnvAdapter, PlannerPolicy, RescueEnv, run_policy
 from aavsim.errors import ConfigError, UnknownNameError
 from aavsim.sim.episode import TIMING_KEYS, run_episode
-from aavsim.sim.truth import make_truth
 
 
 def _plain(summary: dict[str, Any]) -> dict[str, Any]:
@@ -104,23 +102,26 @@ def test_bad_arguments_are_one_line_errors() -> None:
     with pytest.raises(UnknownNameError, match=r"^unknown fidelity 'exact'"):
         RescueEnv("I", "exact")
     with pytest.raises(ConfigError, match=r"^aavsim/Rescue-v0: render_mode: rgb_array needs "
-                                          r"fidelity='mujoco'"):
+                                          r"fidelity='mujoco' or vehicles='mujoco'"):
         RescueEnv("I", "kinematic", render_mode="rgb_array")
     with pytest.raises(ConfigError, match=r"^aavsim/Rescue-v0: max_steps: expected an integer >= 1, got 0$"):
         RescueEnv("I", max_steps=0)
 
 
-def test_factor_names_pass_through_to_the_true_world() -> None:
-    accepted = inspect.signature(make_truth).parameters
-    if "vehicles" in accepted:
-        env = RescueEnv("I", "kinematic", vehicles="kinematic", max_steps=2)
-        env.reset(seed=0)
-        env.close()
-    else:
-        env = RescueEnv("I", "kinematic", vehicles="mujoco", max_steps=2)
-        with pytest.raises(ConfigError, match=r"^aavsim/Rescue-v0: vehicles: this build selects the "
-                                              r"true world by fidelity only"):
-            env.reset(seed=0)
+@pytest.mark.parametrize(("fidelity", "factors", "steps"), [
+    ("kinematic", {"victims": "current"}, 40), ("mujoco", {"sensing": "paper"}, 4)])
+def test_factor_names_pass_through_to_the_true_world(fidelity: str, factors: dict[str, str],
+                                                     steps: int) -> None:
+    s = load_scenario("I")
+    expected = run_episode(s, "greedy", fidelity, 3, max_steps=steps, **factors).summary()
+    env = gym.make("aavsim/Rescue-v0", scenario="I", fidelity=fidelity, max_steps=steps, **factors)
+    got = run_policy(env, PlannerPolicy(env, "greedy"), seed=3)
+    env.close()
+    assert got["fidelity"] == expected["fidelity"] == "custom"
+    assert all(got[k] == expected[k] == v for k, v in factors.items())
+    assert _plain(got) == _plain(expected)
+    with pytest.raises(ConfigError):
+        RescueEnv("I", "kinematic", sensing="ray")  # ray sensing needs a MuJoCo scene
 
 
 def test_rgb_array_frames_at_mujoco_fidelity() -> None:

@@ -53,7 +53,7 @@ from numpy.typing import NDArray
 from aavsim.config import Scenario, load_scenario
 from aavsim.envs.stepper import EpisodeStepper, StepOutcome
 from aavsim.errors import ConfigError
-from aavsim.sim.truth import FIDELITIES
+from aavsim.sim.factors import resolve
 from planners.base import Belief
 
 FloatArray = NDArray[np.float64]
@@ -76,16 +76,17 @@ class RescueEnv(gym.Env[dict[str, Any], FloatArray]):
     Args:
         scenario: a built-in scenario name (``"I"``, ``"II"``, ``"III"``), a path to a scenario
             ``.toml``, or a :class:`~aavsim.config.Scenario`.
-        fidelity: ``"kinematic"`` or ``"mujoco"``.
-        vehicles, victims, sensing: the true world's factor selections (None: the fidelity's).
+        fidelity: a preset, ``"kinematic"`` or ``"mujoco"``.
+        vehicles, victims, sensing: the true world's factors overriding the preset's
+            (:mod:`aavsim.sim.factors`; None: the preset's).
         max_steps: the episode limit (None: the scenario's ``episode.max_steps``).
         render_mode: None or ``"rgb_array"`` (mujoco fidelity).
         render_width, render_height: frame size in pixels for ``rgb_array``.
         fidelity_options: options of the true world (e.g. ``{"timestep_s": 0.01}``).
 
     Raises:
-        ConfigError, UnknownNameError: an unknown scenario, fidelity or render mode, or
-            ``rgb_array`` at kinematic fidelity.
+        ConfigError, UnknownNameError: an unknown scenario, preset, factor or render mode,
+            factors that cannot go together, or ``rgb_array`` without a physics scene.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1}  # noqa: RUF012 (gymnasium's API)
@@ -98,17 +99,15 @@ class RescueEnv(gym.Env[dict[str, Any], FloatArray]):
         from aavsim.errors import UnknownNameError
 
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(str(scenario))
-        if fidelity not in FIDELITIES:
-            raise UnknownNameError("fidelity", fidelity, FIDELITIES)
+        self.factors = resolve(fidelity, vehicles=vehicles, victims=victims, sensing=sensing)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise UnknownNameError("render mode", str(render_mode), self.metadata["render_modes"])
-        if render_mode == "rgb_array" and fidelity != "mujoco":
-            raise ConfigError(ENV_ID, "render_mode",
-                              "rgb_array needs fidelity='mujoco' (there is no physics scene to render)")
+        if render_mode == "rgb_array" and not self.factors.physics_scene:
+            raise ConfigError(ENV_ID, "render_mode", "rgb_array needs fidelity='mujoco' or "
+                                                     "vehicles='mujoco' (there is no physics scene to render)")
         if max_steps is not None and (not isinstance(max_steps, int) or max_steps < 1):
             raise ConfigError(ENV_ID, "max_steps", f"expected an integer >= 1, got {max_steps!r}")
         self.fidelity, self.render_mode = fidelity, render_mode
-        self.factors = {"vehicles": vehicles, "victims": victims, "sensing": sensing}
         self.max_steps = max_steps
         self.fidelity_options = dict(fidelity_options or {})
         self.render_size = (int(render_width), int(render_height))
@@ -130,8 +129,7 @@ class RescueEnv(gym.Env[dict[str, Any], FloatArray]):
         super().reset(seed=seed)
         episode_seed = int(seed) if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
         self._close_episode()
-        self.stepper = EpisodeStepper(self.scenario, self.fidelity, episode_seed,
-                                      max_steps=self.max_steps, factors=self.factors,
+        self.stepper = EpisodeStepper(self.scenario, self.factors, episode_seed, max_steps=self.max_steps,
                                       fidelity_options=self.fidelity_options)
         self.episode_id = next(_EPISODES)
         return self._observation(), {"step": 0, "seed": episode_seed, "events": [], "rescued": 0}
