@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from aavsim.config import Scenario
+from aavsim.config import Scenario, build_options
 from aavsim.errors import ConfigError
 from aavsim.physics.arena import AAV_XML
 from aavsim.physics.control import Controller, ControllerGains, actuator_map, wrap_angle
@@ -17,6 +17,8 @@ from aavsim.physics.control import Controller, ControllerGains, actuator_map, wr
 SCENE = AAV_XML.parent / "scene.xml"
 SCENARIO = Scenario()
 L = SCENARIO.vehicle.wheelbase_m
+#: An east position on the scenario's dry bank: the controller applies the land limits there.
+DRY_P = -80.0
 
 
 #: (timestep s, physics steps per control update): the model's own 4 ms with 20 ms updates, and
@@ -36,7 +38,7 @@ def _vehicle(timestep_s: float | None = None) -> tuple[mujoco.MjModel, mujoco.Mj
         steer_actuators=(a("front_left_steer"), a("front_right_steer")),
         drive_actuators=(a("front_left_drive"), a("front_right_drive")),
         thrust_actuators=(a("front_left_jet"), a("front_right_jet")),
-        brake_actuators=tuple(a(f"{w}_brake") for w in ("front_left", "front_right", "rear_left", "rear_right")),
+        wheel_joints=tuple(m.joint(f"{w}_spin").id for w in ("front_left", "front_right", "rear_left", "rear_right")),
         wheel_radius_m=float(m.geom("front_left_wheel").size[0]),
     )
     return m, d, h
@@ -58,7 +60,7 @@ def _drive(m: mujoco.MjModel, d: mujoco.MjData, ctl: Controller, commands: list[
     mujoco.mj_forward(m, d)
     for f, phi in commands:
         v, th = state()
-        ctl.set_command(np.array([[f, phi]]), np.array([v]), np.array([th]), np.array([False]))
+        ctl.set_command(np.array([[f, phi]]), np.array([[DRY_P, 0.0, v, th]]), SCENARIO.river.depth_ref_m)
         for u in range(n):
             v, th = state()
             ctl.update(d.ctrl, u * dt, dt, np.array([v]), np.array([th]))
@@ -78,7 +80,8 @@ def _circle_radius(xy: np.ndarray) -> float:
 @pytest.mark.parametrize(("timestep_s", "hold"), STEPPING)
 def test_constant_steering_turns_on_radius_l_over_tan_phi(phi: float, timestep_s: float, hold: int) -> None:
     m, d, h = _vehicle(timestep_s)
-    ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange, ControllerGains(steer_mode="direct"))
+    ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange, ControllerGains(steer_mode="direct"),
+                     frictionloss=m.dof_frictionloss)
     rows = _drive(m, d, ctl, [(1.0, 0.0)] * 3 + [(0.0, phi)] * 12, hold)
     turning = rows[-round(8.0 / (timestep_s * hold)):]  # the last 8 s, at a steady 3 m/s
     assert _circle_radius(turning[:, :2]) == pytest.approx(L / math.tan(phi), rel=0.15)
@@ -88,7 +91,7 @@ def test_constant_steering_turns_on_radius_l_over_tan_phi(phi: float, timestep_s
 @pytest.mark.parametrize(("timestep_s", "hold"), STEPPING)
 def test_constant_acceleration_reaches_the_commanded_speed_and_holds_it(timestep_s: float, hold: int) -> None:
     m, d, h = _vehicle(timestep_s)
-    ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange)
+    ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange, frictionloss=m.dof_frictionloss)
     rows = _drive(m, d, ctl, [(0.8, 0.0)] * 5 + [(0.0, 0.0)] * 3, hold)
     per = len(rows) // 8
     # Kinematic prediction after 5 periods of f = 0.8 m/s²: v = 4 m/s (within 5 %).
@@ -103,7 +106,7 @@ def test_constant_acceleration_reaches_the_commanded_speed_and_holds_it(timestep
 @pytest.mark.parametrize(("timestep_s", "hold"), STEPPING)
 def test_heading_tracks_the_kinematic_turn_rate(timestep_s: float, hold: int) -> None:
     m, d, h = _vehicle(timestep_s)
-    ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange)
+    ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange, frictionloss=m.dof_frictionloss)
     rows = _drive(m, d, ctl, [(1.0, 0.0)] * 3 + [(0.5, 0.5)] * 4, hold)
     per = len(rows) // 7
     turn = np.unwrap(rows[:, 3])[-1] - np.unwrap(rows[:, 3])[3 * per - 1]
@@ -115,7 +118,7 @@ def test_heading_tracks_the_kinematic_turn_rate(timestep_s: float, hold: int) ->
 def test_actuator_limits_are_respected() -> None:
     m, d, h = _vehicle()
     ctl = Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange)
-    ctl.set_command(np.array([[50.0, 3.0]]), np.array([0.0]), np.array([0.0]), np.array([True]))
+    ctl.set_command(np.array([[50.0, 3.0]]), np.array([[0.0, 0.0, 0.0, 0.0]]), SCENARIO.river.depth_ref_m)
     ctl.update(d.ctrl, 0.5, 0.02, np.array([-20.0]), np.array([3.0]), np.array([0.0]))
     lo, hi = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
     assert np.all(d.ctrl >= lo - 1e-12) and np.all(d.ctrl <= hi + 1e-12)
@@ -126,6 +129,10 @@ def test_actuator_limits_are_respected() -> None:
 def test_unknown_steer_mode_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match="controller: steer_mode: expected one of track, direct, got 'x'"):
         ControllerGains(steer_mode="x")
+    with pytest.raises(ConfigError, match=r"^opts: steer_mode: expected one of track, direct, got 'x'$"):
+        build_options(ControllerGains, {"steer_mode": "x"}, "opts")
+    with pytest.raises(ConfigError, match=r"^opts: speed_kp_per_s: expected a number >= 0, got -1\.0$"):
+        build_options(ControllerGains, {"speed_kp_per_s": -1.0}, "opts")
 
 
 def test_wrap_angle() -> None:

@@ -53,6 +53,20 @@ def test_every_model_folder_has_a_readme_and_a_scene(model_dir: Path) -> None:
     assert (model_dir / f"{model_dir.name}.xml").is_file()
 
 
+@pytest.mark.parametrize("model_dir", MODEL_DIRS, ids=[p.name for p in MODEL_DIRS])
+def test_every_model_folder_has_a_license_a_changelog_and_a_preview(model_dir: Path) -> None:
+    assert (model_dir / "LICENSE").is_file() and (model_dir / "LICENSE").stat().st_size > 0
+    assert (model_dir / "CHANGELOG.md").read_text(encoding="utf-8").startswith("# Changelog")
+    png = model_dir / f"{model_dir.name}.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("model_dir", MODEL_DIRS, ids=[p.name for p in MODEL_DIRS])
+def test_the_model_file_leaves_the_timestep_to_the_scene(model_dir: Path) -> None:
+    assert "timestep" not in (model_dir / f"{model_dir.name}.xml").read_text(encoding="utf-8")
+    assert "timestep" in (model_dir / "scene.xml").read_text(encoding="utf-8")
+
+
 @pytest.mark.parametrize("xml", MODEL_XMLS, ids=_ids(MODEL_XMLS))
 def test_model_compiles_and_steps_under_random_controls_without_warnings(xml: Path) -> None:
     model = mujoco.MjModel.from_xml_path(str(xml))
@@ -182,16 +196,14 @@ def test_aav_geometry_matches_design_wheelbase_and_track() -> None:
     assert hull_bottom - (c["front_left"][2] - 0.4) == pytest.approx(0.3)
 
 
-def test_aav_actuators_are_the_ten_documented_ones_all_range_limited() -> None:
+def test_aav_actuators_are_the_six_documented_ones_all_range_limited() -> None:
     model, _ = _aav()
     names = {model.actuator(i).name for i in range(model.nu)}
     sides = ("front_left", "front_right")
-    assert names == ({f"{s}_{k}" for s in sides for k in ("steer", "drive", "jet")}
-                     | {f"{w}_brake" for w in (*sides, "rear_left", "rear_right")})
+    assert names == {f"{s}_{k}" for s in sides for k in ("steer", "drive", "jet")}
     assert model.actuator_ctrllimited.all()
     assert tuple(model.actuator("front_left_drive").ctrlrange) == pytest.approx((-800.0, 800.0))
     assert tuple(model.actuator("front_left_jet").ctrlrange) == pytest.approx((-600.0, 1500.0))
-    assert tuple(model.actuator("rear_left_brake").ctrlrange) == pytest.approx((0.0, 1.0))
 
 
 def test_aav_steering_range_is_the_land_steering_limit() -> None:

@@ -7,6 +7,7 @@ import pytest
 
 from aavsim import world
 from aavsim.config import Scenario, scenario_from_dict
+from aavsim.drift import Turbulence
 from aavsim.errors import ConfigError, PhysicsError
 from aavsim.physics import MujocoTruth
 from aavsim.sim.truth import KinematicTruth, make_truth
@@ -81,21 +82,24 @@ def test_same_seed_gives_identical_trajectories() -> None:
     assert a.depth_ref() == b.depth_ref()
 
 
-def test_river_walk_matches_the_kinematic_world_draw_for_draw() -> None:
+def test_world_stream_draws_the_victim_turbulence_then_the_river_walk() -> None:
     s = _small()
-    k = KinematicTruth(s, np.random.default_rng(3))
     m = MujocoTruth(s, np.random.default_rng(3))
+    replay = np.random.default_rng(3)
+    turb = Turbulence(s.target_motion.accel_noise_m2ps3)
+    u, d_ref = np.zeros((1, 2)), s.river.depth_ref_m
     for _ in range(4):
-        c, act, sunk = np.zeros((1, 2)), np.array([True]), np.array([False])
-        k.step(c, act, sunk)
-        m.step(c, act, sunk)
-        assert m.depth_ref() == k.depth_ref()
+        m.step(np.zeros((1, 2)), np.array([True]), np.array([False]))
+        u = turb.step(u, s.episode.step_s, replay)
+        d_ref = world.depth_ref_walk(d_ref, s.river.depth_walk_var_m2, replay)
+        assert m.depth_ref() == d_ref
         assert m.data.mocap_pos[m.arena.water_mocap, 2] == m.depth_ref()
     assert m.sim_time_s == pytest.approx(4.0)
 
 
 def test_passive_victim_drifts_with_the_true_current() -> None:
-    s = _small(river={"depth_ref_m": 2.0, "depth_walk_var_m2": 0.0})
+    s = _small(river={"depth_ref_m": 2.0, "depth_walk_var_m2": 0.0},
+               target_motion={"accel_noise_m2ps3": 0.0})  # no turbulence: the current alone
     t = MujocoTruth(s, np.random.default_rng(0))
     _run(t, [(0.0, 0.0)] * 8)  # the vehicle stays parked on the bank
     p, pd, q, qd = t.target_states()[0]
@@ -119,7 +123,7 @@ def test_removed_victims_are_parked_and_keep_their_last_state() -> None:
     _run(t, [(0.0, 0.0)] * 2, active=False)
     np.testing.assert_array_equal(t.target_states(), last)
     h = t.arena.victims[0]
-    assert t.data.xpos[h.body_id][0] > 1e3 and abs(t.data.qvel[h.dof_adr + 2]) < 1e-3
+    assert t.data.xpos[h.body_id][1] > 1e3 and abs(t.data.qvel[h.dof_adr + 2]) < 1e-3
     assert not t.water.enabled[1]
 
 
@@ -138,18 +142,20 @@ def test_forced_divergence_is_a_physics_error() -> None:
     t = MujocoTruth(_small(), np.random.default_rng(0))
     wheel = t.arena.vehicles[0].wheel_bodies[0]
     t.data.xfrc_applied[wheel, :3] = 1e300  # an absurd force
-    with pytest.raises(PhysicsError, match=r"^MuJoCo warning BADQACC \(index \d+\) at t = 0\.040 s \(update 1 of 25"):
+    with pytest.raises(PhysicsError, match=r"^MuJoCo warning BADQACC \(index \d+\) at t = 0\.100 s \(update 1 of 10"):
         t.step(np.zeros((1, 2)), np.array([True]), np.array([False]))
 
 
 def test_bad_options_are_config_errors() -> None:
-    with pytest.raises(ConfigError, match="fidelity options: speed: expected one of"):
+    with pytest.raises(ConfigError, match=r"^fidelity options: speed: unknown option; allowed: timestep_s, "
+                                          r"control_substeps, victims_in_scene, terrain_collision, "
+                                          r"diagnostics_every_step$"):
         MujocoTruth(_small(), np.random.default_rng(0), speed=3)
     with pytest.raises(ConfigError, match=r"fidelity options: timestep_s: expected a number in \(0, 0.02\]"):
         MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.5)
     with pytest.raises(ConfigError, match="fidelity options: control_substeps: timestep × substeps must divide"):
         MujocoTruth(_small(), np.random.default_rng(0), control_substeps=7)
-    with pytest.raises(ConfigError, match=r"fidelity options: gains\.kp: expected one of"):
+    with pytest.raises(ConfigError, match=r"^fidelity options: gains\.kp: unknown option; allowed: speed_kp_per_s, "):
         MujocoTruth(_small(), np.random.default_rng(0), gains={"kp": 1.0})
 
 
@@ -171,3 +177,36 @@ def test_in_water_a_constant_acceleration_command_tracks_the_kinematic_speed() -
     assert rows[-1, 2] == pytest.approx(min(v0 + 0.8, 2.5), rel=0.10)  # eq (21), within 10 %
     rows = _run(t, [(0.4, 0.0)] * 4)
     assert rows[-1, 2] == pytest.approx(s.vehicle.water.max_speed_mps, rel=0.05)  # held at the water cap
+
+
+def test_without_victims_in_scene_the_physics_carries_vehicles_only() -> None:
+    s = _small()
+    t = MujocoTruth(s, np.random.default_rng(3), victims_in_scene=False)
+    assert t.arena.victims == () and t.target_states().shape == (0, 4)
+    k = KinematicTruth(s, np.random.default_rng(3))
+    k_rng = np.random.default_rng(3)
+    t.step(np.zeros((1, 2)), np.zeros(0, dtype=bool), np.zeros(0, dtype=bool))
+    # Only the eq (4) walk is drawn (the caller draws its victims' noise).
+    assert t.depth_ref() == world.depth_ref_walk(s.river.depth_ref_m, s.river.depth_walk_var_m2, k_rng)
+    k.step(np.zeros((1, 2)), np.array([True]), np.array([False]))
+    assert t.depth_ref() != k.depth_ref()
+    assert t.line_of_sight_points(0, np.array([[5.0, 20.0, 2.0], [30.0, 20.0, 1.0]])).tolist() == [True, False]
+
+
+def test_diagnostics_report_peaks_warnings_and_the_timestep() -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0))
+    _run(t, [(1.0, 0.0)] * 2)
+    diag = t.diagnostics()
+    assert set(diag) == {"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2", "warnings",
+                         "timestep_s"}
+    weight = t.scenario.physics.vehicle_mass_kg * 9.81
+    assert 0.0 < diag["peak_contact_force_N"] < 3.0 * weight
+    assert diag["peak_contact_body"].startswith("aav_0/") and diag["peak_accel_mps2"] > 0.0
+    assert diag["warnings"] == {} and diag["timestep_s"] == t.scenario.physics.timestep_s
+
+
+def test_observers_are_called_at_least_every_50_ms_whatever_the_control_update() -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.02)  # 100 ms updates: 5 × 20 ms
+    seen: list[float] = []
+    t.step(np.zeros((1, 2)), np.array([True]), np.array([False]), seen.append)
+    assert seen[-1] == pytest.approx(1.0) and np.diff([0.0, *seen]).max() <= 0.05 + 1e-9

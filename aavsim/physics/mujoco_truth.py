@@ -2,34 +2,42 @@
 
 One period T (the planner's step) is ``T / (Δt · n_hold)`` control updates; each update
 
-1. measures every vehicle (position, heading = chassis yaw, speed along the heading),
-2. runs the low-level controller (:mod:`aavsim.physics.control`) into ``data.ctrl``,
-3. computes the water forces (:mod:`aavsim.physics.water`) into ``data.xfrc_applied``,
+1. measures every vehicle (position, heading = chassis yaw, speed along the heading, the front
+   wheels' contact loads and spin, the jets' submersion),
+2. runs the low-level controller (:mod:`aavsim.physics.control`) into ``data.ctrl`` (and the
+   brakes into the spin joints' ``dof_frictionloss``),
+3. computes the water forces (:mod:`aavsim.physics.water`) into ``data.xfrc_applied`` and the
+   added mass (scaled by submersion) into the free joints' ``dof_armature``,
 4. advances MuJoCo ``n_hold`` steps of Δt in one ``mj_step(..., nstep=n_hold)`` call
-   (controls and water forces are held over them: a zero-order hold, by default 40 ms; the
+   (controls and water forces are held over them: a zero-order hold, by default 100 ms; the
    submerged volume is evaluated at the hull heights and tilts extrapolated half an interval
    ahead, which cancels the hold's half-interval lag that would otherwise eat the heave damping),
 5. checks for divergence (non-finite ``qpos``/``qvel``, MuJoCo warnings such as bad QACC) and
-   raises :class:`~aavsim.errors.PhysicsError` with the reason,
+   raises :class:`~aavsim.errors.PhysicsError` with the reason, and samples the contact loads
+   and the diagnostics (:mod:`aavsim.physics.contacts`),
 6. calls ``on_substep(sim_time_s)``.
 
 Steps 1–3 run in plain Python floats over the few vehicles and bodies (one gather per MuJoCo
 array, views into ``mjData`` captured once): numpy call overhead on 3-element arrays, not
 arithmetic, was what they cost (``benchmarks/results/physics.md``).
 
-The river level walks by eq (4) from the world stream exactly like
-:class:`~aavsim.sim.truth.KinematicTruth` (the same draws in the same order, including the eq (5)
-target noise draws, which the physics does not use — victims move by the current), so both
-fidelities see the same river for a seed: ``depth_ref()`` after step k is the same number. Inside
-the period the physical water level ramps linearly from d_ref[k] to d_ref[k+1] (a 0.1 m jump of
-the whole river surface in one physics step would kick every hull in heave); the water mocap
-plane and the current follow the ramped level.
+World stream, per period: the victims' turbulent perturbations (two normals per victim, in
+victim order, :class:`aavsim.drift.Turbulence` over T), then the eq (4) river walk. Inside the
+period the physical water level ramps linearly from d_ref[k] to d_ref[k+1] (a 0.1 m jump of the
+whole river surface in one physics step would kick every hull in heave); the water mocap plane
+and the current follow the ramped level.
 
+Victims: each feels the water velocity ``w(p, q) + u`` (the eq (1) current plus its own
+Ornstein–Uhlenbeck perturbation u, linear in time over the period, so its acceleration is
+piecewise constant) through the drag, and the flow's acceleration through the Froude–Krylov and
+added-mass force (:class:`~aavsim.physics.water.WaterForces`); being nearly neutrally buoyant, a
+victim follows the water, and its velocity variance grows as q_a·t (eq 5's statistics). A victim
+the sensing model says is sinking loses ``sink_volume_loss_m3`` of buoyancy for the period and
+goes under; released, it floats back up. The sensor sees a victim only when the top of its box
+is within ``SURFACE_TOLERANCE_M`` of the surface (:meth:`MujocoTruth.line_of_sight`).
 Victims no longer in the problem (rescued or lost) are parked far outside the map, held against
 gravity by an applied force, with their water forces off; their reported state stays at its
 last value.
-A victim the line-of-sight model says is sunk feels buoyancy against a plane below the surface
-(:class:`~aavsim.physics.water.WaterParams` ``sink_depth_m``) and ducks under for the period.
 
 Vehicle state: ``(p, q)`` the chassis origin, θ the chassis yaw (heading of its +x axis in the
 horizontal plane), v the velocity of the chassis origin projected on the heading — over ground
@@ -38,17 +46,19 @@ on land, and *through the water* in the river (depth under the vehicle > 0), cli
 planner's prediction to be consistent (reporting the over-ground projection would count the
 current twice); on land both are the same.
 
-Line of sight: ``mujoco.mj_ray`` from the vehicle's roof sensor site to the top of the victim's
-box, geom group 0 only (the terrain, alone in it), excluding the vehicle's own chassis; the
-terrain blocks when it is hit before the victim.
+Line of sight (terrain): the V-valley is two planes and the space above them is convex, so the
+segment from the vehicle's roof sensor (above the terrain) to a victim is clear exactly when the
+victim's top is above the terrain: analytic, no ray. With ``terrain_collision="heightfield"``
+(the form non-planar terrain needs) ``mujoco.mj_ray`` is cast against the terrain (geom group 0)
+instead; both give the same answer on the V-valley (``tests/test_mujoco_truth.py``).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -56,9 +66,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from aavsim import world
-from aavsim.config import Scenario
+from aavsim.config import Scenario, build_options, spec
+from aavsim.drift import Turbulence
 from aavsim.errors import ConfigError, PhysicsError
-from aavsim.physics.control import Controller, ControllerGains, actuator_map, measured_speed
+from aavsim.physics.contacts import ContactMonitor
+from aavsim.physics.control import Controller, ControllerGains, WheelState, actuator_map, measured_speed
 from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
 
 #: Called after each physics sub-step with the sim time in s (:class:`aavsim.sim.truth.Truth`).
@@ -81,13 +93,47 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 #: Default interval between control / water-force updates (s); see ``control_substeps``.
-DEFAULT_UPDATE_S = 0.04
-#: Where parked (rescued or lost) victims wait, far outside any map (m).
-PARK_POS_M = (1.0e4, 1.0e4, 1.0e3)
+DEFAULT_UPDATE_S = 0.1
+#: Longest interval between two ``on_substep`` callbacks (s): observers sample at 20 Hz.
+CALLBACK_S = 0.05
+#: Where parked (rescued or lost) victims wait, far north of any map and high above the valley
+#: planes (which are infinite) (m).
+PARK_POS_M = (0.0, 1.0e4, 1.0e3)
+#: A victim is visible when the top of its box is at most this far under the surface (m).
+SURFACE_TOLERANCE_M = 0.05
+#: Jet nozzle radius (m): a jet's thrust scales with the submerged share of its nozzle height.
+JET_RADIUS_M = 0.09
 #: MuJoCo warnings that end an episode as a physics failure.
 FATAL_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_BADCTRL",
                   "mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL")
-_OPTIONS = ("timestep_s", "control_substeps", "gains", "water", "check_every_update")
+#: Where option errors come from in messages (``aavsim: error: fidelity options: <field>: ...``).
+OPTIONS_SOURCE = "fidelity options"
+
+
+@dataclass(frozen=True)
+class MujocoOptions:
+    """Options of the MuJoCo world (``MujocoTruth(..., **options)``), validated by
+    :func:`aavsim.config.build_options`.
+
+    Attributes:
+        timestep_s: MuJoCo timestep Δt (s); default the scenario's ``physics.timestep_s``.
+        control_substeps: physics steps per control / water-force update (zero-order hold);
+            0 means ``round(0.1 s / Δt)``.
+        victims_in_scene: build the victims as MuJoCo bodies; when false the scene has none and
+            the caller carries the victims (:class:`MujocoTruth`).
+        terrain_collision: ``"planes"`` (the V-valley's two planes) or ``"heightfield"``
+            (:func:`aavsim.physics.arena.build_arena`); also selects the analytic or the ray-cast
+            line of sight.
+        diagnostics_every_step: sample the contact forces and accelerations of
+            :meth:`MujocoTruth.diagnostics` after every physics step instead of after every
+            control update (slower: one ``mj_step`` call per step; for validation runs).
+    """
+
+    timestep_s: float = spec(0.01, lo=0.0, hi=0.02, lo_open=True)
+    control_substeps: int = spec(0, lo=0)
+    victims_in_scene: bool = True
+    terrain_collision: str = spec("planes", choices=("planes", "heightfield"))
+    diagnostics_every_step: bool = False
 
 
 def _gains(value: Any) -> ControllerGains:
@@ -96,13 +142,40 @@ def _gains(value: Any) -> ControllerGains:
     if isinstance(value, ControllerGains):
         return value
     if isinstance(value, Mapping):
-        names = {f.name for f in dataclasses.fields(ControllerGains)}
-        bad = sorted(set(value) - names)
-        if bad:
-            raise ConfigError("fidelity options", f"gains.{bad[0]}",
-                              f"expected one of {', '.join(sorted(names))}")
-        return ControllerGains(**value)
-    raise ConfigError("fidelity options", "gains", f"expected a mapping, got {value!r}")
+        try:
+            return build_options(ControllerGains, value, OPTIONS_SOURCE)
+        except ConfigError as exc:
+            raise ConfigError(exc.source, f"gains.{exc.field}", exc.allowed) from None
+    raise ConfigError(OPTIONS_SOURCE, "gains", f"expected a mapping, got {value!r}")
+
+
+def _options(scenario: Scenario, options: Mapping[str, Any]
+             ) -> tuple[MujocoOptions, ControllerGains, WaterParams]:
+    """Split and validate ``MujocoTruth``'s keyword options; the water density is the scenario's
+    unless a ``water`` override is given."""
+    rest = {k: v for k, v in options.items() if k not in ("gains", "water")}
+    if rest.get("timestep_s") is None:
+        rest["timestep_s"] = scenario.physics.timestep_s
+    if rest.get("control_substeps") is None:
+        rest.pop("control_substeps", None)
+    opts = build_options(MujocoOptions, rest, OPTIONS_SOURCE)
+    water = options.get("water")
+    if water is None:
+        water = WaterParams(density_kgpm3=scenario.physics.water_density_kgpm3)
+    elif not isinstance(water, WaterParams):
+        raise ConfigError(OPTIONS_SOURCE, "water", f"expected WaterParams, got {water!r}")
+    return opts, _gains(options.get("gains")), water
+
+
+def _updates_per_period(period: float, dt: float, hold_option: int) -> tuple[int, int]:
+    """(physics steps per update, updates per period) for timestep ``dt``."""
+    hold = max(1, round(DEFAULT_UPDATE_S / dt)) if hold_option == 0 else hold_option
+    n_updates = round(period / (dt * hold))
+    if n_updates < 1 or abs(n_updates * dt * hold - period) > 1e-9 * max(period, 1.0):
+        raise ConfigError(OPTIONS_SOURCE, "control_substeps",
+                          f"timestep × substeps must divide the period {period:g} s, "
+                          f"got {dt:g} s × {hold}")
+    return hold, n_updates
 
 
 class MujocoTruth:
@@ -110,12 +183,20 @@ class MujocoTruth:
 
     Args:
         scenario: the scenario (arena, river, vehicles, victims, ``physics`` settings).
-        rng: the world stream (the d_ref walk, eq 4).
-        timestep_s: MuJoCo timestep override (default ``scenario.physics.timestep_s``).
-        control_substeps: physics steps per control / water-force update (zero-order hold);
-            default ``round(0.04 s / timestep)``.
-        gains: :class:`ControllerGains` or a mapping of its fields.
-        water: :class:`WaterParams` override.
+        rng: the world stream (victim turbulence, the d_ref walk of eq 4).
+        **options: :class:`MujocoOptions` fields (``timestep_s``, ``control_substeps``,
+            ``victims_in_scene``, ``terrain_collision``), ``gains`` (:class:`ControllerGains` or
+            a mapping of its fields) and ``water`` (a :class:`WaterParams` override).
+
+    With ``victims_in_scene=False`` the scene has no victim bodies: the victims are the caller's
+    (e.g. a numpy drift process), :meth:`target_states` returns an empty (0, 4) array,
+    :meth:`step` ignores ``active`` and ``sunk`` and draws only the eq (4) river walk from the
+    world stream (the caller draws its victims' noise), and :meth:`line_of_sight_points` gives
+    the terrain line of sight to any points.
+
+    The compiled arena is cached per scenario content (:func:`aavsim.physics.arena.build_arena`):
+    a worker running many episodes of a scenario compiles it once and each episode starts from a
+    copy of the model and fresh data at the initial state.
 
     Attributes:
         model, data, arena: the compiled MuJoCo model, its data and the :class:`Arena`.
@@ -134,84 +215,94 @@ class MujocoTruth:
         return self
 
     def __init__(self, scenario: Scenario, rng: np.random.Generator, **options: Any) -> None:
-        unknown = sorted(set(options) - set(_OPTIONS))
-        if unknown:
-            raise ConfigError("fidelity options", unknown[0], f"expected one of {', '.join(_OPTIONS)}")
         from aavsim.physics.arena import build_arena
 
+        opts, gains, water = _options(scenario, options)
         self.scenario = scenario
+        self.options = opts
         self._rng = rng
-        dt = float(options.get("timestep_s") or scenario.physics.timestep_s)
-        if not (0.0 < dt <= 0.02):
-            raise ConfigError("fidelity options", "timestep_s", f"expected a number in (0, 0.02], got {dt!r}")
-        period = scenario.episode.step_s
-        hold = options.get("control_substeps")
-        hold = max(1, round(DEFAULT_UPDATE_S / dt)) if hold is None else int(hold)
-        if hold < 1:
-            raise ConfigError("fidelity options", "control_substeps", f"expected an integer >= 1, got {hold!r}")
-        n_updates = round(period / (dt * hold))
-        if n_updates < 1 or abs(n_updates * dt * hold - period) > 1e-9 * max(period, 1.0):
-            raise ConfigError("fidelity options", "control_substeps",
-                              f"timestep × substeps must divide the period {period:g} s, "
-                              f"got {dt:g} s × {hold}")
-        self._dt, self._hold, self._n_updates = dt, hold, n_updates
-        self._lead_s = 0.5 * dt * hold if hold > 1 else 0.0
-        self.arena = build_arena(scenario)
+        self._dt = opts.timestep_s
+        self._hold, self._n_updates = _updates_per_period(scenario.episode.step_s, self._dt,
+                                                          opts.control_substeps)
+        self._lead_s = 0.5 * self._dt * self._hold if self._hold > 1 else 0.0
+        size = max(1, math.floor(CALLBACK_S / self._dt + 1e-9))
+        self._chunks = [size] * (self._hold // size) + ([self._hold % size] if self._hold % size else [])
+        self.arena = build_arena(scenario, victims=opts.victims_in_scene,
+                                 terrain_collision=opts.terrain_collision)
         self.model = self.arena.model
-        self.model.opt.timestep = dt
+        self.model.opt.timestep = self._dt
         self.data = self.arena.initial_data()
-        m, d = self.model, self.data
         self._veh = self.arena.vehicles
         self._vic = self.arena.victims
-        params = options.get("water") or WaterParams()
-        if not isinstance(params, WaterParams):
-            raise ConfigError("fidelity options", "water", f"expected WaterParams, got {params!r}")
-        bodies = [FloatingBody(v.body_id, v.dof_adr, v.hull_half_extents_m, v.hull_center_m,
-                               params.vehicle_cd, params.vehicle_linear_nspm3) for v in self._veh]
-        bodies += [FloatingBody(t.body_id, t.dof_adr, t.half_extents_m, (0.0, 0.0, 0.0),
-                                params.victim_cd, params.victim_linear_nspm3) for t in self._vic]
-        self.water = WaterForces(bodies, scenario.terrain, scenario.river, params)
-        self.controller = Controller(scenario, actuator_map(m, self._veh), m.actuator_ctrlrange,
-                                     _gains(options.get("gains")))
         self._nv = len(self._veh)
-        self._veh_weight = -float(m.opt.gravity[2]) * np.array([v.mass_kg for v in self._veh])
-        self._veh_lin_drag = self.water.lin[:self._nv, 0].copy()
-        self._veh_quad_drag = self.water.quad[:self._nv, 0].copy()
+        self._init_water(water)
+        self.controller = Controller(scenario, actuator_map(self.model, self._veh),
+                                     self.model.actuator_ctrlrange, gains,
+                                     frictionloss=self.model.dof_frictionloss,
+                                     added_mass_kg=self.water.added_mass[:self._nv, 0])
+        self._init_indices()
+        self._init_state()
+
+    def _init_water(self, params: WaterParams) -> None:
+        bodies = [FloatingBody(v.body_id, v.dof_adr, v.hull_half_extents_m, v.hull_center_m,
+                               params.vehicle_cd, params.vehicle_linear_nspm3, v.mass_kg) for v in self._veh]
+        bodies += [FloatingBody(t.body_id, t.dof_adr, t.half_extents_m, (0.0, 0.0, 0.0),
+                                params.victim_cd, params.victim_linear_nspm3, t.mass_kg) for t in self._vic]
+        self.water = WaterForces(bodies, self.scenario.terrain, self.scenario.river, params)
+        weight = -float(self.model.opt.gravity[2]) * np.array([v.mass_kg for v in self._veh])
+        self._veh_weight_l = weight.tolist()
+        self._veh_lin_drag_l = self.water.lin[:self._nv, 0].tolist()
+        self._veh_quad_drag_l = self.water.quad[:self._nv, 0].tolist()
+        self.turbulence = Turbulence(self.scenario.target_motion.accel_noise_m2ps3)
+        self._u0 = np.zeros((len(self._vic), 2))  # turbulent perturbation at the period start
+        self._du = np.zeros((len(self._vic), 2))  # its change over the period
+
+    def _init_indices(self) -> None:
+        """Index arrays and views into ``mjData`` captured once (the hot loop reads them)."""
+        d = self.data
+
+        def dofs(handles: Any, k: int) -> NDArray[np.int64]:
+            return np.array([[h.dof_adr + i for i in range(k)] for h in handles],
+                            dtype=np.int64).reshape(-1, k)
+
         self._veh_body = np.array([v.body_id for v in self._veh], dtype=np.int64)
-        self._ones3 = np.ones(3)
-        self._veh_lin = np.array([[v.dof_adr + i for i in range(3)] for v in self._veh],
-                                 dtype=np.int64).reshape(-1, 3)
+        self._veh_lin, self._veh_dof6 = dofs(self._veh, 3), dofs(self._veh, 6)
         self._vic_body = np.array([t.body_id for t in self._vic], dtype=np.int64)
-        self._vic_lin = np.array([[t.dof_adr + i for i in range(3)] for t in self._vic],
-                                 dtype=np.int64).reshape(-1, 3)
+        self._vic_lin = dofs(self._vic, 3)
+        self._ones3 = np.ones(3)
         self._warn_ids = np.array([int(getattr(mujoco.mjtWarning, w)) for w in FATAL_WARNINGS])
-        # Views into mjData captured once (the hot loop reads them every update).
         self._warn_number, self._qpos, self._qvel = d.warning.number, d.qpos, d.qvel
         self._water_mocap = self.arena.water_mocap
-        self._veh_dof6 = np.array([[v.dof_adr + i for i in range(6)] for v in self._veh],
-                                  dtype=np.int64).reshape(-1, 6)
-        self._veh_weight_l = self._veh_weight.tolist()
-        self._veh_lin_drag_l = self._veh_lin_drag.tolist()
-        self._veh_quad_drag_l = self._veh_quad_drag.tolist()
-        self._d_ref = scenario.river.depth_ref_m
+        self._ray_group = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
+        self._ray_geom = np.zeros(1, dtype=np.int32)
+        self._contacts = ContactMonitor(self.model, self.data, self._veh, self._dt)
+        self._jet_sites = np.array([v.jet_sites for v in self._veh], dtype=np.int64).reshape(-1, 2)
+        self._spin_dofs = np.array([[self.model.jnt_dofadr[j] for j in v.wheel_joints[:2]]
+                                    for v in self._veh], dtype=np.int64).reshape(-1, 2)
+        # Added mass into the free joints' armature: world x, y, z and the body-frame yaw dof.
+        six = np.vstack([self._veh_dof6, dofs(self._vic, 6)])
+        self._arm_dofs = six[:, [0, 1, 2, 5]].ravel()
+        self._arm_base_l = self.model.dof_armature[self._arm_dofs].reshape(-1, 4).tolist()
+        self._am_l = self.water.added_mass.tolist()
+
+    def _init_state(self) -> None:
+        """Victims at the local river velocity (as in the kinematic world), water at d_ref."""
+        m, d, s = self.model, self.data, self.scenario
+        self._d_ref = s.river.depth_ref_m
         self.sim_time_s = 0.0
         self._active = np.ones(len(self._vic), dtype=bool)
         self._parked = np.zeros(0, dtype=np.int64)
         self._park_wrench = np.zeros((0, 6))
-        # Victims start with the local river velocity (as in the kinematic world).
         mujoco.mj_kinematics(m, d)
         if len(self._vic):
             pos = d.xpos[self._vic_body]
-            cur = world.current_velocity(scenario.terrain, scenario.river, pos[:, 0], pos[:, 1],
-                                         self._d_ref)
+            cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
             d.qvel[self._vic_lin[:, 0]] = cur[:, 0]
             d.qvel[self._vic_lin[:, 1]] = cur[:, 1]
         d.mocap_pos[self.arena.water_mocap, 2] = self._d_ref
         mujoco.mj_forward(m, d)
         self._last_targets = self._target_rows()
-        self._ray_group = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
-        self._ray_geom = np.zeros(1, dtype=np.int32)
-        self._noise_shape = np.zeros((len(self._vic), 4))
+        self._wet_l = [False] * self._nv
 
     # -- state -------------------------------------------------------------------------
     def _vehicle_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -254,6 +345,10 @@ class MujocoTruth:
     def depth_ref(self) -> float:
         return self._d_ref
 
+    def turbulence_mps(self) -> FloatArray:
+        """(M, 2) each victim's turbulent perturbation u of the water velocity now (m/s)."""
+        return self._u0.copy()
+
     # -- stepping ----------------------------------------------------------------------
     def _park(self, newly: NDArray[np.int64]) -> None:
         m, d = self.model, self.data
@@ -286,83 +381,181 @@ class MujocoTruth:
     def step(self, controls: FloatArray, active: BoolArray, sunk: BoolArray,
              on_substep: SubstepCallback | None = None) -> None:
         s = self.scenario
-        m, d = self.model, self.data
-        active = np.asarray(active, dtype=bool)
-        newly = np.flatnonzero(self._active & ~active).astype(np.int64)
-        if newly.size:
-            self._last_targets = np.where(self._active[:, None], self._target_rows(), self._last_targets)
-            self._active = self._active & active
-            self._park(newly)
-        nveh = self._nv
-        sunk_now = np.asarray(sunk, dtype=bool) & self._active
-        offsets = self.water.level_offset_m.copy()
-        offsets[nveh:] = np.where(sunk_now, self.water.params.sink_depth_m, 0.0)
-        self.water.set_level_offsets(offsets)
-        controls = np.asarray(controls, dtype=float).reshape(nveh, 2)
-
-        pos, heading, lin, _ = self._vehicle_arrays()
-        wet = world.in_river(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
-        cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
-        self.controller.set_command(controls, measured_speed(lin, heading, cur, wet), heading, wet)
+        self._begin_period(np.asarray(controls, dtype=float).reshape(self._nv, 2), active, sunk)
         t0 = self.sim_time_s
+        period = s.episode.step_s
         dt_update = self._dt * self._hold
-        # Same world-stream draws as KinematicTruth: eq (5) noise (unused here), then eq (4).
-        # (``world.target_step`` draws them through ``multivariate_normal``, which consumes
-        # exactly one standard normal per state component; the values are not needed here.)
-        if s.target_motion.accel_noise_m2ps3 > 0.0:
-            self._rng.standard_normal(self._noise_shape.shape)
         d_start = self._d_ref
         d_end = world.depth_ref_walk(d_start, s.river.depth_walk_var_m2, self._rng)
-        wet_l = wet.tolist()
-        weight, lin_drag, quad_drag = self._veh_weight_l, self._veh_lin_drag_l, self._veh_quad_drag_l
-        sw, se = s.terrain.slope_west, s.terrain.slope_east
-        c1, c2 = s.river.c1_mps, s.river.c2
+        d = self.data
         for u in range(self._n_updates):
             level = d_start + (d_end - d_start) * (u + 1) / self._n_updates
             d.mocap_pos[self._water_mocap, 2] = level
-            # Vehicle state in plain floats (a few vehicles: faster than numpy calls).
-            mats, ps, qv = (d.xmat[self._veh_body].tolist(), d.xpos[self._veh_body, 0].tolist(),
-                            d.qvel[self._veh_dof6].tolist())
-            frac = self.water.fraction.tolist()
-            headings, speeds, yaws, resists = [], [], [], []
-            for i in range(nveh):
-                r, (vx, vy, _, w0, w1, w2) = mats[i], qv[i]
-                th = math.atan2(r[3], r[0])  # chassis +x projected on the ground
-                # Speed along the heading through the water (current (0, −w), eq 1) when wet.
-                p = ps[i]
-                depth = level - (se * p if p > 0.0 else -sw * p)
-                if wet_l[i] and depth > 0.0:
-                    w = c1 * (math.log(depth) + c2)
-                    if w > 0.0:
-                        vy += w
-                v = vx * math.cos(th) + vy * math.sin(th)
-                headings.append(th)
-                speeds.append(v)
-                yaws.append(r[6] * w0 + r[7] * w1 + r[8] * w2)  # world z of the body-frame ω
-                # Known resistance along the heading: slope gravity (R[2,0] = sin pitch, nose up
-                # > 0) and the water model's hull drag at this speed.
-                resists.append(weight[i] * r[6] + frac[i] * (lin_drag[i] + quad_drag[i] * abs(v)) * v)
-            self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists)
+            if len(self._vic):  # the turbulent perturbation at the middle of this hold
+                self.water.water_velocity_mps[self._nv:] = self._u0 + self._du * ((u + 0.5) / self._n_updates)
             self.water.apply(d, level, self._lead_s)
+            speeds, headings, yaws, resists, wheels = self._control_inputs(level)
+            self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists,
+                                   wheels)
+            self._set_added_mass()
             if self._parked.size:  # hold parked victims against gravity
                 d.xfrc_applied[self._parked] = self._park_wrench
-            mujoco.mj_step(m, d, self._hold)
+            self._advance(t0 + u * dt_update, on_substep)
             self.sim_time_s = t0 + (u + 1) * dt_update
             self._check(u + 1)
-            if on_substep is not None:
-                on_substep(self.sim_time_s)
-        self.sim_time_s = t0 + s.episode.step_s
+        self.sim_time_s = t0 + period
         self._d_ref = d_end
+        self._u0 = self._u0 + self._du
+
+    def _advance(self, t_start: float, on_substep: SubstepCallback | None) -> None:
+        """One hold of ``n_hold`` physics steps; with a callback, in chunks of at most
+        ``CALLBACK_S`` (observers such as the video and the Rerun bridge sample at 20 Hz even when
+        the control updates are slower)."""
+        m, d = self.model, self.data
+        every = self.options.diagnostics_every_step
+        if on_substep is None and not every:
+            mujoco.mj_step(m, d, self._hold)
+            self._contacts.sample()
+            return
+        done = 0
+        for n in self._chunks:
+            if every:
+                for _ in range(n):
+                    mujoco.mj_step(m, d)
+                    self._contacts.sample()
+            else:
+                mujoco.mj_step(m, d, n)
+            done += n
+            if on_substep is not None:
+                self.sim_time_s = t_start + done * self._dt
+                on_substep(self.sim_time_s)
+        if not every:
+            self._contacts.sample()
+
+    def _begin_period(self, controls: FloatArray, active: BoolArray, sunk: BoolArray) -> None:
+        """Park newly removed victims, set the sinking victims' buoyancy loss, draw the victims'
+        turbulence for the period and start the controller's period."""
+        s = self.scenario
+        if len(self._vic):
+            active = np.asarray(active, dtype=bool)
+            newly = np.flatnonzero(self._active & ~active).astype(np.int64)
+            if newly.size:
+                self._last_targets = np.where(self._active[:, None], self._target_rows(),
+                                              self._last_targets)
+                self._active = self._active & active
+                self._park(newly)
+            loss = self.water.buoyancy_loss_m3.copy()
+            loss[self._nv:] = np.where(np.asarray(sunk, dtype=bool) & self._active,
+                                       self.water.params.sink_volume_loss_m3, 0.0)
+            self.water.set_buoyancy_loss(loss)
+            period = s.episode.step_s
+            if self.turbulence.accel_noise_m2ps3 > 0.0:
+                self._du = self.turbulence.step(self._u0, period, self._rng) - self._u0
+            self.water.water_accel_mps2[self._nv:] = self._du / period
+        pos, heading, lin, _ = self._vehicle_arrays()
+        wet = world.in_river(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
+        cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
+        self._wet_l = wet.tolist()
+        v = measured_speed(lin, heading, cur, wet)
+        self.controller.set_command(controls, np.column_stack([pos[:, 0], pos[:, 1], v, heading]),
+                                    self._d_ref)
+
+    def _set_added_mass(self) -> None:
+        """Added mass scaled by submersion into the free joints' armature: world x/y from the
+        hull's surge and sway values by its heading (cos²/sin² mix; the small cross term of a
+        turned hull is left out), heave on world z, yaw on the body z dof. Plain floats."""
+        w = self.water
+        mats = self.data.xmat[w.body_ids][:, [0, 3]].tolist()
+        out = []
+        for (cx, cy), sc, (ms, mw, mh, my), base in zip(mats, w.added_scale.tolist(), self._am_l, self._arm_base_l,
+                                                          strict=True):
+            h = cx * cx + cy * cy
+            c2 = cx * cx / h if h > 1e-12 else 1.0
+            out += [base[0] + sc * (ms * c2 + mw * (1.0 - c2)), base[1] + sc * (ms * (1.0 - c2) + mw * c2),
+                    base[2] + sc * mh, base[3] + sc * my]
+        self.model.dof_armature[self._arm_dofs] = out
+
+    def _control_inputs(self, level: float) -> tuple[list[float], list[float], list[float], list[float],
+                                                     list[WheelState]]:
+        """Per vehicle, in plain floats (a few vehicles: faster than numpy calls): speed along
+        the heading (through the water when wet, current (0, −w) of eq 1), heading, yaw rate,
+        the known resistance along the heading (slope gravity, R[2,0] = sin pitch with the nose
+        up > 0, and the water model's hull drag at this speed), and the front wheels' loads and
+        spin and the jets' submersion (:class:`WheelState`)."""
+        d = self.data
+        mats, qv = d.xmat[self._veh_body].tolist(), d.qvel[self._veh_dof6].tolist()
+        w_cur = self.water.centre_speed_mps[:self._nv].tolist()  # eq (1) at the hull centres, this update
+        jet_z = d.site_xpos[self._jet_sites, 2].tolist()
+        k_jet = 0.5 / JET_RADIUS_M
+        loads = self._contacts.wheel_loads_n[:, :2].tolist()
+        spins = d.qvel[self._spin_dofs].tolist()
+        frac = self.water.fraction.tolist()
+        weight, lin_drag, quad_drag = self._veh_weight_l, self._veh_lin_drag_l, self._veh_quad_drag_l
+        headings, speeds, yaws, resists, wheels = [], [], [], [], []
+        for i in range(self._nv):
+            r, (vx, vy, _, w0, w1, w2) = mats[i], qv[i]
+            th = math.atan2(r[3], r[0])  # chassis +x projected on the ground
+            if self._wet_l[i]:
+                vy += w_cur[i]
+            v = vx * math.cos(th) + vy * math.sin(th)
+            headings.append(th)
+            speeds.append(v)
+            yaws.append(r[6] * w0 + r[7] * w1 + r[8] * w2)  # world z of the body-frame ω
+            resists.append(weight[i] * r[6] + frac[i] * (lin_drag[i] + quad_drag[i] * abs(v)) * v)
+            jl, jr = ((level - z) * k_jet + 0.5 for z in jet_z[i])
+            wheels.append(WheelState(loads[i][0], loads[i][1], spins[i][0], spins[i][1],
+                                     min(max(jl, 0.0), 1.0), min(max(jr, 0.0), 1.0)))
+        return speeds, headings, yaws, resists, wheels
+
+    def diagnostics(self) -> dict[str, Any]:
+        """How sane the physics stayed since the start of the episode.
+
+        Returns:
+            ``{"peak_contact_force_N": float, "peak_contact_body": str, "peak_accel_mps2": float,
+            "warnings": {name: count}, "timestep_s": float}``: the largest contact normal force
+            (N) and the body that felt it (the non-terrain body of the contact), the largest
+            chassis acceleration (m/s², the kinematic acceleration of the chassis origin, so
+            gravity is excluded), every MuJoCo warning raised (name → count; a fatal one also
+            ends the episode), and the MuJoCo timestep (s). Forces and accelerations are sampled
+            after every control update (the last physics step of each hold), or after every
+            physics step with ``diagnostics_every_step=True``.
+        """
+        return self._contacts.diagnostics()
 
     def line_of_sight(self, vehicle: int, targets: NDArray[np.int64]) -> BoolArray:
+        """Line of sight from a vehicle's sensor site to the top of victim boxes: the terrain
+        does not block it and the victim is at the surface (its top at most
+        ``SURFACE_TOLERANCE_M`` under the water)."""
+        d = self.data
+        idx = np.asarray(targets, dtype=np.int64)
+        if not idx.size:
+            return np.zeros(0, dtype=bool)
+        bodies = self._vic_body[idx]
+        half_z = np.array([self._vic[int(j)].half_extents_m[2] for j in idx])
+        ends = d.xpos[bodies] + d.xmat[bodies][:, [2, 5, 8]] * half_z[:, None]  # body z axis
+        level = float(d.mocap_pos[self._water_mocap, 2])
+        return self.line_of_sight_points(vehicle, ends) & (ends[:, 2] >= level - SURFACE_TOLERANCE_M)
+
+    def line_of_sight_points(self, vehicle: int, points_m: FloatArray) -> BoolArray:
+        """Terrain line of sight from a vehicle's sensor site to world points (K, 3) in m (for
+        victims the scene does not carry); true where the terrain does not block the segment."""
+        pts = np.asarray(points_m, dtype=float).reshape(-1, 3)
+        if self.options.terrain_collision == "planes":
+            # Above two planes is convex: the segment from the sensor (above) is clear iff the
+            # end point is not under the terrain.
+            return np.asarray(pts[:, 2] >= world.elevation(self.scenario.terrain, pts[:, 0]), dtype=bool)
+        return self.ray_line_of_sight(vehicle, pts)
+
+    def ray_line_of_sight(self, vehicle: int, points_m: FloatArray) -> BoolArray:
+        """:meth:`line_of_sight_points` by ``mujoco.mj_ray`` against the terrain heightfield
+        (geom group 0), excluding the vehicle's own body."""
         m, d = self.model, self.data
         h = self._veh[vehicle]
         start = d.site_xpos[h.sensor_site].copy()
-        out = np.ones(len(targets), dtype=bool)
-        for k, j in enumerate(np.asarray(targets, dtype=np.int64)):
-            vic = self._vic[int(j)]
-            end = d.xpos[vic.body_id] + d.xmat[vic.body_id].reshape(3, 3)[:, 2] * vic.half_extents_m[2]
-            vec = end - start
+        pts = np.asarray(points_m, dtype=float).reshape(-1, 3)
+        out = np.ones(len(pts), dtype=bool)
+        for k in range(len(pts)):
+            vec = pts[k] - start
             if not np.any(vec):
                 continue
             x = mujoco.mj_ray(m, d, start, vec, self._ray_group, 1, h.body_id, self._ray_geom)
@@ -383,5 +576,4 @@ class MujocoTruth:
         return self._hold
 
 
-__all__ = ["FATAL_WARNINGS", "MujocoTruth"]
-
+__all__ = ["FATAL_WARNINGS", "MujocoOptions", "MujocoTruth"]
