@@ -228,6 +228,10 @@ def test_spare_vehicles_double_up_on_the_hardest_victim() -> None:
 def test_options_are_reported_and_checked() -> None:
     pl = make_planner("nbo", ectg="intercept-time", target_motion="current", horizon=8)
     assert (pl.config.ectg, pl.config.target_motion, pl.config.horizon) == ("intercept-time", "current", 8)
+    b = _two_pair_belief()
+    for h in (3, 8):  # the plan covers s_0 … s_{H+1}
+        plan = make_planner("nbo", horizon=h).plan(b)
+        assert plan.nominal_paths.shape == (2, h + 2, 2) and plan.target_paths.shape == (2, h + 2, 2)
     defaults = make_planner("nbo").config
     assert (defaults.ectg, defaults.target_motion) == ("distance", "constant-velocity")
     with pytest.raises(ConfigError) as e:
