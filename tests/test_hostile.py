@@ -24,9 +24,10 @@ from typing import Any
 import pytest
 
 Setup = Callable[[Path], Any]
-HEADER = ("scenario,planner,fidelity,seed,avg_rescue_time,rescued,n_targets,steps,"
-          "planner_ms_median,wall_s,status,reason\n")
-ROW = "I,greedy,kinematic,0,12.5,2,2,13,1.0,0.5,ok,\n"
+HEADER = ("scenario,planner,fidelity,vehicles,victims,sensing,seed,avg_rescue_time,rescued,"
+          "n_targets,steps,planner_ms_median,wall_s,status,reason,peak_contact_force_N,"
+          "peak_accel_mps2,physics_warnings\n")
+ROW = "I,greedy,kinematic,kinematic,paper,paper,0,12.5,2,2,13,1.0,0.5,ok,,,,\n"
 CAMP = ("campaign", "--scenarios", "I", "--planners", "greedy", "--runs", "1", "--max-steps", "5",
         "--workers", "1", "--quiet", "--out", "{tmp}/c")
 RUN = ("run", "--fidelity", "kinematic", "--planner", "greedy", "--max-steps", "3", "--no-rerun")
@@ -103,7 +104,8 @@ CASES: tuple[Case, ...] = (
     # -- bad folders and unreadable results -----------------------------------------------------
     Case("campaign-out-is-a-file", CAMP, "--out {tmp}/c: <folder>: is not a folder", _files({"c": b"x"})),
     Case("results-not-utf8", CAMP, f"--out {{tmp}}/c: results.csv: line 2 is not UTF-8 text; {RR}",
-         _files({"c/results.csv": HEADER.encode() + b"I,greedy,kinematic,0,\xff\xfe,2,2,13,1,1,ok,\n"})),
+         _files({"c/results.csv": HEADER.encode()
+                 + b"I,greedy,kinematic,kinematic,paper,paper,0,\xff\xfe,2,2,13,1,1,ok,,,,\n"})),
     Case("results-non-numeric-cell", CAMP,
          f"--out {{tmp}}/c: results.csv: line 2: avg_rescue_time: expected a number, got 'abc'; {RR}",
          _files({"c/results.csv": (HEADER + ROW.replace("12.5", "abc")).encode()})),
@@ -111,7 +113,7 @@ CASES: tuple[Case, ...] = (
          f"--out {{tmp}}/c: results.csv: line 2: status: expected one of ok, failed, error, got 'done'; {RR}",
          _files({"c/results.csv": (HEADER + ROW.replace(",ok,", ",done,")).encode()})),
     Case("results-short-line-mid-file", CAMP,
-         f"--out {{tmp}}/c: results.csv: line 2 has 3 cells, expected 12; {RR}",
+         f"--out {{tmp}}/c: results.csv: line 2 has 3 cells, expected 18; {RR}",
          _files({"c/results.csv": (HEADER + "I,greedy,kinematic\n" + ROW).encode()})),
     Case("results-is-a-directory", CAMP, f"--out {{tmp}}/c: results.csv: is not a regular file; {RR}",
          _files({"c/results.csv": None})),
@@ -190,7 +192,8 @@ CASES: tuple[Case, ...] = (
     Case("campaign-max-steps-huge", (*CAMP[:-2], "--max-steps", "10000000", "--out", "{tmp}/c"),
          "--max-steps: 10000000: expected an integer in [1, 100000]"),
     # -- mistakes that were already handled ---------------------------------------------------
-    Case("unknown-planner", ("run", "--planner", "foo"), "unknown planner 'foo'; allowed: greedy, nbo"),
+    Case("unknown-planner", ("run", "--planner", "foo"),
+         "unknown planner 'foo'; allowed: greedy, nbo, nbo-decentralised, nbo-primitives"),
     Case("unknown-scenario", ("run", "--scenario", "IV"),
          "unknown scenario 'IV'; allowed: I, II, III, <path to a .toml file>"),
     Case("missing-scenario-file", ("run", "--scenario", "missing.toml"), "missing.toml: <file>: no such file"),
