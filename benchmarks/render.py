@@ -35,20 +35,25 @@ class _TimedFrames(render.VideoRecorder):
     """The video recorder, timing every frame (render + overlays + caption + encode)."""
 
     seconds = 0.0
+    cpu_seconds = 0.0
 
     def _grab(self, sim_time_s: float) -> None:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         super()._grab(sim_time_s)
         if self.frames > 1:  # frame 0 warms up (GL context, first upload)
             self.seconds += time.perf_counter() - t0
+            self.cpu_seconds += time.process_time() - c0
 
 
-def frames_per_second(quality: str, overlays: bool, steps: int, tmp: Path) -> tuple[float, int, str]:
+def frames_per_second(quality: str, overlays: bool, steps: int, tmp: Path) -> tuple[float, int, str, float]:
     """Frames/s of the recorder at 1280×720 on a real mujoco episode (scenario I, nbo, chase
-    camera, 20 fps of sim time): frames after the first over the time spent making them."""
+    camera, 20 fps of sim time): frames after the first over the wall time spent making them;
+    and the process CPU time per frame (ms; all threads, so llvmpipe's rasteriser threads count;
+    the ffmpeg encoder is a separate process)."""
     video = _TimedFrames(tmp / f"fps_{quality}_{overlays}.mp4", quality=quality, overlays=overlays)
     run_episode(load_scenario("I"), "nbo", "mujoco", 0, max_steps=steps, observers=[video])
-    return (video.frames - 1) / video.seconds, video.frames, video.gl_renderer
+    n = video.frames - 1
+    return n / video.seconds, video.frames, video.gl_renderer, 1e3 * video.cpu_seconds / n
 
 
 class _Timed(Observer):
@@ -116,13 +121,14 @@ def main() -> None:
     s = load_scenario("I")
     lines: list[str] = []
 
-    fps: dict[tuple[str, bool], tuple[float, int]] = {}
+    fps: dict[tuple[str, bool], tuple[float, int, float]] = {}
     gl = ""
     for quality, overlays in (("fast", True), ("fast", False), ("full", True)):
         steps = args.video_steps if quality == "fast" else 1
-        rate, frames, gl = frames_per_second(quality, overlays, steps, tmp)
-        fps[quality, overlays] = (rate, frames)
-        print(f"fps {quality} overlays={overlays}: {rate:.2f} ({frames} frames, {gl})", flush=True)
+        rate, frames, gl, cpu_ms = frames_per_second(quality, overlays, steps, tmp)
+        fps[quality, overlays] = (rate, frames, cpu_ms)
+        print(f"fps {quality} overlays={overlays}: {rate:.2f} ({frames} frames, {cpu_ms:.1f} CPU ms/frame, {gl})",
+              flush=True)
 
     # Rerun logging overhead: whole episodes, interleaved, medians of repeats.
     run_episode(s, args.planner, "kinematic", 0)  # warm-up (imports, caches)
@@ -154,10 +160,10 @@ def main() -> None:
         "Frames of a real mujoco episode (scenario I, nbo, chase camera, 20 frames per simulated "
         "second), frame 0 excluded (GL warm-up).",
         "",
-        "| quality | overlays | frames | frames/s | ms/frame |",
-        "| --- | --- | --- | --- | --- |",
-        *[f"| {q} | {'on' if o else 'off'} | {fr - 1} | {r:.2f} | {1e3 / r:.1f} |"
-          for (q, o), (r, fr) in fps.items()],
+        "| quality | overlays | frames | frames/s | wall ms/frame | CPU ms/frame |",
+        "| --- | --- | --- | --- | --- | --- |",
+        *[f"| {q} | {'on' if o else 'off'} | {fr - 1} | {r:.2f} | {1e3 / r:.1f} | {c:.1f} |"
+          for (q, o), (r, fr, c) in fps.items()],
         "",
         "`auto` (the default) picks `fast` on a software rasteriser such as llvmpipe, `full` on a GPU.",
         "",
