@@ -267,26 +267,25 @@ def _build(cls: type, data: Any, base: Any, where: str, prefix: str) -> Any:
     return dataclasses.replace(base, **values)
 
 
-def _convert(typ: Any, value: Any, base: Any, meta: Mapping[str, Any], where: str, fld: str,
-             name: str) -> Any:
-    origin = typing.get_origin(typ)
-    if isinstance(typ, type) and dataclasses.is_dataclass(typ):
-        return _build(typ, value, base, where, f"{fld}.")
-    if origin is tuple:
-        args = typing.get_args(typ)
-        if len(args) == 2 and args[1] is Ellipsis and args[0] is str:
-            if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
-                raise ConfigError(where, fld, f"expected a list of strings, got {value!r}")
-            return tuple(value)
-        if len(args) == 2 and args[1] is Ellipsis:
-            item_cls = _LIST_ITEM_TYPES[name]
-            if not isinstance(value, list):
-                raise ConfigError(where, fld, f"expected an array of tables, got {value!r}")
-            return tuple(_build(item_cls, item, item_cls(), where, f"{fld}[{i}].")
-                         for i, item in enumerate(value))
-        if not isinstance(value, list) or len(value) != len(args):
-            raise ConfigError(where, fld, f"expected an array of {len(args)} numbers, got {value!r}")
-        return tuple(_check_number(v, a, {}, where, fld) for v, a in zip(value, args, strict=True))
+def _convert_tuple(typ: Any, value: Any, where: str, fld: str, name: str) -> tuple[Any, ...]:
+    args = typing.get_args(typ)
+    if len(args) == 2 and args[1] is Ellipsis and args[0] is str:
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            raise ConfigError(where, fld, f"expected a list of strings, got {value!r}")
+        return tuple(value)
+    if len(args) == 2 and args[1] is Ellipsis:
+        item_cls = _LIST_ITEM_TYPES[name]
+        if not isinstance(value, list):
+            raise ConfigError(where, fld, f"expected an array of tables, got {value!r}")
+        return tuple(_build(item_cls, item, item_cls(), where, f"{fld}[{i}].")
+                     for i, item in enumerate(value))
+    if not isinstance(value, list) or len(value) != len(args):
+        raise ConfigError(where, fld, f"expected an array of {len(args)} numbers, got {value!r}")
+    return tuple(_check_number(v, a, {}, where, fld) for v, a in zip(value, args, strict=True))
+
+
+def _convert_scalar(typ: Any, value: Any, meta: Mapping[str, Any], where: str, fld: str) -> Any:
+    """bool, str (with ``choices``), int/float (with bounds) and Path fields."""
     if typ is bool:
         if not isinstance(value, bool):
             raise ConfigError(where, fld, f"expected true or false, got {value!r}")
@@ -299,10 +298,19 @@ def _convert(typ: Any, value: Any, base: Any, meta: Mapping[str, Any], where: st
         return value
     if typ in (int, float):
         return _check_number(value, typ, meta, where, fld)
-    if typ is Path:
-        if not isinstance(value, (str, Path)) or str(value) == "":
-            raise ConfigError(where, fld, f"expected a path, got {value!r}")
-        return Path(value)
+    if not isinstance(value, (str, Path)) or str(value) == "":
+        raise ConfigError(where, fld, f"expected a path, got {value!r}")
+    return Path(value)
+
+
+def _convert(typ: Any, value: Any, base: Any, meta: Mapping[str, Any], where: str, fld: str,
+             name: str) -> Any:
+    if isinstance(typ, type) and dataclasses.is_dataclass(typ):
+        return _build(typ, value, base, where, f"{fld}.")
+    if typing.get_origin(typ) is tuple:
+        return _convert_tuple(typ, value, where, fld, name)
+    if typ in (bool, str, int, float, Path):
+        return _convert_scalar(typ, value, meta, where, fld)
     if isinstance(typ, types.UnionType) or typing.get_origin(typ) is typing.Union:
         arms = [a for a in typing.get_args(typ) if a is not type(None)]
         if value is None and len(arms) < len(typing.get_args(typ)):
@@ -311,8 +319,8 @@ def _convert(typ: Any, value: Any, base: Any, meta: Mapping[str, Any], where: st
     raise AssertionError(f"unhandled config type {typ!r}")  # pragma: no cover
 
 
-def _check_consistency(s: Scenario) -> None:
-    """Cross-field rules that a single field's range cannot express."""
+def _check_map(s: Scenario) -> None:
+    """The map's ranges: bounded, the valley floor (p = 0) inside, south below north."""
     where = s.source
     (p0, p1), (q0, q1) = s.terrain.p_range_m, s.terrain.q_range_m
     for name, rng in (("terrain.p_range_m", (p0, p1)), ("terrain.q_range_m", (q0, q1))):
@@ -323,9 +331,12 @@ def _check_consistency(s: Scenario) -> None:
         raise ConfigError(where, "terrain.p_range_m", f"expected [min, max] with min < 0 < max, got {[p0, p1]}")
     if not q0 < q1:
         raise ConfigError(where, "terrain.q_range_m", f"expected [min, max] with min < max, got {[q0, q1]}")
-    lo, hi = s.sensor.sink_steps
-    if not 1 <= lo <= hi:
-        raise ConfigError(where, "sensor.sink_steps", f"expected [min, max] with 1 <= min <= max, got {[lo, hi]}")
+
+
+def _check_starts(s: Scenario) -> None:
+    """Vehicles and victims: at least one each, no more victims than vehicles, all on the map."""
+    where = s.source
+    (p0, p1), (q0, q1) = s.terrain.p_range_m, s.terrain.q_range_m
     if not s.vehicles:
         raise ConfigError(where, "vehicles", "expected at least one vehicle")
     if not s.targets:
@@ -344,12 +355,21 @@ def _check_consistency(s: Scenario) -> None:
             if not q0 <= it.q_m <= q1:
                 raise ConfigError(where, f"{kind}[{i}].q_m",
                                   f"expected a position inside the map [{q0:g}, {q1:g}] m, got {it.q_m:g}")
+
+
+def _check_consistency(s: Scenario) -> None:
+    """Cross-field rules that a single field's range cannot express."""
+    _check_map(s)
+    lo, hi = s.sensor.sink_steps
+    if not 1 <= lo <= hi:
+        raise ConfigError(s.source, "sensor.sink_steps", f"expected [min, max] with 1 <= min <= max, got {[lo, hi]}")
+    _check_starts(s)
     d_ref = s.river.depth_ref_m
     _check_current(s)
     for i, t in enumerate(s.targets):
         z = float(world.elevation(s.terrain, t.p_m))
         if z >= d_ref:
-            raise ConfigError(where, f"targets[{i}].p_m",
+            raise ConfigError(s.source, f"targets[{i}].p_m",
                               f"expected a victim in the river (terrain below depth_ref_m = {d_ref:g} m), "
                               f"got p_m = {t.p_m:g} where the ground is {z:g} m high")
 
