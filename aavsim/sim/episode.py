@@ -317,6 +317,7 @@ def _start(ep: _Episode, name: str, factors: Factors, seed: int) -> EpisodeStart
                          truth.vehicle_poses(), truth.target_states(), truth.depth_ref(), factors)
     for ob in ep.observers:
         ob.on_start(start)
+    ep.on_substep = _substep_callback(ep.observers, truth)  # observers choose in on_start
     return start
 
 
@@ -331,8 +332,7 @@ def _begin(scenario: Scenario, planner: Planner, truth: Truth, factors: Factors,
     history = History(truth.vehicle_states(), targets0, task.active, truth.depth_ref(),
                       tracker.river.mean)
     return _Episode(scenario, planner, truth, task, sensors, tracker,
-                    world.WorldModel.planner_view(scenario), history, observers,
-                    _substep_callback(observers, truth))
+                    world.WorldModel.planner_view(scenario), history, observers, None)
 
 
 def _planner(planner: str | Planner, options: Mapping[str, Any] | None,
