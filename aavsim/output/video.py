@@ -403,6 +403,7 @@ class FrameRenderer:
         if top <= 0.0:
             return
         keep = world.in_river(self.scenario.terrain, p, q, d_ref) & (speed > 0.05 * top)
+        keep &= draw.in_view(np.column_stack([p, q, np.full(p.shape, d_ref)]), self.width / self.height)
         start = np.column_stack([p[keep], q[keep], np.full(int(keep.sum()), d_ref + 0.5 * OVERLAY_LIFT_M)])
         mpp = np.linalg.norm(start - draw.cam_pos, axis=1) * draw.px_scale
         length = CURRENT_ARROW_PX * mpp * speed[keep] / top  # (A,) m
@@ -477,7 +478,20 @@ class _SceneDraw:
     def __init__(self, scn: Any, cam_pos: FloatArray, fovy_deg: float, height_px: int) -> None:
         self.scn = scn
         self.cam_pos = cam_pos
-        self.px_scale = 2.0 * math.tan(math.radians(fovy_deg) / 2.0) / height_px
+        self._tan = math.tan(math.radians(fovy_deg) / 2.0)
+        self.px_scale = 2.0 * self._tan / height_px
+        self._forward = np.array(scn.camera[0].forward, dtype=float)
+        self._up = np.array(scn.camera[0].up, dtype=float)
+
+    def in_view(self, points: FloatArray, aspect: float, margin: float = 1.1) -> NDArray[np.bool_]:
+        """Which points (K, 3) fall inside the camera's view frustum (widened by ``margin``):
+        depth ``d = (x − c)·f > 0`` and ``|(x − c)·u| ≤ m d tan(fovy/2)``, ``|(x − c)·r| ≤ m d
+        tan(fovy/2) · aspect`` with the camera's forward f, up u and right r = f × u."""
+        rel = np.asarray(points, dtype=float) - self.cam_pos
+        depth = rel @ self._forward
+        lim = margin * self._tan * np.maximum(depth, 0.0)
+        right = np.cross(self._forward, self._up)
+        return (depth > 0) & (np.abs(rel @ self._up) <= lim) & (np.abs(rel @ right) <= lim * aspect)
 
     def metres_per_pixel(self, at: FloatArray) -> float:
         """Size (m) of one pixel at point ``at`` (perspective: ``2 d tan(fovy/2) / H``)."""
