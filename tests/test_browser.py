@@ -1,4 +1,5 @@
-"""The Rerun log in a real browser: serve the web viewer for a mujoco episode's ``episode.rrd``,
+"""The Rerun log in a real browser: serve the web viewer for a mujoco episode's ``episode.rrd``
+(``aavsim view DIR --web``),
 open it in headless Chromium (Debian's ``chromium``, driven by Playwright; no browser download),
 and check after the first rescue that the valley and the vehicles fill the 3D view.
 
@@ -10,8 +11,10 @@ from __future__ import annotations
 import importlib.util
 import os
 import shutil
+import signal
 import socket
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -74,17 +77,16 @@ def _open(page: object, url: str, deadline: float) -> None:
 def test_web_viewer_frames_the_valley_after_the_first_rescue(tmp_path: Path) -> None:
     from playwright.sync_api import sync_playwright
 
-    from aavsim.output.viewer import _rerun_cli
-
     rrd = tmp_path / "episode.rrd"
     result = run_episode(load_scenario("I"), "greedy", "mujoco", 0, max_steps=32,
                          observers=[RerunRecorder(rrd)])
     first = min(pt["step"] for pt in result.rescue_points)
     assert first < result.steps  # the viewer opens at the last step: after the first rescue
     web, grpc = _free_port(), _free_port()
-    server = subprocess.Popen([*_rerun_cli(), "--serve-web", "--web-viewer-port", str(web), "--port", str(grpc),
-                               "--renderer", "webgl", str(rrd)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # The user's command, on free ports (its --web also asks for a local browser: none here).
+    server = subprocess.Popen([sys.executable, "-m", "aavsim", "view", str(tmp_path), "--web", "--port", str(web),
+                               "--grpc-port", str(grpc)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)  # its own process group: the viewer is a child
     url = (f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
            "&renderer=webgl")
     share, shot = 0.0, b""
@@ -104,7 +106,7 @@ def test_web_viewer_frames_the_valley_after_the_first_rescue(tmp_path: Path) -> 
                     break
             browser.close()
     finally:
-        server.terminate()
+        os.killpg(server.pid, signal.SIGTERM)  # aavsim view and the rerun viewer it started
         server.wait(timeout=10)
     (tmp_path / "viewer.png").write_bytes(shot)
     # Parked victims logged 10 km away shrank the valley to a speck (share ~0.01).
