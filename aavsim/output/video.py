@@ -6,11 +6,17 @@ frame (so a 60 s episode at 20 fps has 1 + floor(60·20) frames, whatever the wa
 
 Cameras:
 
-- ``chase``: a free camera whose look-at point is the vehicles' centroid
-  ``c = mean_i(x_i)``; its distance grows with their spread,
-  ``D = max(D_min, 1.6 · max_i |x_i − c| + D_min / 2)``, so every vehicle stays in view.
+- ``chase``: a free camera looking north whose look-at point is the centroid c of the vehicles
+  and the victims still in the problem; its distance grows with their spread,
+  ``D = max(D_min, 1.6 · max_k |x_k − c| + D_min / 2, D_banks)``, where ``D_banks`` keeps both
+  river banks across the frame (:func:`chase_view`), so the action and the banks stay in view.
 - ``top``: the arena's fixed top-down camera.
 - any other name: a camera of the model (e.g. ``aav_0/chase``).
+
+Overlays (:class:`FrameRenderer`, :class:`Overlay`): user geoms appended to the ``mjvScene``
+after ``mjv_updateScene`` — victim markers and IDs sized in pixels, rescue points, vehicle IDs,
+the tracks' 2σ ellipses, the nominal plans, the assignment lines, and current arrows whose
+length follows eq (1)'s surface speed.
 
 Without a display, importing :mod:`aavsim` sets ``MUJOCO_GL=egl`` before MuJoCo is first
 imported (unless ``MUJOCO_GL`` is set already). When no GL context can be made, :class:`~aavsim.errors.RenderError` says
