@@ -103,3 +103,36 @@ def test_geom_colour_and_size_follow_the_model(tmp_path: Path) -> None:
     hull = _chunks(path)["/world/physics/aav_0.chassis/hull"][0].to_record_batch()
     assert np.allclose(hull.column("Boxes3D:half_sizes").to_pylist()[0][0], [1.5, 0.9, 0.5])
     assert hull.column("Boxes3D:colors").to_pylist()[0][0] == 0xFF0000FF  # RGBA red
+
+
+def test_hidden_bodies_are_cleared_and_their_poses_stop(tmp_path: Path) -> None:
+    model = mujoco.MjModel.from_xml_string(XML)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    path = tmp_path / "hide.rrd"
+    rec = rr.RecordingStream("test_mjrerun_hide")
+    rec.save(path)
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "aav_0/chassis")
+    bridge = MujocoRerunBridge(rec, model, clearable_bodies=[body])
+    bridge.log_static(data)
+    for k in range(5):
+        mujoco.mj_step(model, data)
+        if k == 2:
+            bridge.hide([body], k, float(data.time))
+        bridge.buffer_bodies(data, k, float(data.time))
+    bridge.flush()
+    rec.flush()
+    rec.disconnect()
+    chunks = _chunks(path)
+
+    def steps_with(entity: str, column: str) -> list[int]:
+        return [s for c in chunks[entity] if not c.is_static and column in c.to_record_batch().schema.names
+                for s in c.to_record_batch().column("step").to_pylist()]
+
+    chassis = "/world/physics/aav_0.chassis"
+    assert steps_with(chassis, "Transform3D:translation") == [0, 1]  # nothing from the hide on
+    assert steps_with(chassis, "Clear:is_recursive") == [2]
+    hull = f"{chassis}/hull"
+    assert not [c for c in chunks[hull] if c.is_static]  # on the timeline, so the clear hides it
+    assert steps_with(hull, "Clear:is_recursive") == [2]
+    assert [c.is_static for c in chunks["/world/physics/post/pole"]] == [True]  # others stay static
