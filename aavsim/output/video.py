@@ -6,11 +6,17 @@ frame (so a 60 s episode at 20 fps has 1 + floor(60·20) frames, whatever the wa
 
 Cameras:
 
-- ``chase``: a free camera whose look-at point is the vehicles' centroid
-  ``c = mean_i(x_i)``; its distance grows with their spread,
-  ``D = max(D_min, 1.6 · max_i |x_i − c| + D_min / 2)``, so every vehicle stays in view.
+- ``chase``: a free camera looking north whose look-at point is the centroid c of the vehicles
+  and the victims still in the problem; its distance grows with their spread,
+  ``D = max(D_min, 1.6 · max_k |x_k − c| + D_min / 2, D_banks)``, where ``D_banks`` keeps both
+  river banks across the frame (:func:`chase_view`), so the action and the banks stay in view.
 - ``top``: the arena's fixed top-down camera.
 - any other name: a camera of the model (e.g. ``aav_0/chase``).
+
+Overlays (:class:`FrameRenderer`, :class:`Overlay`): user geoms appended to the ``mjvScene``
+after ``mjv_updateScene`` — victim markers and IDs sized in pixels, rescue points, vehicle IDs,
+the tracks' 2σ ellipses, the nominal plans, the assignment lines, and current arrows whose
+length follows eq (1)'s surface speed.
 
 Without a display, importing :mod:`aavsim` sets ``MUJOCO_GL=egl`` before MuJoCo is first
 imported (unless ``MUJOCO_GL`` is set already). When no GL context can be made, :class:`~aavsim.errors.RenderError` says
@@ -403,6 +409,7 @@ class FrameRenderer:
         if top <= 0.0:
             return
         keep = world.in_river(self.scenario.terrain, p, q, d_ref) & (speed > 0.05 * top)
+        keep &= draw.in_view(np.column_stack([p, q, np.full(p.shape, d_ref)]), self.width / self.height)
         start = np.column_stack([p[keep], q[keep], np.full(int(keep.sum()), d_ref + 0.5 * OVERLAY_LIFT_M)])
         mpp = np.linalg.norm(start - draw.cam_pos, axis=1) * draw.px_scale
         length = CURRENT_ARROW_PX * mpp * speed[keep] / top  # (A,) m
@@ -477,7 +484,20 @@ class _SceneDraw:
     def __init__(self, scn: Any, cam_pos: FloatArray, fovy_deg: float, height_px: int) -> None:
         self.scn = scn
         self.cam_pos = cam_pos
-        self.px_scale = 2.0 * math.tan(math.radians(fovy_deg) / 2.0) / height_px
+        self._tan = math.tan(math.radians(fovy_deg) / 2.0)
+        self.px_scale = 2.0 * self._tan / height_px
+        self._forward = np.array(scn.camera[0].forward, dtype=float)
+        self._up = np.array(scn.camera[0].up, dtype=float)
+
+    def in_view(self, points: FloatArray, aspect: float, margin: float = 1.1) -> NDArray[np.bool_]:
+        """Which points (K, 3) fall inside the camera's view frustum (widened by ``margin``):
+        depth ``d = (x − c)·f > 0`` and ``|(x − c)·u| ≤ m d tan(fovy/2)``, ``|(x − c)·r| ≤ m d
+        tan(fovy/2) · aspect`` with the camera's forward f, up u and right r = f × u."""
+        rel = np.asarray(points, dtype=float) - self.cam_pos
+        depth = rel @ self._forward
+        lim = margin * self._tan * np.maximum(depth, 0.0)
+        right = np.cross(self._forward, self._up)
+        return (depth > 0) & (np.abs(rel @ self._up) <= lim) & (np.abs(rel @ right) <= lim * aspect)
 
     def metres_per_pixel(self, at: FloatArray) -> float:
         """Size (m) of one pixel at point ``at`` (perspective: ``2 d tan(fovy/2) / H``)."""
