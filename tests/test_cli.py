@@ -230,4 +230,5 @@ def test_run_shows_a_progress_bar_only_on_a_terminal(tmp_path: Path, monkeypatch
     term = Terminal()
     monkeypatch.setattr(sys, "stderr", term)
     assert cli.main(["run", *FAST, "--max-steps", "4", "--out", str(tmp_path / "b")]) == 0
-    assert "4/4" in term.getvalue() and "rescued" in term.getvalue()
+    shown = term.getvalue()
+    assert "I greedy kinematic" in shown and "/4 [" in shown and "step" in shown

@@ -66,7 +66,7 @@ def test_cdf_plot_accepts_a_single_run_and_a_paper_only_planner(tmp_path: Path) 
 def test_campaign_summary_notes_small_samples_beside_intervals() -> None:
     from aavsim.campaign.report import summary_markdown
 
-    cell = {"sweep": {}, "scenario": "I", "fidelity": "kinematic", "planner": "nbo", "n_error": 0,
+    cell = {"sweep": {}, "scenario": "I", "world": "kinematic", "planner": "nbo", "n_error": 0,
             "mean": 30.0, "median": 30.0, "ci95": (28.0, 32.0), "rescue_rate": 1.0,
             "ratio_to_greedy": None, "paper": None, "paper_ratio_to_greedy": None}
     small = summary_markdown([{**cell, "n": 2}], [])

@@ -170,13 +170,14 @@ def test_mujoco_fidelity_logs_the_physics_bodies(tmp_path: Path) -> None:
                          observers=[RerunRecorder(path)])
     chunks = _chunks(path)
     chassis = chunks["/world/physics/aav_0.chassis"]
-    # At the video rate (20 Hz) from the physics sub-steps (control updates every 0.04 s); a
-    # sample inside period k -> k+1 is on the step timeline at k+1.
+    # From the physics sub-steps at up to the video rate (20 Hz; the sub-steps come at every
+    # control update), not once per 1 s step; a sample inside period k -> k+1 is on the step
+    # timeline at k+1.
     rows = sorted(zip((t.total_seconds() for t in _column(chassis, "sim_time")), _column(chassis, "step"),
                       strict=True))
     times = np.array([t for t, _ in rows])
-    assert times[0] == 0.0 and np.isclose(times[-1], 2.0) and len(times) >= 36
-    assert np.diff(times).max() <= 0.08 + 1e-6 and np.diff(times).min() > 0
+    assert times[0] == 0.0 and np.isclose(times[-1], 2.0) and len(times) >= 21
+    assert np.diff(times).max() <= 0.1 + 1e-6 and np.diff(times).min() >= 0.05 - 1e-6
     assert all(step == int(np.ceil(t - 1e-9)) for t, step in rows)
     geoms = [e for e in chunks if e.startswith("/world/physics/aav_0.chassis/")]
     assert geoms and all(all(c.is_static for c in chunks[e]) for e in geoms)

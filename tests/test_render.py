@@ -172,3 +172,15 @@ def test_importing_aavsim_defaults_headless_gl_once(env: dict[str, str], expecte
     out = subprocess.run([sys.executable, "-c", code], env={**base, **env}, capture_output=True,
                          text=True, timeout=60, check=True)
     assert out.stdout.strip() == expected
+
+
+def test_sub_steps_further_apart_than_frames_repeat_frames(arena: Any, tmp_path: Path) -> None:
+    truth = _ArenaTruth(arena)
+    video = render.VideoRecorder(tmp_path / "r.mp4", width=W, height=H, fps=20, quality="fast",
+                                 show_caption=False)
+    video.on_start(_start(truth))
+    for k in range(1, 6):  # sub-steps every 0.1 s (the MuJoCo world's control updates)
+        video.on_substep(0.1 * k, truth)  # type: ignore[arg-type]
+    video.close()
+    assert video.frames == 1 + 10  # 0.5 s at 20 fps: real time is kept
+    assert len(list(imageio.get_reader(tmp_path / "r.mp4").iter_data())) == 11

@@ -215,9 +215,10 @@ class RerunRecorder(Observer):
             (``rerun+http://127.0.0.1:9876/proxy``, ``HOST:PORT`` or a port).
         physics: at mujoco fidelity, log the physics bodies through :mod:`aavsim.output.mjrerun`.
         flush_every_steps: steps buffered between sends.
-        physics_rate_hz: how often (per simulated second) the physics bodies' poses are logged
-            at mujoco fidelity, from the physics sub-steps (the video's default frame rate, so a
-            3D replay moves as smoothly as the video; the planning-step data stays at 1/T).
+        physics_rate_hz: how often (per simulated second) at most the physics bodies' poses are
+            logged at mujoco fidelity, from the physics sub-steps (the video's default frame
+            rate; sub-steps come at every control update of the MuJoCo world, so that interval
+            caps the rate). The planning-step data stays at 1/T.
 
     Raises:
         ConfigError: nowhere to send the log, ``flush_every_steps`` < 1, a viewer that does not
@@ -248,7 +249,9 @@ class RerunRecorder(Observer):
         if not physics_rate_hz > 0:
             raise ConfigError("RerunRecorder", "physics_rate_hz", f"expected a number > 0, got {physics_rate_hz!r}")
         self.physics_rate_hz = float(physics_rate_hz)
-        self.wants_substeps = False
+        # Decided here, before the episode asks (the runner reads it before ``on_start``); with no
+        # physics scene ``on_substep`` returns at once.
+        self.wants_substeps = physics
         self.rec: rr.RecordingStream | None = None
         self._bridge: Any = None
 
@@ -284,7 +287,6 @@ class RerunRecorder(Observer):
                              float(start.depth_ref_true_m), np.ones(self._m, dtype=bool)))
         if self.physics and start.fidelity == "mujoco":
             self._start_bridge(start.truth)
-            self.wants_substeps = self._bridge is not None
             self._next_body_t = 1.0 / self.physics_rate_hz
 
     def on_substep(self, sim_time_s: float, truth: Truth) -> None:

@@ -2,7 +2,8 @@
 
 Frames are taken at ``fps`` in *simulated* time: after every physics sub-step the recorder
 checks whether the sim time has passed the next frame time ``n / fps`` and, if so, renders one
-frame (so a 60 s episode at 20 fps has 1 + floor(60·20) frames, whatever the wall time).
+frame, repeated for every frame time it covers when sub-steps are further apart than frames (so
+a 60 s episode at 20 fps has 1 + floor(60·20) frames, whatever the wall time or the sub-step).
 
 Cameras:
 
@@ -669,9 +670,12 @@ class VideoRecorder(Observer):
         if self.show_caption:
             text = (f"t = {sim_time_s:6.1f} s   rescued {self._rescued}/{self._n_targets}"
                     f"   camera {self.camera}")
-        frame = self._frames.render(self._overlay, text)
-        self._writer.send(np.ascontiguousarray(frame))
-        self.frames += 1
+        frame = np.ascontiguousarray(self._frames.render(self._overlay, text))
+        # Every frame time n / fps up to now gets a frame: when the sub-steps are further apart
+        # than a frame (e.g. 0.1 s control updates at 20 fps) the frame is repeated, so the
+        # video keeps real time (1 + floor(t · fps) frames at sim time t).
+        due = math.floor(sim_time_s * self.fps + 1e-9) + 1
+        for _ in range(max(1, due - self.frames)):
+            self._writer.send(frame)
+            self.frames += 1
         self._next_t = self.frames / self.fps
-        if sim_time_s + 1e-9 >= self._next_t:  # fell behind (sub-step longer than a frame)
-            self._next_t = math.floor(sim_time_s * self.fps + 1e-9) / self.fps + 1.0 / self.fps
