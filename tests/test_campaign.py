@@ -293,7 +293,8 @@ def test_summary_statistics_ratio_and_paper_figures() -> None:
     lo, hi = nbo["ci95"]
     assert 30.0 <= lo < 40.0 < hi <= 50.0
     md = campaign_report.summary_markdown(cells, [])
-    assert "| I | kinematic | nbo | 3 | 0 | 40.0 | 40.0 | [30.0, 50.0] (small sample, n < 10) | 100 % | 0.57 | 36 | 0.56 |" in md
+    assert ("| I | kinematic | nbo | 3 | 0 | 40.0 | 40.0 | [30.0, 50.0] (small sample, n < 10) | 100 % "
+            "| 0.57 | 36 | 0.56 |") in md
 
 
 def test_ray_backend_without_ray_names_the_extra(tmp_path: Path, plugin: Path,
