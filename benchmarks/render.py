@@ -36,6 +36,7 @@ class _TimedFrames(render.VideoRecorder):
 
     seconds = 0.0
     cpu_seconds = 0.0
+    renders = 0
 
     def _grab(self, sim_time_s: float) -> None:
         t0, c0 = time.perf_counter(), time.process_time()
@@ -43,16 +44,18 @@ class _TimedFrames(render.VideoRecorder):
         if self.frames > 1:  # frame 0 warms up (GL context, first upload)
             self.seconds += time.perf_counter() - t0
             self.cpu_seconds += time.process_time() - c0
+            self.renders += 1
 
 
 def frames_per_second(quality: str, overlays: bool, steps: int, tmp: Path) -> tuple[float, int, str, float]:
-    """Frames/s of the recorder at 1280×720 on a real mujoco episode (scenario I, nbo, chase
-    camera, 20 fps of sim time): frames after the first over the wall time spent making them;
-    and the process CPU time per frame (ms; all threads, so llvmpipe's rasteriser threads count;
-    the ffmpeg encoder is a separate process)."""
+    """Rendered frames/s of the recorder at 1280×720 on a real mujoco episode (scenario I, nbo,
+    chase camera, 20 fps of sim time): frames rendered after the first over the wall time spent
+    making and writing them (a frame is written more than once when the sub-steps are further
+    apart than frames); the frames written; and the process CPU time per rendered frame (ms; all
+    threads, so llvmpipe's rasteriser threads count; the ffmpeg encoder is a separate process)."""
     video = _TimedFrames(tmp / f"fps_{quality}_{overlays}.mp4", quality=quality, overlays=overlays)
     run_episode(load_scenario("I"), "nbo", "mujoco", 0, max_steps=steps, observers=[video])
-    n = video.frames - 1
+    n = video.renders
     return n / video.seconds, video.frames, video.gl_renderer, 1e3 * video.cpu_seconds / n
 
 
@@ -158,11 +161,13 @@ def main() -> None:
         "## Offscreen frames at 1280×720 (render + overlays + caption + H.264 encode)",
         "",
         "Frames of a real mujoco episode (scenario I, nbo, chase camera, 20 frames per simulated "
-        "second), frame 0 excluded (GL warm-up).",
+        "second), frame 0 excluded (GL warm-up). The MuJoCo world calls back at every control update "
+        "(0.1 s), so each rendered frame is written twice at 20 fps; the rate is of rendered frames "
+        "(render + overlays + caption + writing its copies to the encoder).",
         "",
-        "| quality | overlays | frames | frames/s | wall ms/frame | CPU ms/frame |",
+        "| quality | overlays | frames written | rendered frames/s | wall ms/render | CPU ms/render |",
         "| --- | --- | --- | --- | --- | --- |",
-        *[f"| {q} | {'on' if o else 'off'} | {fr - 1} | {r:.2f} | {1e3 / r:.1f} | {c:.1f} |"
+        *[f"| {q} | {'on' if o else 'off'} | {fr} | {r:.2f} | {1e3 / r:.1f} | {c:.1f} |"
           for (q, o), (r, fr, c) in fps.items()],
         "",
         "`auto` (the default) picks `fast` on a software rasteriser such as llvmpipe, `full` on a GPU.",
