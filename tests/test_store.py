@@ -252,3 +252,25 @@ def test_a_full_disk_during_a_run_is_one_line_without_a_truncated_file(tmp_path:
     assert proc.stderr.splitlines() == [
         f"aavsim: error: --out {out}: trajectories.png: cannot be written (File too large)"]
     assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
+
+
+def test_results_are_rewritten_in_grid_order_once_the_campaign_ends(tmp_path: Path) -> None:
+    from aavsim.campaign import grid
+    from aavsim.campaign.store import ResultStore
+
+    out = tmp_path / "c"
+    config = grid.CampaignConfig(scenarios="I,II", planners="greedy", runs=3, out=out, workers=2,
+                                 max_steps=3, quiet=True)
+    assert grid.main(config) == 0
+    camp = grid.build_campaign(config)
+    store = ResultStore(out, camp.columns)
+    store.load()
+    assert list(store.rows) == [s.key for s in camp.specs]
+    text = (out / "results.csv").read_text(encoding="utf-8").splitlines()
+    assert [line.split(",")[0] for line in text[1:]] == ["I", "I", "I", "II", "II", "II"]
+    # Rows that arrived in another order are put back in grid order, and nothing else changes.
+    keys = [s.key for s in camp.specs]
+    store.rewrite_in_order(keys[::-1])
+    assert (out / "results.csv").read_text(encoding="utf-8").splitlines()[1:] == text[1:][::-1]
+    store.rewrite_in_order(keys)
+    assert (out / "results.csv").read_text(encoding="utf-8").splitlines() == text

@@ -494,6 +494,7 @@ def _run_missing(config: CampaignConfig, camp: Campaign, store: ResultStore, wor
         raise
     bar.close()
     store.close()
+    store.rewrite_in_order([s.key for s in camp.specs])
     write_outputs(config.out, list(store.rows.values()), camp.sweep_fields)
     return counts
 

@@ -286,6 +286,28 @@ class ResultStore:
         self.rows[key] = text
         return text
 
+    def rewrite_in_order(self, keys: Sequence[tuple[str, ...]]) -> None:
+        """Rewrite ``results.csv`` atomically with its rows in grid order.
+
+        Rows arrive as episodes finish (any order with several workers); once a campaign has
+        finished, the file is rewritten with the rows of ``keys`` first, in that order, then any
+        row of an earlier, larger grid in its previous order. The same rows, reordered.
+
+        Raises:
+            ConfigError: the file cannot be written (the appended file is kept as it was).
+        """
+        order = {k: i for i, k in enumerate(keys)}
+        rows = sorted(self.rows.items(), key=lambda kv: order.get(kv[0], len(order)))
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(self.columns)
+        writer.writerows([row.get(c, "") for c in self.columns] for _, row in rows)
+        try:
+            write_atomic(self.path, buf.getvalue())
+        except OSError as exc:
+            raise write_error(self.path, exc, "; the rows appended so far are kept") from None
+        self.rows = dict(rows)
+
     def close(self) -> None:
         if self._file is not None:
             with contextlib.suppress(OSError):  # a row that failed to write stays unwritten
