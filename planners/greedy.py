@@ -53,11 +53,11 @@ class GreedyConfig:
         sweeps: maximum coordinate-descent sweeps over the vehicles per round.
     """
 
-    grid_accel: int = spec(25, lo=2)
-    grid_steer: int = spec(25, lo=2)
-    refine_levels: int = spec(4, lo=0)
-    refine_points: int = spec(7, lo=3)
-    sweeps: int = spec(8, lo=1)
+    grid_accel: int = spec(25, lo=2, hi=1000, why_hi="rollout memory")
+    grid_steer: int = spec(25, lo=2, hi=1000, why_hi="rollout memory")
+    refine_levels: int = spec(4, lo=0, hi=100, why_hi="planning time")
+    refine_points: int = spec(7, lo=3, hi=1000, why_hi="rollout memory")
+    sweeps: int = spec(8, lo=1, hi=1000, why_hi="planning time")
 
 
 #: Objective values within this (m) of each other are ties, broken by :func:`heading_tie_key`.

@@ -81,19 +81,19 @@ class NBOConfig:
         brake_primitives: add the turn-then-full-brake primitives (see :func:`primitives`).
     """
 
-    horizon: int = spec(6, lo=1)
+    horizon: int = spec(6, lo=1, hi=100, why_hi="rollout memory")
     ectg: str = spec("distance", choices=ECTG_CHOICES)
     target_motion: str = spec("constant-velocity", choices=TARGET_MOTIONS)
     spare_vehicles: str = spec("cheapest", choices=SPARE_RULES)
-    samples: int = spec(48, lo=1)
-    iterations: int = spec(1, lo=0)
-    elites: int = spec(12, lo=1)
+    samples: int = spec(48, lo=1, hi=10_000, why_hi="rollout memory")
+    iterations: int = spec(1, lo=0, hi=1000, why_hi="planning time")
+    elites: int = spec(12, lo=1, hi=10_000, why_hi="rollout memory")
     init_std: float = spec(0.6, lo=0.0, lo_open=True)
     min_std: float = spec(0.05, lo=0.0)
     smoothing: float = spec(0.8, lo=0.0, hi=1.0, lo_open=True)
     warm_start: bool = True
     prune_margin: float = spec(8.0, lo=0.0)
-    polish_iterations: int = spec(1, lo=0)
+    polish_iterations: int = spec(1, lo=0, hi=1000, why_hi="planning time")
     brake_primitives: bool = True
 
 

@@ -40,9 +40,9 @@ class NBOPrimitivesConfig(NBOConfig):
             tie-break off.
     """
 
-    samples: int = spec(128, lo=1)
-    iterations: int = spec(0, lo=0)
-    polish_iterations: int = spec(0, lo=0)
+    samples: int = spec(128, lo=1, hi=10_000, why_hi="rollout memory")
+    iterations: int = spec(0, lo=0, hi=1000, why_hi="planning time")
+    polish_iterations: int = spec(0, lo=0, hi=1000, why_hi="planning time")
     assignment_tie_tol: float = spec(0.5, lo=0.0)
 
 

@@ -58,10 +58,10 @@ class ReferenceConfig:
         ectg: the cost-to-go (as :class:`planners.nbo.NBOConfig`).
     """
 
-    horizon: int = spec(6, lo=1)
+    horizon: int = spec(6, lo=1, hi=100, why_hi="rollout memory")
     starts: int = spec(4, lo=1, hi=4)
     temperature_m: float = spec(1.0, lo=0.0, lo_open=True)
-    max_iterations: int = spec(100, lo=1)
+    max_iterations: int = spec(100, lo=1, hi=100_000, why_hi="planning time")
     tolerance: float = spec(1e-6, lo=0.0, lo_open=True)
     warm_start: bool = True
     ectg: str = spec("distance", choices=ECTG_CHOICES)

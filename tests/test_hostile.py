@@ -191,6 +191,9 @@ CASES: tuple[Case, ...] = (
     Case("campaign-max-steps-huge", (*CAMP[:-2], "--max-steps", "10000000", "--out", "{tmp}/c"),
          "aavsim campaign: max_steps: expected an integer in [1, 100000] (the episode history is held "
          "in memory), got 10000000"),
+    Case("campaign-planner-horizon-huge", (*CAMP[:-2], "--planners", "nbo", "--planner-opt", "nbo.horizon=100000",
+                                            "--out", "{tmp}/c"),
+         "planner nbo: horizon: expected an integer in [1, 100] (rollout memory), got 100000"),
     # -- mistakes that were already handled ---------------------------------------------------
     Case("unknown-planner", ("run", "--planner", "foo"), "unknown planner 'foo'; allowed: …"),
     Case("unknown-scenario", ("run", "--scenario", "IV"),

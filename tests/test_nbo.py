@@ -139,7 +139,10 @@ def test_options_are_checked() -> None:
     assert make_planner("nbo", horizon=4).config.horizon == 4  # type: ignore[attr-defined]
     with pytest.raises(ConfigError) as e:
         make_planner("nbo", horizon=0)
-    assert str(e.value) == "planner nbo: horizon: expected an integer >= 1, got 0"
+    assert str(e.value) == "planner nbo: horizon: expected an integer >= 1 and <= 100, got 0"
+    with pytest.raises(ConfigError) as e:
+        make_planner("nbo", horizon=100_000)  # would need tens of GB of rollouts
+    assert str(e.value) == "planner nbo: horizon: expected an integer in [1, 100] (rollout memory), got 100000"
     with pytest.raises(ConfigError) as e:
         make_planner("nbo", speed=1)
     assert str(e.value).startswith("planner nbo: speed: unknown option; allowed: horizon, ")
