@@ -160,11 +160,13 @@ MIN_VICTIM_MASS_KG = 20.0
 class PhysicsConfig:
     """MuJoCo-fidelity settings (ignored at kinematic fidelity).
 
-    ``timestep_s`` is the MuJoCo step: 10 ms by default (implicitfast; the validation tests pass
-    at it and heave damping is kept, while 20 ms loses it; benchmarks/results/physics.md).
+    ``timestep_s`` is the MuJoCo step: 20 ms by default (implicitfast), the largest step whose
+    average-rescue-time distributions agree with 4 ms (30 seeds of I–III with both planners: every
+    paired 95 % interval of the difference contains 0), and at which the validation tests pass;
+    at most 20 ms, the largest tested (``benchmarks/results/physics.md``).
     """
 
-    timestep_s: float = _f(0.01, lo=0.0, hi=0.02, lo_open=True)
+    timestep_s: float = _f(0.02, lo=0.0, hi=0.02, lo_open=True)
     vehicle_mass_kg: float = _f(1500.0, lo=MIN_VEHICLE_MASS_KG, hi=1e6,
                                 why_lo="MuJoCo diverged with a 10 kg vehicle at the default timestep")
     victim_mass_kg: float = _f(75.0, lo=MIN_VICTIM_MASS_KG, hi=1000.0,

@@ -86,19 +86,19 @@ class _Recorder:
 
 
 def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
-                truth_cls: Any = None, terrain: str = "planes") -> dict[str, Any]:
+                truth_cls: Any = None, terrain: str = "planes", every: bool = True) -> dict[str, Any]:
     """Time ``periods`` periods of Scenario III physics (after ``warmup`` periods) ``repeats`` times
     from the same start state, alternating with an ``mj_step``-only baseline that replays the same
     controls and water forces from the same state (the same trajectory, nothing else); keeps the
     fastest repeat of each (the least disturbed by other jobs on the shared machine).
-    ``truth_cls``: another ``MujocoTruth`` implementation (before/after comparisons)."""
+    ``truth_cls``: another ``MujocoTruth`` class (before/after); ``every``: diagnostics_every_step."""
     import sys
 
     truth_cls = truth_cls or MujocoTruth
     mt: Any = sys.modules[truth_cls.__module__]
     s = load_scenario("III")
     truth = truth_cls(s, np.random.default_rng(0), timestep_s=dt, control_substeps=hold,
-                      terrain_collision=terrain)
+                      terrain_collision=terrain, diagnostics_every_step=every)
     controls = np.array([[1.0, 0.0], [1.0, 0.1], [1.0, -0.1]])
     active = np.ones(3, dtype=bool)
     for _ in range(warmup):  # vehicles driving from the banks towards the river
@@ -144,7 +144,8 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
         if wall < best["wall_s"]:
             best.update(wall_s=wall, water=water_s, control=ctrl_s, mjstep=proxy.step.total)
         best["base_s"] = min(best["base_s"], _replay(m, base_d, snap, recorder.inputs))
-    return _speed_row(best, dt, hold, terrain, f"{warmup}–{warmup + periods} s", n_steps, sim)
+    return {**_speed_row(best, dt, hold, terrain, f"{warmup}–{warmup + periods} s", n_steps, sim),
+            "peaks": "every step" if every else "every update"}
 
 
 def _replay(m: Any, d: Any, snap: Any, inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]) -> float:
@@ -171,10 +172,11 @@ def _speed_row(best: dict[str, float], dt: float, hold: int, terrain: str, windo
     }
 
 
-#: (timestep s, physics steps per control / water-force update, terrain collision) measured by
-#: ``speed``; the first is the default, the second the previous default (40 ms updates).
-SPEED_CASES = ((0.01, 10, "planes"), (0.01, 4, "planes"), (0.01, 10, "heightfield"), (0.01, 4, "heightfield"),
-               (0.02, 5, "planes"), (0.02, 2, "planes"), (0.004, 25, "planes"))
+#: (timestep s, physics steps per control / water-force update, terrain collision, peaks read
+#: every physics step) measured by ``speed``; the first is the default, 10 ms × 4 on the
+#: heightfield with the peaks read per update the first build's default.
+SPEED_CASES = ((0.02, 5, "planes", True), (0.02, 5, "planes", False), (0.01, 10, "planes", True),
+               (0.01, 10, "planes", False), (0.01, 4, "heightfield", False), (0.004, 25, "planes", True))
 #: (warm-up periods, timed periods): with the benchmark's commands the vehicles drive on the
 #: banks for the first ~6 s (12–16 wheel/terrain contacts) and float from ~7 s on (none); the
 #: middle window is the previous benchmark's.
@@ -183,8 +185,8 @@ WINDOWS = ((0, 5), (3, 10), (8, 10))
 
 def speed(periods: int, repeats: int = 5) -> str:
     """``periods`` only scales the windows (10 = the windows of :data:`WINDOWS`)."""
-    rows = [_speed_case(dt, hold, w, max(1, round(n * periods / 10)), repeats, terrain=terrain)
-            for dt, hold, terrain in SPEED_CASES for w, n in WINDOWS]
+    rows = [_speed_case(dt, hold, w, max(1, round(n * periods / 10)), repeats, terrain=terrain, every=every)
+            for dt, hold, terrain, every in SPEED_CASES for w, n in WINDOWS]
     load = os.getloadavg()
     lines = ["## Speed: Scenario III physics alone (3 AAVs + 3 victims, water forces and control)", "",
              f"Load average during the run: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on "
@@ -193,13 +195,13 @@ def speed(periods: int, repeats: int = 5) -> str:
              "alternating with its `mj_step`-only baseline. Windows: 0–5 s the vehicles drive on the "
              "banks (12–16 wheel/terrain contacts), 8–18 s they float (no contacts), 3–13 s is the "
              "previous benchmark's mixed window.", "",
-             "| timestep | substeps per update | terrain collision | simulated window | steps/s "
+             "| timestep | substeps per update | terrain collision | peaks read | simulated window | steps/s "
              "| real-time factor | mj_step-alone RTF "
              "| water force share | controller share | mj_step share | water µs/update "
              "| controller µs/update | mj_step µs/update | all Python µs/update |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
-        lines.append(f"| {r['dt'] * 1e3:g} ms | {r['hold']} | {r['terrain']} | {r['window']} "
+        lines.append(f"| {r['dt'] * 1e3:g} ms | {r['hold']} | {r['terrain']} | {r['peaks']} | {r['window']} "
                      f"| {r['steps_per_s']:.0f} | {r['rtf']:.1f}× "
                      f"| {r['baseline_rtf']:.1f}× | {100 * r['water_share']:.1f} % "
                      f"| {100 * r['control_share']:.1f} % | {100 * r['mjstep_share']:.1f} % "
@@ -207,7 +209,8 @@ def speed(periods: int, repeats: int = 5) -> str:
                      f"| {r['python_us']:.0f} |")
     lines += ["", "Shares are of the physics loop's CPU time; other Python (vehicle state, checks, loop) = "
               "the rest; \"all Python\" is everything but `mj_step`. The first row is the default "
-              "(`physics.timestep_s` = 10 ms, water forces and control updated every 100 ms). "
+              "(`physics.timestep_s` = 20 ms, water forces and control updated every 100 ms, the "
+              "peaks read every physics step). "
               "`mj_step`-alone RTF: the same model stepped from the same start state with nothing else."]
     return "\n".join(lines) + "\n"
 
@@ -392,49 +395,79 @@ def _episode(sc: str, pl: str, seed: int, dt: float, max_steps: int | None) -> t
 
 
 def sanity(scenarios: list[str], planners: list[str], seeds: list[int], timesteps: list[float],
-           max_steps: int | None) -> str:
-    """Every episode: peak contact force / weight, peak acceleration / g, warnings; and, from the
-    same episodes, the timestep study (mean average rescue time with its 95 % CI)."""
+           max_steps: int | None, records: Path | None = None) -> str:
+    """Every episode (seeds outermost, so an interrupted run leaves whole seeds): one record per
+    episode, appended as a JSON line to ``records`` when given; then :func:`report` of them."""
+    import json
+
+    recs: list[dict[str, Any]] = []
+    for seed in seeds:
+        for sc in scenarios:
+            weight = load_scenario(sc).physics.vehicle_mass_kg * 9.81
+            for pl in planners:
+                for dt in timesteps:
+                    r, diag, c = _episode(sc, pl, seed, dt, max_steps)
+                    rec = {"sc": sc, "pl": pl, "dt": dt, "seed": seed, "status": r.status,
+                           "avg": r.avg_rescue_time, "steps": r.steps, "cpu": c,
+                           "f_W": diag["peak_contact_force_N"] / weight, "body": diag["peak_contact_body"],
+                           "a_g": diag["peak_accel_mps2"] / 9.81, "warnings": diag["warnings"],
+                           "rescue_times": list(r.rescue_times)}
+                    recs.append(rec)
+                    print(json.dumps(rec), flush=True)
+                    if records is not None:
+                        with records.open("a", encoding="utf-8") as fh:
+                            fh.write(json.dumps(rec) + "\n")
+    return report(recs)
+
+
+def _ci(vals: np.ndarray, signed: bool = False) -> str:
+    """Mean ± the half width of its 95 % confidence interval (normal, 1.96 standard errors)."""
+    half = 1.96 * vals.std(ddof=1) / math.sqrt(len(vals)) if len(vals) > 1 else math.nan
+    return f"{vals.mean():+.1f} ± {half:.1f}" if signed else f"{vals.mean():.1f} ± {half:.1f}"
+
+
+def report(recs: list[dict[str, Any]]) -> str:
+    """The sanity table (worst contact / weight, worst acceleration / g, warnings, episodes within
+    the limits) and the timestep study (mean average rescue time with its 95 % CI per scenario ×
+    planner × timestep, and the paired difference from the smallest timestep, seed by seed) over
+    the seeds every (scenario, planner, timestep) cell has."""
+    cells: dict[tuple[str, str, float], dict[int, dict[str, Any]]] = {}
+    for r in recs:
+        cells.setdefault((r["sc"], r["pl"], r["dt"]), {})[r["seed"]] = r
+    seeds = sorted(set.intersection(*(set(v) for v in cells.values())))
+    dts = sorted({k[2] for k in cells})
+    pairs = sorted({k[:2] for k in cells}, key=lambda k: (len(k[0]), k))
+    span = f"{seeds[0]}–{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ", ".join(map(str, seeds))
     out = ["## Physics sanity over whole episodes (limits: contact ≤ 3 W, chassis ≤ 2 g, no warning)", "",
            "| scenario | planner | timestep | seeds | worst contact / W (body) | worst accel / g | warnings "
            "| failed | episodes within limits | sim s per CPU s |",
            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    study: dict[tuple[str, str], list[str]] = {}
-    for sc in scenarios:
-        weight = load_scenario(sc).physics.vehicle_mass_kg * 9.81
-        for pl in planners:
-            for dt in timesteps:
-                worst_f, body, worst_a, warns, failed, ok, sim, cpu = 0.0, "", 0.0, 0, 0, 0, 0.0, 0.0
-                times = []
-                for seed in seeds:
-                    r, diag, c = _episode(sc, pl, seed, dt, max_steps)
-                    f, a = diag["peak_contact_force_N"] / weight, diag["peak_accel_mps2"] / 9.81
-                    if f > worst_f:
-                        worst_f, body = f, diag["peak_contact_body"]
-                    worst_a = max(worst_a, a)
-                    warns += sum(diag["warnings"].values())
-                    failed += r.status != "ok"
-                    ok += f <= 3.0 and a <= 2.0 and not diag["warnings"] and r.status == "ok"
-                    sim, cpu = sim + r.steps * load_scenario(sc).episode.step_s, cpu + c
-                    times.append(r.avg_rescue_time)
-                    print(sc, pl, dt, seed, r.status, f"{f:.2f} W ({diag['peak_contact_body']})", f"{a:.2f} g",
-                          diag["warnings"], r.avg_rescue_time, flush=True)
-                out.append(f"| {sc} | {pl} | {dt * 1e3:g} ms | {seeds[0]}–{seeds[-1]} | {worst_f:.2f} ({body}) "
-                           f"| {worst_a:.2f} | {warns} | {failed} | {ok}/{len(seeds)} | {sim / cpu:.0f}× |")
-                vals = np.array(times, dtype=float)
-                half = 1.96 * vals.std(ddof=1) / math.sqrt(len(vals)) if len(vals) > 1 else math.nan
-                study.setdefault((sc, pl), []).append(f"{vals.mean():.1f} ± {half:.1f}")
+    for sc, pl in pairs:
+        for dt in dts:
+            rs = [cells[(sc, pl, dt)][s] for s in seeds]
+            worst = max(rs, key=lambda r: r["f_W"])
+            ok = sum(r["f_W"] <= 3.0 and r["a_g"] <= 2.0 and not r["warnings"] and r["status"] == "ok" for r in rs)
+            sim = sum(r["steps"] * load_scenario(sc).episode.step_s for r in rs)
+            out.append(f"| {sc} | {pl} | {dt * 1e3:g} ms | {span} | {worst['f_W']:.2f} ({worst['body']}) "
+                       f"| {max(r['a_g'] for r in rs):.2f} | {sum(sum(r['warnings'].values()) for r in rs)} "
+                       f"| {sum(r['status'] != 'ok' for r in rs)} | {ok}/{len(rs)} "
+                       f"| {sim / sum(r['cpu'] for r in rs):.0f}× |")
     out += ["", "## Timestep study (the same episodes): mean average rescue time (steps), 95 % CI", "",
-            "| scenario | planner | seeds | " + " | ".join(f"{dt * 1e3:g} ms" for dt in timesteps) + " |",
-            "| --- | --- | --- | " + " | ".join("---" for _ in timesteps) + " |"]
-    out += [f"| {sc} | {pl} | {seeds[0]}–{seeds[-1]} | " + " | ".join(cells) + " |"
-            for (sc, pl), cells in study.items()]
+            "| scenario | planner | seeds | " + " | ".join(f"{dt * 1e3:g} ms" for dt in dts) + " | "
+            + " | ".join(f"{dt * 1e3:g} − {dts[0] * 1e3:g} ms (paired)" for dt in dts[1:]) + " |",
+            "| --- | --- | --- | " + " | ".join("---" for _ in range(2 * len(dts) - 1)) + " |"]
+    for sc, pl in pairs:
+        vals = {dt: np.array([cells[(sc, pl, dt)][s]["avg"] for s in seeds], dtype=float) for dt in dts}
+        out.append(f"| {sc} | {pl} | {span} | " + " | ".join(_ci(vals[dt]) for dt in dts) + " | "
+                   + " | ".join(_ci(vals[dt] - vals[dts[0]], signed=True) for dt in dts[1:]) + " |")
     return "\n".join(out) + "\n"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("mode", choices=["speed", "validate", "episodes", "sanity"])
+    ap.add_argument("mode", choices=["speed", "validate", "episodes", "sanity", "report"])
+    ap.add_argument("--records", type=Path, nargs="+", default=None,
+                    help="sanity: append one JSON line per episode to the first; report: read them all")
     ap.add_argument("--timesteps", type=float, nargs="+", default=[0.004, 0.01, 0.02])
     ap.add_argument("--periods", type=int, default=20)
     ap.add_argument("--repeats", type=int, default=5)
@@ -449,7 +482,12 @@ def main() -> None:
     elif a.mode == "validate":
         text = validate()
     elif a.mode == "sanity":
-        text = sanity(a.scenarios, a.planners, a.seeds, a.timesteps, a.max_steps)
+        text = sanity(a.scenarios, a.planners, a.seeds, a.timesteps, a.max_steps,
+                      a.records[0] if a.records else None)
+    elif a.mode == "report":
+        import json
+
+        text = report([json.loads(line) for f in a.records or [] for line in f.read_text().splitlines() if line])
 
     else:
         text = episodes(a.scenarios, a.planners, a.seeds, a.max_steps)

@@ -210,3 +210,47 @@ def test_observers_are_called_at_least_every_50_ms_whatever_the_control_update()
     seen: list[float] = []
     t.step(np.zeros((1, 2)), np.array([True]), np.array([False]), seen.append)
     assert seen[-1] == pytest.approx(1.0) and np.diff([0.0, *seen]).max() <= 0.05 + 1e-9
+
+
+def test_a_closed_world_hands_its_model_and_data_to_the_next_episode_reset() -> None:
+    s = _small()
+    first = MujocoTruth(s, np.random.default_rng(3), timestep_s=0.004)
+    a = _run(first, [(1.0, 0.3)] * 3)
+    diag = first.diagnostics()
+    model, data = first.model, first.data
+    first.close()
+    assert first.diagnostics() == diag  # kept at close
+    second = MujocoTruth(s, np.random.default_rng(3))  # the default timestep, on the reused pair
+    assert second.model is model and second.data is data
+    assert second.model.opt.timestep == pytest.approx(s.physics.timestep_s)
+    assert second.sim_time_s == 0.0 and data.time == 0.0 and not data.warning.number.any()
+    second.close()
+    third = MujocoTruth(s, np.random.default_rng(3), timestep_s=0.004)
+    np.testing.assert_array_equal(_run(third, [(1.0, 0.3)] * 3), a)  # as from a fresh build
+    assert third.diagnostics() == diag
+
+
+def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: pytest.MonkeyPatch) -> None:
+    import mujoco
+
+    from aavsim.physics import mujoco_truth
+
+    t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.01)
+    lin = t.arena.vehicles[0].dof_adr + np.arange(3)
+    seen: list[float] = []
+
+    class Spy:
+        def __getattr__(self, name: str) -> object:
+            return getattr(mujoco, name)
+
+        @staticmethod
+        def mj_step(m: object, d: mujoco.MjData, nstep: int = 1) -> None:
+            for _ in range(nstep):
+                mujoco.mj_step(m, d)
+                seen.append(float(np.linalg.norm(d.qacc[lin])))
+
+    monkeypatch.setattr(mujoco_truth, "mujoco", Spy())
+    _run(t, [(1.0, 0.0)] * 4)
+    assert len(seen) == 400
+    assert t.diagnostics()["peak_accel_mps2"] == pytest.approx(max(seen), rel=1e-12)
+    t.close()

@@ -647,21 +647,70 @@ def build_arena(scenario: Scenario, *, victims: bool = True, terrain_collision: 
     Returns:
         The compiled :class:`Arena`; ``arena.initial_data()`` gives the initial state.
     """
-    if terrain_collision not in TERRAIN_COLLISIONS:
-        raise ValueError(f"terrain_collision: expected one of {', '.join(TERRAIN_COLLISIONS)}")
-    key = (*_arena_key(scenario), victims, terrain_collision)
-    cached = _CACHE.pop(key, None)
-    if cached is None:
-        cached = _build(scenario, victims, terrain_collision)
-    _CACHE[key] = cached
-    while len(_CACHE) > _CACHE_SIZE:
-        _CACHE.popitem(last=False)
+    cached, _ = _entry(scenario, victims, terrain_collision)
     return dataclasses.replace(cached, model=copy.copy(cached.model))
 
 
-#: Compiled arenas of the last few scenarios, keyed by what the arena depends on.
-_CACHE: OrderedDict[tuple[object, ...], Arena] = OrderedDict()
+def acquire_arena(scenario: Scenario, *, victims: bool = True, terrain_collision: str = "planes"
+                  ) -> tuple[Arena, mujoco.MjData]:
+    """An arena and its data at the initial state, reusing a released pair when there is one.
+
+    A worker running many episodes of a scenario builds the model once, copies it once, and
+    afterwards each episode takes the pair the previous one released (:func:`release_arena`):
+    the fields a world changes (``opt.timestep``, ``dof_armature``, ``dof_frictionloss``) are
+    restored from the compiled original and ``mujoco.mj_resetData`` puts the data back at the
+    initial state, as :meth:`Arena.initial_data` would, without allocating.
+
+    Args:
+        scenario, victims, terrain_collision: as for :func:`build_arena`.
+
+    Returns:
+        ``(arena, data)``: the arena (its own model) and its data, ``mj_forward`` already run.
+    """
+    cached, spares = _entry(scenario, victims, terrain_collision)
+    if not spares:
+        arena = dataclasses.replace(cached, model=copy.copy(cached.model))
+        return arena, arena.initial_data()
+    arena, data = spares.pop()
+    m, src = arena.model, cached.model
+    m.opt.timestep = src.opt.timestep
+    m.dof_armature[:] = src.dof_armature
+    m.dof_frictionloss[:] = src.dof_frictionloss
+    mujoco.mj_resetData(m, data)
+    mujoco.mj_forward(m, data)
+    return arena, data
+
+
+def release_arena(scenario: Scenario, arena: Arena, data: mujoco.MjData, *, victims: bool = True,
+                  terrain_collision: str = "planes") -> None:
+    """Give back a pair from :func:`acquire_arena` (its user no longer touches it) for the next
+    episode of the same scenario; dropped when the scenario's compiled arena left the cache."""
+    key = (*_arena_key(scenario), victims, terrain_collision)
+    entry = _CACHE.get(key)
+    if entry is not None and len(entry[1]) < _SPARES:
+        entry[1].append((arena, data))
+
+
+def _entry(scenario: Scenario, victims: bool, terrain_collision: str
+           ) -> tuple[Arena, list[tuple[Arena, mujoco.MjData]]]:
+    if terrain_collision not in TERRAIN_COLLISIONS:
+        raise ValueError(f"terrain_collision: expected one of {', '.join(TERRAIN_COLLISIONS)}")
+    key = (*_arena_key(scenario), victims, terrain_collision)
+    entry = _CACHE.pop(key, None)
+    if entry is None:
+        entry = (_build(scenario, victims, terrain_collision), [])
+    _CACHE[key] = entry
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return entry
+
+
+#: Compiled arenas of the last few scenarios, keyed by what the arena depends on, each with the
+#: (arena, data) pairs released by finished episodes.
+_CACHE: OrderedDict[tuple[object, ...], tuple[Arena, list[tuple[Arena, mujoco.MjData]]]] = OrderedDict()
 _CACHE_SIZE = 4
+#: Most released pairs kept per scenario (worlds alive at once in one process, e.g. a vector env).
+_SPARES = 4
 
 
 def _arena_key(s: Scenario) -> tuple[object, ...]:

@@ -10,6 +10,7 @@ the pyramidal friction cone (MuJoCo's default) the normal force is the sum of th
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -43,12 +44,15 @@ class ContactMonitor:
         self._n_slots = 4 * n
         self._lin = np.array([[v.dof_adr + k for k in range(3)] for v in vehicles],
                              dtype=np.int64).reshape(-1, 3)
+        self._lin_flat = self._lin.ravel()
+        self._acc_flat = np.zeros(3 * n)
+        self._acc_buf = self._acc_flat.reshape(n, 3)  # a view: np.take writes the flat array
         self.wheel_loads_n = np.zeros((n, 4))
         self.reset()
 
     def reset(self) -> None:
         """Forget the peaks (a new episode)."""
-        self.peak_force_n, self.peak_body, self.peak_accel_mps2 = 0.0, "", 0.0
+        self.peak_force_n, self.peak_body, self.peak_accel_mps2, self._peak_a2 = 0.0, "", 0.0, 0.0
         self.wheel_loads_n[:] = 0.0
 
     def normal_forces(self) -> FloatArray:
@@ -91,7 +95,31 @@ class ContactMonitor:
             acc = d.qacc[self._lin]
             a = float(np.sqrt((acc * acc).sum(axis=1)).max())
             if a > self.peak_accel_mps2:
-                self.peak_accel_mps2 = a
+                self.peak_accel_mps2, self._peak_a2 = a, a * a
+
+    def sample_peaks(self) -> None:
+        """Only the peaks (largest contact normal force and chassis acceleration) of the last
+        physics step: the cheap read made after every step (the wheel loads stay those of the
+        last :meth:`sample`). Squared accelerations are compared, and the body of a contact is
+        looked up only when it sets a new peak."""
+        d = self.data
+        ncon = d.ncon
+        if ncon:
+            con = d.contact
+            normal = d.efc_force[con.efc_address[:ncon]] if self._elliptic else self.normal_forces()
+            if normal.max() > self.peak_force_n:
+                k = int(normal.argmax())
+                self.peak_force_n = float(normal[k])
+                self.peak_body = self._body_name(int(con.geom1[k]), int(con.geom2[k]))
+        if self._lin_flat.size:
+            acc = self._acc_flat
+            np.take(d.qacc, self._lin_flat, out=acc)
+            # The sum over all vehicles bounds each one's |a|²: most steps stop here.
+            if acc.dot(acc) > self._peak_a2:
+                a2 = float((self._acc_buf * self._acc_buf).sum(axis=1).max())
+                if a2 > self._peak_a2:
+                    self._peak_a2 = a2
+                    self.peak_accel_mps2 = math.sqrt(a2)
 
     def _body_name(self, g1: int, g2: int) -> str:
         """Name of the contact's body that is not the world (terrain) body."""

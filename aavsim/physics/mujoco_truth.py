@@ -124,16 +124,18 @@ class MujocoOptions:
         terrain_collision: ``"planes"`` (the V-valley's two planes) or ``"heightfield"``
             (:func:`aavsim.physics.arena.build_arena`); also selects the analytic or the ray-cast
             line of sight.
-        diagnostics_every_step: sample the contact forces and accelerations of
-            :meth:`MujocoTruth.diagnostics` after every physics step instead of after every
-            control update (slower: one ``mj_step`` call per step; for validation runs).
+        diagnostics_every_step: read the peaks of :meth:`MujocoTruth.diagnostics` (largest
+            contact force, chassis acceleration) after every physics step, so a single-step peak
+            is never missed (default; one ``mj_step`` call and a few array reads per step, ≈ 6 %
+            of an episode's CPU at 20 ms); false reads them after every control update only (the
+            last step of each hold).
     """
 
-    timestep_s: float = spec(0.01, lo=0.0, hi=0.02, lo_open=True)
+    timestep_s: float = spec(0.02, lo=0.0, hi=0.02, lo_open=True)
     control_substeps: int = spec(0, lo=0)
     victims_in_scene: bool = True
     terrain_collision: str = spec("planes", choices=("planes", "heightfield"))
-    diagnostics_every_step: bool = False
+    diagnostics_every_step: bool = True
 
 
 def _gains(value: Any) -> ControllerGains:
@@ -195,8 +197,9 @@ class MujocoTruth:
     the terrain line of sight to any points.
 
     The compiled arena is cached per scenario content (:func:`aavsim.physics.arena.build_arena`):
-    a worker running many episodes of a scenario compiles it once and each episode starts from a
-    copy of the model and fresh data at the initial state.
+    a worker running many episodes of a scenario compiles it once, and each episode takes the
+    model and data the previous one released in :meth:`close`, reset to the initial state
+    (``mujoco.mj_resetData``; :func:`aavsim.physics.arena.acquire_arena`).
 
     Attributes:
         model, data, arena: the compiled MuJoCo model, its data and the :class:`Arena`.
@@ -215,7 +218,7 @@ class MujocoTruth:
         return self
 
     def __init__(self, scenario: Scenario, rng: np.random.Generator, **options: Any) -> None:
-        from aavsim.physics.arena import build_arena
+        from aavsim.physics.arena import acquire_arena
 
         opts, gains, water = _options(scenario, options)
         self.scenario = scenario
@@ -227,11 +230,11 @@ class MujocoTruth:
         self._lead_s = 0.5 * self._dt * self._hold if self._hold > 1 else 0.0
         size = max(1, math.floor(CALLBACK_S / self._dt + 1e-9))
         self._chunks = [size] * (self._hold // size) + ([self._hold % size] if self._hold % size else [])
-        self.arena = build_arena(scenario, victims=opts.victims_in_scene,
-                                 terrain_collision=opts.terrain_collision)
+        self.arena, self.data = acquire_arena(scenario, victims=opts.victims_in_scene,
+                                              terrain_collision=opts.terrain_collision)
         self.model = self.arena.model
         self.model.opt.timestep = self._dt
-        self.data = self.arena.initial_data()
+        self._closed: dict[str, Any] | None = None
         self._veh = self.arena.vehicles
         self._vic = self.arena.victims
         self._nv = len(self._veh)
@@ -410,27 +413,30 @@ class MujocoTruth:
     def _advance(self, t_start: float, on_substep: SubstepCallback | None) -> None:
         """One hold of ``n_hold`` physics steps; with a callback, in chunks of at most
         ``CALLBACK_S`` (observers such as the video and the Rerun bridge sample at 20 Hz even when
-        the control updates are slower)."""
+        the control updates are slower). With ``diagnostics_every_step`` the peaks are read
+        after every step (:meth:`ContactMonitor.sample_peaks`), the wheel loads after the last."""
         m, d = self.model, self.data
         every = self.options.diagnostics_every_step
-        if on_substep is None and not every:
-            mujoco.mj_step(m, d, self._hold)
-            self._contacts.sample()
-            return
-        done = 0
-        for n in self._chunks:
-            if every:
-                for _ in range(n):
-                    mujoco.mj_step(m, d)
-                    self._contacts.sample()
-            else:
-                mujoco.mj_step(m, d, n)
-            done += n
-            if on_substep is not None:
+        if on_substep is None:
+            self._steps(m, d, self._hold, every)
+        else:
+            done = 0
+            for n in self._chunks:
+                self._steps(m, d, n, every)
+                done += n
                 self.sim_time_s = t_start + done * self._dt
                 on_substep(self.sim_time_s)
+        self._contacts.sample()
+
+    def _steps(self, m: Any, d: Any, n: int, every: bool) -> None:
+        """``n`` physics steps, the peaks sampled after each one when ``every``."""
         if not every:
-            self._contacts.sample()
+            mujoco.mj_step(m, d, n)
+            return
+        step, peaks = mujoco.mj_step, self._contacts.sample_peaks
+        for _ in range(n):
+            step(m, d)
+            peaks()
 
     def _begin_period(self, controls: FloatArray, active: BoolArray, sunk: BoolArray) -> None:
         """Park newly removed victims, set the sinking victims' buoyancy loss, draw the victims'
@@ -517,10 +523,10 @@ class MujocoTruth:
             chassis acceleration (m/s², the kinematic acceleration of the chassis origin, so
             gravity is excluded), every MuJoCo warning raised (name → count; a fatal one also
             ends the episode), and the MuJoCo timestep (s). Forces and accelerations are sampled
-            after every control update (the last physics step of each hold), or after every
-            physics step with ``diagnostics_every_step=True``.
+            after every physics step (``diagnostics_every_step``, the default), or after every
+            control update only (the last physics step of each hold) when it is false.
         """
-        return self._contacts.diagnostics()
+        return self._contacts.diagnostics() if self._closed is None else dict(self._closed)
 
     def line_of_sight(self, vehicle: int, targets: NDArray[np.int64]) -> BoolArray:
         """Line of sight from a vehicle's sensor site to the top of victim boxes: the terrain
@@ -563,7 +569,16 @@ class MujocoTruth:
         return out
 
     def close(self) -> None:
-        pass
+        """End the episode: keep the diagnostics and give the model and data back to the arena
+        cache for the next episode of the scenario (:func:`aavsim.physics.arena.release_arena`;
+        this world must not be stepped afterwards). A second call does nothing."""
+        if self._closed is not None:
+            return
+        from aavsim.physics.arena import release_arena
+
+        self._closed = self._contacts.diagnostics()
+        release_arena(self.scenario, self.arena, self.data, victims=self.options.victims_in_scene,
+                      terrain_collision=self.options.terrain_collision)
 
     @property
     def timestep_s(self) -> float:
