@@ -92,10 +92,8 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
     controls and water forces from the same state (the same trajectory, nothing else); keeps the
     fastest repeat of each (the least disturbed by other jobs on the shared machine).
     ``truth_cls``: another ``MujocoTruth`` class (before/after); ``every``: diagnostics_every_step."""
-    import sys
-
     truth_cls = truth_cls or MujocoTruth
-    mt: Any = sys.modules[truth_cls.__module__]
+    mt: Any = __import__("sys").modules[truth_cls.__module__]
     s = load_scenario("III")
     truth = truth_cls(s, np.random.default_rng(0), timestep_s=dt, control_substeps=hold,
                       terrain_collision=terrain, diagnostics_every_step=every)

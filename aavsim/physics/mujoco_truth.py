@@ -418,25 +418,28 @@ class MujocoTruth:
         m, d = self.model, self.data
         every = self.options.diagnostics_every_step
         if on_substep is None:
-            self._steps(m, d, self._hold, every)
+            self._steps(m, d, self._hold, every, True)
         else:
             done = 0
-            for n in self._chunks:
-                self._steps(m, d, n, every)
+            for k, n in enumerate(self._chunks):
+                self._steps(m, d, n, every, k == len(self._chunks) - 1)
                 done += n
                 self.sim_time_s = t_start + done * self._dt
                 on_substep(self.sim_time_s)
         self._contacts.sample()
 
-    def _steps(self, m: Any, d: Any, n: int, every: bool) -> None:
-        """``n`` physics steps, the peaks sampled after each one when ``every``."""
+    def _steps(self, m: Any, d: Any, n: int, every: bool, last: bool) -> None:
+        """``n`` physics steps, the peaks sampled after each one when ``every`` (but the hold's
+        ``last`` step, which :meth:`ContactMonitor.sample` reads after it)."""
         if not every:
             mujoco.mj_step(m, d, n)
             return
         step, peaks = mujoco.mj_step, self._contacts.sample_peaks
-        for _ in range(n):
+        for _ in range(n - 1 if last else n):
             step(m, d)
             peaks()
+        if last:
+            step(m, d)
 
     def _begin_period(self, controls: FloatArray, active: BoolArray, sunk: BoolArray) -> None:
         """Park newly removed victims, set the sinking victims' buoyancy loss, draw the victims'
