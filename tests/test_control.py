@@ -21,9 +21,9 @@ L = SCENARIO.vehicle.wheelbase_m
 DRY_P = -80.0
 
 
-#: (timestep s, physics steps per control update): the model's own 4 ms with 20 ms updates, and
-#: the MuJoCo fidelity's default 10 ms timestep with 40 ms updates.
-STEPPING = [(0.004, 5), (0.01, 4), (0.02, 2)]
+#: (timestep s, physics steps per control update): the model's own 4 ms with 20 ms updates,
+#: 10 ms and 20 ms steps with 40 ms updates, and the MuJoCo fidelity's default 20 ms × 5 (100 ms).
+STEPPING = [(0.004, 5), (0.01, 4), (0.02, 2), (0.02, 5)]
 
 
 def _vehicle(timestep_s: float | None = None) -> tuple[mujoco.MjModel, mujoco.MjData, SimpleNamespace]:
