@@ -657,9 +657,10 @@ def acquire_arena(scenario: Scenario, *, victims: bool = True, terrain_collision
 
     A worker running many episodes of a scenario builds the model once, copies it once, and
     afterwards each episode takes the pair the previous one released (:func:`release_arena`):
-    the fields a world changes (``opt.timestep``, ``dof_armature``, ``dof_frictionloss``) are
-    restored from the compiled original and ``mujoco.mj_resetData`` puts the data back at the
-    initial state, as :meth:`Arena.initial_data` would, without allocating.
+    the fields a world or an observer changes (``opt.timestep``, ``dof_armature``,
+    ``dof_frictionloss``, ``vis.quality.offsamples``) are restored from the compiled original
+    and ``mujoco.mj_resetData`` puts the data back at the initial state, as
+    :meth:`Arena.initial_data` would, without allocating.
 
     Args:
         scenario, victims, terrain_collision: as for :func:`build_arena`.
@@ -676,6 +677,7 @@ def acquire_arena(scenario: Scenario, *, victims: bool = True, terrain_collision
     m.opt.timestep = src.opt.timestep
     m.dof_armature[:] = src.dof_armature
     m.dof_frictionloss[:] = src.dof_frictionloss
+    m.vis.quality.offsamples = src.vis.quality.offsamples  # a fast video turns multisampling off
     mujoco.mj_resetData(m, data)
     mujoco.mj_forward(m, data)
     return arena, data
