@@ -100,11 +100,14 @@ class ContactMonitor:
     def sample_peaks(self) -> None:
         """Only the peaks (largest contact normal force and chassis acceleration) of the last
         physics step: the cheap read made after every step (the wheel loads stay those of the
-        last :meth:`sample`). Squared accelerations are compared, and the body of a contact is
-        looked up only when it sets a new peak."""
+        last :meth:`sample`). Upper bounds first (the largest constraint force, the sum of the
+        vehicles' squared accelerations), the exact values only when a bound passes the peak;
+        the body of a contact is looked up only when it sets a new peak."""
         d = self.data
-        ncon = d.ncon
-        if ncon:
+        ncon, nefc = d.ncon, d.nefc
+        # With the elliptic cone every contact's normal force is one of the constraint forces:
+        # their maximum bounds it, and the contacts are read only when that bound passes the peak.
+        if ncon and (not self._elliptic or d.efc_force[:nefc].max() > self.peak_force_n):
             con = d.contact
             normal = d.efc_force[con.efc_address[:ncon]] if self._elliptic else self.normal_forces()
             if normal.max() > self.peak_force_n:
