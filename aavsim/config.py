@@ -1,6 +1,6 @@
 """Scenario configuration: frozen dataclasses, TOML loading and validation.
 
-A scenario file is TOML (read with :mod:`tomllib`). It starts from the defaults of DESIGN.md's
+A scenario file is TOML (read with :mod:`tomllib`). It starts from the defaults of docs/DESIGN.md's
 parameter table and overrides what it names; ``vehicles`` and ``targets``, when given, replace
 the lists. Every field is checked: an unknown key, a wrong type or an out-of-range value raises
 :class:`~aavsim.errors.ConfigError` naming the file, the dotted field and what is allowed.

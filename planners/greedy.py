@@ -4,7 +4,7 @@ Symmetric-distance cost of the nominal positions (eq 22, the second sum over the
 
     J(a) = Σ_i min_j ‖ŝ^i − ξ̂^j‖ + Σ_j min_i ‖ŝ^i − ξ̂^j‖
 
-By eq (19) the position at k+1 does not depend on a_k, so (DESIGN.md) the scored positions are
+By eq (19) the position at k+1 does not depend on a_k, so (docs/DESIGN.md) the scored positions are
 the first ones the control moves: ŝ^i = position at k+2 under a_k then a zero control, against
 the nominal targets ξ̂^j = F² ξ^j (eq 16). With the river current of eq (21) at the fixed
 position s^i_{k+1}, ŝ^i = s^i_{k+1} + T v_{k+1}(a)(cos θ_{k+1}(a), sin θ_{k+1}(a)) + T w(s^i_{k+1}).

@@ -100,7 +100,7 @@ def test_planners_lists_the_registered_planners() -> None:
     out = proc.stdout
     names = [line.split()[0] for line in out.splitlines() if not line.startswith(" ")]
     assert names == ["greedy", "nbo", "nbo-decentralised", "nbo-primitives"]
-    assert "horizon=6" in out  # the NBO default of DESIGN.md, settable by --horizon
+    assert "horizon=6" in out  # the NBO default of docs/DESIGN.md, settable by --horizon
 
 
 # Scenario I's full episode is the --json test below.

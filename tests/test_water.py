@@ -87,7 +87,7 @@ def test_upright_box_volume_is_exact_and_empty_or_full_at_the_extremes() -> None
 
 
 def test_archimedes_fully_submerged_hull_feels_rho_g_v() -> None:
-    # Tolerance 1 % (issue 4); the closed form is exact, so this guards the force assembly.
+    # Tolerance 1 %; the closed form is exact, so this guards the force assembly.
     m, d = _box_world(1500.0, HULL, z0=-3.0, quat=(0.96, 0.2, 0.1, 0.15))
     w = _water(m, HULL)
     mujoco.mj_forward(m, d)

@@ -5,7 +5,7 @@ Both functions draw with matplotlib's Agg canvas on a private :class:`~matplotli
 
 Trajectory view (plan view, p east, q north, metres):
 
-- the valley shaded by terrain elevation ``z(p)`` (DESIGN.md's V-valley);
+- the valley shaded by terrain elevation ``z(p)`` (docs/DESIGN.md's V-valley);
 - the river extent at the final true ``d_ref``: the band where ``z(p) < d_ref``, i.e.
   ``−d_ref/slope_west < p < d_ref/slope_east``;
 - each vehicle's true path, with its L × W rectangle oriented by the heading θ every few steps

@@ -174,7 +174,7 @@ class EpisodeResult:
         return float(np.mean(times)) if times else float("nan")
 
     def summary(self) -> dict[str, Any]:
-        """The ``summary.json`` mapping (DESIGN.md's keys, in that order, then extras)."""
+        """The ``summary.json`` mapping (docs/DESIGN.md's keys, in that order, then extras)."""
         ms = np.asarray(self.planner_ms, dtype=float)
         out: dict[str, Any] = {
             "scenario": self.scenario,

@@ -1,4 +1,4 @@
-"""Sensing, eqs (2) and (3), and the line-of-sight ("sinking") model of DESIGN.md.
+"""Sensing, eqs (2) and (3), and the line-of-sight ("sinking") model of docs/DESIGN.md.
 
 Depth, eq (2): a vehicle in the river reads the depth under it with noise N(0, R); through the
 known elevation that reading becomes an observation of d_ref::
