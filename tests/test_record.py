@@ -176,8 +176,11 @@ def test_mujoco_fidelity_logs_the_physics_bodies(tmp_path: Path) -> None:
     rows = sorted(zip((t.total_seconds() for t in _column(chassis, "sim_time")), _column(chassis, "step"),
                       strict=True))
     times = np.array([t for t, _ in rows])
-    assert times[0] == 0.0 and np.isclose(times[-1], 2.0) and len(times) >= 21
-    assert np.diff(times).max() <= 0.1 + 1e-6 and np.diff(times).min() >= 0.05 - 1e-6
+    # 20 Hz on average; the samples fall on physics steps (20 ms by default), so the spacing
+    # alternates when the step does not divide 50 ms, but never exceeds a control update (0.1 s).
+    assert times[0] == 0.0 and np.isclose(times[-1], 2.0) and len(times) >= 2 * 20 + 1
+    dt = load_scenario("I").physics.timestep_s
+    assert np.diff(times).max() <= 0.1 + 1e-6 and np.diff(times).min() >= dt - 1e-6
     assert all(step == int(np.ceil(t - 1e-9)) for t, step in rows)
     geoms = [e for e in chunks if e.startswith("/world/physics/aav_0.chassis/")]
     assert geoms and all(all(c.is_static for c in chunks[e]) for e in geoms)
