@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from aavsim import world
 from aavsim.config import Scenario
 from aavsim.errors import AavsimError
-from aavsim.sim.episode import EpisodeResult, StepRecord, _belief, streams
+from aavsim.sim.episode import EpisodeResult, StepRecord, belief_of, streams
 from aavsim.sim.factors import FACTOR_NAMES, Factors, resolve
 from aavsim.sim.history import History
 from aavsim.sim.sensing import Sensors
@@ -109,7 +109,7 @@ class EpisodeStepper:
 
     def belief(self) -> Belief:
         """What a planner knows now (built from the tracks, never from the truth)."""
-        return _belief(self.scenario, self.model, self.vehicles, self.tracker, self.task.active, self.k)
+        return belief_of(self.scenario, self.model, self.vehicles, self.tracker, self.task.active, self.k)
 
     def control_bounds(self) -> FloatArray:
         """(N, 2) ``(f_max_mps2, φ_max_rad)`` of the medium at each vehicle's position, by the

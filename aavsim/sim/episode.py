@@ -206,8 +206,11 @@ class EpisodeResult:
 TIMING_KEYS = ("planner_ms", "wall_s")
 
 
-def _belief(scenario: Scenario, model: world.WorldModel, vehicles: FloatArray, tracker: Tracker,
-            active: BoolArray, step: int) -> Belief:
+def belief_of(scenario: Scenario, model: world.WorldModel, vehicles: FloatArray, tracker: Tracker,
+              active: BoolArray, step: int) -> Belief:
+    """What a planner sees at step ``step``: the vehicle states (fully observed) and the tracks
+    of the victims still in the problem (``active``), with the river estimate and the planner's
+    world model (the runner and the environments build it the same way)."""
     ids = np.flatnonzero(active).astype(np.int64)
     return Belief(
         vehicles=vehicles,
@@ -220,18 +223,6 @@ def _belief(scenario: Scenario, model: world.WorldModel, vehicles: FloatArray, t
         rescue_radius_m=scenario.episode.rescue_radius_m,
         step=step,
     )
-
-
-def _visibility(truth: Truth, sunk: BoolArray, active: BoolArray, n_vehicles: int) -> BoolArray:
-    """(N, M) line of sight with ``ray`` sensing: remaining, surfaced targets the world's
-    :meth:`~aavsim.sim.truth.Truth.line_of_sight` clears (the environments' stepper uses it)."""
-    m = sunk.shape[0]
-    visible = np.zeros((n_vehicles, m), dtype=bool)
-    ids = np.flatnonzero(active & ~sunk).astype(np.int64)
-    if ids.size:
-        for i in range(n_vehicles):
-            visible[i, ids] = truth.line_of_sight(i, ids)
-    return visible
 
 
 @dataclass
@@ -267,7 +258,7 @@ def _step(ep: _Episode, k: int) -> tuple[str, int] | None:
     """Play step k -> k+1; when the world failed return its reason and the steps played
     (k if it raised, k + 1 if it moved to a non-finite state), else ``None``."""
     truth, task, tracker = ep.truth, ep.task, ep.tracker
-    belief = _belief(ep.scenario, ep.model, truth.vehicle_states(), tracker, task.active, k)
+    belief = belief_of(ep.scenario, ep.model, truth.vehicle_states(), tracker, task.active, k)
     t0 = time.perf_counter()
     plan = ep.planner.plan(belief)
     ms = (time.perf_counter() - t0) * 1e3
