@@ -225,23 +225,6 @@ def belief_of(scenario: Scenario, model: world.WorldModel, vehicles: FloatArray,
     )
 
 
-@dataclass
-class _Episode:
-    """The parts of one running episode: the world, the task, the sensors, the planner's
-    tracker and model, the history and the observers."""
-
-    scenario: Scenario
-    planner: Planner
-    truth: Truth
-    task: RescueTask
-    sensors: Sensors
-    tracker: Tracker
-    model: world.WorldModel
-    history: History
-    observers: Sequence[Observer]
-    on_substep: SubstepCallback | None
-
-
 def _substep_callback(observers: Sequence[Observer], truth: Truth) -> SubstepCallback | None:
     hooks = [ob.on_substep for ob in observers if ob.wants_substeps]
     if not hooks:
@@ -254,76 +237,159 @@ def _substep_callback(observers: Sequence[Observer], truth: Truth) -> SubstepCal
     return on_substep
 
 
-def _step(ep: _Episode, k: int) -> tuple[str, int] | None:
-    """Play step k -> k+1; when the world failed return its reason and the steps played
-    (k if it raised, k + 1 if it moved to a non-finite state), else ``None``."""
-    truth, task, tracker = ep.truth, ep.task, ep.tracker
-    belief = belief_of(ep.scenario, ep.model, truth.vehicle_states(), tracker, task.active, k)
+@dataclass(frozen=True)
+class StepOutcome:
+    """What one period changed."""
+
+    rescued: tuple[int, ...]  # targets rescued in this step (scenario indices)
+    lost: tuple[int, ...]  # targets lost off the map in this step
+    events: tuple[str, ...]
+    failed: bool  # the world failed; the episode is over (see ``EpisodeStepper.reason``)
+
+
+class EpisodeStepper:
+    """An episode advanced one period at a time by controls given from outside.
+
+    Args:
+        scenario: the scenario.
+        fidelity: a preset name (``"kinematic"``, ``"mujoco"``) or the :class:`Factors`.
+        seed: fixes every random draw (the same streams as :func:`~aavsim.sim.episode.run_episode`).
+        max_steps: the episode limit (None: the scenario's ``episode.max_steps``).
+        factors: factor name → selection overriding the preset's (see :data:`FACTORS`).
+        fidelity_options: options of the MuJoCo world (e.g. its timestep).
+        label: the ``planner`` field of the summary.
+
+    Raises:
+        UnknownNameError, ConfigError: an unknown preset or factor, or factors that cannot go
+            together.
+    """
+
+    def __init__(self, scenario: Scenario, fidelity: str | Factors, seed: int, *,
+                 max_steps: int | None = None, factors: Mapping[str, str | None] | None = None,
+                 fidelity_options: Mapping[str, Any] | None = None, label: str = "agent") -> None:
+        self._t_wall = time.perf_counter()
+        f = dict(factors or {})
+        self.factors = fidelity if isinstance(fidelity, Factors) else resolve(
+            fidelity, vehicles=f.get("vehicles"), victims=f.get("victims"), sensing=f.get("sensing"))
+        self.scenario, self.seed, self.label = scenario, int(seed), label
+        self.rngs = streams(self.seed)
+        self.limit = int(max_steps if max_steps is not None else scenario.episode.max_steps)
+        self.truth = make_truth(self.factors, scenario, self.rngs["world"], **dict(fidelity_options or {}))
+        try:
+            self.model = world.WorldModel.planner_view(scenario)
+            self.sensors = Sensors(scenario, self.rngs["sensor"], ray=self.factors.sensing == "ray")
+            self.targets = self.truth.target_states()
+            self.tracker = Tracker(scenario, self.sensors.first_fixes(self.targets))
+            self.task = RescueTask(scenario, self.limit)
+            self.vehicles = self.truth.vehicle_states()
+            self.history = History(self.vehicles, self.targets, self.task.active, self.truth.depth_ref(),
+                                   self.tracker.river.mean)
+        except BaseException:
+            self.truth.close()  # a half-built episode releases its world (MuJoCo, renderers)
+            raise
+        self.k = 0
+        self.status = "ok"
+        self.reason: str | None = None
+
+    @property
+    def active(self) -> BoolArray:
+        """(M,) victims still in the problem."""
+        return self.task.active
+
+    @property
+    def done(self) -> bool:
+        """All targets rescued or lost, the limit reached, or the world failed."""
+        return self.status != "ok" or not self.task.running(self.k)
+
+    def belief(self) -> Belief:
+        """What a planner knows now (built from the tracks, never from the truth)."""
+        return belief_of(self.scenario, self.model, self.vehicles, self.tracker, self.task.active, self.k)
+
+    def control_bounds(self) -> FloatArray:
+        """(N, 2) ``(f_max_mps2, φ_max_rad)`` of the medium at each vehicle's position, by the
+        planner's view of the world and the d_ref estimate (what a planner bounds itself by)."""
+        return self.model.control_bounds(self.vehicles, self.tracker.river.mean)[:, :2]
+
+    def step(self, controls: FloatArray, on_substep: SubstepCallback | None = None) -> StepOutcome:
+        """Advance one period under ``controls`` (N, 2) = (f_mps2, φ_rad); ``on_substep`` is
+        called after every physics sub-step (observers that sample the physics)."""
+        truth, task = self.truth, self.task
+        sunk = self.sensors.sink()
+        try:
+            truth.step(np.asarray(controls, dtype=float), task.active, sunk, on_substep)
+        except AavsimError as exc:
+            self.status, self.reason = "failed", f"{type(exc).__name__}: {exc}"
+            return StepOutcome((), (), (), True)
+        vehicles, targets = truth.vehicle_states(), truth.target_states()
+        if not (np.all(np.isfinite(vehicles)) and np.all(np.isfinite(targets))):
+            self.k += 1
+            self.status, self.reason = "failed", f"non-finite state at step {self.k}"
+            return StepOutcome((), (), (), True)
+        self.k += 1
+        self.vehicles, self.targets = vehicles, targets
+        before = task.active.copy()
+        events = task.update(self.k, vehicles, targets)
+        visible, fixes, depth_obs = self.sensors.observe(truth, sunk, task.active)
+        self.tracker.step(fixes, depth_obs)
+        self.history.add_state(vehicles, targets, task.active, truth.depth_ref(), self.tracker.river.mean)
+        self.last_sunk, self.last_visible, self.last_fixes = sunk, visible, fixes
+        left = np.flatnonzero(before & ~task.active)
+        rescued = tuple(int(j) for j in left if task.rescued_by[j] >= 0)
+        lost = tuple(int(j) for j in left if task.rescued_by[j] < 0)
+        return StepOutcome(rescued, lost, events, False)
+
+    def record(self, plan: Plan, plan_target_ids: NDArray[np.int64], outcome: StepOutcome,
+               planner_ms: float = 0.0) -> StepRecord:
+        """The step's :class:`~aavsim.sim.episode.StepRecord`, for observers (Rerun, video)."""
+        t, tr = self.truth, self.tracker
+        return StepRecord(
+            step=self.k, sim_time_s=t.sim_time_s, vehicles=self.vehicles, vehicle_poses=t.vehicle_poses(),
+            targets=self.targets, active=self.task.active.copy(), rescued_by=self.task.rescued_by.copy(),
+            sunk=self.last_sunk, observed=np.asarray(self.last_visible.any(axis=0), dtype=bool),
+            fixes=self.last_fixes, track_means=tr.means(), track_covs=tr.covs(),
+            depth_ref_true_m=t.depth_ref(), depth_ref_est_m=tr.river.mean, depth_ref_var_m2=tr.river.var,
+            plan=plan, plan_target_ids=plan_target_ids, planner_ms=planner_ms, events=outcome.events)
+
+    def result(self) -> EpisodeResult:
+        """The episode's result so far (its :meth:`~EpisodeResult.summary` is ``summary.json``)."""
+        task = self.task
+        return EpisodeResult(
+            scenario=self.scenario.name, planner=self.label, fidelity=self.factors.fidelity,
+            seed=self.seed, status=self.status, reason=self.reason, steps=self.k,
+            n_targets=self.scenario.n_targets, rescue_times=list(task.rescue_times), max_steps=self.limit,
+            wall_s=time.perf_counter() - self._t_wall, rescue_points=list(task.rescue_points),
+            lost=list(task.lost), factors=self.factors, physics=self.truth.diagnostics(),
+            **self.history.arrays())
+
+    @property
+    def rescued_by(self) -> NDArray[np.int64]:
+        """(M,) rescuing vehicle, −1 while not rescued."""
+        return self.task.rescued_by
+
+    @property
+    def rescue_points(self) -> list[dict[str, Any]]:
+        """``{"target", "vehicle", "step", "p_m", "q_m"}`` per rescue so far."""
+        return self.task.rescue_points
+
+    def close(self) -> None:
+        """Release the true world (renderers, MuJoCo)."""
+        self.truth.close()
+
+
+def _play_step(stepper: EpisodeStepper, planner: Planner, observers: Sequence[Observer],
+               on_substep: SubstepCallback | None) -> None:
+    """One planning step k -> k+1: plan on the belief (timed), move the world, tell observers."""
+    belief = stepper.belief()
     t0 = time.perf_counter()
-    plan = ep.planner.plan(belief)
+    plan = planner.plan(belief)
     ms = (time.perf_counter() - t0) * 1e3
-    sunk = ep.sensors.sink()
-    try:
-        truth.step(plan.controls, task.active, sunk, ep.on_substep)
-    except AavsimError as exc:
-        return f"{type(exc).__name__}: {exc}", k
-    vehicles, targets = truth.vehicle_states(), truth.target_states()
-    if not (np.all(np.isfinite(vehicles)) and np.all(np.isfinite(targets))):
-        return f"non-finite state at step {k + 1}", k + 1
-    events = task.update(k + 1, vehicles, targets)
-    visible, fixes, depth_obs = ep.sensors.observe(truth, sunk, task.active)
-    tracker.step(fixes, depth_obs)
-    ids = belief.target_ids
-    ep.history.add_plan(plan, ids, ms)
-    ep.history.add_state(vehicles, targets, task.active, truth.depth_ref(), tracker.river.mean)
-    rec = StepRecord(
-        step=k + 1, sim_time_s=truth.sim_time_s, vehicles=vehicles,
-        vehicle_poses=truth.vehicle_poses(), targets=targets, active=task.active.copy(),
-        rescued_by=task.rescued_by.copy(), sunk=sunk,
-        observed=np.asarray(visible.any(axis=0), dtype=bool), fixes=fixes,
-        track_means=tracker.means(), track_covs=tracker.covs(),
-        depth_ref_true_m=truth.depth_ref(), depth_ref_est_m=tracker.river.mean,
-        depth_ref_var_m2=tracker.river.var, plan=plan, plan_target_ids=ids,
-        planner_ms=ms, events=events,
-    )
-    for ob in ep.observers:
-        ob.on_step(rec, truth)
-    return None
-
-
-def _play(ep: _Episode) -> tuple[str, str | None, int]:
-    """The loop: steps until the task ends or the world fails; returns (status, reason, steps)."""
-    k = 0
-    while ep.task.running(k):
-        failure = _step(ep, k)
-        if failure is not None:
-            return "failed", failure[0], failure[1]
-        k += 1
-    return "ok", None, k
-
-
-def _start(ep: _Episode, name: str, factors: Factors, seed: int) -> EpisodeStart:
-    truth = ep.truth
-    start = EpisodeStart(ep.scenario, name, truth.fidelity, seed, truth, truth.vehicle_states(),
-                         truth.vehicle_poses(), truth.target_states(), truth.depth_ref(), factors)
-    for ob in ep.observers:
-        ob.on_start(start)
-    ep.on_substep = _substep_callback(ep.observers, truth)  # observers choose in on_start
-    return start
-
-
-def _begin(scenario: Scenario, planner: Planner, truth: Truth, factors: Factors,
-           rngs: Mapping[str, np.random.Generator], limit: int,
-           observers: Sequence[Observer]) -> _Episode:
-    """The episode's parts at k = 0: one fix of every victim starts the planner's tracks."""
-    sensors = Sensors(scenario, rngs["sensor"], ray=factors.sensing == "ray")
-    targets0 = truth.target_states()
-    tracker = Tracker(scenario, sensors.first_fixes(targets0))
-    task = RescueTask(scenario, limit)
-    history = History(truth.vehicle_states(), targets0, task.active, truth.depth_ref(),
-                      tracker.river.mean)
-    return _Episode(scenario, planner, truth, task, sensors, tracker,
-                    world.WorldModel.planner_view(scenario), history, observers, None)
+    outcome = stepper.step(plan.controls, on_substep)
+    if outcome.failed:
+        return
+    stepper.history.add_plan(plan, belief.target_ids, ms)
+    record = stepper.record(plan, belief.target_ids, outcome, ms)
+    for ob in observers:
+        ob.on_step(record, stepper.truth)
 
 
 def _planner(planner: str | Planner, options: Mapping[str, Any] | None,
@@ -365,24 +431,22 @@ def run_episode(
     Raises:
         UnknownNameError, ConfigError: an unknown factor, or factors that cannot go together.
     """
-    t_wall = time.perf_counter()
     factors = fidelity if isinstance(fidelity, Factors) else resolve(
         fidelity, vehicles=vehicles, victims=victims, sensing=sensing)
-    rngs = streams(seed)
-    limit = int(max_steps if max_steps is not None else scenario.episode.max_steps)
-    pl = _planner(planner, planner_options, rngs["planner"])
-    truth = make_truth(factors, scenario, rngs["world"], **dict(fidelity_options or {}))
+    pl = _planner(planner, planner_options, streams(seed)["planner"])
+    name = getattr(pl, "name", type(pl).__name__)
+    stepper = EpisodeStepper(scenario, factors, seed, max_steps=max_steps,
+                             fidelity_options=fidelity_options, label=name)
+    truth = stepper.truth
     try:
-        ep = _begin(scenario, pl, truth, factors, rngs, limit, observers)
-        start = _start(ep, getattr(pl, "name", type(pl).__name__), factors, seed)
-        status, reason, k = _play(ep)
-        result = EpisodeResult(
-            scenario=scenario.name, planner=start.planner, fidelity=factors.fidelity, seed=seed,
-            status=status, reason=reason, steps=k, n_targets=scenario.n_targets,
-            rescue_times=ep.task.rescue_times, max_steps=limit,
-            wall_s=time.perf_counter() - t_wall, rescue_points=ep.task.rescue_points,
-            lost=ep.task.lost, factors=factors, physics=truth.diagnostics(), **ep.history.arrays(),
-        )
+        start = EpisodeStart(scenario, name, truth.fidelity, seed, truth, truth.vehicle_states(),
+                             truth.vehicle_poses(), truth.target_states(), truth.depth_ref(), factors)
+        for ob in observers:
+            ob.on_start(start)
+        on_substep = _substep_callback(observers, truth)  # observers choose in on_start
+        while not stepper.done:
+            _play_step(stepper, pl, observers, on_substep)
+        result = stepper.result()
         for ob in observers:
             ob.on_end(result)
         return result
