@@ -31,6 +31,66 @@ IntArray = NDArray[np.int64]
 ECTG_CHOICES = ("distance", "intercept-time")
 
 
+def candidate_paths(belief: Belief, state0: FloatArray, u: FloatArray
+                    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Nominal positions of candidate plans: one batched rollout of eqs (19)/(21).
+
+    Args:
+        belief: the current belief (river estimate, world model).
+        state0: (V, 4) start states (p, q, v, θ) of the V rolled-out vehicles (or pairs).
+        u: (V, C, H, 2) normalised control sequences u_0 … u_{H−1}, then a zero control.
+
+    Returns:
+        p, q: (H+1, V, C) positions ŝ_1 … ŝ_{H+1} (m), step-major so that every stored step is
+        one contiguous block; and the (V, C) final heading θ_{H+1} (rad).
+    """
+    h = u.shape[2]
+    consts, d_ref = belief.model.constants, belief.depth_ref_m
+    P = np.empty((h + 1, *u.shape[:2]))
+    Q = np.empty_like(P)
+    p, q, v, th = (state0[:, None, c] for c in range(4))
+    for k in range(h):
+        p, q, v, th = step_normalised_kernel(consts, p, q, v, th, u[:, :, k, 0], u[:, :, k, 1], d_ref)
+        P[k], Q[k] = p, q
+    # the last move, under zero control: only the position changes (eqs 19/21 with f = 0)
+    _, w = medium_kernel(consts, p, d_ref)
+    vT = v * consts.step_s
+    p = p + vT * np.cos(th)
+    q = q + vT * np.sin(th)
+    q -= w * consts.step_s
+    P[h], Q[h] = p, q
+    return P, Q, th
+
+
+def path_objective(belief: Belief, P: FloatArray, Q: FloatArray, th: FloatArray, tx: FloatArray,
+                   ty: FloatArray, ectg: str = "distance") -> FloatArray:
+    """Exact J_i of rolled-out candidates against nominal target paths.
+
+    Args:
+        belief: the current belief.
+        P, Q: (H+1, ...) positions ŝ_1 … ŝ_{H+1} from :func:`candidate_paths` (m).
+        th: final headings θ_{H+1}, broadcasting with ``P[0]`` (rad).
+        tx, ty: (H+2, ...) nominal target positions ξ̂_0 … ξ̂_{H+1}, broadcasting with ``P`` (m).
+        ectg: the cost-to-go, see :func:`pair_objective`.
+
+    Returns:
+        The indicator count (15) over ŝ_2 … ŝ_{H+1} plus the cost-to-go, shape of ``P[0]``
+        broadcast with the targets.
+    """
+    d = np.hypot(P[1:] - tx[2:], Q[1:] - ty[2:])
+    count = (d > belief.rescue_radius_m).sum(axis=0)
+    if ectg == "distance":
+        out: FloatArray = count + d[-1]
+        return out
+    offset = np.stack([tx[-1] - P[-1], ty[-1] - Q[-1]], axis=-1)
+    return count + intercept_time(belief, d[-1], th, offset)
+
+
+def pair_targets(target_paths: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """(P, H+2, 2) per-pair target paths as the (H+2, P, 1) ``tx, ty`` of :func:`path_objective`."""
+    return target_paths[:, :, 0].T[:, :, None], target_paths[:, :, 1].T[:, :, None]
+
+
 def pair_rollout(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray,
                  u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Nominal vehicle–target distances of candidate plans and the final vehicle states.
@@ -45,27 +105,12 @@ def pair_rollout(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray
         (P, C, H) distances ‖ŝ_{k+1} − ξ̂_{k+1}‖, k = 1 … H, in metres; the (P, C) final heading
         θ_{H+1} (rad); and the (P, C, 2) offset ξ̂_{H+1} − ŝ_{H+1} (m).
     """
-    s0 = belief.vehicles[vehicle_idx]
-    h = u.shape[2]
-    model, d_ref = belief.model, belief.depth_ref_m
-    consts = model.constants
-    p, q, v, th = (s0[:, None, c] for c in range(4))
-    # s_1 does not depend on u_0: step once, then score s_2 … s_{H+1}.
-    p, q, v, th = step_normalised_kernel(consts, p, q, v, th, u[:, :, 0, 0], u[:, :, 0, 1], d_ref)
-    out = np.empty((*u.shape[:2], h))
-    tx, ty = target_paths[:, :, 0, None], target_paths[:, :, 1, None]  # (P, H+2, 1)
-    for k in range(1, h):
-        p, q, v, th = step_normalised_kernel(consts, p, q, v, th, u[:, :, k, 0], u[:, :, k, 1], d_ref)
-        out[:, :, k - 1] = np.hypot(p - tx[:, k + 1], q - ty[:, k + 1])
-    # the last move, under zero control: only the position changes (eqs 19/21 with f = 0)
-    _, w = medium_kernel(consts, p, d_ref)
-    vT = v * consts.step_s
-    p = p + vT * np.cos(th)
-    q = q + vT * np.sin(th)
-    q -= w * consts.step_s
-    out[:, :, h - 1] = np.hypot(p - tx[:, h + 1], q - ty[:, h + 1])
-    offset = np.stack([tx[:, h + 1] - p, ty[:, h + 1] - q], axis=-1)
-    return out, th, offset
+    # s_1 does not depend on u_0; s_2 … s_{H+1} are scored
+    P, Q, th = candidate_paths(belief, belief.vehicles[vehicle_idx], u)
+    tx, ty = pair_targets(target_paths)
+    d = np.hypot(P[1:] - tx[2:], Q[1:] - ty[2:])
+    offset = np.stack([tx[-1] - P[-1], ty[-1] - Q[-1]], axis=-1)
+    return np.moveaxis(d, 0, -1), th, offset
 
 
 def pair_distances(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray,
@@ -98,12 +143,8 @@ def pair_objective(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArr
     ``ectg="distance"`` is eq (17), the final distance in metres (the paper's); ``"intercept-time"``
     is :func:`intercept_time`, in steps. Arguments otherwise as :func:`pair_rollout`.
     """
-    d, th, offset = pair_rollout(belief, vehicle_idx, target_paths, u)
-    count = (d > belief.rescue_radius_m).sum(axis=-1)
-    if ectg == "distance":
-        out: FloatArray = count + d[..., -1]
-        return out
-    return count + intercept_time(belief, d[..., -1], th, offset)
+    P, Q, th = candidate_paths(belief, belief.vehicles[vehicle_idx], u)
+    return path_objective(belief, P, Q, th, *pair_targets(target_paths), ectg)
 
 
 def symmetric_distance(positions: FloatArray, targets: FloatArray) -> float:
