@@ -37,7 +37,7 @@ only the first control of the chosen plan is applied; the next step re-plans.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,7 +47,7 @@ from aavsim.errors import ConfigError
 from planners._options import build_config
 from planners.assignment import SPARE_RULES, assignment_regret, choose_assignment
 from planners.base import Belief, Plan, register
-from planners.objectives import ECTG_CHOICES, pair_objective
+from planners.objectives import ECTG_CHOICES, candidate_paths, pair_targets, path_objective
 from planners.rollout import TARGET_MOTIONS, nominal_targets, rollout, scale_controls
 
 FloatArray = NDArray[np.float64]
@@ -134,6 +134,26 @@ class PairProblem:
     paths: FloatArray
 
 
+class PairTable(NamedTuple):
+    """Every optimised vehicle–target pair's best plan (N' vehicles, M targets).
+
+    Attributes:
+        costs: (N', M) exact pair objectives J_i(j, u*).
+        controls: (N', M, H, 2) the normalised plans u*.
+        target_paths: (M, H+2, 2) nominal target positions ξ̂_0 … ξ̂_{H+1} (m).
+        vehicle_paths: (N', M, H+1, 2) nominal positions ŝ_1 … ŝ_{H+1} under u* (m).
+    """
+
+    costs: FloatArray
+    controls: FloatArray
+    target_paths: FloatArray
+    vehicle_paths: FloatArray
+
+
+#: Scores (P, C) of candidates with their positions p, q (H+1, P, C).
+Scored = tuple[FloatArray, FloatArray, FloatArray]
+
+
 class NBOPlanner:
     """The NBO planner; see the module docstring. Options are :class:`NBOConfig` fields."""
 
@@ -162,51 +182,94 @@ class NBOPlanner:
         return nominal_targets(belief.model, belief.target_means, self.config.horizon + 1,
                                self.config.target_motion, belief.depth_ref_m)
 
-    def score(self, belief: Belief, pairs: PairProblem, u: FloatArray) -> FloatArray:
-        """Exact J_i of candidates u (P, C, H, 2) → (P, C)."""
-        return pair_objective(belief, pairs.vehicle, pairs.paths, u, self.config.ectg)
+    def score(self, belief: Belief, pairs: PairProblem, u: FloatArray) -> Scored:
+        """Exact J_i of candidates u (P, C, H, 2) → (P, C), and their positions (H+1, P, C)."""
+        P, Q, th = candidate_paths(belief, belief.vehicles[pairs.vehicle], u)
+        return path_objective(belief, P, Q, th, *pair_targets(pairs.paths), self.config.ectg), P, Q
 
-    def _first_population(self, belief: Belief, pairs: PairProblem) -> FloatArray:
-        """Primitives for every pair plus its shifted previous plan (zeros when none)."""
-        npair, h = pairs.vehicle.shape[0], self.config.horizon
-        warm = np.zeros((npair, 1, h, 2))
+    def _warm_plans(self, belief: Belief, rows: IntArray) -> FloatArray:
+        """Each pair's previous plan shifted by one step, (N', M, H, 2) (zeros when none)."""
+        m, h = belief.n_targets, self.config.horizon
+        warm = np.zeros((rows.shape[0], m, h, 2))
         if self.config.warm_start:
             ids = belief.target_ids
-            for k in range(npair):
-                prev = self._warm.get((int(pairs.vehicle[k]), int(ids[pairs.target[k]])))
-                if prev is not None:
-                    warm[k, 0] = prev
-        prims = np.broadcast_to(self._prims, (npair, *self._prims.shape))
-        return np.concatenate([prims, warm], axis=1)
+            for a, i in enumerate(rows):
+                for j in range(m):
+                    prev = self._warm.get((int(i), int(ids[j])))
+                    if prev is not None:
+                        warm[a, j] = prev
+        return warm
 
-    def optimise_pairs(self, belief: Belief, vehicles: IntArray | None = None
-                       ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def _first_population(self, belief: Belief, rows: IntArray, tpaths: FloatArray
+                          ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Score the primitives plus each pair's shifted previous plan.
+
+        A vehicle's rollout does not depend on its target, so each vehicle rolls out the
+        primitives and its M warm starts once, (N', K+M) candidates, scored against every
+        target; pair (i, j) keeps the primitives and its own warm start (K+1 candidates).
+
+        Returns:
+            (P, K+1) scores and the (P, K+1, H, 2) candidates of the P = N'·M pairs, and each
+            pair's best candidate's positions p, q (H+1, P).
+        """
+        n, m, k = rows.shape[0], belief.n_targets, self._prims.shape[0]
+        warm = self._warm_plans(belief, rows)
+        prims = np.broadcast_to(self._prims, (n, *self._prims.shape))
+        P, Q, th = candidate_paths(belief, belief.vehicles[rows], np.concatenate([prims, warm], axis=1))
+        tx = tpaths[:, :, 0].T[:, None, :, None]  # (H+2, 1, M, 1)
+        ty = tpaths[:, :, 1].T[:, None, :, None]
+        full = path_objective(belief, P[:, :, None], Q[:, :, None], th[:, None], tx, ty, self.config.ectg)
+        cols = np.arange(m)
+        score = np.concatenate([full[:, :, :k], full[:, cols, k + cols][:, :, None]], axis=2).reshape(n * m, k + 1)
+        first = np.concatenate([np.broadcast_to(prims[:, None], (n, m, *self._prims.shape)),
+                                warm[:, :, None]], axis=2).reshape(n * m, k + 1, *self._prims.shape[1:])
+        best = np.argmin(score, axis=1)
+        veh, tgt = np.divmod(np.arange(n * m), m)
+        col = np.where(best < k, best, k + tgt)
+        return score, first, P[:, veh, col], Q[:, veh, col]
+
+    def optimise_pairs(self, belief: Belief, vehicles: IntArray | None = None) -> PairTable:
         """Optimise every vehicle–target pair (of ``vehicles`` only, when given).
 
         Returns:
-            costs (N', M) exact pair objectives, controls (N', M, H, 2) normalised, and the
-            nominal target paths (M, H+2, 2), for the N' vehicles optimised.
+            The :class:`PairTable` of the N' vehicles optimised.
         """
         h = self.config.horizon
         rows = np.arange(belief.n_vehicles) if vehicles is None else np.asarray(vehicles, dtype=np.int64)
         n, m = rows.shape[0], belief.n_targets
         tpaths = self.target_paths(belief)
-        tj = np.tile(np.arange(m), n)
-        pairs = PairProblem(np.repeat(rows, m), tj, tpaths[tj])
-        first = self._first_population(belief, pairs)
-        score = self.score(belief, pairs, first)
+        score, first, bp, bq = self._first_population(belief, rows, tpaths)
         best_i = np.argmin(score, axis=1)
         idx = np.arange(first.shape[0])
         best_u, best_s = first[idx, best_i], score[idx, best_i]
         keep = np.flatnonzero(assignment_regret(best_s.reshape(n, m)).ravel() <= self.config.prune_margin)
         if keep.size and (self.config.iterations or self.config.polish_iterations):
-            sub = PairProblem(pairs.vehicle[keep], pairs.target[keep], pairs.paths[keep])
-            best_u[keep], best_s[keep] = self._refine(belief, sub, best_u[keep], best_s[keep])
-        return best_s.reshape(n, m), best_u.reshape(n, m, h, 2), tpaths
+            tj = np.tile(np.arange(m), n)[keep]
+            sub = PairProblem(np.repeat(rows, m)[keep], tj, tpaths[tj])
+            best_u[keep], best_s[keep], bp[:, keep], bq[:, keep] = self._refine(
+                belief, sub, best_u[keep], (best_s[keep], bp[:, keep], bq[:, keep]))
+        paths = np.stack([bp.T, bq.T], axis=-1).reshape(n, m, h + 1, 2)
+        return PairTable(best_s.reshape(n, m), best_u.reshape(n, m, h, 2), tpaths, paths)
 
-    def _refine(self, belief: Belief, pairs: PairProblem, u: FloatArray, s: FloatArray
-                ) -> tuple[FloatArray, FloatArray]:
-        """CEM then polish of the pairs, never worse than the start (exact scoring)."""
+    @staticmethod
+    def _keep_better(u: FloatArray, best: Scored, cand: FloatArray, scored: Scored
+                     ) -> tuple[FloatArray, Scored]:
+        """Per pair, the best of ``cand`` (P, C, H, 2) where it is strictly better than ``u``."""
+        score, P, Q = scored
+        rows = np.arange(u.shape[0])
+        bi = np.argmin(score, axis=1)
+        better = score[rows, bi] < best[0]
+        return (np.where(better[:, None, None], cand[rows, bi], u),
+                (np.where(better, score[rows, bi], best[0]), np.where(better, P[:, rows, bi], best[1]),
+                 np.where(better, Q[:, rows, bi], best[2])))
+
+    def _refine(self, belief: Belief, pairs: PairProblem, u: FloatArray, best: Scored
+                ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """CEM then polish of the pairs, never worse than the start (exact scoring).
+
+        ``best`` is the start's scores (P,) and positions p, q (H+1, P); returns the refined
+        plans, scores and positions.
+        """
         c = self.config
         kp = u.shape[0]
         rows = np.arange(kp)
@@ -215,21 +278,18 @@ class NBOPlanner:
             noise = self._rng.standard_normal((kp, c.samples, *u.shape[1:]))
             cand = np.clip(mean[:, None] + std[:, None] * noise, -1.0, 1.0)
             cand[:, 0] = u
-            score = self.score(belief, pairs, cand)
-            elite = np.argpartition(score, c.elites - 1, axis=1)[:, : c.elites]
+            scored = self.score(belief, pairs, cand)
+            elite = np.argpartition(scored[0], c.elites - 1, axis=1)[:, : c.elites]
             eu = cand[rows[:, None], elite]  # (P', E, H, 2)
             mean = (1.0 - c.smoothing) * mean + c.smoothing * eu.mean(axis=1)
             std = np.maximum((1.0 - c.smoothing) * std + c.smoothing * eu.std(axis=1), c.min_std)
-            bi = np.argmin(score, axis=1)
-            better = score[rows, bi] < s
-            u = np.where(better[:, None, None], cand[rows, bi], u)
-            s = np.where(better, score[rows, bi], s)
+            u, best = self._keep_better(u, best, cand, scored)
         for _ in range(c.polish_iterations):
-            u, s = self._polish(belief, pairs, u, s)
-        return u, s
+            u, best = self._polish(belief, pairs, u, best)
+        return u, *best
 
-    def _polish(self, belief: Belief, pairs: PairProblem, u: FloatArray, score: FloatArray
-                ) -> tuple[FloatArray, FloatArray]:
+    def _polish(self, belief: Belief, pairs: PairProblem, u: FloatArray, best: Scored
+                ) -> tuple[FloatArray, Scored]:
         """One projected-gradient step with a line search, scored with the exact objective.
 
         The gradient (forward differences, all 2H points in one rollout) only sees the smooth
@@ -238,17 +298,12 @@ class NBOPlanner:
         """
         kp, h = u.shape[0], u.shape[1]
         probe = u[:, None] + _FD_STEP * self._fd_basis[None]  # (P, 2H+1, H, 2)
-        vals = self.score(belief, pairs, probe)
+        vals = self.score(belief, pairs, probe)[0]
         grad = ((vals[:, 1:] - vals[:, :1]) / _FD_STEP).reshape(kp, h, 2)
         scale = np.maximum(np.abs(grad).max(axis=(1, 2)), 1e-12)
         direction = -grad / scale[:, None, None]
         cand = np.clip(u[:, None] + _LINE_STEPS[None, :, None, None] * direction[:, None], -1.0, 1.0)
-        vals = self.score(belief, pairs, cand)
-        bi = np.argmin(vals, axis=1)
-        rows = np.arange(kp)
-        better = vals[rows, bi] < score
-        return (np.where(better[:, None, None], cand[rows, bi], u),
-                np.where(better, vals[rows, bi], score))
+        return self._keep_better(u, best, cand, self.score(belief, pairs, cand))
 
     def assign(self, belief: Belief, costs: FloatArray) -> IntArray:
         """The assignment on the pair table (the exact minimiser, spares by ``spare_vehicles``)."""
@@ -272,11 +327,13 @@ class NBOPlanner:
         n = belief.n_vehicles
         if belief.n_targets == 0:
             return idle_plan(belief, self.config.horizon)
-        costs, useq, tpaths = self.optimise_pairs(belief)
-        g = self.assign(belief, costs)
-        self.remember(belief, useq)
-        return make_plan(belief, useq[np.arange(n), g], g, tpaths,
-                         float(costs[np.arange(n), g].sum()), {"pair_costs": costs})
+        table = self.optimise_pairs(belief)
+        g = self.assign(belief, table.costs)
+        self.remember(belief, table.controls)
+        rows = np.arange(n)
+        return make_plan(belief, table.controls[rows, g], g, table.target_paths,
+                         float(table.costs[rows, g].sum()), {"pair_costs": table.costs},
+                         table.vehicle_paths[rows, g])
 
 
 def idle_plan(belief: Belief, horizon: int) -> Plan:
@@ -289,13 +346,22 @@ def idle_plan(belief: Belief, horizon: int) -> Plan:
 
 
 def make_plan(belief: Belief, chosen: FloatArray, g: IntArray, tpaths: FloatArray, objective: float,
-              info: dict[str, Any]) -> Plan:
-    """The Plan of chosen normalised sequences (N, H, 2): first controls and nominal paths."""
-    n = belief.n_vehicles
-    seq = np.concatenate([chosen, np.zeros((n, 1, 2))], axis=1)
-    traj = rollout(belief.model, belief.vehicles, seq, belief.depth_ref_m)
+              info: dict[str, Any], paths: FloatArray | None = None) -> Plan:
+    """The Plan of chosen normalised sequences (N, H, 2): first controls and nominal paths.
+
+    ``paths`` (N, H+1, 2) are the chosen plans' positions ŝ_1 … ŝ_{H+1} when already rolled out
+    (:class:`PairTable`); otherwise they are rolled out here (then a zero control).
+    """
+    n, h = chosen.shape[0], chosen.shape[1]
+    nominal = np.empty((n, h + 2, 2))
+    nominal[:, 0] = belief.vehicles[:, :2]
+    if paths is None:
+        seq = np.concatenate([chosen, np.zeros((n, 1, 2))], axis=1)
+        nominal[:, 1:] = rollout(belief.model, belief.vehicles, seq, belief.depth_ref_m)[:, 1:, :2]
+    else:
+        nominal[:, 1:] = paths
     controls = scale_controls(belief.model, belief.vehicles, chosen[:, 0], belief.depth_ref_m)
-    return Plan(controls=controls, assignment=g, nominal_paths=traj[..., :2].copy(),
+    return Plan(controls=controls, assignment=g, nominal_paths=nominal,
                 target_paths=tpaths, objective=objective,
                 info={**info, "normalised_controls": chosen})
 

@@ -78,21 +78,24 @@ class DecentralisedNBOPlanner(NBOPlanner):
             return idle_plan(belief, h)
         costs = np.empty((n, m))
         useq = np.empty((n, m, h, 2))
+        paths = np.empty((n, m, h + 1, 2))
         vehicle_ms, vehicle_cpu_ms = [], []
         tpaths = self.target_paths(belief)
         for i in range(n):
             t0, c0 = time.perf_counter(), time.process_time()
             row = np.array([i], dtype=np.int64)
-            c_i, u_i, tpaths = self.optimise_pairs(belief, row)
-            costs[i], useq[i] = c_i[0], u_i[0]
-            self.remember(belief, u_i, row)
+            table = self.optimise_pairs(belief, row)
+            costs[i], useq[i], paths[i], tpaths = table.costs[0], table.controls[0], table.vehicle_paths[0], \
+                table.target_paths
+            self.remember(belief, table.controls, row)
             vehicle_ms.append((time.perf_counter() - t0) * 1e3)
             vehicle_cpu_ms.append((time.process_time() - c0) * 1e3)
         g = decentralised_choice(costs, self._announced, belief.target_ids)
         rows = np.arange(n)
         self._announced = {i: (int(belief.target_ids[g[i]]), float(costs[i, g[i]])) for i in range(n)}
         return make_plan(belief, useq[rows, g], g, tpaths, float(costs[rows, g].sum()),
-                         {"pair_costs": costs, "vehicle_ms": vehicle_ms, "vehicle_cpu_ms": vehicle_cpu_ms})
+                         {"pair_costs": costs, "vehicle_ms": vehicle_ms, "vehicle_cpu_ms": vehicle_cpu_ms},
+                         paths[rows, g])
 
 
 register("nbo-decentralised")(DecentralisedNBOPlanner)

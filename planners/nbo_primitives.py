@@ -91,12 +91,14 @@ class NBOPrimitivesPlanner(NBOPlanner):
         n = belief.n_vehicles
         if belief.n_targets == 0:
             return idle_plan(belief, self.config.horizon)
-        costs, useq, tpaths = self.optimise_pairs(belief)
+        table = self.optimise_pairs(belief)
+        costs = table.costs
         g = self.keep_previous(belief, costs, self.assign(belief, costs), self._prev_assignment)
-        self.remember(belief, useq)
+        self.remember(belief, table.controls)
         self._prev_assignment = belief.target_ids[g].astype(np.int64)
-        return make_plan(belief, useq[np.arange(n), g], g, tpaths,
-                         float(costs[np.arange(n), g].sum()), {"pair_costs": costs})
+        rows = np.arange(n)
+        return make_plan(belief, table.controls[rows, g], g, table.target_paths,
+                         float(costs[rows, g].sum()), {"pair_costs": costs}, table.vehicle_paths[rows, g])
 
 
 register("nbo-primitives")(NBOPrimitivesPlanner)
