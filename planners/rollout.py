@@ -14,6 +14,8 @@ reference depth stays at its estimate (the zero-noise random walk eq (4)).
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -78,6 +80,14 @@ def rollout(model: WorldModel, state0: ArrayLike, u: ArrayLike, d_ref: float) ->
     return out
 
 
+@lru_cache(maxsize=8)
+def _transition_t(step_s: float) -> FloatArray:
+    """Fᵀ of eq (5) (read-only, cached: the nominal belief applies it every planning step)."""
+    out = np.ascontiguousarray(target_transition(step_s).T)
+    out.setflags(write=False)
+    return out
+
+
 #: The victims' nominal motion choices of :func:`nominal_targets`.
 TARGET_MOTIONS = ("constant-velocity", "current")
 
@@ -104,9 +114,9 @@ def nominal_targets(model: WorldModel, means: ArrayLike, steps: int, motion: str
             pos[:, 1] -= w * k.step_s
             out[:, s + 1] = pos
         return out
-    F = target_transition(model.step_s)
+    Ft = _transition_t(model.step_s)
     cur = x
     for s in range(steps):
-        cur = cur @ F.T
+        cur = cur @ Ft
         out[:, s + 1] = cur[:, [0, 2]]
     return out
