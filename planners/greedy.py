@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from aavsim.config import spec
 from planners._options import build_config
 from planners.base import Belief, Plan, register
+from planners.objectives import candidate_paths
 from planners.rollout import nominal_targets, rollout, scale_controls
 
 FloatArray = NDArray[np.float64]
@@ -70,15 +71,21 @@ def _argmin_tie(obj: FloatArray, tie: FloatArray) -> int:
     return int(np.argmin(np.where(near, tie, np.inf)))
 
 
-def _coordinate_descent(D: FloatArray, tie: FloatArray, idx: IntArray, sweeps: int
-                        ) -> tuple[IntArray, float]:
+def _coordinate_descent(D: FloatArray, tie: FloatArray, idx: IntArray, sweeps: int,
+                        Dmin: FloatArray | None = None) -> tuple[IntArray, float]:
     """Minimise eq (22) over one candidate per vehicle.
+
+    Sweeps over the vehicles, each taking its best response to the others' current choices,
+    until a sweep changes nothing (or ``sweeps`` sweeps). A vehicle is not re-evaluated when no
+    choice has changed since its own last evaluation (the result would be the same), so the
+    descent ends as soon as every vehicle has confirmed its choice.
 
     Args:
         D: (N, G, M) distance of vehicle i's candidate g to target j.
         tie: (N, G) tie-break key of each candidate (lower preferred among equal objectives).
         idx: (N,) starting choice.
         sweeps: maximum sweeps.
+        Dmin: ``D.min(axis=2)`` when already computed.
 
     Returns:
         The choice and its eq (22) value.
@@ -86,27 +93,32 @@ def _coordinate_descent(D: FloatArray, tie: FloatArray, idx: IntArray, sweeps: i
     n = D.shape[0]
     idx = idx.copy()
     rows = np.arange(n)
-    for _ in range(sweeps):
-        changed = False
+    others = [np.delete(rows, i) for i in range(n)]
+    dmin = D.min(axis=2) if Dmin is None else Dmin
+    no_target = np.full(D.shape[2], np.inf)
+    last_change = -1  # position (sweep · N + i) of the last change; −1: none yet
+    for s in range(sweeps):
         for i in range(n):
-            cur = D[rows, idx]  # (N, M)
-            others = np.delete(cur, i, axis=0)
-            if others.shape[0]:
-                m_oth = others.min(axis=0)
-                const = others.min(axis=1).sum()
+            if s and last_change <= s * n + i - n:
+                break  # every vehicle has been evaluated since the last change
+            o = others[i]
+            if o.shape[0]:
+                m_oth = D[o, idx[o]].min(axis=0)
+                const = dmin[o, idx[o]].sum()
             else:
-                m_oth = np.full(D.shape[2], np.inf)
-                const = 0.0
-            Di = D[i]
-            obj = Di.min(axis=1) + np.minimum(Di, m_oth).sum(axis=1) + const
+                m_oth, const = no_target, 0.0
+            obj = dmin[i] + np.minimum(D[i], m_oth).sum(axis=1) + const
             best = _argmin_tie(obj, tie[i])
             now = idx[i]
             if obj[best] < obj[now] - TIE_TOL_M or (obj[best] <= obj[now] + TIE_TOL_M
                                                      and tie[i, best] < tie[i, now] - 1e-12):
                 idx[i] = best
-                changed = True
-        if not changed:
-            break
+                last_change = s * n + i
+        else:
+            if last_change < s * n:
+                break  # a full sweep without a change
+            continue
+        break
     cur = D[rows, idx]
     return idx, float(cur.min(axis=1).sum() + cur.min(axis=0).sum())
 
@@ -127,10 +139,25 @@ def heading_tie_key(traj: FloatArray, targets: FloatArray, u: FloatArray) -> Flo
     """
     pos = traj[:, :, 2, :2]
     d = np.linalg.norm(pos[:, :, None, :] - targets[None, None], axis=-1)
+    return _tie_key(pos[..., 0], pos[..., 1], traj[:, :, 1, 3], d, targets, u)
+
+
+def _tie_key(px: FloatArray, py: FloatArray, th1: FloatArray, d: FloatArray, targets: FloatArray,
+             u: FloatArray) -> FloatArray:
+    """:func:`heading_tie_key` from the scored positions (N, G), headings θ_{k+1} (N, G) and the
+    distances d (N, G, M) to the targets."""
     near = targets[np.argmin(d, axis=2)]  # (N, G, 2)
-    bearing = np.arctan2(near[..., 1] - pos[..., 1], near[..., 0] - pos[..., 0])
-    err = np.abs((bearing - traj[:, :, 1, 3] + np.pi) % (2.0 * np.pi) - np.pi)
+    bearing = np.arctan2(near[..., 1] - py, near[..., 0] - px)
+    err = np.abs((bearing - th1 + np.pi) % (2.0 * np.pi) - np.pi)
     out: FloatArray = err + 1e-3 * np.abs(u[..., 1])
+    return out
+
+
+def target_distances(px: FloatArray, py: FloatArray, targets: FloatArray) -> FloatArray:
+    """Euclidean distances (..., M) of positions (...) to targets (M, 2), in metres."""
+    dx = px[..., None] - targets[:, 0]
+    dy = py[..., None] - targets[:, 1]
+    out: FloatArray = np.sqrt(dx * dx + dy * dy)
     return out
 
 
@@ -153,59 +180,66 @@ class GreedyPlanner:
         """Greedy is deterministic; the stream is unused."""
 
     def _candidates(self, belief: Belief, u: FloatArray, tgt: FloatArray
-                    ) -> tuple[FloatArray, FloatArray]:
-        """Distances (N, G, M) of the k+2 positions under u (N, G, 2) then zero, and tie keys."""
-        seq = np.concatenate([u[:, :, None, :], np.zeros_like(u)[:, :, None, :]], axis=2)
-        traj = rollout(belief.model, belief.vehicles[:, None, :], seq, belief.depth_ref_m)
-        D = np.linalg.norm(traj[:, :, 2, None, :2] - tgt[None, None], axis=-1)
-        return D, heading_tie_key(traj, tgt, u)
+                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Candidates u (N, G, 2) then a zero control: distances (N, G, M) of their k+2 positions
+        to the targets, tie keys (N, G), and the positions p, q (2, N, G) at k+1, k+2."""
+        P, Q, th1 = candidate_paths(belief, belief.vehicles, u[:, :, None, :])
+        D = target_distances(P[1], Q[1], tgt)
+        return D, _tie_key(P[1], Q[1], th1, D, tgt, u), P, Q
 
-    def optimise(self, belief: Belief) -> tuple[FloatArray, float]:
-        """Normalised controls (N, 2) minimising eq (22) and the value reached."""
+    def optimise(self, belief: Belief, tgt: FloatArray | None = None
+                 ) -> tuple[FloatArray, float, FloatArray]:
+        """Normalised controls (N, 2) minimising eq (22), the value reached, and the nominal
+        positions (N, 2, 2) at k+1, k+2 under them (``tgt``: the (M, 2) targets at k+2)."""
         n = belief.n_vehicles
         c = self.config
-        tgt = nominal_targets(belief.model, belief.target_means, 2)[:, 2]  # (M, 2)
+        if tgt is None:
+            tgt = nominal_targets(belief.model, belief.target_means, 2)[:, 2]  # (M, 2)
         u = np.broadcast_to(self._grid, (n, *self._grid.shape)).copy()
-        D, tie = self._candidates(belief, u, tgt)
-        starts = [D.min(axis=2), D.min(axis=2) + D.sum(axis=2)]
+        D, tie, P, Q = self._candidates(belief, u, tgt)
+        dmin = D.min(axis=2)
+        starts = [dmin, dmin + D.sum(axis=2)]
         best_idx, best_val = None, np.inf
         for s in starts:
             s0 = np.array([_argmin_tie(s[i], tie[i]) for i in range(n)], dtype=np.int64)
-            idx, val = _coordinate_descent(D, tie, s0, c.sweeps)
+            idx, val = _coordinate_descent(D, tie, s0, c.sweeps, dmin)
             if val < best_val:
                 best_idx, best_val = idx, val
         assert best_idx is not None
-        u_best = u[np.arange(n), best_idx]  # (N, 2)
+        rows = np.arange(n)
+        u_best = u[rows, best_idx]  # (N, 2)
+        pos = np.stack([P[:, rows, best_idx], Q[:, rows, best_idx]], axis=-1).transpose(1, 0, 2)
         half = 1.0 / max(c.grid_accel - 1, c.grid_steer - 1, 1)
+        centre = np.full(n, self._local.shape[0] // 2, dtype=np.int64)
         for _ in range(c.refine_levels):
             cand = np.clip(u_best[:, None, :] + half * self._local[None], -1.0, 1.0)
-            D, tie = self._candidates(belief, cand, tgt)
-            centre = np.full(n, self._local.shape[0] // 2, dtype=np.int64)
+            D, tie, P, Q = self._candidates(belief, cand, tgt)
             idx, val = _coordinate_descent(D, tie, centre, c.sweeps)
             if val <= best_val:
-                u_best, best_val = cand[np.arange(n), idx], val
+                u_best, best_val = cand[rows, idx], val
+                pos = np.stack([P[:, rows, idx], Q[:, rows, idx]], axis=-1).transpose(1, 0, 2)
             half *= 0.5
-        return u_best, best_val
+        return u_best, best_val, pos
 
     def plan(self, belief: Belief) -> Plan:
         """This step's greedy controls, with the nearest-target assignment at k+1."""
         n, m = belief.n_vehicles, belief.n_targets
         model, d_ref = belief.model, belief.depth_ref_m
+        tpaths = nominal_targets(model, belief.target_means, 2)
+        nominal = np.empty((n, 3, 2))
+        nominal[:, 0] = belief.vehicles[:, :2]
         if m == 0:
             u = np.zeros((n, 2))
             value = 0.0
-        else:
-            u, value = self.optimise(belief)
-        controls = scale_controls(model, belief.vehicles, u, d_ref)
-        seq = np.stack([u, np.zeros_like(u)], axis=1)  # (N, 2, 2)
-        traj = rollout(model, belief.vehicles, seq, d_ref)
-        tpaths = nominal_targets(model, belief.target_means, 2)
-        if m:
-            d1 = np.linalg.norm(traj[:, 1, None, :2] - tpaths[None, :, 1], axis=-1)
-            assignment = np.argmin(d1, axis=1).astype(np.int64)
-        else:
+            seq = np.stack([u, np.zeros_like(u)], axis=1)  # (N, 2, 2)
+            nominal[:, 1:] = rollout(model, belief.vehicles, seq, d_ref)[:, 1:, :2]
             assignment = np.zeros(n, dtype=np.int64)
-        return Plan(controls=controls, assignment=assignment, nominal_paths=traj[..., :2].copy(),
+        else:
+            u, value, nominal[:, 1:] = self.optimise(belief, tpaths[:, 2])
+            d1 = np.linalg.norm(nominal[:, 1, None] - tpaths[None, :, 1], axis=-1)
+            assignment = np.argmin(d1, axis=1).astype(np.int64)
+        controls = scale_controls(model, belief.vehicles, u, d_ref)
+        return Plan(controls=controls, assignment=assignment, nominal_paths=nominal,
                     target_paths=tpaths, objective=value, info={"normalised_controls": u})
 
 
