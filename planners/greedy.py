@@ -183,7 +183,7 @@ class GreedyPlanner:
                     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Candidates u (N, G, 2) then a zero control: distances (N, G, M) of their k+2 positions
         to the targets, tie keys (N, G), and the positions p, q (2, N, G) at k+1, k+2."""
-        P, Q, th1 = candidate_paths(belief, belief.vehicles, u[:, :, None, :])
+        P, Q, th1, _ = candidate_paths(belief, belief.vehicles, u[:, :, None, :])
         D = target_distances(P[1], Q[1], tgt)
         return D, _tie_key(P[1], Q[1], th1, D, tgt, u), P, Q
 

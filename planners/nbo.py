@@ -60,8 +60,10 @@ class NBOConfig:
 
     Attributes:
         horizon: H, number of optimised controls (steps of T seconds).
-        ectg: cost-to-go of (18): ``distance`` (eq 17, the paper's) or ``intercept-time``
-            (closing time at the water speed cap + heading error ÷ turn rate, in steps).
+        ectg: cost-to-go of (18): ``distance`` (eq 17, the paper's), ``intercept-time``
+            (closing time at the water speed cap + heading error ÷ turn rate, in steps) or
+            ``pursuit`` (the steps a simple pursuit on the kinematic model needs from the end of
+            the plan, :func:`planners.objectives.pursuit_time`).
         target_motion: victims' nominal motion: ``constant-velocity`` (eq 16, the paper's) or
             ``current`` (advected by the estimated river current).
         spare_vehicles: how vehicles beyond one per victim are placed (``cheapest``: the exact
@@ -184,8 +186,8 @@ class NBOPlanner:
 
     def score(self, belief: Belief, pairs: PairProblem, u: FloatArray) -> Scored:
         """Exact J_i of candidates u (P, C, H, 2) → (P, C), and their positions (H+1, P, C)."""
-        P, Q, th = candidate_paths(belief, belief.vehicles[pairs.vehicle], u)
-        return path_objective(belief, P, Q, th, *pair_targets(pairs.paths), self.config.ectg), P, Q
+        P, Q, th, v = candidate_paths(belief, belief.vehicles[pairs.vehicle], u)
+        return path_objective(belief, P, Q, th, *pair_targets(pairs.paths), self.config.ectg, v), P, Q
 
     def _warm_plans(self, belief: Belief, rows: IntArray) -> FloatArray:
         """Each pair's previous plan shifted by one step, (N', M, H, 2) (zeros when none)."""
@@ -215,10 +217,11 @@ class NBOPlanner:
         n, m, k = rows.shape[0], belief.n_targets, self._prims.shape[0]
         warm = self._warm_plans(belief, rows)
         prims = np.broadcast_to(self._prims, (n, *self._prims.shape))
-        P, Q, th = candidate_paths(belief, belief.vehicles[rows], np.concatenate([prims, warm], axis=1))
+        P, Q, th, v = candidate_paths(belief, belief.vehicles[rows], np.concatenate([prims, warm], axis=1))
         tx = tpaths[:, :, 0].T[:, None, :, None]  # (H+2, 1, M, 1)
         ty = tpaths[:, :, 1].T[:, None, :, None]
-        full = path_objective(belief, P[:, :, None], Q[:, :, None], th[:, None], tx, ty, self.config.ectg)
+        full = path_objective(belief, P[:, :, None], Q[:, :, None], th[:, None], tx, ty, self.config.ectg,
+                              v[:, None])
         cols = np.arange(m)
         score = np.concatenate([full[:, :, :k], full[:, cols, k + cols][:, :, None]], axis=2).reshape(n * m, k + 1)
         first = np.concatenate([np.broadcast_to(prims[:, None], (n, m, *self._prims.shape)),

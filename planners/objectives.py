@@ -28,11 +28,21 @@ IntArray = NDArray[np.int64]
 
 
 #: The cost-to-go choices of :func:`pair_objective`.
-ECTG_CHOICES = ("distance", "intercept-time")
+ECTG_CHOICES = ("distance", "intercept-time", "pursuit")
+
+#: Longest pursuit simulated by the ``pursuit`` cost-to-go (steps of T).
+PURSUIT_STEPS = 40
+#: Steering gain of the pursuit (normalised steering per radian of heading error).
+PURSUIT_GAIN = 3.0
+#: Heading error (rad) beyond which the pursuit brakes while turning, above this speed (m/s).
+PURSUIT_BRAKE_RAD = np.pi / 4.0
+PURSUIT_BRAKE_SPEED_MPS = 0.5
+#: Longest lead of the pursuit's aim point (steps ahead of the target's nominal position).
+PURSUIT_MAX_LEAD = 0.0
 
 
 def candidate_paths(belief: Belief, state0: FloatArray, u: FloatArray
-                    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Nominal positions of candidate plans: one batched rollout of eqs (19)/(21).
 
     Args:
@@ -42,7 +52,8 @@ def candidate_paths(belief: Belief, state0: FloatArray, u: FloatArray
 
     Returns:
         p, q: (H+1, V, C) positions ŝ_1 … ŝ_{H+1} (m), step-major so that every stored step is
-        one contiguous block; and the (V, C) final heading θ_{H+1} (rad).
+        one contiguous block; the (V, C) final heading θ_{H+1} (rad) and speed v_{H+1} (m/s;
+        the last move is under zero control, so θ and v do not change in it).
     """
     h = u.shape[2]
     consts, d_ref = belief.model.constants, belief.depth_ref_m
@@ -59,11 +70,11 @@ def candidate_paths(belief: Belief, state0: FloatArray, u: FloatArray
     q = q + vT * np.sin(th)
     q -= w * consts.step_s
     P[h], Q[h] = p, q
-    return P, Q, th
+    return P, Q, th, v
 
 
 def path_objective(belief: Belief, P: FloatArray, Q: FloatArray, th: FloatArray, tx: FloatArray,
-                   ty: FloatArray, ectg: str = "distance") -> FloatArray:
+                   ty: FloatArray, ectg: str = "distance", v: FloatArray | None = None) -> FloatArray:
     """Exact J_i of rolled-out candidates against nominal target paths.
 
     Args:
@@ -72,6 +83,7 @@ def path_objective(belief: Belief, P: FloatArray, Q: FloatArray, th: FloatArray,
         th: final headings θ_{H+1}, broadcasting with ``P[0]`` (rad).
         tx, ty: (H+2, ...) nominal target positions ξ̂_0 … ξ̂_{H+1}, broadcasting with ``P`` (m).
         ectg: the cost-to-go, see :func:`pair_objective`.
+        v: final speeds like ``th`` (m/s), needed by ``ectg="pursuit"``.
 
     Returns:
         The indicator count (15) over ŝ_2 … ŝ_{H+1} plus the cost-to-go, shape of ``P[0]``
@@ -82,6 +94,11 @@ def path_objective(belief: Belief, P: FloatArray, Q: FloatArray, th: FloatArray,
     if ectg == "distance":
         out: FloatArray = count + d[-1]
         return out
+    if ectg == "pursuit":
+        if v is None:
+            raise ValueError("the pursuit cost-to-go needs the final speeds v")
+        return count + pursuit_time(belief, (P[-1], Q[-1], v, th), (tx[-1], ty[-1]),
+                                    (tx[-1] - tx[-2], ty[-1] - ty[-2]))
     offset = np.stack([tx[-1] - P[-1], ty[-1] - Q[-1]], axis=-1)
     return count + intercept_time(belief, d[-1], th, offset)
 
@@ -106,7 +123,7 @@ def pair_rollout(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray
         θ_{H+1} (rad); and the (P, C, 2) offset ξ̂_{H+1} − ŝ_{H+1} (m).
     """
     # s_1 does not depend on u_0; s_2 … s_{H+1} are scored
-    P, Q, th = candidate_paths(belief, belief.vehicles[vehicle_idx], u)
+    P, Q, th, _ = candidate_paths(belief, belief.vehicles[vehicle_idx], u)
     tx, ty = pair_targets(target_paths)
     d = np.hypot(P[1:] - tx[2:], Q[1:] - ty[2:])
     offset = np.stack([tx[-1] - P[-1], ty[-1] - Q[-1]], axis=-1)
@@ -136,15 +153,67 @@ def intercept_time(belief: Belief, distance_m: FloatArray, heading_rad: FloatArr
     return out
 
 
+def pursuit_time(belief: Belief, state: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+                 target: tuple[FloatArray, FloatArray], velocity: tuple[FloatArray, FloatArray]
+                 ) -> FloatArray:
+    """Pursuit cost-to-go: the steps a simple pursuit needs from the end of the plan, in steps.
+
+    From the plan's final nominal state (p, q, v, θ) the vehicle drives at full throttle and
+    steers toward a lead point, the target's nominal position ``lead = d / v_max,water`` steps
+    ahead (at most :data:`PURSUIT_MAX_LEAD`), with normalised steering
+    ``u_φ = −clip(g · wrap(β − θ), −1, 1)`` (g = :data:`PURSUIT_GAIN`; eq 19 turns clockwise for
+    positive steering under drive), on the planner's kinematic model. The target moves on at its
+    nominal velocity. The cost is the (linearly interpolated) step at which the distance first
+    falls to d_thresh; after :data:`PURSUIT_STEPS` steps without, that many plus the remaining
+    distance at the water speed cap. Unlike eq (17) it charges a badly oriented or stopped end
+    state the time it really needs to turn (0.058 rad per step in water).
+
+    Args:
+        belief: the current belief (river estimate, world model, rescue radius).
+        state: final (p, q, v, θ), broadcasting with each other and the target (m, m/s, rad).
+        target: the target's nominal position (x, y) at the same time (m).
+        velocity: the target's nominal velocity (m per step).
+    """
+    k, d_ref, r = belief.model.constants, belief.depth_ref_m, belief.rescue_radius_m
+    shape = np.broadcast_shapes(*(np.shape(a) for a in (*state, *target, *velocity)))
+    p, q, v, th = (np.broadcast_to(a, shape).copy() for a in state)
+    tx, ty = target
+    vx, vy = velocity
+    close_step = k.speed_water_mps * k.step_s
+    prev = np.hypot(p - tx, q - ty)
+    done = prev <= r
+    t = np.zeros(shape)
+    for step in range(1, PURSUIT_STEPS + 1):
+        lead = (step - 1) + np.minimum(prev / close_step, PURSUIT_MAX_LEAD)
+        err = np.arctan2(ty + vy * lead - q, tx + vx * lead - p) - th
+        err = (err + np.pi) % (2.0 * np.pi) - np.pi
+        steer = np.clip(PURSUIT_GAIN * err, -1.0, 1.0)
+        # facing away and moving: brake while steering (eq 19 turns the other way under braking)
+        brake = (np.abs(err) > PURSUIT_BRAKE_RAD) & (v > PURSUIT_BRAKE_SPEED_MPS)
+        p, q, v, th = step_normalised_kernel(k, p, q, v, th, np.where(brake, -1.0, 1.0),
+                                             np.where(brake, steer, -steer), d_ref)
+        d = np.hypot(p - (tx + vx * step), q - (ty + vy * step))
+        hit = ~done & (d <= r)
+        frac = np.clip((prev - r) / np.maximum(prev - d, 1e-9), 0.0, 1.0)
+        t = np.where(hit, step - 1 + frac, t)
+        done |= hit
+        prev = d
+        if done.all():
+            return t
+    out: FloatArray = np.where(done, t, PURSUIT_STEPS + (prev - r) / close_step)
+    return out
+
+
 def pair_objective(belief: Belief, vehicle_idx: IntArray, target_paths: FloatArray,
                    u: FloatArray, ectg: str = "distance") -> FloatArray:
     """Exact J_i(j, u): the indicator count (15) plus the cost-to-go, shape (P, C).
 
     ``ectg="distance"`` is eq (17), the final distance in metres (the paper's); ``"intercept-time"``
-    is :func:`intercept_time`, in steps. Arguments otherwise as :func:`pair_rollout`.
+    is :func:`intercept_time` and ``"pursuit"`` :func:`pursuit_time`, both in steps. Arguments
+    otherwise as :func:`pair_rollout`.
     """
-    P, Q, th = candidate_paths(belief, belief.vehicles[vehicle_idx], u)
-    return path_objective(belief, P, Q, th, *pair_targets(target_paths), ectg)
+    P, Q, th, v = candidate_paths(belief, belief.vehicles[vehicle_idx], u)
+    return path_objective(belief, P, Q, th, *pair_targets(target_paths), ectg, v)
 
 
 def symmetric_distance(positions: FloatArray, targets: FloatArray) -> float:

@@ -64,7 +64,7 @@ class ReferenceConfig:
     max_iterations: int = spec(100, lo=1, hi=100_000, why_hi="planning time")
     tolerance: float = spec(1e-6, lo=0.0, lo_open=True)
     warm_start: bool = True
-    ectg: str = spec("distance", choices=ECTG_CHOICES)
+    ectg: str = spec("distance", choices=ECTG_CHOICES[:2])
 
 
 class ReferencePlanner:
