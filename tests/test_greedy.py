@@ -12,6 +12,7 @@ from aavsim.world import WorldModel, control_bounds, target_step
 from planners.base import Belief, make_planner
 from planners.greedy import GreedyPlanner
 from planners.objectives import symmetric_distance
+from planners.rollout import rollout
 
 SCEN = load_scenario("III")
 MODEL = WorldModel.planner_view(SCEN)
@@ -110,3 +111,52 @@ def test_tie_key_prefers_the_heading_toward_the_nearest_target() -> None:
     traj[0, 1, :, 3] = np.pi
     key = heading_tie_key(traj, np.array([[10.0, 0.0], [-50.0, 50.0]]), np.zeros((1, 2, 2)))
     assert key[0, 0] == pytest.approx(0.0) and key[0, 1] == pytest.approx(np.pi)
+
+
+def _plain_descent(D: np.ndarray, tie: np.ndarray, idx: np.ndarray, sweeps: int) -> np.ndarray:
+    """Coordinate descent with full sweeps until a sweep changes nothing (no early stop)."""
+    from planners.greedy import TIE_TOL_M
+
+    idx = idx.copy()
+    n = D.shape[0]
+    for _ in range(sweeps):
+        changed = False
+        for i in range(n):
+            others = np.delete(D[np.arange(n), idx], i, axis=0)
+            m_oth = others.min(axis=0) if others.shape[0] else np.full(D.shape[2], np.inf)
+            const = others.min(axis=1).sum() if others.shape[0] else 0.0
+            obj = D[i].min(axis=1) + np.minimum(D[i], m_oth).sum(axis=1) + const
+            near = obj <= obj.min() + TIE_TOL_M
+            best = int(np.argmin(np.where(near, tie[i], np.inf)))
+            now = idx[i]
+            if obj[best] < obj[now] - TIE_TOL_M or (obj[best] <= obj[now] + TIE_TOL_M
+                                                     and tie[i, best] < tie[i, now] - 1e-12):
+                idx[i], changed = best, True
+        if not changed:
+            break
+    return idx
+
+
+def test_descent_that_skips_confirmed_vehicles_equals_full_sweeps() -> None:
+    from planners.greedy import _coordinate_descent
+
+    rng = np.random.default_rng(5)
+    for trial in range(200):
+        n, g, m = int(rng.integers(1, 6)), int(rng.integers(2, 30)), int(rng.integers(1, 5))
+        D = rng.uniform(0.0, 50.0, (n, g, m))
+        if trial % 3 == 0:  # exact ties, as for the braking controls of a stopped vehicle
+            D = np.round(D / 10.0) * 10.0
+        tie = rng.uniform(0.0, 1.0, (n, g))
+        idx0 = rng.integers(0, g, n)
+        for sweeps in (1, 2, 8):
+            got, val = _coordinate_descent(D, tie, idx0, sweeps)
+            np.testing.assert_array_equal(got, _plain_descent(D, tie, idx0, sweeps))
+            cur = D[np.arange(n), got]
+            assert val == cur.min(axis=1).sum() + cur.min(axis=0).sum()
+
+
+def test_plan_nominal_paths_are_the_rollout_of_its_controls_bit_for_bit(state: Belief) -> None:
+    plan = make_planner("greedy").plan(state)
+    u = plan.info["normalised_controls"]
+    want = rollout(MODEL, state.vehicles, np.stack([u, np.zeros_like(u)], axis=1), state.depth_ref_m)
+    np.testing.assert_array_equal(plan.nominal_paths, want[..., :2])

@@ -240,4 +240,62 @@ def test_options_are_reported_and_checked() -> None:
     with pytest.raises(ConfigError) as e:
         make_planner("nbo", ectg="time")
     assert str(e.value) == ("planner nbo: ectg: expected one of distance, intercept-time, "
-                            "got 'time'")
+                            "pursuit, got 'time'")
+
+
+def test_nominal_paths_are_the_rollout_of_the_chosen_controls_bit_for_bit() -> None:
+    # The plan's nominal paths come from the scoring rollouts; they must be exactly the world
+    # model's rollout of the chosen controls then a zero control (land and water vehicles).
+    b = belief([[-60.0, 0.0, 0.0, 0.0], [-30.0, 40.0, 2.0, 0.5], [60.0, 0.0, 0.0, np.pi]],
+               [[-15.0, 0.0, 80.0, -1.4], [5.0, 0.0, 70.0, -1.5], [25.0, 0.0, 60.0, -1.3]])
+    for name in ("nbo", "nbo-primitives", "nbo-decentralised"):
+        pl = make_planner(name)
+        pl.reset(np.random.default_rng(3))
+        for _ in range(2):  # the second step starts from the warm start
+            plan = pl.plan(b)
+            u = plan.info["normalised_controls"]
+            seq = np.concatenate([u, np.zeros((3, 1, 2))], axis=1)
+            want = rollout(MODEL, b.vehicles, seq, b.depth_ref_m)[..., :2]
+            np.testing.assert_array_equal(plan.nominal_paths, want)
+
+
+def test_first_population_scores_equal_the_per_pair_objective() -> None:
+    # Each vehicle rolls out the primitives once for every target; the scores must equal the
+    # exact (18) of each pair's own candidates.
+    b = belief([[-60.0, 0.0, 0.0, 0.0], [-30.0, 40.0, 2.0, 0.5]],
+               [[-15.0, 0.0, 80.0, -1.4], [5.0, 0.0, 70.0, -1.5], [25.0, 0.0, 60.0, -1.3]])
+    pl = NBOPlanner()
+    pl.reset(np.random.default_rng(0))
+    pl.plan(b)  # fills the warm starts
+    tpaths = pl.target_paths(b)
+    score, first, _, _ = pl._first_population(b, np.arange(2), tpaths)
+    veh, tgt = np.divmod(np.arange(6), 3)
+    np.testing.assert_array_equal(score, pair_objective(b, veh, tpaths[tgt], first))
+
+
+def test_pursuit_cost_to_go_charges_a_vehicle_facing_away() -> None:
+    from planners.objectives import pursuit_time
+
+    b = belief([[0.0, 0.0, 0.0, 0.0]], [[0.0, 0.0, 0.0, 0.0]])
+    one = (np.array([-30.0]), np.array([40.0]), np.array([2.5]))
+    facing = pursuit_time(b, (*one, np.array([0.3])), (np.array([0.0]), np.array([50.0])), (0.0, -1.5))
+    away = pursuit_time(b, (*one, np.array([np.pi])), (np.array([0.0]), np.array([50.0])), (0.0, -1.5))
+    # facing the victim's side at the water speed cap: ~30 m at 2.5 m/s, turning 0.058 rad/step
+    assert 5.0 < facing[0] < 20.0
+    assert away[0] > facing[0] + 10.0  # a half turn in water takes tens of steps
+    inside = pursuit_time(b, (*one, np.array([0.0])), (np.array([-28.0]), np.array([41.0])), (0.0, 0.0))
+    assert inside[0] == 0.0  # already within the rescue radius
+
+
+def test_pursuit_option_plans_and_is_exact_for_its_objective() -> None:
+    b = belief([[-60.0, 0.0, 0.0, 0.0]], [[-15.0, 0.0, 80.0, -1.4]])
+    pl = make_planner("nbo", ectg="pursuit")
+    pl.reset(np.random.default_rng(0))
+    plan = pl.plan(b)
+    u = plan.info["normalised_controls"][None]
+    tp = pl.target_paths(b)  # type: ignore[attr-defined]
+    assert plan.objective == pytest.approx(pair_objective(b, np.array([0]), tp, u, "pursuit")[0, 0])
+    from planners.reference import ReferencePlanner
+
+    with pytest.raises(ConfigError, match="ectg"):
+        ReferencePlanner(ectg="pursuit")
