@@ -90,11 +90,15 @@ def _coordinate_descent(D: FloatArray, tie: FloatArray, idx: IntArray, sweeps: i
     Returns:
         The choice and its eq (22) value.
     """
-    n = D.shape[0]
+    n, m = D.shape[0], D.shape[2]
     idx = idx.copy()
     rows = np.arange(n)
     others = [np.delete(rows, i) for i in range(n)]
     dmin = D.min(axis=2) if Dmin is None else Dmin
+    # Σ_j min(D[i, g, j], m_oth[j]) over the targets: with fewer than 8 targets numpy sums a
+    # row left to right, so summing the rows of the transposed table gives the same floats
+    # (8 or more: pairwise summation, the table is used as it is).
+    Dt = np.ascontiguousarray(D.transpose(0, 2, 1)) if m < 8 else None
     no_target = np.full(D.shape[2], np.inf)
     last_change = -1  # position (sweep · N + i) of the last change; −1: none yet
     for s in range(sweeps):
@@ -107,7 +111,11 @@ def _coordinate_descent(D: FloatArray, tie: FloatArray, idx: IntArray, sweeps: i
                 const = dmin[o, idx[o]].sum()
             else:
                 m_oth, const = no_target, 0.0
-            obj = dmin[i] + np.minimum(D[i], m_oth).sum(axis=1) + const
+            if Dt is None:
+                closer = np.minimum(D[i], m_oth).sum(axis=1)
+            else:
+                closer = np.minimum(Dt[i], m_oth[:, None]).sum(axis=0)
+            obj = dmin[i] + closer + const
             best = _argmin_tie(obj, tie[i])
             now = idx[i]
             if obj[best] < obj[now] - TIE_TOL_M or (obj[best] <= obj[now] + TIE_TOL_M
