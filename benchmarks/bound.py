@@ -30,8 +30,9 @@ Run::
 
     python benchmarks/bound.py --first-seed 100 --seeds 50 --mc /tmp/mc100/planners_mc.json
 
-``--mc`` (the ``planners_mc.json`` of ``benchmarks/paper.py`` on the same seeds) adds the
-planners' average rescue times and the paired ratios to greedy. Writes
+``--mc`` (the ``planners_mc.json`` of ``benchmarks/paper.py`` on the same seeds, repeatable,
+``PATH#LABEL`` to tell option runs apart) adds the planners' average rescue times and the paired
+ratios to greedy. Writes
 ``benchmarks/results/planner_bound.md``.
 """
 
@@ -195,7 +196,8 @@ def report(names: Sequence[str], seeds: Sequence[int], mc: list[dict[str, Any]] 
         rows: dict[str, list[float]] = {k: [res[sd][k] for sd in seeds] for k in ("bound", "oracle", "oracle_each")}
         for r in mc or []:
             if r["scenario"] == name and r["fidelity"] == "kinematic" and r["seed"] in res:
-                rows.setdefault(r["planner"], [float("nan")] * len(seeds))[list(seeds).index(r["seed"])] = \
+                label = r["planner"] + r.get("label", "")
+                rows.setdefault(label, [float("nan")] * len(seeds))[list(seeds).index(r["seed"])] = \
                     r["avg_rescue_time"]
         rows.update(perfect_information(name, perfect, seeds))
         achieved = [k for k in rows if k not in ("bound", "oracle_each")]
@@ -218,12 +220,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--scenarios", default="spare,I,II,III")
     ap.add_argument("--first-seed", type=int, default=100)
     ap.add_argument("--seeds", type=int, default=50)
-    ap.add_argument("--mc", type=Path, default=None, help="planners_mc.json of benchmarks/paper.py, same seeds")
+    ap.add_argument("--mc", action="append", default=[],
+                    help="planners_mc.json of benchmarks/paper.py on the same seeds, PATH or PATH#LABEL "
+                         "(LABEL is appended to the planner names); repeatable")
     ap.add_argument("--perfect", default="", help="planners to run with exact sensors, e.g. greedy,nbo")
     ap.add_argument("--out", type=Path, default=RESULTS / "planner_bound.md")
     args = ap.parse_args(argv)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    mc = json.loads(args.mc.read_text(encoding="utf-8")) if args.mc else None
+    mc: list[dict[str, Any]] = []
+    for item in args.mc:
+        path, _, label = item.partition("#")
+        mc += [{**r, "label": label} for r in json.loads(Path(path).read_text(encoding="utf-8"))]
     lines = report([n for n in args.scenarios.split(",") if n], seeds, mc, [p for p in args.perfect.split(",") if p])
     head = ["# Rescue-time bound and clairvoyant oracle (kinematic world)", "",
             f"Seeds {seeds[0]}–{seeds[-1]}; see `benchmarks/bound.py` for the definitions. Command: "

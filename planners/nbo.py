@@ -193,17 +193,17 @@ class NBOPlanner:
         """Each pair's previous plan shifted by one step, (N', M, H, 2) (zeros when none)."""
         m, h = belief.n_targets, self.config.horizon
         warm = np.zeros((rows.shape[0], m, h, 2))
-        if self.config.warm_start:
-            ids = belief.target_ids
-            for a, i in enumerate(rows):
-                for j in range(m):
-                    prev = self._warm.get((int(i), int(ids[j])))
+        if self.config.warm_start and self._warm:
+            ids = [int(t) for t in belief.target_ids]
+            for a, i in enumerate(rows.tolist()):
+                for j, t in enumerate(ids):
+                    prev = self._warm.get((i, t))
                     if prev is not None:
                         warm[a, j] = prev
         return warm
 
     def _first_population(self, belief: Belief, rows: IntArray, tpaths: FloatArray
-                          ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+                          ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Score the primitives plus each pair's shifted previous plan.
 
         A vehicle's rollout does not depend on its target, so each vehicle rolls out the
@@ -211,25 +211,25 @@ class NBOPlanner:
         target; pair (i, j) keeps the primitives and its own warm start (K+1 candidates).
 
         Returns:
-            (P, K+1) scores and the (P, K+1, H, 2) candidates of the P = N'·M pairs, and each
-            pair's best candidate's positions p, q (H+1, P).
+            The (P, K+1) scores of the P = N'·M pairs' candidates (the K primitives, then the
+            pair's warm start); each pair's best candidate (P, H, 2), its score (P,) and its
+            positions p, q (H+1, P).
         """
         n, m, k = rows.shape[0], belief.n_targets, self._prims.shape[0]
         warm = self._warm_plans(belief, rows)
-        prims = np.broadcast_to(self._prims, (n, *self._prims.shape))
-        P, Q, th, v = candidate_paths(belief, belief.vehicles[rows], np.concatenate([prims, warm], axis=1))
+        cand = np.concatenate([np.broadcast_to(self._prims, (n, *self._prims.shape)), warm], axis=1)
+        P, Q, th, v = candidate_paths(belief, belief.vehicles[rows], cand)
         tx = tpaths[:, :, 0].T[:, None, :, None]  # (H+2, 1, M, 1)
         ty = tpaths[:, :, 1].T[:, None, :, None]
         full = path_objective(belief, P[:, :, None], Q[:, :, None], th[:, None], tx, ty, self.config.ectg,
                               v[:, None])
         cols = np.arange(m)
         score = np.concatenate([full[:, :, :k], full[:, cols, k + cols][:, :, None]], axis=2).reshape(n * m, k + 1)
-        first = np.concatenate([np.broadcast_to(prims[:, None], (n, m, *self._prims.shape)),
-                                warm[:, :, None]], axis=2).reshape(n * m, k + 1, *self._prims.shape[1:])
         best = np.argmin(score, axis=1)
-        veh, tgt = np.divmod(np.arange(n * m), m)
+        pair = np.arange(n * m)
+        veh, tgt = np.divmod(pair, m)
         col = np.where(best < k, best, k + tgt)
-        return score, first, P[:, veh, col], Q[:, veh, col]
+        return score, cand[veh, col], score[pair, best], P[:, veh, col], Q[:, veh, col]
 
     def optimise_pairs(self, belief: Belief, vehicles: IntArray | None = None) -> PairTable:
         """Optimise every vehicle–target pair (of ``vehicles`` only, when given).
@@ -241,10 +241,7 @@ class NBOPlanner:
         rows = np.arange(belief.n_vehicles) if vehicles is None else np.asarray(vehicles, dtype=np.int64)
         n, m = rows.shape[0], belief.n_targets
         tpaths = self.target_paths(belief)
-        score, first, bp, bq = self._first_population(belief, rows, tpaths)
-        best_i = np.argmin(score, axis=1)
-        idx = np.arange(first.shape[0])
-        best_u, best_s = first[idx, best_i], score[idx, best_i]
+        _, best_u, best_s, bp, bq = self._first_population(belief, rows, tpaths)
         keep = np.flatnonzero(assignment_regret(best_s.reshape(n, m)).ravel() <= self.config.prune_margin)
         if keep.size and (self.config.iterations or self.config.polish_iterations):
             tj = np.tile(np.arange(m), n)[keep]
@@ -318,12 +315,12 @@ class NBOPlanner:
             return
         rows = np.arange(belief.n_vehicles) if vehicles is None else vehicles
         shifted = np.concatenate([useq[:, :, 1:], useq[:, :, -1:]], axis=2)
-        ids = belief.target_ids
+        ids = [int(t) for t in belief.target_ids]
         if vehicles is None:
             self._warm = {}
-        for a, i in enumerate(rows):
-            for j in range(belief.n_targets):
-                self._warm[(int(i), int(ids[j]))] = shifted[a, j]
+        for a, i in enumerate(np.asarray(rows).tolist()):
+            for j, t in enumerate(ids):
+                self._warm[(i, t)] = shifted[a, j]
 
     def plan(self, belief: Belief) -> Plan:
         """This step's NBO plan (receding horizon: apply ``controls``, re-plan next step)."""

@@ -268,9 +268,13 @@ def test_first_population_scores_equal_the_per_pair_objective() -> None:
     pl.reset(np.random.default_rng(0))
     pl.plan(b)  # fills the warm starts
     tpaths = pl.target_paths(b)
-    score, first, _, _ = pl._first_population(b, np.arange(2), tpaths)
+    score, best_u, best_s, _, _ = pl._first_population(b, np.arange(2), tpaths)
     veh, tgt = np.divmod(np.arange(6), 3)
+    warm = pl._warm_plans(b, np.arange(2)).reshape(6, 1, 6, 2)
+    first = np.concatenate([np.broadcast_to(pl._prims, (6, *pl._prims.shape)), warm], axis=1)
     np.testing.assert_array_equal(score, pair_objective(b, veh, tpaths[tgt], first))
+    np.testing.assert_array_equal(best_u, first[np.arange(6), np.argmin(score, axis=1)])
+    np.testing.assert_array_equal(best_s, score.min(axis=1))
 
 
 def test_pursuit_cost_to_go_charges_a_vehicle_facing_away() -> None:
