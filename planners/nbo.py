@@ -47,7 +47,14 @@ from aavsim.errors import ConfigError
 from planners._options import build_config
 from planners.assignment import SPARE_RULES, assignment_regret, choose_assignment
 from planners.base import Belief, Plan, register
-from planners.objectives import ECTG_CHOICES, candidate_paths, pair_targets, path_objective
+from planners.objectives import (
+    ECTG_CHOICES,
+    RADIUS_CHOICES,
+    candidate_paths,
+    indicator_radius,
+    pair_targets,
+    path_objective,
+)
 from planners.rollout import TARGET_MOTIONS, nominal_targets, rollout, scale_controls
 
 FloatArray = NDArray[np.float64]
@@ -66,6 +73,9 @@ class NBOConfig:
             the plan, :func:`planners.objectives.pursuit_time`).
         target_motion: victims' nominal motion: ``constant-velocity`` (eq 16, the paper's) or
             ``current`` (advected by the estimated river current).
+        radius: the indicator's radius in (15): ``nominal`` (d_thresh, the paper's) or
+            ``confident`` (shrunk by the track's predicted position uncertainty,
+            :func:`planners.objectives.indicator_radius`).
         spare_vehicles: how vehicles beyond one per victim are placed (``cheapest``: the exact
             minimum of (18); ``hardest``: doubled up on the victims reached last), see
             :func:`planners.assignment.choose_assignment`.
@@ -87,6 +97,7 @@ class NBOConfig:
     ectg: str = spec("distance", choices=ECTG_CHOICES)
     target_motion: str = spec("constant-velocity", choices=TARGET_MOTIONS)
     spare_vehicles: str = spec("cheapest", choices=SPARE_RULES)
+    radius: str = spec("nominal", choices=RADIUS_CHOICES)
     samples: int = spec(48, lo=1, hi=10_000, why_hi="rollout memory")
     iterations: int = spec(1, lo=0, hi=1000, why_hi="planning time")
     elites: int = spec(12, lo=1, hi=10_000, why_hi="rollout memory")
@@ -134,6 +145,7 @@ class PairProblem:
     vehicle: IntArray
     target: IntArray
     paths: FloatArray
+    radius: FloatArray | None = None  # (H+2, P, 1) indicator radius, None: d_thresh
 
 
 class PairTable(NamedTuple):
@@ -187,7 +199,14 @@ class NBOPlanner:
     def score(self, belief: Belief, pairs: PairProblem, u: FloatArray) -> Scored:
         """Exact J_i of candidates u (P, C, H, 2) → (P, C), and their positions (H+1, P, C)."""
         P, Q, th, v = candidate_paths(belief, belief.vehicles[pairs.vehicle], u)
-        return path_objective(belief, P, Q, th, *pair_targets(pairs.paths), self.config.ectg, v), P, Q
+        return path_objective(belief, P, Q, th, *pair_targets(pairs.paths), self.config.ectg, v,
+                              pairs.radius), P, Q
+
+    def _radius(self, belief: Belief) -> FloatArray | None:
+        """(M, H+2) indicator radius per target and step, or None for d_thresh."""
+        if self.config.radius == "nominal":
+            return None
+        return indicator_radius(belief, self.config.horizon + 1)
 
     def _warm_plans(self, belief: Belief, rows: IntArray) -> FloatArray:
         """Each pair's previous plan shifted by one step, (N', M, H, 2) (zeros when none)."""
@@ -221,8 +240,9 @@ class NBOPlanner:
         P, Q, th, v = candidate_paths(belief, belief.vehicles[rows], cand)
         tx = tpaths[:, :, 0].T[:, None, :, None]  # (H+2, 1, M, 1)
         ty = tpaths[:, :, 1].T[:, None, :, None]
+        radius = self._radius(belief)
         full = path_objective(belief, P[:, :, None], Q[:, :, None], th[:, None], tx, ty, self.config.ectg,
-                              v[:, None])
+                              v[:, None], None if radius is None else radius.T[:, None, :, None])
         cols = np.arange(m)
         score = np.concatenate([full[:, :, :k], full[:, cols, k + cols][:, :, None]], axis=2).reshape(n * m, k + 1)
         best = np.argmin(score, axis=1)
@@ -245,7 +265,9 @@ class NBOPlanner:
         keep = np.flatnonzero(assignment_regret(best_s.reshape(n, m)).ravel() <= self.config.prune_margin)
         if keep.size and (self.config.iterations or self.config.polish_iterations):
             tj = np.tile(np.arange(m), n)[keep]
-            sub = PairProblem(np.repeat(rows, m)[keep], tj, tpaths[tj])
+            radius = self._radius(belief)
+            sub = PairProblem(np.repeat(rows, m)[keep], tj, tpaths[tj],
+                              None if radius is None else radius[tj].T[:, :, None])
             best_u[keep], best_s[keep], bp[:, keep], bq[:, keep] = self._refine(
                 belief, sub, best_u[keep], (best_s[keep], bp[:, keep], bq[:, keep]))
         paths = np.stack([bp.T, bq.T], axis=-1).reshape(n, m, h + 1, 2)

@@ -74,7 +74,8 @@ def candidate_paths(belief: Belief, state0: FloatArray, u: FloatArray
 
 
 def path_objective(belief: Belief, P: FloatArray, Q: FloatArray, th: FloatArray, tx: FloatArray,
-                   ty: FloatArray, ectg: str = "distance", v: FloatArray | None = None) -> FloatArray:
+                   ty: FloatArray, ectg: str = "distance", v: FloatArray | None = None,
+                   radius: FloatArray | None = None) -> FloatArray:
     """Exact J_i of rolled-out candidates against nominal target paths.
 
     Args:
@@ -84,13 +85,15 @@ def path_objective(belief: Belief, P: FloatArray, Q: FloatArray, th: FloatArray,
         tx, ty: (H+2, ...) nominal target positions ξ̂_0 … ξ̂_{H+1}, broadcasting with ``P`` (m).
         ectg: the cost-to-go, see :func:`pair_objective`.
         v: final speeds like ``th`` (m/s), needed by ``ectg="pursuit"``.
+        radius: (H+2, ...) the indicator's radius per target and step, like ``tx`` (m); None:
+            d_thresh (eq 15).
 
     Returns:
         The indicator count (15) over ŝ_2 … ŝ_{H+1} plus the cost-to-go, shape of ``P[0]``
         broadcast with the targets.
     """
     d = np.hypot(P[1:] - tx[2:], Q[1:] - ty[2:])
-    count = (d > belief.rescue_radius_m).sum(axis=0)
+    count = (d > (belief.rescue_radius_m if radius is None else radius[2:])).sum(axis=0)
     if ectg == "distance":
         out: FloatArray = count + d[-1]
         return out
@@ -201,6 +204,34 @@ def pursuit_time(belief: Belief, state: tuple[FloatArray, FloatArray, FloatArray
         if done.all():
             return t
     out: FloatArray = np.where(done, t, PURSUIT_STEPS + (prev - r) / close_step)
+    return out
+
+
+#: The indicator radius choices of :func:`indicator_radius`.
+RADIUS_CHOICES = ("nominal", "confident")
+
+
+def indicator_radius(belief: Belief, steps: int, z: float = 1.0) -> FloatArray:
+    """Indicator radius per target and step that accounts for the track's uncertainty, (M, steps+1).
+
+    ``r_k = max(d_thresh − z σ_k, d_thresh / 2)`` with σ_k the largest standard deviation of the
+    predicted position, ``Σ_k = F^k Σ_0 F^kᵀ`` (the belief's covariance carried by eq 5's F without
+    process noise, position block): a step counts as "within reach" in (15) only when the vehicle
+    would be within d_thresh of most of the victim's likely positions, not just of its mean.
+    """
+    from aavsim.world import target_transition
+
+    F = target_transition(belief.model.step_s)
+    cov = np.asarray(belief.target_covs, dtype=float)
+    out = np.empty((cov.shape[0], steps + 1))
+    for k in range(steps + 1):
+        pp = cov[:, 0, 0]
+        qq = cov[:, 2, 2]
+        pq = cov[:, 0, 2]
+        half = 0.5 * (pp + qq)
+        lam = half + np.sqrt(np.maximum(half * half - (pp * qq - pq * pq), 0.0))
+        out[:, k] = np.maximum(belief.rescue_radius_m - z * np.sqrt(lam), 0.5 * belief.rescue_radius_m)
+        cov = F @ cov @ F.T
     return out
 
 

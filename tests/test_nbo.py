@@ -303,3 +303,18 @@ def test_pursuit_option_plans_and_is_exact_for_its_objective() -> None:
 
     with pytest.raises(ConfigError, match="ectg"):
         ReferencePlanner(ectg="pursuit")
+
+
+def test_confident_radius_shrinks_with_the_predicted_position_spread() -> None:
+    from planners.objectives import indicator_radius
+
+    b = belief([[0.0, 0.0, 0.0, 0.0]], [[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
+    covs = np.array([np.diag([1.0, 0.25, 0.49, 0.0]), np.diag([25.0, 0.0, 1.0, 0.0])])
+    b = Belief(vehicles=b.vehicles, target_means=b.target_means, target_covs=covs, target_ids=b.target_ids,
+               depth_ref_m=5.0, depth_ref_var_m2=0.01, model=MODEL, rescue_radius_m=5.0)
+    r = indicator_radius(b, 3)
+    # target 0: var_p = 1 + 0.25 k² (T = 1 s) is the largest; r = 5 − sqrt(var_p)
+    np.testing.assert_allclose(r[0], [5.0 - np.sqrt(1.0 + 0.25 * k * k) for k in range(4)])
+    np.testing.assert_allclose(r[1], 2.5)  # σ = 5 m: floored at d_thresh / 2
+    plan = make_planner("nbo", radius="confident").plan(b)
+    assert plan.assignment.shape == (1,)
