@@ -162,10 +162,13 @@ def pursuit_time(belief: Belief, state: tuple[FloatArray, FloatArray, FloatArray
     """Pursuit cost-to-go: the steps a simple pursuit needs from the end of the plan, in steps.
 
     From the plan's final nominal state (p, q, v, θ) the vehicle drives at full throttle and
-    steers toward a lead point, the target's nominal position ``lead = d / v_max,water`` steps
-    ahead (at most :data:`PURSUIT_MAX_LEAD`), with normalised steering
-    ``u_φ = −clip(g · wrap(β − θ), −1, 1)`` (g = :data:`PURSUIT_GAIN`; eq 19 turns clockwise for
-    positive steering under drive), on the planner's kinematic model. The target moves on at its
+    steers toward the target's nominal position ``min(d / v_max,water, PURSUIT_MAX_LEAD)`` steps
+    ahead (the lead is 0 by default: the vehicle and the victim drift with the same current, so
+    pursuing the victim's present position is the intercept course in the water's frame), with
+    normalised steering ``u_φ = −clip(g · wrap(β − θ), −1, 1)`` (g = :data:`PURSUIT_GAIN`; eq 19
+    turns clockwise for positive steering under drive); facing more than
+    :data:`PURSUIT_BRAKE_RAD` away above :data:`PURSUIT_BRAKE_SPEED_MPS`, it brakes while turning
+    (braking turns the other way). On the planner's kinematic model; the target moves on at its
     nominal velocity. The cost is the (linearly interpolated) step at which the distance first
     falls to d_thresh; after :data:`PURSUIT_STEPS` steps without, that many plus the remaining
     distance at the water speed cap. Unlike eq (17) it charges a badly oriented or stopped end
