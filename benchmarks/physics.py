@@ -408,8 +408,10 @@ def sanity(scenarios: list[str], planners: list[str], seeds: list[int], timestep
                     rec = {"sc": sc, "pl": pl, "dt": dt, "seed": seed, "status": r.status,
                            "avg": r.avg_rescue_time, "steps": r.steps, "cpu": c,
                            "f_W": diag["peak_contact_force_N"] / weight, "body": diag["peak_contact_body"],
-                           "a_g": diag["peak_accel_mps2"] / 9.81, "warnings": diag["warnings"],
-                           "rescue_times": list(r.rescue_times)}
+                           "a_g": diag["peak_accel_mps2"] / 9.81,
+                           "a_win_g": diag["peak_accel_window_mps2"] / 9.81,
+                           "vv": diag["vehicle_contacts"], "vv_W": diag["peak_vehicle_contact_force_N"] / weight,
+                           "warnings": diag["warnings"], "rescue_times": list(r.rescue_times)}
                     recs.append(rec)
                     print(json.dumps(rec), flush=True)
                     if records is not None:
@@ -437,18 +439,22 @@ def report(recs: list[dict[str, Any]]) -> str:
     pairs = sorted({k[:2] for k in cells}, key=lambda k: (len(k[0]), k))
     span = f"{seeds[0]}–{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ", ".join(map(str, seeds))
     out = ["## Physics sanity over whole episodes (limits: contact ≤ 3 W, chassis ≤ 2 g, no warning)", "",
-           "| scenario | planner | timestep | seeds | worst contact / W (body) | worst accel / g | warnings "
-           "| failed | episodes within limits | sim s per CPU s |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+           "| scenario | planner | timestep | seeds | worst contact / W (body) | worst accel / g (step) "
+           "| worst accel / g (0.1 s) | warnings | failed | episodes with vehicle contacts (events) "
+           "| worst vehicle–vehicle / W | episodes within limits | sim s per CPU s |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for sc, pl in pairs:
         for dt in dts:
             rs = [cells[(sc, pl, dt)][s] for s in seeds]
             worst = max(rs, key=lambda r: r["f_W"])
             ok = sum(r["f_W"] <= 3.0 and r["a_g"] <= 2.0 and not r["warnings"] and r["status"] == "ok" for r in rs)
             sim = sum(r["steps"] * load_scenario(sc).episode.step_s for r in rs)
+            vv = [r.get("vv", 0) for r in rs]
             out.append(f"| {sc} | {pl} | {dt * 1e3:g} ms | {span} | {worst['f_W']:.2f} ({worst['body']}) "
-                       f"| {max(r['a_g'] for r in rs):.2f} | {sum(sum(r['warnings'].values()) for r in rs)} "
-                       f"| {sum(r['status'] != 'ok' for r in rs)} | {ok}/{len(rs)} "
+                       f"| {max(r['a_g'] for r in rs):.2f} | {max(r.get('a_win_g', math.nan) for r in rs):.2f} "
+                       f"| {sum(sum(r['warnings'].values()) for r in rs)} "
+                       f"| {sum(r['status'] != 'ok' for r in rs)} | {sum(v > 0 for v in vv)} ({sum(vv)}) "
+                       f"| {max(r.get('vv_W', math.nan) for r in rs):.2f} | {ok}/{len(rs)} "
                        f"| {sim / sum(r['cpu'] for r in rs):.0f}× |")
     out += ["", "## Timestep study (the same episodes): mean average rescue time (steps), 95 % CI", "",
             "| scenario | planner | seeds | " + " | ".join(f"{dt * 1e3:g} ms" for dt in dts) + " | "

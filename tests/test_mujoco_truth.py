@@ -197,7 +197,8 @@ def test_diagnostics_report_peaks_warnings_and_the_timestep() -> None:
     t = MujocoTruth(_small(), np.random.default_rng(0))
     _run(t, [(1.0, 0.0)] * 2)
     diag = t.diagnostics()
-    assert set(diag) == {"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2", "warnings",
+    assert set(diag) == {"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2", "peak_accel_window_mps2",
+                         "accel_window_s", "vehicle_contacts", "peak_vehicle_contact_force_N", "warnings",
                          "timestep_s"}
     weight = t.scenario.physics.vehicle_mass_kg * 9.81
     assert 0.0 < diag["peak_contact_force_N"] < 3.0 * weight

@@ -103,6 +103,26 @@ WHEEL_SOLREF_FRICTION = (0.1, 1.0)
 WHEEL_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
 #: Friction cone of the arena's contacts.
 ARENA_CONE = "elliptic"
+#: The vehicles' fenders (models/aav/README.md, "Fenders"): every hull carries an air-filled
+#: fender collar of this diameter, which is also how far it stands off the hull (m) ...
+FENDER_DIAMETER_M = 0.5
+#: ... rated, like the smallest pneumatic fender of ISO 17357-1 (0.5 m × 1.0 m, 50 kPa initial
+#: pressure), at 60 % deflection: energy absorbed (J), reaction (N), deflection (m) ...
+FENDER_RATED_ENERGY_J = 6000.0
+FENDER_RATED_REACTION_N = 64000.0
+FENDER_RATED_DEFLECTION_M = 0.6 * FENDER_DIAMETER_M
+#: ... its damping ratio (ζ = 0.1: restitution e = exp(−πζ/√(1 − ζ²)) = 0.73, about half the
+#: impact energy dissipated, the hysteresis of rubber fenders) ...
+FENDER_DAMPING_RATIO = 0.1
+#: ... and the friction of fender on fender (rubber on rubber, wet).
+FENDER_FRICTION = 0.5
+#: Fender–fender contact impedance: constant (d = 0.99), so the contact is the linear spring
+#: of the solref time constant at every deflection.
+FENDER_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
+#: Settling of the vehicles that start on land, once per build (:func:`_settle_starts`):
+#: timestep (s) and duration (s).
+SETTLE_TIMESTEP_S = 0.004
+SETTLE_DURATION_S = 0.4
 #: Offscreen framebuffer size, enough for 1080p video.
 OFFSCREEN_SIZE = (1920, 1080)
 
@@ -136,6 +156,7 @@ class VehicleHandles:
         knuckle_bodies: steering knuckle bodies (front_left, front_right).
         wheel_bodies: wheel bodies (front_left, front_right, rear_left, rear_right).
         geom_ids: every geom of this vehicle (visual and collision).
+        hull_geom: the hull's collision box (its contacts with other hulls are the fenders').
     """
 
     body_id: int
@@ -157,6 +178,7 @@ class VehicleHandles:
     knuckle_bodies: tuple[int, int] = (-1, -1)
     wheel_bodies: tuple[int, int, int, int] = (-1, -1, -1, -1)
     geom_ids: tuple[int, ...] = ()
+    hull_geom: int = -1
 
 
 @dataclass(frozen=True)
@@ -351,13 +373,58 @@ def _start_pose(scenario: Scenario, p: float, q: float, heading: float) -> tuple
     the river is deep enough to float it (a vehicle released from the river bed would shoot up
     and bob)."""
     pos, quat = _terrain_fit_pose(scenario, p, q, heading)
-    info = _aav_info()
-    hx, hy, hz = info.box_half_extents_m
-    draft = scenario.physics.vehicle_mass_kg / (scenario.physics.water_density_kgpm3 * 4.0 * hx * hy)
-    z_float = scenario.river.depth_ref_m - draft + hz - info.box_center_m[2]
+    z_float = _floating_height(scenario)
     if z_float <= pos[2]:
         return pos, quat
     return np.array([p, q, z_float]), np.array([math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)])
+
+
+def _floating_height(scenario: Scenario) -> float:
+    """Chassis origin height of a vehicle floating level at its draft m/(ρ A) (m)."""
+    info = _aav_info()
+    hx, hy, hz = info.box_half_extents_m
+    draft = scenario.physics.vehicle_mass_kg / (scenario.physics.water_density_kgpm3 * 4.0 * hx * hy)
+    return scenario.river.depth_ref_m - draft + hz - info.box_center_m[2]
+
+
+def _starts_on_land(scenario: Scenario) -> list[bool]:
+    """Per vehicle: whether it starts on its wheels (the terrain pose of :func:`_start_pose`)."""
+    z_float = _floating_height(scenario)
+    return [z_float <= _terrain_fit_pose(scenario, v.p_m, v.q_m, v.heading_rad)[0][2]
+            for v in scenario.vehicles]
+
+
+def _settle_starts(model: mujoco.MjModel, scenario: Scenario, vehicles: tuple[VehicleHandles, ...],
+                   victims: tuple[VictimHandles, ...], on_land: list[bool]) -> None:
+    """Start the vehicles on land at static equilibrium on their tyres: placed touching the
+    terrain with undeflected tyres, the first physics step would be a free fall (no contact
+    yet, 1 g) followed by the landing. Once per build, a copy of the model is stepped for
+    ``SETTLE_DURATION_S`` at ``SETTLE_TIMESTEP_S`` (gravity, tyre contacts, the wheels braked,
+    victims parked out of the way, no water), and the settled chassis heights of the vehicles
+    on land become their initial heights (``model.qpos0``), at the placed (p, q) and attitude:
+    the height is moved back along the terrain to the placed (p, q) (the tyres' friction lets a
+    braked vehicle creep about a millimetre down the bank while it settles; the terrain is
+    planar under a vehicle, so this keeps the settled deflection, ≈ 0.35 mm), and the attitude
+    stays the terrain fit's (the settled one differs by < 10⁻⁵ rad); the vehicles afloat keep
+    their poses."""
+    if not any(on_land):
+        return
+    m = copy.copy(model)
+    m.opt.timestep = SETTLE_TIMESTEP_S
+    for v in vehicles:
+        for j in v.wheel_joints:
+            m.dof_frictionloss[m.jnt_dofadr[j]] = 1.0e5  # brakes on
+    d = mujoco.MjData(m)
+    for k, t in enumerate(victims):
+        d.qpos[t.qpos_adr:t.qpos_adr + 3] = (0.0, 1.0e4 + 10.0 * k, 1.0e3)
+    mujoco.mj_step(m, d, round(SETTLE_DURATION_S / SETTLE_TIMESTEP_S))
+    for v, land in zip(vehicles, on_land, strict=True):
+        if land:
+            a = v.qpos_adr
+            placed, settled = model.qpos0[a:a + 3].copy(), d.qpos[a:a + 3]
+            rise = elevation(scenario.terrain, np.array([placed[0], settled[0]]))
+            model.qpos0[a:a + 2] = placed[:2]
+            model.qpos0[a + 2] = settled[2] + float(rise[0] - rise[1])
 
 
 def _victim_pose(scenario: Scenario, p: float, q: float) -> tuple[FloatArray, FloatArray]:
@@ -423,8 +490,9 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid, victims: bool = True,
     _add_visual_settings(root, scenario, grid)
     _add_terrain_and_water(root, scenario, grid, terrain_collision)
     _add_top_camera(root, scenario)
-    wheels = _add_vehicles(root, scenario)
+    wheels, hulls = _add_vehicles(root, scenario)
     _add_wheel_pairs(root, wheels, terrain_collision)
+    _add_fender_pairs(root, hulls, scenario)
     if victims:
         _add_victims(root, scenario)
     # After the attachments: PyMJCF merges each child's <option> into the root.
@@ -500,12 +568,51 @@ def _add_top_camera(root: mjcf.RootElement, scenario: Scenario) -> None:
                        xyaxes=(1, 0, 0, 0, 1, 0))
 
 
-def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> list[mjcf.Element]:
+def fender_stiffness_npm() -> float:
+    """Stiffness of the contact between two vehicles' fenders (N/m).
+
+    One fender is the linear spring that absorbs the rated energy at the rated deflection,
+    k_f = 2 E_r / δ_r² (= 133 kN/m; its reaction at δ_r, k_f δ_r = 40 kN, is below the rated
+    64 kN because a pneumatic fender stiffens progressively); two vehicles meet fender to fender,
+    two springs in series: k = k_f / 2."""
+    return FENDER_RATED_ENERGY_J / FENDER_RATED_DEFLECTION_M**2
+
+
+def fender_solref(vehicle_mass_kg: float) -> tuple[float, float]:
+    """MuJoCo ``solref`` (time constant s, damping ratio) of the fender–fender contact.
+
+    MuJoCo's contact is a spring per unit effective mass: with a constant impedance d the
+    penetration obeys ẍ = −(2ζ/τ) ẋ − x/(τζ)² (``solref`` = (τ, ζ)). For the centred head-on
+    impact of two vehicles of mass M the effective mass is M/2, so the fenders' stiffness k
+    (:func:`fender_stiffness_npm`) is ω = √(2k/M) and τ = 1/(ζω) (≈ 1.1 s at M = 1500 kg, far
+    above MuJoCo's lower clamp 2Δt for every allowed Δt ≤ 20 ms, so the contact is the same at
+    every timestep). Afloat the surge added mass (≈ 9 %) and an off-centre impact change the
+    effective mass, and with it the force, by the same ratio."""
+    omega = math.sqrt(2.0 * fender_stiffness_npm() / vehicle_mass_kg)
+    return 1.0 / (FENDER_DAMPING_RATIO * omega), FENDER_DAMPING_RATIO
+
+
+def _add_fender_pairs(root: mjcf.RootElement, hulls: list[mjcf.Element], scenario: Scenario) -> None:
+    """Every two vehicles' hulls touch through their fenders: an explicit contact pair with a
+    margin of two fender diameters (the fenders touch when the hulls are 2D apart; the
+    penetration is the fenders' combined deflection) and :func:`fender_solref`; the hulls' own
+    (rigid) contact between the two vehicles is excluded."""
+    solref = fender_solref(scenario.physics.vehicle_mass_kg)
+    for a in range(len(hulls)):
+        for b in range(a + 1, len(hulls)):
+            root.contact.add("exclude", body1=hulls[a].parent, body2=hulls[b].parent)
+            root.contact.add("pair", geom1=hulls[a], geom2=hulls[b], condim=3,
+                             friction=(FENDER_FRICTION, FENDER_FRICTION, 0.005, 0.0001, 0.0001),
+                             margin=2.0 * FENDER_DIAMETER_M, solref=solref, solimp=FENDER_SOLIMP)
+
+
+def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> tuple[list[mjcf.Element], list[mjcf.Element]]:
     """One ``aav_<i>`` copy per vehicle: masses scaled, wheels placed, resting on the terrain.
-    Returns the wheels' collision geoms (their terrain contacts are explicit pairs)."""
+    Returns the wheels' collision geoms (their terrain contacts are explicit pairs) and the
+    hulls (their contacts with each other too)."""
     aav = _aav_info()
     factor = scenario.physics.vehicle_mass_kg / aav.total_mass_kg
-    wheels = []
+    wheels, hulls = [], []
     for i, v in enumerate(scenario.vehicles):
         child = mjcf.from_xml_string(aav.text)
         child.model = f"aav_{i}"
@@ -516,9 +623,10 @@ def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> list[mjcf.Eleme
             geom = child.find("geom", f"{w}_wheel")
             geom.contype, geom.conaffinity = 0, 0
             wheels.append(geom)
+        hulls.append(child.find("geom", "hull"))
         pos, quat = _start_pose(scenario, v.p_m, v.q_m, v.heading_rad)
         _attach_free(root, child, "chassis", pos, quat)
-    return wheels
+    return wheels, hulls
 
 
 def _add_wheel_pairs(root: mjcf.RootElement, wheels: list[mjcf.Element], terrain_collision: str) -> None:
@@ -603,6 +711,7 @@ def _vehicle_handles(model: mujoco.MjModel, i: int) -> VehicleHandles:
         wheel_bodies=tuple(_id(model, o.mjOBJ_BODY, f"{ns}{w}_wheel")  # type: ignore[arg-type]
                            for w in _WHEELS),
         geom_ids=geoms,
+        hull_geom=_id(model, o.mjOBJ_GEOM, ns + "hull"),
     )
 
 
@@ -730,10 +839,13 @@ def _build(scenario: Scenario, victims: bool = True, terrain_collision: str = "p
     adr = int(model.hfield_adr[hid])
     n = grid.z_m.size
     model.hfield_data[adr:adr + n] = grid.normalized.ravel()
+    vehicles = tuple(_vehicle_handles(model, i) for i in range(scenario.n_vehicles))
+    victim_handles = tuple(_victim_handles(model, j) for j in range(scenario.n_targets if victims else 0))
+    _settle_starts(model, scenario, vehicles, victim_handles, _starts_on_land(scenario))
     return Arena(
         model=model,
-        vehicles=tuple(_vehicle_handles(model, i) for i in range(scenario.n_vehicles)),
-        victims=tuple(_victim_handles(model, j) for j in range(scenario.n_targets if victims else 0)),
+        vehicles=vehicles,
+        victims=victim_handles,
         water_mocap=int(model.body_mocapid[_id(model, mujoco.mjtObj.mjOBJ_BODY, "water")]),
         terrain_geom=_id(model, mujoco.mjtObj.mjOBJ_GEOM, "terrain"),
         terrain_collision_geoms=tuple(_id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in (

@@ -20,6 +20,12 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
+#: Two vehicles' contacts less than this apart (s) are one contact event.
+CONTACT_EVENT_GAP_S = 1.0
+#: Slack added to the vehicles' reach when deciding whether two of them may touch within the
+#: next control update (m).
+NEAR_SLACK_M = 1.0
+
 
 class ContactMonitor:
     """Per-wheel loads and the episode's peaks, sampled after every control update.
@@ -28,11 +34,14 @@ class ContactMonitor:
         model, data: the compiled model and its data.
         vehicles: vehicle handles (``wheel_geoms``, ``dof_adr``).
         timestep_s: the MuJoCo timestep, reported by :meth:`diagnostics`.
+        update_interval_s: time between two calls of :meth:`sample` (the control update; the
+            window of ``peak_accel_window_mps2``); default the timestep.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, vehicles: Sequence[Any],
-                 timestep_s: float) -> None:
+                 timestep_s: float, update_interval_s: float | None = None) -> None:
         self.model, self.data, self.timestep_s = model, data, timestep_s
+        self.update_interval_s = timestep_s if update_interval_s is None else update_interval_s
         self._elliptic = int(model.opt.cone) == int(mujoco.mjtCone.mjCONE_ELLIPTIC)
         n = len(vehicles)
         #: geom id → wheel slot 4·i + w (−1 for geoms that are no wheel).
@@ -48,12 +57,36 @@ class ContactMonitor:
         self._acc_flat = np.zeros(3 * n)
         self._acc_buf = self._acc_flat.reshape(n, 3)  # a view: np.take writes the flat array
         self.wheel_loads_n = np.zeros((n, 4))
+        self._init_vehicle_contacts(vehicles)
+        self._vel_prev: list[float] = [0.0] * (3 * n)
         self.reset()
+
+    def _init_vehicle_contacts(self, vehicles: Sequence[Any]) -> None:
+        """geom id → vehicle index for the hulls (−1 for other geoms): their contacts with each
+        other are the vehicle–vehicle (fender) contacts; and the reach within which two
+        vehicles may touch (twice the largest hull half-diagonal plus the largest pair margin)."""
+        m = self.model
+        self._n_veh = len(vehicles)
+        self._hull_of = np.full(m.ngeom + 1, -1, dtype=np.int64)
+        for i, v in enumerate(vehicles):
+            g = int(getattr(v, "hull_geom", -1))
+            if g >= 0:
+                self._hull_of[g] = i
+        self._vv = self._n_veh > 1 and bool((self._hull_of >= 0).any())
+        self._bodies = np.array([v.body_id for v in vehicles], dtype=np.int64)
+        half = max((math.hypot(*v.hull_half_extents_m[:2]) for v in vehicles), default=0.0)
+        self._reach_m = 2.0 * half + (float(m.pair_margin.max()) if m.npair else 0.0) + NEAR_SLACK_M
+        self._pairs = [(i, j) for i in range(self._n_veh) for j in range(i + 1, self._n_veh)]
 
     def reset(self) -> None:
         """Forget the peaks (a new episode)."""
         self.peak_force_n, self.peak_body, self.peak_accel_mps2, self._peak_a2 = 0.0, "", 0.0, 0.0
         self.wheel_loads_n[:] = 0.0
+        self.vehicle_contacts, self.peak_vehicle_force_n = 0, 0.0
+        self._last_touch: dict[int, float] = {}
+        self._near = self._vv
+        self.peak_window_accel_mps2 = 0.0
+        self._vel_prev = self.data.qvel[self._lin_flat].tolist()
 
     def normal_forces(self) -> FloatArray:
         """(ncon,) normal force of every active contact (N)."""
@@ -96,6 +129,11 @@ class ContactMonitor:
             a = float(np.sqrt((acc * acc).sum(axis=1)).max())
             if a > self.peak_accel_mps2:
                 self.peak_accel_mps2, self._peak_a2 = a, a * a
+            self._sample_window()
+        if self._vv:
+            if self._near:
+                self._sample_vehicle_contacts()
+            self._near = self._vehicles_near()
 
     def sample_peaks(self) -> None:
         """Only the peaks (largest contact normal force and chassis acceleration) of the last
@@ -123,6 +161,60 @@ class ContactMonitor:
                 if a2 > self._peak_a2:
                     self._peak_a2 = a2
                     self.peak_accel_mps2 = math.sqrt(a2)
+        if self._near:
+            self._sample_vehicle_contacts()
+
+    def _sample_window(self) -> None:
+        """a_W = |v(t) − v(t − W)| / W of every chassis over the last control update
+        (W = ``update_interval_s``), its peak kept: the mean acceleration over the update.
+        Plain floats (a few vehicles)."""
+        now = self.data.qvel[self._lin_flat].tolist()
+        prev, self._vel_prev = self._vel_prev, now
+        dv2 = max((now[k] - prev[k]) ** 2 + (now[k + 1] - prev[k + 1]) ** 2 + (now[k + 2] - prev[k + 2]) ** 2
+                  for k in range(0, len(now), 3))
+        a = math.sqrt(dv2) / self.update_interval_s
+        if a > self.peak_window_accel_mps2:
+            self.peak_window_accel_mps2 = a
+
+    def _vehicles_near(self) -> bool:
+        """Whether two vehicles may touch before the next control update: their distance in the
+        horizontal plane, less twice their relative travel over an update, within the reach
+        (:meth:`_init_vehicle_contacts`). Only then are the contacts read after every step.
+        Plain floats (a few vehicles)."""
+        pos = self.data.xpos[self._bodies].tolist()
+        vel = self._vel_prev  # the chassis velocities of this update (:meth:`_sample_window`)
+        travel = 2.0 * self.update_interval_s
+        for i, j in self._pairs:
+            (xi, yi, _), (xj, yj, _) = pos[i], pos[j]
+            dvx, dvy = vel[3 * i] - vel[3 * j], vel[3 * i + 1] - vel[3 * j + 1]
+            if math.hypot(xi - xj, yi - yj) - travel * math.hypot(dvx, dvy) < self._reach_m:
+                return True
+        return False
+
+    def _sample_vehicle_contacts(self) -> None:
+        """Vehicle–vehicle contacts of the last step: an event is counted when a pair of vehicles
+        touches after at least ``CONTACT_EVENT_GAP_S`` apart (a bump, not every flicker of a
+        resting contact); the largest total normal force between two vehicles (the sum over the
+        pair's contact points) is kept."""
+        d = self.data
+        ncon = int(d.ncon)
+        if not ncon:
+            return
+        con = d.contact
+        hv = self._hull_of[con.geom[:ncon]]
+        rows = np.flatnonzero(hv.min(axis=1) >= 0)
+        if not rows.size:
+            return
+        pair = np.sort(hv[rows], axis=1)
+        keys = pair[:, 0] * self._n_veh + pair[:, 1]
+        force = np.bincount(keys, d.efc_force[con.efc_address[rows]] if self._elliptic
+                            else self.normal_forces()[rows])
+        self.peak_vehicle_force_n = max(self.peak_vehicle_force_n, float(force.max()))
+        t = float(d.time)
+        for key in set(keys.tolist()):
+            if t - self._last_touch.get(key, -math.inf) > CONTACT_EVENT_GAP_S:
+                self.vehicle_contacts += 1
+            self._last_touch[key] = t
 
     def _body_name(self, g1: int, g2: int) -> str:
         """Name of the contact's body that is not the world (terrain) body."""
@@ -137,7 +229,11 @@ class ContactMonitor:
         warnings = {mujoco.mjtWarning(i).name: int(w.number)
                     for i, w in enumerate(self.data.warning) if w.number}
         return {"peak_contact_force_N": self.peak_force_n, "peak_contact_body": self.peak_body,
-                "peak_accel_mps2": self.peak_accel_mps2, "warnings": warnings,
+                "peak_accel_mps2": self.peak_accel_mps2,
+                "peak_accel_window_mps2": self.peak_window_accel_mps2,
+                "accel_window_s": self.update_interval_s,
+                "vehicle_contacts": self.vehicle_contacts,
+                "peak_vehicle_contact_force_N": self.peak_vehicle_force_n, "warnings": warnings,
                 "timestep_s": self.timestep_s}
 
 

@@ -278,7 +278,7 @@ class MujocoTruth:
         self._water_mocap = self.arena.water_mocap
         self._ray_group = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
         self._ray_geom = np.zeros(1, dtype=np.int32)
-        self._contacts = ContactMonitor(self.model, self.data, self._veh, self._dt)
+        self._contacts = ContactMonitor(self.model, self.data, self._veh, self._dt, self._dt * self._hold)
         self._jet_sites = np.array([v.jet_sites for v in self._veh], dtype=np.int64).reshape(-1, 2)
         self._spin_dofs = np.array([[self.model.jnt_dofadr[j] for j in v.wheel_joints[:2]]
                                     for v in self._veh], dtype=np.int64).reshape(-1, 2)
@@ -521,13 +521,19 @@ class MujocoTruth:
 
         Returns:
             ``{"peak_contact_force_N": float, "peak_contact_body": str, "peak_accel_mps2": float,
-            "warnings": {name: count}, "timestep_s": float}``: the largest contact normal force
-            (N) and the body that felt it (the non-terrain body of the contact), the largest
-            chassis acceleration (m/s², the kinematic acceleration of the chassis origin, so
-            gravity is excluded), every MuJoCo warning raised (name → count; a fatal one also
-            ends the episode), and the MuJoCo timestep (s). Forces and accelerations are sampled
-            after every physics step (``diagnostics_every_step``, the default), or after every
-            control update only (the last physics step of each hold) when it is false.
+            "peak_accel_window_mps2": float, "accel_window_s": float, "vehicle_contacts": int,
+            "peak_vehicle_contact_force_N": float, "warnings": {name: count},
+            "timestep_s": float}``: the largest contact normal force (N) and the body that felt
+            it (the non-terrain body of the contact); the largest chassis acceleration (m/s², of
+            the chassis origin, so gravity is excluded) in one physics step, |q̈|, and averaged
+            over each control update, |v(t_k) − v(t_{k−1})| / W with W = ``accel_window_s`` the
+            update interval (0.1 s at every timestep by default): the sustained acceleration,
+            not a single step's; the number of vehicle–vehicle (fender)
+            contact events and the largest total normal force between two vehicles (N); every
+            MuJoCo warning raised (name → count; a fatal one also ends the episode), and the
+            MuJoCo timestep (s). Forces and accelerations are sampled after every physics step
+            (``diagnostics_every_step``, the default), or after every control update only (the
+            last physics step of each hold) when it is false.
         """
         return self._contacts.diagnostics() if self._closed is None else dict(self._closed)
 
