@@ -122,15 +122,17 @@ def test_no_drive_torque_afloat_and_no_jet_thrust_in_air() -> None:
 
 
 @pytest.mark.parametrize("timestep_s", TIMESTEPS)
-def test_short_greedy_episode_of_scenario_iii_stays_sane(timestep_s: float) -> None:
-    # The full check (every episode of I–III, seeds 0–9, both planners) is benchmarks/physics.py.
+@pytest.mark.parametrize(("scenario", "planner"), [("III", "greedy"), ("II", "nbo")])
+def test_short_episodes_stay_sane(scenario: str, planner: str, timestep_s: float) -> None:
+    # The full check (every episode of I–III, seeds 0–9 and 100–109, both planners) is
+    # benchmarks/physics.py sanity.
     truths: list[Any] = []
 
     class Grab(Observer):
         def on_start(self, start: Any) -> None:
             truths.append(start.truth)
 
-    res = run_episode(load_scenario("III"), "greedy", "mujoco", 0, max_steps=25,
+    res = run_episode(load_scenario(scenario), planner, "mujoco", 0, max_steps=25,
                       fidelity_options={"timestep_s": timestep_s, "diagnostics_every_step": True},
                       observers=[Grab()])
     assert res.status == "ok", res.reason
@@ -218,3 +220,163 @@ def test_current_shear_along_the_hull_turns_a_drifting_vehicle(stations: int, tu
     _step(t, (0.0, 0.0), 5)
     yaw = t.vehicle_states()[0, 3]
     assert (yaw < -0.04) if turns else (abs(yaw) < 0.005)
+
+
+# -- vehicle–vehicle contact (fenders), the settled start ------------------------------------
+
+#: Two vehicles on the west bank, 6 m apart along the contour (the second one north).
+TWO: dict[str, Any] = {**SMALL, "terrain": {"p_range_m": [-45.0, 45.0], "q_range_m": [-40.0, 40.0]},
+                       "vehicles": [{"p_m": -30.0, "q_m": 0.0, "heading_rad": math.pi / 2},
+                                    {"p_m": -30.0, "q_m": 6.0, "heading_rad": math.pi / 2}]}
+
+
+def _damped_impact_peak_n(m_eff_kg: float, closing_mps: float, vehicle_mass_kg: float) -> float:
+    """Peak force m_eff (ω² x + 2ζω ẋ) of the fender oscillator hit at ``closing_mps``:
+    x = v/ω_d e^{−ζωt} sin ω_d t, ω = √(2k/M) (:func:`aavsim.physics.arena.fender_solref`)."""
+    from aavsim.physics.arena import FENDER_DAMPING_RATIO, fender_stiffness_npm
+
+    z = FENDER_DAMPING_RATIO
+    w = math.sqrt(2.0 * fender_stiffness_npm() / vehicle_mass_kg)
+    wd = w * math.sqrt(1.0 - z * z)
+    t = np.linspace(0.0, math.pi / wd, 20001)
+    x = closing_mps / wd * np.exp(-z * w * t) * np.sin(wd * t)
+    xd = closing_mps * np.exp(-z * w * t) * (np.cos(wd * t) - z * w / wd * np.sin(wd * t))
+    return float((m_eff_kg * (w * w * x + 2.0 * z * w * xd)).max())
+
+
+def _pair_force_n(model: Any, data: Any, bodies: tuple[int, int]) -> float:
+    """Total normal force between two vehicles' chassis bodies (N)."""
+    con = data.contact
+    return float(sum(data.efc_force[con.efc_address[k]] for k in range(data.ncon)
+                     if {int(model.geom_bodyid[g]) for g in con.geom[k]} == set(bodies)))
+
+
+def _contact_effective_mass_kg(model: Any, data: Any, k: int) -> float:
+    """1 / (J M⁻¹ Jᵀ) of contact ``k``'s normal row: the mass its relative motion sees."""
+    import mujoco
+
+    rows = np.zeros((data.nefc, model.nv))
+    if mujoco.mj_isSparse(model):
+        mujoco.mju_sparse2dense(rows, data.efc_J, data.efc_J_rownnz, data.efc_J_rowadr, data.efc_J_colind)
+    else:
+        rows[:] = data.efc_J.reshape(-1, model.nv)[:data.nefc]
+    j = rows[[data.contact.efc_address[k]]]
+    x = np.zeros((1, model.nv))
+    mujoco.mj_solveM(model, data, x, j)
+    return 1.0 / float(j[0] @ x[0])
+
+
+def _impact_peak_n(timestep_s: float, closing_mps: float, *, in_air: bool) -> tuple[float, float]:
+    """Largest force between two vehicles and the effective mass of their first contact: in the
+    air without gravity, head-on at ±v/2; or on the bank, the first rolling into the second (at
+    rest, brakes off) at v."""
+    import mujoco
+
+    from aavsim.physics.arena import build_arena
+
+    arena = build_arena(scenario_from_dict(TWO, "<test>"), victims=False)
+    m, h = arena.model, arena.vehicles
+    m.opt.timestep = timestep_s
+    d = arena.initial_data()
+    if in_air:
+        m.opt.gravity[:] = 0.0
+        for k, y in enumerate((-3.0, 3.0)):
+            d.qpos[h[k].qpos_adr + 1:h[k].qpos_adr + 3] = (y, 50.0)
+            d.qvel[h[k].dof_adr + 1] = closing_mps / 2 * (1 - 2 * k)
+    else:
+        d.qvel[h[0].dof_adr + 1] = closing_mps
+        for j in h[0].wheel_joints:
+            d.qvel[m.jnt_dofadr[j]] = closing_mps / h[0].wheel_radius_m
+    peak, m_eff = 0.0, math.nan
+    for _ in range(round(3.0 / timestep_s)):
+        mujoco.mj_step(m, d)
+        peak = max(peak, _pair_force_n(m, d, (h[0].body_id, h[1].body_id)))
+        if math.isnan(m_eff) and peak > 0.0:
+            m_eff = _contact_effective_mass_kg(m, d, next(
+                k for k in range(d.ncon) if h[0].fender_geom in d.contact.geom[k]))
+    assert not d.warning.number.any()
+    return peak, m_eff
+
+
+@pytest.mark.parametrize("closing_mps", [1.0, 2.5, 5.0])
+def test_fender_impact_gives_the_ratings_force_at_every_timestep(closing_mps: float) -> None:
+    # Head-on, free; 5 m/s is two vehicles at v_max afloat. The effective mass of the contact
+    # is M/2 less the pitch the force's lever allows: 1/(2 (1/M + h²/I)), h = 0.225 m (the
+    # centre of mass under the fender), I = 1960 kg·m² (pitch, the wheels spinning free).
+    # Each within 3.5 % (the oscillator's discretisation: +2.4 … +3.0 % at ω Δt = 0.19, 20 ms),
+    # the three within 4 % of each other.
+    mass = PhysicsConfig().vehicle_mass_kg
+    runs = [_impact_peak_n(dt, closing_mps, in_air=True) for dt in TIMESTEPS]
+    peaks = [p for p, _ in runs]
+    assert max(peaks) / min(peaks) - 1.0 <= 0.04
+    assert runs[0][1] == pytest.approx(1.0 / (2.0 * (1.0 / mass + 0.225**2 / 1960.0)), rel=0.005)
+    expected = _damped_impact_peak_n(runs[0][1], closing_mps, mass)
+    assert peaks == pytest.approx([expected] * 3, rel=0.035)
+    # The linear-equivalent fender rating: ½ m_eff v² = ½ k x², F = v √(m_eff k) undamped.
+    from aavsim.physics.arena import fender_stiffness_npm
+
+    undamped = closing_mps * math.sqrt(mass / 2 * fender_stiffness_npm())
+    assert 0.8 * undamped < expected < undamped
+
+
+def test_rear_end_on_the_bank_is_the_same_at_every_timestep() -> None:
+    # Rolling at 3 m/s into a vehicle at rest: the spinning wheels add Σ I/r² = 80 kg to each
+    # vehicle's inertia along the road, the effective mass (M + 80 kg)/2.
+    mass = PhysicsConfig().vehicle_mass_kg
+    peaks = [_impact_peak_n(dt, 3.0, in_air=False)[0] for dt in TIMESTEPS]
+    assert max(peaks) / min(peaks) - 1.0 <= 0.03
+    expected = _damped_impact_peak_n((mass + 80.0) / 2, 3.0, mass)
+    assert peaks == pytest.approx([expected] * 3, rel=0.04)
+    assert max(peaks) <= 3.0 * mass * G
+
+
+def test_vehicle_contacts_are_counted_once_per_bump_with_their_peak_force(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import mujoco
+
+    from aavsim.physics import mujoco_truth
+
+    s = scenario_from_dict({**TWO, "vehicles": [{"p_m": -30.0, "q_m": 0.0, "heading_rad": math.pi / 2},
+                                               {"p_m": -30.0, "q_m": 14.0, "heading_rad": -math.pi / 2}]},
+                           "<test>")
+    t = MujocoTruth(s, np.random.default_rng(0), timestep_s=0.01)
+    bodies = (t.arena.vehicles[0].body_id, t.arena.vehicles[1].body_id)
+    seen: list[tuple[float, float]] = []
+
+    class Spy:
+        def __getattr__(self, name: str) -> object:
+            return getattr(mujoco, name)
+
+        @staticmethod
+        def mj_step(m: Any, d: Any, nstep: int = 1) -> None:
+            for _ in range(nstep):
+                mujoco.mj_step(m, d)
+                f = _pair_force_n(m, d, bodies)
+                if f > 0.0 or any({int(m.geom_bodyid[g]) for g in d.contact.geom[k]} == set(bodies)
+                                  for k in range(d.ncon)):
+                    seen.append((float(d.time), f))
+
+    monkeypatch.setattr(mujoco_truth, "mujoco", Spy())
+    _step(t, (0.6, 0.0), 8)  # towards each other: closing at ≈ 3.5 m/s
+    times = np.array([ts for ts, _ in seen])
+    events = 1 + int((np.diff(times) > 1.0).sum()) if times.size else 0
+    diag = t.diagnostics()
+    assert events >= 1 and diag["vehicle_contacts"] == events
+    assert diag["peak_vehicle_contact_force_N"] == pytest.approx(max(f for _, f in seen), rel=1e-12)
+    alone = MujocoTruth(_small(), np.random.default_rng(0))
+    _step(alone, (1.0, 0.0), 3)
+    assert alone.diagnostics()["vehicle_contacts"] == 0
+    assert alone.diagnostics()["peak_vehicle_contact_force_N"] == 0.0
+
+
+@pytest.mark.parametrize("timestep_s", TIMESTEPS)
+def test_vehicles_start_at_rest_on_their_tyres(timestep_s: float) -> None:
+    # Settled once per build: no free fall in the first step (it read 1 g), and the planner's
+    # start is where the scenario puts it.
+    s = load_scenario("I")
+    t = MujocoTruth(s, np.random.default_rng(0), timestep_s=timestep_s, diagnostics_every_step=True)
+    start = t.vehicle_states()
+    for k, v in enumerate(s.vehicles):
+        assert start[k, :2] == pytest.approx((v.p_m, v.q_m), abs=1e-9)
+    _step(t, (0.0, 0.0), 1)
+    assert t.diagnostics()["peak_accel_mps2"] <= 0.05 * G

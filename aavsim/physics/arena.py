@@ -26,8 +26,11 @@ that holds the valley-floor kink when p = 0 is not a sample: there the surface i
 at most Δ·(slope_west + slope_east)/4 above the V.
 
 Collision filtering (``contype``/``conaffinity`` bits): terrain 0/1, wheels 1/0, hulls 3/2,
-victims 1/2. So wheels touch only the terrain; hulls touch the terrain, other hulls and victims;
-victims touch the terrain and hulls but not each other. Geom groups: 0 terrain only (use
+victims 1/2. So wheels touch only the terrain; hulls touch the terrain and victims; victims
+touch the terrain and hulls but not each other. Two vehicles touch only through their fenders
+(:func:`_add_fender_pairs`: explicit pairs of the ``fender`` capsules, whose own bits are
+cleared in the arena; the chassis bodies' contacts with each other are excluded); the wheels'
+terrain contacts are explicit pairs too (:func:`_add_wheel_pairs`). Geom groups: 0 terrain only (use
 ``geomgroup = (1, 0, 0, 0, 0, 0)`` in ``mj_ray`` for line of sight), 1 the water plane,
 2 visual geoms, 3 collision geoms, 4 sites.
 
@@ -156,7 +159,8 @@ class VehicleHandles:
         knuckle_bodies: steering knuckle bodies (front_left, front_right).
         wheel_bodies: wheel bodies (front_left, front_right, rear_left, rear_right).
         geom_ids: every geom of this vehicle (visual and collision).
-        hull_geom: the hull's collision box (its contacts with other hulls are the fenders').
+        fender_geom: the fender capsule (its contacts with other vehicles' fenders are the
+            vehicle–vehicle contacts).
     """
 
     body_id: int
@@ -178,7 +182,7 @@ class VehicleHandles:
     knuckle_bodies: tuple[int, int] = (-1, -1)
     wheel_bodies: tuple[int, int, int, int] = (-1, -1, -1, -1)
     geom_ids: tuple[int, ...] = ()
-    hull_geom: int = -1
+    fender_geom: int = -1
 
 
 @dataclass(frozen=True)
@@ -490,9 +494,9 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid, victims: bool = True,
     _add_visual_settings(root, scenario, grid)
     _add_terrain_and_water(root, scenario, grid, terrain_collision)
     _add_top_camera(root, scenario)
-    wheels, hulls = _add_vehicles(root, scenario)
+    wheels, fenders = _add_vehicles(root, scenario)
     _add_wheel_pairs(root, wheels, terrain_collision)
-    _add_fender_pairs(root, hulls, scenario)
+    _add_fender_pairs(root, fenders, scenario)
     if victims:
         _add_victims(root, scenario)
     # After the attachments: PyMJCF merges each child's <option> into the root.
@@ -592,16 +596,19 @@ def fender_solref(vehicle_mass_kg: float) -> tuple[float, float]:
     return 1.0 / (FENDER_DAMPING_RATIO * omega), FENDER_DAMPING_RATIO
 
 
-def _add_fender_pairs(root: mjcf.RootElement, hulls: list[mjcf.Element], scenario: Scenario) -> None:
-    """Every two vehicles' hulls touch through their fenders: an explicit contact pair with a
-    margin of two fender diameters (the fenders touch when the hulls are 2D apart; the
-    penetration is the fenders' combined deflection) and :func:`fender_solref`; the hulls' own
-    (rigid) contact between the two vehicles is excluded."""
+def _add_fender_pairs(root: mjcf.RootElement, fenders: list[mjcf.Element], scenario: Scenario) -> None:
+    """Every two vehicles touch through their fenders: an explicit contact pair of their
+    ``fender`` capsules (the hull's plan outline, rounded: capsule–capsule distances are exact,
+    where MuJoCo's box–box test with a margin misses some corner-to-side approaches until the
+    boxes are within ≈ 0.1 m) with a margin of two fender diameters (the collars touch when the
+    outlines are 2D apart; the penetration is the two collars' combined deflection) and
+    :func:`fender_solref`; the chassis bodies' own contacts with each other (the rigid hull
+    boxes) are excluded."""
     solref = fender_solref(scenario.physics.vehicle_mass_kg)
-    for a in range(len(hulls)):
-        for b in range(a + 1, len(hulls)):
-            root.contact.add("exclude", body1=hulls[a].parent, body2=hulls[b].parent)
-            root.contact.add("pair", geom1=hulls[a], geom2=hulls[b], condim=3,
+    for a in range(len(fenders)):
+        for b in range(a + 1, len(fenders)):
+            root.contact.add("exclude", body1=fenders[a].parent, body2=fenders[b].parent)
+            root.contact.add("pair", geom1=fenders[a], geom2=fenders[b], condim=3,
                              friction=(FENDER_FRICTION, FENDER_FRICTION, 0.005, 0.0001, 0.0001),
                              margin=2.0 * FENDER_DIAMETER_M, solref=solref, solimp=FENDER_SOLIMP)
 
@@ -609,10 +616,10 @@ def _add_fender_pairs(root: mjcf.RootElement, hulls: list[mjcf.Element], scenari
 def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> tuple[list[mjcf.Element], list[mjcf.Element]]:
     """One ``aav_<i>`` copy per vehicle: masses scaled, wheels placed, resting on the terrain.
     Returns the wheels' collision geoms (their terrain contacts are explicit pairs) and the
-    hulls (their contacts with each other too)."""
+    fenders (their contacts with each other too)."""
     aav = _aav_info()
     factor = scenario.physics.vehicle_mass_kg / aav.total_mass_kg
-    wheels, hulls = [], []
+    wheels, fenders = [], []
     for i, v in enumerate(scenario.vehicles):
         child = mjcf.from_xml_string(aav.text)
         child.model = f"aav_{i}"
@@ -623,10 +630,12 @@ def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> tuple[list[mjcf
             geom = child.find("geom", f"{w}_wheel")
             geom.contype, geom.conaffinity = 0, 0
             wheels.append(geom)
-        hulls.append(child.find("geom", "hull"))
+        fender = child.find("geom", "fender")
+        fender.contype, fender.conaffinity = 0, 0  # the explicit pairs only
+        fenders.append(fender)
         pos, quat = _start_pose(scenario, v.p_m, v.q_m, v.heading_rad)
         _attach_free(root, child, "chassis", pos, quat)
-    return wheels, hulls
+    return wheels, fenders
 
 
 def _add_wheel_pairs(root: mjcf.RootElement, wheels: list[mjcf.Element], terrain_collision: str) -> None:
@@ -711,7 +720,7 @@ def _vehicle_handles(model: mujoco.MjModel, i: int) -> VehicleHandles:
         wheel_bodies=tuple(_id(model, o.mjOBJ_BODY, f"{ns}{w}_wheel")  # type: ignore[arg-type]
                            for w in _WHEELS),
         geom_ids=geoms,
-        hull_geom=_id(model, o.mjOBJ_GEOM, ns + "hull"),
+        fender_geom=_id(model, o.mjOBJ_GEOM, ns + "fender"),
     )
 
 

@@ -62,17 +62,17 @@ class ContactMonitor:
         self.reset()
 
     def _init_vehicle_contacts(self, vehicles: Sequence[Any]) -> None:
-        """geom id → vehicle index for the hulls (−1 for other geoms): their contacts with each
-        other are the vehicle–vehicle (fender) contacts; and the reach within which two
+        """geom id → vehicle index for the fenders (−1 for other geoms): their contacts with each
+        other are the vehicle–vehicle contacts; and the reach within which two
         vehicles may touch (twice the largest hull half-diagonal plus the largest pair margin)."""
         m = self.model
         self._n_veh = len(vehicles)
-        self._hull_of = np.full(m.ngeom + 1, -1, dtype=np.int64)
+        self._fender_of = np.full(m.ngeom + 1, -1, dtype=np.int64)
         for i, v in enumerate(vehicles):
-            g = int(getattr(v, "hull_geom", -1))
+            g = int(getattr(v, "fender_geom", -1))
             if g >= 0:
-                self._hull_of[g] = i
-        self._vv = self._n_veh > 1 and bool((self._hull_of >= 0).any())
+                self._fender_of[g] = i
+        self._vv = self._n_veh > 1 and bool((self._fender_of >= 0).any())
         self._bodies = np.array([v.body_id for v in vehicles], dtype=np.int64)
         half = max((math.hypot(*v.hull_half_extents_m[:2]) for v in vehicles), default=0.0)
         self._reach_m = 2.0 * half + (float(m.pair_margin.max()) if m.npair else 0.0) + NEAR_SLACK_M
@@ -201,7 +201,7 @@ class ContactMonitor:
         if not ncon:
             return
         con = d.contact
-        hv = self._hull_of[con.geom[:ncon]]
+        hv = self._fender_of[con.geom[:ncon]]
         rows = np.flatnonzero(hv.min(axis=1) >= 0)
         if not rows.size:
             return

@@ -15,11 +15,20 @@
         <geom type="box" contype="0" conaffinity="0" group="2" density="0"/>
       </default>
       <!-- Wheels (contype 1) touch only the terrain (conaffinity 1); the hull (contype 3,
-           conaffinity 2) also touches other hulls and the victims. -->
+           conaffinity 2) also touches other hulls and the victims (in the arena another
+           vehicle is met by the fender, and the hulls' contact between vehicles is excluded). -->
       <default class="collision">
         <geom group="3" contype="1" conaffinity="0" condim="3" friction="1.0 0.005 0.0001"/>
         <default class="hull">
           <geom type="box" contype="3" conaffinity="2" friction="0.6 0.005 0.0001"/>
+        </default>
+        <default class="fender">
+          <!-- The fender collar (README.md, "Fenders"): the hull's plan outline rounded, a
+               capsule 3.6 m long and 1.8 m wide; fenders touch only other vehicles' fenders
+               (contype/conaffinity 4), within a margin of the two collars (2 × 0.5 m), as the
+               linear spring of a stated pneumatic-fender rating (solref for m = 1500 kg). -->
+          <geom type="capsule" contype="4" conaffinity="4" friction="0.5 0.005 0.0001" margin="1.0"
+                solref="1.0607 0.1" solimp="0.99 0.99 0.001"/>
         </default>
         <default class="wheel_collision">
           <!-- Tyre compliance: a low-pressure flotation tyre, ~60 kN/m against a quarter of the
@@ -68,6 +77,7 @@
            that the whole vehicle balances over the hull centre (floats level). -->
       <inertial pos="-0.034 0 -0.2" mass="1310" diaginertia="462.9 1523.9 1768.5"/>
       <geom name="hull" class="hull" size="1.8 0.9 0.5"/>
+      <geom name="fender" class="fender" size="0.9 0.9" zaxis="1 0 0"/>
       <geom name="hull_visual" class="visual" size="1.8 0.9 0.5" material="hull_paint"/>
       <geom name="deck_visual" class="visual" size="1.2 0.8 0.02" pos="-0.4 0 0.52" material="deck"/>
       <geom name="windshield_visual" class="visual" size="0.03 0.75 0.2" pos="0.8 0 0.7"
