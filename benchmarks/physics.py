@@ -19,7 +19,10 @@ reports the average rescue time per scenario and planner.
 
 ``sanity`` runs every episode of the given scenarios × planners × seeds at each timestep and
 checks the physics diagnostics against the validation limits (every contact force ≤ 3× the
-vehicle's weight, chassis ≤ 2 g, no MuJoCo warning); from the same episodes it gives the
+vehicle's weight, chassis ≤ 2 g in any physics step, no MuJoCo warning), and reports beside them
+the chassis acceleration averaged over each control update (0.1 s), how many episodes had
+vehicle–vehicle (fender) contacts, how many such events, and the largest force between two
+vehicles; from the same episodes it gives the
 timestep study: the mean average rescue time with its 95 % confidence interval per scenario ×
 planner × timestep (the default timestep should be the largest whose distributions agree with
 4 ms; the issue's study is 30 seeds: ``--seeds $(seq 0 29)``).
@@ -420,6 +423,20 @@ def sanity(scenarios: list[str], planners: list[str], seeds: list[int], timestep
     return report(recs)
 
 
+def _runs(seeds: list[int]) -> str:
+    """Sorted seeds as runs of consecutive numbers: ``0–9, 100–109``."""
+    out: list[str] = []
+    start = prev = seeds[0]
+    for s in [*seeds[1:], None]:
+        if s is not None and s == prev + 1:
+            prev = s
+            continue
+        out.append(f"{start}–{prev}" if prev > start else f"{start}")
+        if s is not None:
+            start = prev = s
+    return ", ".join(out)
+
+
 def _ci(vals: np.ndarray, signed: bool = False) -> str:
     """Mean ± the half width of its 95 % confidence interval (normal, 1.96 standard errors)."""
     half = 1.96 * vals.std(ddof=1) / math.sqrt(len(vals)) if len(vals) > 1 else math.nan
@@ -437,7 +454,7 @@ def report(recs: list[dict[str, Any]]) -> str:
     seeds = sorted(set.intersection(*(set(v) for v in cells.values())))
     dts = sorted({k[2] for k in cells})
     pairs = sorted({k[:2] for k in cells}, key=lambda k: (len(k[0]), k))
-    span = f"{seeds[0]}–{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ", ".join(map(str, seeds))
+    span = _runs(seeds)
     out = ["## Physics sanity over whole episodes (limits: contact ≤ 3 W, chassis ≤ 2 g, no warning)", "",
            "| scenario | planner | timestep | seeds | worst contact / W (body) | worst accel / g (step) "
            "| worst accel / g (0.1 s) | warnings | failed | episodes with vehicle contacts (events) "

@@ -40,7 +40,14 @@ planner's kinematic model share L and W; the hull box stays 3.6 × 1.8 × 1.0 m.
 joint range and actuator ctrlrange are ±max(δ_land, δ_water) of the scenario (±0.6 rad).
 
 Vehicle placement: the chassis is tilted onto the least-squares plane through the terrain under
-its four wheels (heading kept about +z) and lowered until the lowest wheel touches the terrain.
+its four wheels (heading kept about +z) and lowered until the lowest wheel touches the terrain;
+a vehicle on land then starts at its settled height (:func:`_settle_starts`: the tyres' static
+sinkage, ≈ 0.35 mm), so that its first step is at rest, not a free fall onto undeflected tyres.
+
+Vehicle–vehicle contact: every vehicle carries a fender collar (``models/aav/README.md``,
+"Fenders"); two vehicles touch only fender to fender, an explicit contact pair of their
+``fender`` capsules with the margin of the two collars and a ``solref`` derived from the
+fenders' rating (:func:`fender_solref`), never clamped by MuJoCo at any allowed timestep.
 Victims float at their equilibrium draft ``m / (ρ A)`` with the long axis along the river
 (+q), never below the terrain (5 mm above it where the water is too shallow).
 
