@@ -247,3 +247,25 @@ def test_victim_is_person_sized_and_mostly_submerged() -> None:
     density = mass / volume
     assert 950.0 < density < 1000.0  # floats, 95–100 % submerged
     assert 2 * model.geom("body").size[0] == pytest.approx(1.7)
+
+
+def test_arena_vehicles_meet_only_through_fender_pairs_never_clamped_by_the_timestep() -> None:
+    from itertools import combinations
+
+    from aavsim.physics.arena import FENDER_DIAMETER_M, fender_solref
+
+    s = load_scenario("III")
+    model = build_arena(s).model
+    fenders = [model.geom(f"aav_{i}/fender").id for i in range(s.n_vehicles)]
+    rows = {frozenset((int(model.pair_geom1[k]), int(model.pair_geom2[k]))): k for k in range(model.npair)}
+    for a, b in combinations(fenders, 2):
+        k = rows[frozenset((a, b))]
+        assert model.pair_margin[k] == pytest.approx(2.0 * FENDER_DIAMETER_M)
+        assert tuple(model.pair_solref[k]) == pytest.approx(fender_solref(s.physics.vehicle_mass_kg))
+        assert model.pair_solref[k][0] >= 2.0 * PhysicsConfig().timestep_s * 10  # ≫ 2 Δt at Δt ≤ 20 ms
+    for g in fenders:  # only the explicit pairs: the capsules' own collision bits are cleared
+        assert model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0
+    chassis = {model.body(f"aav_{i}/chassis").id for i in range(s.n_vehicles)}
+    excluded = {frozenset((int(b1), int(b2))) for b1, b2 in zip(model.exclude_signature >> 16,
+                                                                model.exclude_signature & 0xFFFF, strict=True)}
+    assert excluded == {frozenset(p) for p in combinations(chassis, 2)}  # no rigid hull–hull contact

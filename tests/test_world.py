@@ -221,7 +221,7 @@ def test_physics_and_model_agree_on_the_heading_change_on_land() -> None:
     # drive off and turn both ways while accelerating and braking.
     cmds = [(-1.0, 1.0)] * 2 + [(1.0, 0.0)] * 2 + [(1.0, 1.0)] * 2 + [(1.0, -1.0)] * 2 + [(-1.0, 1.0)] * 2
     got, want, speeds = _physics_heading_changes(-35.0, cmds)
-    np.testing.assert_allclose(want[:2], 0.0)
+    np.testing.assert_allclose(want[:2], 0.0, atol=1e-9)  # at rest (speed ~1e-11 m/s)
     np.testing.assert_allclose(got[:2], 0.0, atol=0.005)
     moving = speeds >= 1.5  # below that the physical steering limit caps the turn rate
     assert moving[4:].all()
