@@ -129,11 +129,7 @@ class ContactMonitor:
             a = float(np.sqrt((acc * acc).sum(axis=1)).max())
             if a > self.peak_accel_mps2:
                 self.peak_accel_mps2, self._peak_a2 = a, a * a
-            self._sample_window()
-        if self._vv:
-            if self._near:
-                self._sample_vehicle_contacts()
-            self._near = self._vehicles_near()
+        self.after_update()
 
     def sample_peaks(self) -> None:
         """Only the peaks (largest contact normal force and chassis acceleration) of the last
@@ -161,6 +157,22 @@ class ContactMonitor:
                 if a2 > self._peak_a2:
                     self._peak_a2 = a2
                     self.peak_accel_mps2 = math.sqrt(a2)
+        self.after_step()
+
+    def after_update(self) -> None:
+        """The reads made once per control update, after its last physics step (whichever
+        :meth:`sample` variant ran): the update-averaged chassis acceleration, the vehicle–vehicle
+        contacts, and whether two vehicles may touch within the next update."""
+        if self._lin_flat.size:
+            self._sample_window()
+        if self._vv:
+            if self._near:
+                self._sample_vehicle_contacts()
+            self._near = self._vehicles_near()
+
+    def after_step(self) -> None:
+        """The read made after every other physics step (whichever :meth:`sample_peaks` variant
+        ran): the vehicle–vehicle contacts, only while two vehicles may touch."""
         if self._near:
             self._sample_vehicle_contacts()
 
