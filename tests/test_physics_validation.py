@@ -380,3 +380,14 @@ def test_vehicles_start_at_rest_on_their_tyres(timestep_s: float) -> None:
         assert start[k, :2] == pytest.approx((v.p_m, v.q_m), abs=1e-9)
     _step(t, (0.0, 0.0), 1)
     assert t.diagnostics()["peak_accel_mps2"] <= 0.05 * G
+
+
+@pytest.mark.parametrize("p_m", [-14.5, -12.0])
+def test_a_vehicle_starting_in_the_water_by_the_bank_starts_clear_of_it(p_m: float) -> None:
+    # At p = −14.5 the water (0.55 m) would float it, but floated level its bank-side wheels
+    # would be 7 cm inside the slope (0.49 W, 0.88 g in the first step): it starts on its wheels.
+    t = MujocoTruth(_small(vehicles=[{"p_m": p_m, "q_m": 0.0, "heading_rad": math.pi / 2}]),
+                    np.random.default_rng(0), timestep_s=0.02)
+    _step(t, (0.0, 0.0), 1)
+    assert t.diagnostics()["peak_accel_mps2"] <= 0.1 * G
+    assert t.diagnostics()["peak_contact_force_N"] <= 0.1 * t.scenario.physics.vehicle_mass_kg * G

@@ -40,8 +40,9 @@ planner's kinematic model share L and W; the hull box stays 3.6 × 1.8 × 1.0 m.
 joint range and actuator ctrlrange are ±max(δ_land, δ_water) of the scenario (±0.6 rad).
 
 Vehicle placement: the chassis is tilted onto the least-squares plane through the terrain under
-its four wheels (heading kept about +z) and lowered until the lowest wheel touches the terrain;
-a vehicle on land then starts at its settled height (:func:`_settle_starts`: the tyres' static
+its four wheels (heading kept about +z) and lowered until the lowest wheel touches the terrain,
+unless the river floats it level at its draft with every wheel clear of the bed; a vehicle on
+its wheels then starts at its settled height (:func:`_settle_starts`: the tyres' static
 sinkage, ≈ 0.35 mm), so that its first step is at rest, not a free fall onto undeflected tyres.
 
 Vehicle–vehicle contact: every vehicle carries a fender collar (``models/aav/README.md``,
@@ -381,13 +382,34 @@ def _terrain_fit_pose(scenario: Scenario, p: float, q: float,
 
 def _start_pose(scenario: Scenario, p: float, q: float, heading: float) -> tuple[FloatArray, FloatArray]:
     """A vehicle's start: resting on the terrain, or floating level at its draft m/(ρ A) where
-    the river is deep enough to float it (a vehicle released from the river bed would shoot up
-    and bob)."""
+    the river is deep enough to float it with every wheel clear of the bed (a vehicle released
+    from the river bed would shoot up and bob; one floated level near the bank would start with
+    its bank-side wheels inside the slope)."""
+    pos, quat, _ = _start(scenario, p, q, heading)
+    return pos, quat
+
+
+def _start(scenario: Scenario, p: float, q: float, heading: float) -> tuple[FloatArray, FloatArray, bool]:
+    """:func:`_start_pose` and whether the vehicle starts on its wheels."""
     pos, quat = _terrain_fit_pose(scenario, p, q, heading)
     z_float = _floating_height(scenario)
     if z_float <= pos[2]:
-        return pos, quat
-    return np.array([p, q, z_float]), np.array([math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)])
+        return pos, quat, True
+    level = np.array([math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)])
+    floating = np.array([p, q, z_float])
+    if not _wheels_clear(scenario, floating, heading):
+        return pos, quat, True
+    return floating, level, False
+
+
+def _wheels_clear(scenario: Scenario, pos: FloatArray, heading: float) -> bool:
+    """Whether every wheel of a level chassis at ``pos`` with ``heading`` is above the terrain
+    (the wheel's lowest point against the elevation under its centre)."""
+    off = _wheel_offsets(scenario)
+    c, s = math.cos(heading), math.sin(heading)
+    xy = pos[:2] + off[:, :2] @ np.array([[c, s], [-s, c]])
+    bottom = pos[2] + off[:, 2] - _aav_info().wheel_radius_m
+    return bool((bottom >= elevation(scenario.terrain, xy[:, 0])).all())
 
 
 def _floating_height(scenario: Scenario) -> float:
@@ -400,9 +422,7 @@ def _floating_height(scenario: Scenario) -> float:
 
 def _starts_on_land(scenario: Scenario) -> list[bool]:
     """Per vehicle: whether it starts on its wheels (the terrain pose of :func:`_start_pose`)."""
-    z_float = _floating_height(scenario)
-    return [z_float <= _terrain_fit_pose(scenario, v.p_m, v.q_m, v.heading_rad)[0][2]
-            for v in scenario.vehicles]
+    return [_start(scenario, v.p_m, v.q_m, v.heading_rad)[2] for v in scenario.vehicles]
 
 
 def _settle_starts(model: mujoco.MjModel, scenario: Scenario, vehicles: tuple[VehicleHandles, ...],
