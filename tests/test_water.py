@@ -266,3 +266,34 @@ def test_scalar_kernel_matches_the_vectorised_submerged_box() -> None:
     np.testing.assert_allclose(one[:, 0], vol, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(one[:, 1:], cen, atol=1e-6)
     assert 0.0 < np.mean(vol > 0) < 1.0 and np.any(vol == 8 * np.prod(half, axis=1))  # wet, dry, full
+
+
+def _ride_the_level(moving_water: bool) -> float:
+    """A floating victim while the surface rises at 0.1 m/s for 5 s and falls for 5 s; the
+    largest depth (m) of the top of its box under the surface after the first 0.5 s."""
+    half, level0, rate = (0.85, 0.225, 0.05), 5.0, 0.1
+    draft = 75.0 / (RHO * 4 * half[0] * half[1])
+    m, d = _box_world(75.0, half, z0=level0 + half[2] - draft)
+    w = _water(m, half, victim=True)
+    m.dof_armature[2] = w.added_mass[0, 2]  # heave added mass, as the MuJoCo world applies it
+    mujoco.mj_setConst(m, d)  # a lone free body's mass matrix is cached (dof_M0)
+    mujoco.mj_forward(m, d)
+    dt, worst, level, speed = m.opt.timestep, 0.0, level0, 0.0
+    for k in range(round(10.0 / dt)):
+        new = rate if k * dt < 5.0 else -rate
+        if moving_water:
+            w.level_rate_mps, w.level_accel_mps2 = new, (new - speed) / dt
+        speed = new
+        level += speed * dt
+        w.apply(d, level)
+        mujoco.mj_step(m, d)
+        if k * dt > 0.5:
+            worst = max(worst, level - (d.qpos[2] + half[2]))
+    return worst
+
+
+def test_victim_rises_and_falls_with_the_water_surface() -> None:
+    # The water column rises with its surface (continuity), so a nearly neutral body rides it;
+    # a surface plane moving through still water would leave the body behind.
+    assert _ride_the_level(moving_water=True) < 0.02
+    assert _ride_the_level(moving_water=False) > 0.05

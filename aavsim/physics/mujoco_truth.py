@@ -25,7 +25,11 @@ World stream, per period: the victims' turbulent perturbations (two normals per 
 victim order, :class:`aavsim.drift.Turbulence` over T), then the eq (4) river walk. Inside the
 period the physical water level ramps linearly from d_ref[k] to d_ref[k+1] (a 0.1 m jump of the
 whole river surface in one physics step would kick every hull in heave); the water mocap plane
-and the current follow the ramped level.
+and the current follow the ramped level, and the water itself rises with its surface
+(``WaterForces.level_rate_mps``: the drag acts on velocities relative to it). A plane moving
+through still water would instead leave a nearly neutral victim behind: before this, with eq (4)'s
+0.1 m-per-step walk, victims that were not sinking spent about two thirds of the time more than
+5 cm under the surface.
 
 Victims: each feels the water velocity ``w(p, q) + u`` (the eq (1) current plus its own
 Ornstein–Uhlenbeck perturbation u, linear in time over the period, so its acceleration is
@@ -390,10 +394,16 @@ class MujocoTruth:
         dt_update = self._dt * self._hold
         d_start = self._d_ref
         d_end = world.depth_ref_walk(d_start, s.river.depth_walk_var_m2, self._rng)
+        rate_before, rate = self.water.level_rate_mps, (d_end - d_start) / period
         d = self.data
         for u in range(self._n_updates):
-            level = d_start + (d_end - d_start) * (u + 1) / self._n_updates
-            d.mocap_pos[self._water_mocap, 2] = level
+            # The water rises with its surface; its vertical speed changes over the first hold.
+            self.water.level_rate_mps = 0.5 * (rate_before + rate) if u == 0 else rate
+            self.water.level_accel_mps2 = (rate - rate_before) / dt_update if u == 0 else 0.0
+            # Forces see the level at the hold's middle (as the turbulence); the surface plane
+            # (sensing, rendering) ends the hold at its end value.
+            level = d_start + (d_end - d_start) * (u + 0.5) / self._n_updates
+            d.mocap_pos[self._water_mocap, 2] = d_start + (d_end - d_start) * (u + 1) / self._n_updates
             if len(self._vic):  # the turbulent perturbation at the middle of this hold
                 self.water.water_velocity_mps[self._nv:] = self._u0 + self._du * ((u + 0.5) / self._n_updates)
             self.water.apply(d, level, self._lead_s)

@@ -315,6 +315,13 @@ class WaterForces:
             victims' turbulent perturbation), m/s.
         water_accel_mps2: (B, 2) its rate of change: the body feels the Froude–Krylov and
             added-mass force ``(ρ V_sub + m_a) · a`` of an accelerating flow.
+        level_rate_mps: vertical velocity of the water surface (m/s, up positive). The water
+            column over the bed rises with it, ``w_z(z) = (dη/dt) · (z − z_bed) / (η − z_bed)``
+            (continuity of a column rising uniformly; at the surface the water moves with the
+            surface), and the drag acts on the body's velocity relative to that water.
+        level_accel_mps2: its rate of change (m/s²): the body feels the vertical Froude–Krylov
+            and added-mass force ``(ρ V_sub + m_a33) · a_z(z)``, so a neutral body rises with
+            the water.
         fraction: last submersion fraction V_sub / V_box.
         added_scale: last added-mass scale min(1, V_sub / V_float) (V_float = m/ρ, the volume
             at the floating draft).
@@ -345,6 +352,8 @@ class WaterForces:
         self.buoyancy_loss_m3 = np.zeros(n)
         self.water_velocity_mps = np.zeros((n, 2))
         self.water_accel_mps2 = np.zeros((n, 2))
+        self.level_rate_mps = 0.0
+        self.level_accel_mps2 = 0.0
         self.fraction = np.zeros(n)
         self.added_scale = np.zeros(n)
         self._rhog = rho * p.gravity_mps2
@@ -364,7 +373,8 @@ class WaterForces:
         # Per-body constants as Python floats for the scalar hot path (see :meth:`compute`).
         self._consts = [tuple(float(x) for x in row) for row in np.column_stack(
             [self.half, self.center, 1.0 / self.box_volume_m3, self.lin, self.quad, self.rot_lin,
-             self.rot_quad, 1.0 / np.maximum(self.float_volume_m3, 1e-12), fk_mass]).reshape(n, 21)]
+             self.rot_quad, 1.0 / np.maximum(self.float_volume_m3, 1e-12), fk_mass,
+             self.added_mass[:, 2]]).reshape(n, 22)]
 
     def _init_drag(self, cd: FloatArray, beta: FloatArray) -> None:
         """Linear and quadratic drag per hull axis and their rotational integrals."""
@@ -477,20 +487,34 @@ class WaterForces:
         px = x0 + r00 * y0 + r01 * y1 + r02 * y2
         py = x1 + r10 * y0 + r11 * y1 + r12 * y2
         pz = x2 + r20 * y0 + r21 * y1 + r22 * y2
-        fx, fy, fz, tx, ty, tz = self._drag(k, rot, (v0 - extra[0], v1 - extra[1], v2), f, w_cur,
+        rise = self._rise_share(x0, pz, level) if self.level_rate_mps or self.level_accel_mps2 else 0.0
+        wz = rise * self.level_rate_mps
+        fx, fy, fz, tx, ty, tz = self._drag(k, rot, (v0 - extra[0], v1 - extra[1], v2 - wz), f, w_cur,
                                             (px - com[0], py - com[1], pz - com[2]), (w0, w1, w2))
         fb = self._rhog * vol * (1.0 - loss)
         fk = (self.params.density_kgpm3 * vol + min(1.0, vol * k[19]) * k[20])  # Froude–Krylov + added
         fx += fk * extra[2]
         fy += fk * extra[3]
-        fz += fb
+        fv = fb
+        if rise:
+            fv += (self.params.density_kgpm3 * vol + min(1.0, vol * k[19]) * k[21]) * rise * self.level_accel_mps2
+        fz += fv
         ax, ay = px - com[0], py - com[1]
-        tx += ay * fb
-        ty -= ax * fb
+        tx += ay * fv
+        ty -= ax * fv
         tx -= (pz - com[2]) * fk * extra[3]
         ty += (pz - com[2]) * fk * extra[2]
         tz += ax * fk * extra[3] - ay * fk * extra[2]
         return (fx, fy, fz, tx, ty, tz), f, min(1.0, vol * k[19])
+
+    def _rise_share(self, p: float, z: float, level: float) -> float:
+        """Share ``(z − z_bed) / (η − z_bed)`` in [0, 1] of the surface's vertical motion that the
+        water at east position ``p`` and height ``z`` (m) follows (see the class docstring)."""
+        t = self.terrain
+        bed = world.elevation_scalar(t.slope_west, t.slope_east, p)
+        if level <= bed:
+            return 0.0
+        return min(1.0, max(0.0, (z - bed) / (level - bed)))
 
     def _drag(self, k: tuple[float, ...], rot: list[float], vel: tuple[float, float, float], f: float,
               w_cur: list[float], arm: tuple[float, float, float], omega: tuple[float, float, float]
