@@ -254,3 +254,18 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
     assert len(seen) == 400
     assert t.diagnostics()["peak_accel_mps2"] == pytest.approx(max(seen), rel=1e-12)
     t.close()
+
+
+def test_a_floating_victim_rides_the_walking_river_level_and_stays_in_sight() -> None:
+    # Eq (4)'s level walk (the paper's sigma 0.1 m per step) raises and lowers the water; the
+    # water column moves with it, so a victim that is not sinking stays at its draft and in sight.
+    s = _small(river={"depth_ref_m": 2.0, "depth_walk_var_m2": 0.01})
+    t = MujocoTruth(s, np.random.default_rng(5))
+    seen, levels = [], []
+    for _ in range(60):
+        t.step(np.zeros((1, 2)), np.array([True]), np.array([False]))
+        seen.append(bool(t.line_of_sight(0, np.array([0]))[0]))
+        levels.append(t.depth_ref())
+    t.close()
+    assert np.ptp(levels) > 0.4  # the level did move
+    assert np.mean(seen) >= 0.95
