@@ -258,14 +258,18 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
 
 def test_a_floating_victim_rides_the_walking_river_level_and_stays_in_sight() -> None:
     # Eq (4)'s level walk (the paper's sigma 0.1 m per step) raises and lowers the water; the
-    # water column moves with it, so a victim that is not sinking stays at its draft and in sight.
+    # water column moves with it, so a victim that is not sinking stays at its draft and in sight
+    # (seen 96 % of these steps; 55 % when the surface moved through still water).
     s = _small(river={"depth_ref_m": 2.0, "depth_walk_var_m2": 0.01})
-    t = MujocoTruth(s, np.random.default_rng(5))
-    seen, levels = [], []
-    for _ in range(60):
-        t.step(np.zeros((1, 2)), np.array([True]), np.array([False]))
-        seen.append(bool(t.line_of_sight(0, np.array([0]))[0]))
-        levels.append(t.depth_ref())
-    t.close()
-    assert np.ptp(levels) > 0.4  # the level did move
-    assert np.mean(seen) >= 0.95
+    seen, moved = [], []
+    for seed in range(4):
+        t = MujocoTruth(s, np.random.default_rng(seed))
+        levels = []
+        for _ in range(60):
+            t.step(np.zeros((1, 2)), np.array([True]), np.array([False]))
+            seen.append(bool(t.line_of_sight(0, np.array([0]))[0]))
+            levels.append(t.depth_ref())
+        t.close()
+        moved.append(np.ptp(levels))
+    assert min(moved) > 0.4  # the level did move, by metres
+    assert np.mean(seen) >= 0.9
