@@ -60,7 +60,8 @@ WATCHDOG_PERIOD_S = 1.0
 RAY_CONNECT_TIMEOUT_S = 10.0
 
 #: ``results.csv`` columns from ``summary.json["physics"]`` (empty without physics).
-PHYSICS_COLUMNS = ("peak_contact_force_N", "peak_accel_mps2", "physics_warnings")
+PHYSICS_COLUMNS = ("peak_contact_force_N", "peak_accel_mps2", "peak_accel_window_mps2", "vehicle_contacts",
+                   "peak_vehicle_contact_force_N", "physics_warnings")
 
 Row = dict[str, Any]
 OnRow = Callable[[Row], None]
@@ -179,8 +180,7 @@ def physics_columns(physics: Mapping[str, Any] | None) -> Row:
     if physics is None:
         return dict.fromkeys(PHYSICS_COLUMNS)
     warnings = physics.get("warnings")
-    return {"peak_contact_force_N": physics.get("peak_contact_force_N"),
-            "peak_accel_mps2": physics.get("peak_accel_mps2"),
+    return {**{c: physics.get(c) for c in PHYSICS_COLUMNS[:-1]},
             "physics_warnings": "; ".join(map(str, warnings)) if isinstance(warnings, (list, tuple))
             else warnings}
 
