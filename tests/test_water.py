@@ -266,3 +266,38 @@ def test_scalar_kernel_matches_the_vectorised_submerged_box() -> None:
     np.testing.assert_allclose(one[:, 0], vol, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(one[:, 1:], cen, atol=1e-6)
     assert 0.0 < np.mean(vol > 0) < 1.0 and np.any(vol == 8 * np.prod(half, axis=1))  # wet, dry, full
+
+
+def test_compiled_kernel_is_bit_identical_to_the_scalar_reference() -> None:
+    """The compiled pass over all bodies gives exactly the scalar Python reference's wrenches,
+    submersion fractions, added-mass scales and centre currents: Scenario III's six bodies
+    (three hulls off their body origin, three victims) at random heights, tilts and velocities
+    across the water level, with a lead, a sinking victim, a turbulent flow and a disabled body."""
+    from aavsim.config import load_scenario
+    from aavsim.physics import MujocoTruth
+
+    truth = MujocoTruth(load_scenario("III"), np.random.default_rng(0))
+    m, d, w = truth.model, truth.data, truth.water
+    rng = np.random.default_rng(3)
+    free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    w.buoyancy_loss_m3[4] = 0.004
+    w.water_velocity_mps[3:] = rng.normal(0.0, 0.3, (3, 2))
+    w.water_accel_mps2[3:] = rng.normal(0.0, 0.1, (3, 2))
+    checked = 0
+    for trial in range(60):
+        for j in free:
+            a, v = m.jnt_qposadr[j], m.jnt_dofadr[j]
+            d.qpos[a:a + 3] = (rng.uniform(-30.0, 30.0), rng.uniform(-20.0, 20.0), rng.uniform(-2.0, 2.0))
+            d.qpos[a + 3:a + 7] = Rotation.from_rotvec(rng.normal(0.0, 0.4, 3)).as_quat(scalar_first=True)
+            d.qvel[v:v + 6] = rng.normal(0.0, 1.5, 6)
+        mujoco.mj_kinematics(m, d)
+        w.enabled[:] = True
+        w.enabled[5] = trial % 3 != 0
+        for lead in (0.0, 0.05):
+            ref = w.compute_scalar(d.xpos, d.xmat, d.xipos, d.qvel, 0.5, lead)
+            frac, scale, centre = w.fraction.copy(), w.added_scale.copy(), w.centre_speed_mps.copy()
+            got = w.compute(d.xpos, d.xmat, d.xipos, d.qvel, 0.5, lead)
+            assert np.array_equal(got, ref) and np.array_equal(w.fraction, frac)
+            assert np.array_equal(w.added_scale, scale) and np.array_equal(w.centre_speed_mps, centre)
+            checked += int(np.count_nonzero((frac > 0.0) & (frac < 1.0)))
+    assert checked > 50  # partly submerged bodies were among them

@@ -94,12 +94,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from aavsim import world
 from aavsim.config import RiverConfig, TerrainConfig
+from aavsim.physics import _kernels
 
 FloatArray = NDArray[np.float64]
 
@@ -319,7 +321,12 @@ class WaterForces:
         added_scale: last added-mass scale min(1, V_sub / V_float) (V_float = m/ρ, the volume
             at the floating draft).
         added_mass: (B, 4) added mass at the floating draft (surge, sway, heave kg; yaw kg·m²).
+        compiled: compute with the compiled kernel (default) or, when false, with the scalar
+            Python reference :meth:`compute_scalar` (bit-identical results; the benchmark's
+            "before").
     """
+
+    compiled: bool = True
 
     def __init__(self, bodies: Sequence[FloatingBody], terrain: TerrainConfig, river: RiverConfig,
                  params: WaterParams | None = None) -> None:
@@ -365,6 +372,12 @@ class WaterForces:
         self._consts = [tuple(float(x) for x in row) for row in np.column_stack(
             [self.half, self.center, 1.0 / self.box_volume_m3, self.lin, self.quad, self.rot_lin,
              self.rot_quad, 1.0 / np.maximum(self.float_volume_m3, 1e-12), fk_mass]).reshape(n, 21)]
+        # The same constants as arrays for the compiled kernel.
+        self._consts_a = np.ascontiguousarray(np.array(self._consts, dtype=float).reshape(n, 21))
+        self._dof0 = np.ascontiguousarray(dof)
+        self._multi_a = np.array(self._multi, dtype=bool)
+        self._stations_a = np.array(self._stations, dtype=float)
+        self._depth_buf, self._log_buf, self._speed_buf = np.zeros((n, k)), np.zeros((n, k)), np.zeros((n, k))
 
     def _init_drag(self, cd: FloatArray, beta: FloatArray) -> None:
         """Linear and quadratic drag per hull axis and their rotational integrals."""
@@ -392,6 +405,48 @@ class WaterForces:
     def compute(self, xpos: FloatArray, xmat: FloatArray, xipos: FloatArray, qvel: FloatArray,
                 depth_ref_m: float, lead_s: float = 0.0) -> FloatArray:
         """The (B, 6) world force and torque about each body's CoM.
+
+        Args:
+            xpos: (nbody, 3) body origins (``data.xpos``).
+            xmat: (nbody, 9) body orientations (``data.xmat``).
+            xipos: (nbody, 3) body centres of mass (``data.xipos``).
+            qvel: (nv,) generalised velocities (``data.qvel``).
+            depth_ref_m: the true river level d_ref (the water plane is z = d_ref).
+            lead_s: evaluate the submerged volume with each hull moved and tilted ahead by its
+                linear and angular velocity over this time (half the hold interval when the forces
+                are held over several steps: it cancels the half-interval lag of the zero-order
+                hold, which would otherwise eat the heave, roll and pitch damping).
+        """
+        if not self.compiled:
+            return self.compute_scalar(xpos, xmat, xipos, qvel, depth_ref_m, lead_s)
+        out = np.zeros((np.shape(xpos)[0], 6))
+        self._run(np.ascontiguousarray(xpos, dtype=float), np.ascontiguousarray(xmat, dtype=float),
+                  np.ascontiguousarray(xipos, dtype=float), np.ascontiguousarray(qvel, dtype=float),
+                  depth_ref_m, lead_s, out)
+        return out[self.body_ids]
+
+    def _run(self, xpos: FloatArray, xmat: FloatArray, xipos: FloatArray, qvel: FloatArray,
+             level: float, lead_s: float, xfrc: FloatArray) -> None:
+        """The compiled pass over all bodies (:func:`aavsim.physics._kernels.water_wrenches`):
+        the wrenches into the rows ``body_ids`` of ``xfrc`` (``data.xfrc_applied``)."""
+        ids = self.body_ids
+        depth, log_d, w_all = self._depth_buf, self._log_buf, self._speed_buf
+        _kernels.hull_depths(ids, xpos, xmat, self.center, self._station_m, self.terrain.slope_west,
+                             self.terrain.slope_east, level, depth, log_d)
+        np.log(log_d, out=log_d)  # numpy's log, as world.surface_speed takes it
+        _kernels.surface_speeds(self.river.c1_mps, self.river.c2, depth, log_d, w_all)
+        #: Surface speed at each hull's centre (m/s), for callers that need the current there.
+        self.centre_speed_mps = w_all[:, self._centre_station].copy()
+        _kernels.water_wrenches(self._consts_a, ids, self._dof0, xpos, xmat, xipos, qvel, self.enabled,
+                                self.buoyancy_loss_m3, self.box_volume_m3, self.water_velocity_mps,
+                                self.water_accel_mps2, w_all, self._multi_a, self._stations_a,
+                                self._centre_station, level, lead_s, self._rhog,
+                                self.params.density_kgpm3, xfrc, self.fraction, self.added_scale)
+
+    def compute_scalar(self, xpos: FloatArray, xmat: FloatArray, xipos: FloatArray, qvel: FloatArray,
+                depth_ref_m: float, lead_s: float = 0.0) -> FloatArray:
+        """:meth:`compute` body by body in plain Python floats: the reference the compiled kernel
+        is tested against (bit for bit), and the previous implementation (``compiled = False``).
 
         Args:
             xpos: (nbody, 3) body origins (``data.xpos``).
@@ -537,10 +592,13 @@ class WaterForces:
         """Compute the water forces from ``data`` (an ``mujoco.MjData``) and write them into
         ``data.xfrc_applied`` for the floating bodies; returns the (B, 6) wrench.
         ``lead_s``: see :meth:`compute`."""
-        d = data
-        wrench = self.compute(d.xpos, d.xmat, d.xipos, d.qvel, depth_ref_m, lead_s)  # type: ignore[attr-defined]
-        d.xfrc_applied[self.body_ids] = wrench  # type: ignore[attr-defined]
-        return wrench
+        d: Any = data
+        if not self.compiled:
+            wrench = self.compute_scalar(d.xpos, d.xmat, d.xipos, d.qvel, depth_ref_m, lead_s)
+            d.xfrc_applied[self.body_ids] = wrench
+            return wrench
+        self._run(d.xpos, d.xmat, d.xipos, d.qvel, depth_ref_m, lead_s, d.xfrc_applied)
+        return np.asarray(d.xfrc_applied[self.body_ids])
 
 
 __all__ = ["FloatingBody", "WaterForces", "WaterParams", "submerged_box"]
