@@ -254,3 +254,32 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
     assert len(seen) == 400
     assert t.diagnostics()["peak_accel_mps2"] == pytest.approx(max(seen), rel=1e-12)
     t.close()
+
+
+@pytest.mark.parametrize("name", ["I", "III"])
+def test_compiled_updates_are_bit_identical_to_the_python_reference(name: str,
+                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled per-update kernels (water, measurements, controller, added mass) and the
+    plain-Python reference give the same physics bit for bit: random commands on land and
+    afloat, sinking victims, victims removed, 40 periods (state, controls, brakes, armature,
+    diagnostics)."""
+    from aavsim.config import load_scenario
+
+    scenario = load_scenario(name)
+    runs = []
+    for compiled in (False, True):
+        monkeypatch.setattr(MujocoTruth, "compiled", compiled)
+        truth = MujocoTruth(scenario, np.random.default_rng(5))
+        rng = np.random.default_rng(9)
+        n, m = len(scenario.vehicles), len(scenario.targets)
+        rows = []
+        for k in range(40):
+            controls = np.column_stack([rng.uniform(-1.5, 1.5, n), rng.uniform(-0.6, 0.6, n)])
+            active = np.arange(m) >= k // 15
+            truth.step(controls, active, rng.random(m) < 0.2)
+            d, mdl = truth.data, truth.model
+            rows.append(np.concatenate([d.qpos, d.qvel, d.ctrl, mdl.dof_frictionloss, mdl.dof_armature]))
+        runs.append((np.array(rows), truth.diagnostics()))
+        truth.close()
+    assert np.array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1] == runs[1][1]

@@ -250,3 +250,156 @@ def surface_speeds(c1_mps: float, c2: float, depth: FloatArray, log_d: FloatArra
             if w < 0.0:
                 w = 0.0
             out[b, j] = w * (1.0 if depth[b, j] > 0.0 else 0.0)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _py_max(a: float, b: float) -> float:  # pragma: no cover - compiled
+    """Python's ``max(a, b)`` for floats (the first unless the second is larger)."""
+    return b if b > a else a
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _py_min(a: float, b: float) -> float:  # pragma: no cover - compiled
+    """Python's ``min(a, b)`` for floats (the first unless the second is smaller)."""
+    return b if b < a else a
+
+
+#: Columns of the controller's per-period array (``Controller.set_command``).
+P_V0, P_AFF, P_VMAX, P_STEER_MAX, P_RATE, P_THETA0, P_DELTA_DIRECT, P_WET, P_MAY_HOLD = range(9)
+#: Entries of the gains vector (``Controller.kernel_gains``).
+(G_KP, G_KI, G_LIM, G_HEADING, G_VMIN, G_DIRECT, G_BRAKE_V, G_YAW_K, G_MAX_YAW, G_MU, G_SLIP,
+ G_RADIUS, G_LENGTH, G_HALF_TRACK, G_K_JET, G_DIFFERENTIAL) = range(16)
+#: Columns of the per-vehicle constants (``MujocoTruth``): weight (N), hull linear and quadratic
+#: surge drag, mass, feed-forward mass on land and afloat (kg), brake torque (N·m).
+V_WEIGHT, V_LIN, V_QUAD, V_MASS, V_MASS_LAND, V_MASS_WATER, V_BRAKE = range(7)
+#: Columns of the per-vehicle indices: chassis body, free-joint dof, left/right jet site,
+#: left/right front spin dof.
+I_BODY, I_DOF, I_JET_L, I_JET_R, I_SPIN_L, I_SPIN_R = range(6)
+
+
+@njit(cache=True, nogil=True)
+def _vehicle_input(xmat: FloatArray, qvel: FloatArray, site_xpos: FloatArray, idx: NDArray[np.int64],
+                   wet: bool, centre_speed: float, frac: float, vc: FloatArray, level: float,
+                   k_jet: float) -> tuple[float, float, float, float, float, float]:  # pragma: no cover
+    """One vehicle's speed along the heading, heading, yaw rate, known resistance and the jets'
+    submersion (``MujocoTruth._control_inputs``, the same operations)."""
+    r = xmat[idx[I_BODY]]
+    a = idx[I_DOF]
+    vx, vy, w0, w1, w2 = qvel[a], qvel[a + 1], qvel[a + 3], qvel[a + 4], qvel[a + 5]
+    th = math.atan2(r[3], r[0])
+    if wet:
+        vy += centre_speed
+    v = vx * math.cos(th) + vy * math.sin(th)
+    yaw = r[6] * w0 + r[7] * w1 + r[8] * w2
+    resist = vc[V_WEIGHT] * r[6] + frac * (vc[V_LIN] + vc[V_QUAD] * abs(v)) * v
+    jl = (level - site_xpos[idx[I_JET_L], 2]) * k_jet + 0.5
+    jr = (level - site_xpos[idx[I_JET_R], 2]) * k_jet + 0.5
+    return v, th, yaw, resist, _py_min(_py_max(jl, 0.0), 1.0), _py_min(_py_max(jr, 0.0), 1.0)
+
+
+@njit(cache=True, nogil=True)
+def _force(p: FloatArray, g: FloatArray, vc: FloatArray, integral: FloatArray, i: int, t_s: float,
+           ki_dt: float, v: float, resist: float) -> tuple[float, bool]:  # pragma: no cover
+    """Longitudinal force demand and the brake hold (``Controller._force``)."""
+    a_ff = p[P_AFF]
+    v_ref_raw = p[P_V0] + a_ff * t_s
+    v_ref = _py_min(_py_max(v_ref_raw, 0.0), p[P_VMAX])
+    if v_ref_raw != v_ref:
+        a_ff = 0.0
+    err = v_ref - v
+    bv = g[G_BRAKE_V]
+    if v_ref < bv and abs(v) < bv and p[P_MAY_HOLD] != 0.0:
+        integral[i] = 0.0
+        return 0.0, True
+    m = vc[V_MASS]
+    lim = g[G_LIM]
+    x = _py_min(_py_max(integral[i] + ki_dt * m * err, -lim), lim)
+    integral[i] = x
+    m_eff = vc[V_MASS_WATER] if p[P_WET] != 0.0 else vc[V_MASS_LAND]
+    return m_eff * a_ff + m * g[G_KP] * err + x + resist, False
+
+
+@njit(cache=True, nogil=True)
+def _steer(p: FloatArray, g: FloatArray, t_s: float, v: float, heading: float
+           ) -> tuple[float, float]:  # pragma: no cover - compiled
+    """Bicycle steering angle and commanded turn rate (``Controller._steer``)."""
+    if g[G_DIRECT] != 0.0:
+        return p[P_DELTA_DIRECT], 0.0
+    rate = p[P_RATE]
+    e_theta = p[P_THETA0] + rate * t_s - heading
+    r_cmd = rate + g[G_HEADING] * (math.pi - (math.pi - e_theta) % (2.0 * math.pi))
+    return math.atan(g[G_LENGTH] * r_cmd / _py_max(v, g[G_VMIN])), r_cmd
+
+
+@njit(cache=True, nogil=True)
+def _drive_one(g: FloatArray, force_n: float, v: float, load: float, spin: float
+               ) -> float:  # pragma: no cover - compiled
+    """One driven wheel's torque (``Controller._drive``)."""
+    r = g[G_RADIUS]
+    cap = g[G_MU] * load * r
+    tau = _py_min(_py_max(force_n * r, -cap), cap)
+    slip = spin * r - v
+    if tau * slip > 0.0 and abs(slip) > g[G_SLIP]:
+        tau = 0.0
+    return tau
+
+
+@njit(cache=True, nogil=True)
+def control_update(xmat: FloatArray, qvel: FloatArray, site_xpos: FloatArray, ctrl: FloatArray,
+                   frictionloss: FloatArray, idx: NDArray[np.int64], wet: NDArray[np.bool_],
+                   centre_speed: FloatArray, fraction: FloatArray, wheel_loads: FloatArray,
+                   vconst: FloatArray, period: FloatArray, integral: FloatArray, g: FloatArray,
+                   ctrl_ids: NDArray[np.int64], bounds: FloatArray, widths: NDArray[np.int64],
+                   brake_ids: NDArray[np.int64], level: float, t_s: float, dt_s: float
+                   ) -> None:  # pragma: no cover - compiled
+    """The measurements and the low-level controller of every vehicle into ``ctrl`` and the
+    brakes into ``frictionloss`` (``MujocoTruth._control_inputs`` then ``Controller.update``,
+    the same operations in the same order; :mod:`aavsim.physics.control` has the maths)."""
+    n_steer, n_drive, n_thrust, n_brake = widths[0], widths[1], widths[2], widths[3]
+    ki_dt = g[G_KI] * dt_s
+    row = np.empty(6)
+    for i in range(idx.shape[0]):
+        vc, p = vconst[i], period[i]
+        v, th, yaw, resist, jet_l, jet_r = _vehicle_input(xmat, qvel, site_xpos, idx[i], wet[i],
+                                                          centre_speed[i], fraction[i], vc, level,
+                                                          g[G_K_JET])
+        force, holding = _force(p, g, vc, integral, i, t_s, ki_dt, v, resist)
+        delta, r_cmd = _steer(p, g, t_s, v, th)
+        length, ht = g[G_LENGTH], g[G_HALF_TRACK]
+        tan_d = math.tan(_py_min(_py_max(delta, -p[P_STEER_MAX]), p[P_STEER_MAX]))
+        row[0] = math.atan2(length * tan_d, length - ht * tan_d)
+        row[1] = math.atan2(length * tan_d, length + ht * tan_d)
+        k = n_steer
+        half = 0.5 * force
+        row[k] = _drive_one(g, half, v, wheel_loads[i, 0], qvel[idx[i, I_SPIN_L]])
+        row[k + 1] = _drive_one(g, half, v, wheel_loads[i, 1], qvel[idx[i, I_SPIN_R]])
+        k += n_drive
+        base = 0.5 * force if p[P_WET] != 0.0 else 0.0
+        diff = 0.0
+        if g[G_DIFFERENTIAL] != 0.0 and base != 0.0:
+            diff = _py_min(_py_max(g[G_YAW_K] * (r_cmd - yaw), -g[G_MAX_YAW]), g[G_MAX_YAW])
+        row[k] = (base - diff) * jet_l
+        row[k + 1] = (base + diff) * jet_r
+        for j in range(n_steer + n_drive + n_thrust):
+            x, lo, hi = row[j], bounds[i, j, 0], bounds[i, j, 1]
+            ctrl[ctrl_ids[i, j]] = lo if x < lo else hi if x > hi else x
+        for j in range(n_brake):
+            frictionloss[brake_ids[i, j]] = vc[V_BRAKE] if holding else 0.0
+
+
+@njit(cache=True, nogil=True)
+def added_mass_armature(xmat: FloatArray, ids: NDArray[np.int64], scale: FloatArray, am: FloatArray,
+                        base: FloatArray, dofs: NDArray[np.int64], armature: FloatArray
+                        ) -> None:  # pragma: no cover - compiled
+    """Added mass scaled by submersion into the free joints' armature
+    (``MujocoTruth._set_added_mass``, the same operations)."""
+    for b in range(ids.shape[0]):
+        r = xmat[ids[b]]
+        cx, cy = r[0], r[3]
+        h = cx * cx + cy * cy
+        c2 = cx * cx / h if h > 1e-12 else 1.0
+        sc, ms, mw = scale[b], am[b, 0], am[b, 1]
+        armature[dofs[b, 0]] = base[b, 0] + sc * (ms * c2 + mw * (1.0 - c2))
+        armature[dofs[b, 1]] = base[b, 1] + sc * (ms * (1.0 - c2) + mw * c2)
+        armature[dofs[b, 2]] = base[b, 2] + sc * am[b, 2]
+        armature[dofs[b, 3]] = base[b, 3] + sc * am[b, 3]

@@ -233,6 +233,9 @@ class Controller:
         veh = scenario.vehicle
         self._L, self._W = veh.wheelbase_m, veh.track_m
         self._integral = [0.0] * n
+        #: The integral terms of the compiled path (:meth:`kernel_arrays`), kept apart from the
+        #: Python path's list; a controller is driven by one of the two.
+        self._integral_a = np.zeros(n)
         self._a_ff = np.zeros(n)
         self._v0 = np.zeros(n)
         self._vmax = np.full(n, veh.land.max_speed_mps)
@@ -297,6 +300,33 @@ class Controller:
                                 self._steer_max.tolist(), self._rate.tolist(), self._theta0.tolist(),
                                 (-phi).tolist(), self._wet.tolist(), self._may_hold.tolist(),
                                 strict=True))
+        #: The same per-period values as an (N, 9) array for the compiled path (bools as 0/1).
+        self._period_a = np.array(self._period, dtype=float).reshape(-1, 9)
+
+    def kernel_arrays(self, k_jet: float) -> tuple[FloatArray, IntArray, FloatArray, IntArray, IntArray]:
+        """The controller's constants for the compiled update
+        (:func:`aavsim.physics._kernels.control_update`): the gains vector (``k_jet``, the jets'
+        submersion per metre of depth, included), the (N, ≤6) actuator ids and their (N, ≤6, 2)
+        ranges per vehicle (steer, drive, thrust), the four widths and the (N, k) brake dofs.
+
+        Raises:
+            ValueError: more than two steering, drive or thrust actuators per vehicle (the
+                compiled update handles up to two of each).
+        """
+        g, n = self.gains, len(self._mass)
+        n_steer, n_drive, n_thrust, n_brake = self._widths
+        if max(n_steer, n_drive, n_thrust) > 2:
+            raise ValueError("the compiled controller drives at most two actuators of each kind")
+        gains = np.array([g.speed_kp_per_s, g.speed_ki_per_s2, g.integral_limit_n, g.heading_k_per_s,
+                          g.min_speed_mps, float(g.steer_mode == "direct"), g.brake_speed_mps,
+                          g.yaw_thrust_n_per_radps, g.max_yaw_thrust_n, g.traction_mu, g.slip_limit_mps,
+                          self.act.wheel_radius_m, self._L, 0.5 * self._W, k_jet,
+                          float(g.steer_mode != "direct" and n_thrust == 2)])
+        width = n_steer + n_drive + n_thrust
+        ids = self._ctrl_ids.reshape(n, width) if n else np.zeros((0, width), dtype=np.int64)
+        bounds = np.array(self._bounds, dtype=float).reshape(n, width, 2)
+        return (gains, np.ascontiguousarray(ids), bounds, np.array(self._widths, dtype=np.int64),
+                np.ascontiguousarray(self._brake_ids.reshape(n, n_brake)))
 
     def update(self, ctrl: FloatArray, t_s: float, dt_s: float, speed_mps: FloatArray | Sequence[float],
                heading_rad: FloatArray | Sequence[float],

@@ -211,6 +211,11 @@ class MujocoTruth:
     """
 
     fidelity = "mujoco"
+    #: Per-update work (water forces, vehicle measurements, controller, added mass) by the
+    #: compiled kernels of :mod:`aavsim.physics._kernels` (default) or, when false, by the
+    #: plain-Python reference code: bit-identical results (``tests/test_mujoco_truth.py``); the
+    #: switch is read when a world is created (the speed benchmark's "before").
+    compiled: bool = True
 
     @property
     def scene(self) -> MujocoTruth:
@@ -244,6 +249,10 @@ class MujocoTruth:
                                      frictionloss=self.model.dof_frictionloss,
                                      added_mass_kg=self.water.added_mass[:self._nv, 0])
         self._init_indices()
+        self._fast = bool(type(self).compiled)
+        self.water.compiled = self._fast
+        if self._fast:
+            self._init_kernel()
         self._init_state()
 
     def _init_water(self, params: WaterParams) -> None:
@@ -288,6 +297,37 @@ class MujocoTruth:
         self._arm_base_l = self.model.dof_armature[self._arm_dofs].reshape(-1, 4).tolist()
         self._am_l = self.water.added_mass.tolist()
 
+    def _init_kernel(self) -> None:
+        """Arrays and views the compiled per-update kernels take (captured once)."""
+        from aavsim.physics import _kernels as k
+
+        m, d, c = self.model, self.data, self.controller
+        self._kgains, self._kctrl_ids, self._kbounds, self._kwidths, self._kbrakes = \
+            c.kernel_arrays(0.5 / JET_RADIUS_M)
+        self._kidx = np.column_stack([self._veh_body, self._veh_dof6[:, 0], self._jet_sites,
+                                      self._spin_dofs]).astype(np.int64).reshape(self._nv, 6)
+        self._kvconst = np.column_stack([self._veh_weight_l, self._veh_lin_drag_l, self._veh_quad_drag_l,
+                                         c._mass, c._mass_land, c._mass_water, c._brake_nm]
+                                        ).astype(float).reshape(self._nv, 7)
+        self._arm_dofs4 = np.ascontiguousarray(self._arm_dofs.reshape(-1, 4))
+        self._arm_base = np.array(self._arm_base_l, dtype=float).reshape(-1, 4)
+        self._am = np.ascontiguousarray(self.water.added_mass, dtype=float)
+        self._views = (d.xmat, d.qvel, d.site_xpos, d.ctrl, m.dof_frictionloss, m.dof_armature)
+        self._wet_a = np.zeros(self._nv, dtype=bool)
+        self._kernels = k
+
+    def _update_compiled(self, level: float, t_s: float, dt_s: float) -> None:
+        """:meth:`_control_inputs`, :meth:`Controller.update` and :meth:`_set_added_mass` in two
+        compiled calls (the same operations)."""
+        k, c, w = self._kernels, self.controller, self.water
+        xmat, qvel, site_xpos, ctrl, frictionloss, armature = self._views
+        k.control_update(xmat, qvel, site_xpos, ctrl, frictionloss, self._kidx, self._wet_a,
+                         w.centre_speed_mps, w.fraction, self._contacts.wheel_loads_n, self._kvconst,
+                         c._period_a, c._integral_a, self._kgains, self._kctrl_ids, self._kbounds,
+                         self._kwidths, self._kbrakes, level, t_s, dt_s)
+        k.added_mass_armature(xmat, w.body_ids, w.added_scale, self._am, self._arm_base, self._arm_dofs4,
+                              armature)
+
     def _init_state(self) -> None:
         """Victims at the local river velocity (as in the kinematic world), water at d_ref."""
         m, d, s = self.model, self.data, self.scenario
@@ -306,6 +346,7 @@ class MujocoTruth:
         mujoco.mj_forward(m, d)
         self._last_targets = self._target_rows()
         self._wet_l = [False] * self._nv
+        self._wet_a = np.zeros(self._nv, dtype=bool)
 
     # -- state -------------------------------------------------------------------------
     def _vehicle_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -397,10 +438,13 @@ class MujocoTruth:
             if len(self._vic):  # the turbulent perturbation at the middle of this hold
                 self.water.water_velocity_mps[self._nv:] = self._u0 + self._du * ((u + 0.5) / self._n_updates)
             self.water.apply(d, level, self._lead_s)
-            speeds, headings, yaws, resists, wheels = self._control_inputs(level)
-            self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists,
-                                   wheels)
-            self._set_added_mass()
+            if self._fast:
+                self._update_compiled(level, u * dt_update, dt_update)
+            else:
+                speeds, headings, yaws, resists, wheels = self._control_inputs(level)
+                self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists,
+                                       wheels)
+                self._set_added_mass()
             if self._parked.size:  # hold parked victims against gravity
                 d.xfrc_applied[self._parked] = self._park_wrench
             self._advance(t0 + u * dt_update, on_substep)
@@ -465,6 +509,7 @@ class MujocoTruth:
         wet = world.in_river(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
         cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
         self._wet_l = wet.tolist()
+        self._wet_a = np.ascontiguousarray(wet, dtype=bool)
         v = measured_speed(lin, heading, cur, wet)
         self.controller.set_command(controls, np.column_stack([pos[:, 0], pos[:, 1], v, heading]),
                                     self._d_ref)
