@@ -403,3 +403,72 @@ def added_mass_armature(xmat: FloatArray, ids: NDArray[np.int64], scale: FloatAr
         armature[dofs[b, 1]] = base[b, 1] + sc * (ms * (1.0 - c2) + mw * c2)
         armature[dofs[b, 2]] = base[b, 2] + sc * am[b, 2]
         armature[dofs[b, 3]] = base[b, 3] + sc * am[b, 3]
+
+
+@njit(cache=True, nogil=True)
+def _accel_peak(qacc: FloatArray, lin: NDArray[np.int64]) -> float:  # pragma: no cover - compiled
+    """Largest |a|² over the vehicles of the linear free-joint accelerations ``qacc[lin[i]]``
+    (``(a_x² + a_y²) + a_z²``, numpy's order for a sum over three)."""
+    best = 0.0
+    for i in range(lin.shape[0]):
+        ax, ay, az = qacc[lin[i, 0]], qacc[lin[i, 1]], qacc[lin[i, 2]]
+        a2 = (ax * ax + ay * ay) + az * az
+        if a2 > best or i == 0:
+            best = a2
+    return best
+
+
+@njit(cache=True, nogil=True)
+def step_peaks(efc_force: FloatArray, nefc: int, ncon: int, qacc: FloatArray, lin: NDArray[np.int64],
+               peaks: FloatArray) -> int:  # pragma: no cover - compiled
+    """The per-step peak read (elliptic cones). Updates the chassis acceleration peak
+    ``peaks[1]`` (|a|, m/s²) and ``peaks[2]`` (its square) in place. Returns bit 0 set when
+    they changed, bit 1 set when the largest constraint force passes the contact-force peak
+    ``peaks[0]`` (it bounds every contact's normal force, the first row of the contact's
+    constraint), so that the caller reads the contacts."""
+    flags = 0
+    if lin.shape[0]:
+        a2 = _accel_peak(qacc, lin)
+        if a2 > peaks[2]:
+            peaks[2] = a2
+            peaks[1] = math.sqrt(a2)
+            flags = 1
+    if ncon == 0 or nefc == 0:
+        return flags
+    top = efc_force[0]
+    for j in range(1, nefc):
+        if efc_force[j] > top:
+            top = efc_force[j]
+    return flags | 2 if top > peaks[0] else flags
+
+
+@njit(cache=True, nogil=True)
+def contact_loads(efc_force: FloatArray, efc_address: NDArray[np.int32], geom: NDArray[np.int32],
+                  ncon: int, slot: NDArray[np.int64], loads: FloatArray, qacc: FloatArray,
+                  lin: NDArray[np.int64], peaks: FloatArray) -> tuple[int, bool]:  # pragma: no cover
+    """The per-update read (elliptic cones): every wheel's summed contact normal load into
+    ``loads`` (flat, slot 4·i + w, summed in contact order) and the peaks updated in place
+    (``peaks[0]`` contact force, ``peaks[1]`` |a| and ``peaks[2]`` = ``peaks[1]²``, as
+    ``ContactMonitor.sample`` sets them). Returns the index of the contact that set a new force
+    peak (−1: none) and whether the acceleration peak changed."""
+    loads[:] = 0.0
+    best, top = -1, 0.0
+    for i in range(ncon):
+        f = efc_force[efc_address[i]]
+        s = max(slot[geom[i, 0]], slot[geom[i, 1]])
+        if s >= 0:
+            loads[s] += f
+        if best < 0 or f > top:
+            best, top = i, f
+    new = -1
+    if best >= 0 and top > peaks[0]:
+        peaks[0] = top
+        new = best
+    changed = False
+    if lin.shape[0]:
+        a = math.sqrt(_accel_peak(qacc, lin))
+        if a > peaks[1]:
+            peaks[1] = a
+            peaks[2] = a * a
+            changed = True
+    return new, changed

@@ -18,6 +18,8 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from aavsim.physics import _kernels
+
 FloatArray = NDArray[np.float64]
 
 
@@ -48,12 +50,18 @@ class ContactMonitor:
         self._acc_flat = np.zeros(3 * n)
         self._acc_buf = self._acc_flat.reshape(n, 3)  # a view: np.take writes the flat array
         self.wheel_loads_n = np.zeros((n, 4))
+        #: The compiled reads (:meth:`sample_compiled`, :meth:`sample_peaks_compiled`): the peaks
+        #: mirrored in an array (force, |a|, |a|²) the kernels update, and views captured once.
+        self._peaks = np.zeros(3)
+        self._lin_c = np.ascontiguousarray(self._lin)
+        self._qacc = data.qacc
         self.reset()
 
     def reset(self) -> None:
         """Forget the peaks (a new episode)."""
         self.peak_force_n, self.peak_body, self.peak_accel_mps2, self._peak_a2 = 0.0, "", 0.0, 0.0
         self.wheel_loads_n[:] = 0.0
+        self._peaks[:] = 0.0
 
     def normal_forces(self) -> FloatArray:
         """(ncon,) normal force of every active contact (N)."""
@@ -123,6 +131,44 @@ class ContactMonitor:
                 if a2 > self._peak_a2:
                     self._peak_a2 = a2
                     self.peak_accel_mps2 = math.sqrt(a2)
+
+    def sample_compiled(self) -> None:
+        """:meth:`sample` by one compiled call (:func:`aavsim.physics._kernels.contact_loads`,
+        the same values); the pyramidal cone takes :meth:`sample`."""
+        if not self._elliptic:
+            self.sample()
+            return
+        d = self.data
+        con = d.contact
+        k, accel = _kernels.contact_loads(d.efc_force, con.efc_address, con.geom, d.ncon, self._slot,
+                                          self.wheel_loads_n.reshape(-1), self._qacc, self._lin_c,
+                                          self._peaks)
+        if k >= 0:
+            self.peak_force_n = float(self._peaks[0])
+            self.peak_body = self._body_name(int(con.geom[k, 0]), int(con.geom[k, 1]))
+        if accel:
+            self.peak_accel_mps2, self._peak_a2 = float(self._peaks[1]), float(self._peaks[2])
+
+    def sample_peaks_compiled(self) -> None:
+        """:meth:`sample_peaks` by one compiled call (:func:`aavsim.physics._kernels.step_peaks`;
+        the same peaks, the acceleration's exact |a|² read every step instead of after the
+        bound); the contacts are read here only when the largest constraint force passes the
+        peak. The pyramidal cone takes :meth:`sample_peaks`."""
+        if not self._elliptic:
+            self.sample_peaks()
+            return
+        d = self.data
+        flags = _kernels.step_peaks(d.efc_force, d.nefc, d.ncon, self._qacc, self._lin_c, self._peaks)
+        if flags & 1:
+            self.peak_accel_mps2, self._peak_a2 = float(self._peaks[1]), float(self._peaks[2])
+        if flags & 2:
+            con = d.contact
+            normal = d.efc_force[con.efc_address[:d.ncon]]
+            if normal.max() > self.peak_force_n:
+                k = int(normal.argmax())
+                self.peak_force_n = float(normal[k])
+                self._peaks[0] = self.peak_force_n
+                self.peak_body = self._body_name(int(con.geom1[k]), int(con.geom2[k]))
 
     def _body_name(self, g1: int, g2: int) -> str:
         """Name of the contact's body that is not the world (terrain) body."""

@@ -470,7 +470,10 @@ class MujocoTruth:
                 done += n
                 self.sim_time_s = t_start + done * self._dt
                 on_substep(self.sim_time_s)
-        self._contacts.sample()
+        if self._fast:
+            self._contacts.sample_compiled()
+        else:
+            self._contacts.sample()
 
     def _steps(self, m: Any, d: Any, n: int, every: bool, last: bool) -> None:
         """``n`` physics steps, the peaks sampled after each one when ``every`` (but the hold's
@@ -478,7 +481,8 @@ class MujocoTruth:
         if not every:
             mujoco.mj_step(m, d, n)
             return
-        step, peaks = mujoco.mj_step, self._contacts.sample_peaks
+        step = mujoco.mj_step
+        peaks = self._contacts.sample_peaks_compiled if self._fast else self._contacts.sample_peaks
         for _ in range(n - 1 if last else n):
             step(m, d)
             peaks()
