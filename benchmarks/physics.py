@@ -86,17 +86,22 @@ class _Recorder:
 
 
 def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
-                truth_cls: Any = None, terrain: str = "planes", every: bool = True) -> dict[str, Any]:
+                terrain: str = "planes", every: bool = True, compiled: bool = True) -> dict[str, Any]:
     """Time ``periods`` periods of Scenario III physics (after ``warmup`` periods) ``repeats`` times
     from the same start state, alternating with an ``mj_step``-only baseline that replays the same
     controls and water forces from the same state (the same trajectory, nothing else); keeps the
     fastest repeat of each (the least disturbed by other jobs on the shared machine).
-    ``truth_cls``: another ``MujocoTruth`` class (before/after); ``every``: diagnostics_every_step."""
-    truth_cls = truth_cls or MujocoTruth
-    mt: Any = __import__("sys").modules[truth_cls.__module__]
+    ``every``: diagnostics_every_step; ``compiled``: :attr:`MujocoTruth.compiled` (false: the
+    plain-Python per-update code, the previous build's)."""
+    mt: Any = __import__("sys").modules[MujocoTruth.__module__]
     s = load_scenario("III")
-    truth = truth_cls(s, np.random.default_rng(0), timestep_s=dt, control_substeps=hold,
-                      terrain_collision=terrain, diagnostics_every_step=every)
+    saved = MujocoTruth.compiled
+    MujocoTruth.compiled = compiled
+    try:
+        truth = MujocoTruth(s, np.random.default_rng(0), timestep_s=dt, control_substeps=hold,
+                            terrain_collision=terrain, diagnostics_every_step=every)
+    finally:
+        MujocoTruth.compiled = saved
     controls = np.array([[1.0, 0.0], [1.0, 0.1], [1.0, -0.1]])
     active = np.ones(3, dtype=bool)
     for _ in range(warmup):  # vehicles driving from the banks towards the river
@@ -104,17 +109,26 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
     m, d = truth.model, truth.data
     snap = mujoco.MjData(m)
     mujoco.mj_copyData(snap, m, d)
-    start = (truth.sim_time_s, truth._d_ref, truth.controller._integral.copy(),
+    c = truth.controller
+    start = (truth.sim_time_s, truth._d_ref, list(c._integral), c._integral_a.copy(),
              truth._rng.bit_generator.state)
+    # The controller's share: the measurements, the controller and the added mass.
+    parts = ("_update_compiled",) if compiled else ("_control_inputs", "_set_added_mass")
 
     def run(proxy: Any, timed: bool) -> tuple[float, float, float]:
         mujoco.mj_copyData(d, m, snap)
         truth.sim_time_s, truth._d_ref = start[0], start[1]
-        truth.controller._integral = start[2].copy()
-        truth._rng.bit_generator.state = start[3]
-        water, ctrl = _Timed(truth.water.apply), _Timed(truth.controller.update)
+        c._integral, c._integral_a = list(start[2]), start[3].copy()
+        truth._rng.bit_generator.state = start[4]
+        water, ctrl = _Timed(truth.water.apply), [_Timed(getattr(truth, n)) for n in parts]
+        if not compiled:
+            ctrl.append(_Timed(c.update))
         if timed:
-            truth.water.apply, truth.controller.update = water, ctrl
+            truth.water.apply = water
+            for n, f in zip(parts, ctrl, strict=False):
+                setattr(truth, n, f)
+            if not compiled:
+                c.update = ctrl[-1]
         mt.mujoco = proxy
         sunk = np.zeros(3, dtype=bool)
         t0 = time.process_time()
@@ -127,23 +141,30 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
             wall = time.process_time() - t0
             mt.mujoco = mujoco
             if timed:
-                del truth.water.apply, truth.controller.update
-        return wall, water.total, ctrl.total
+                del truth.water.apply
+                for n in parts:
+                    delattr(truth, n)
+                if not compiled:
+                    del c.update
+        return wall, water.total, sum(f.total for f in ctrl)
 
     recorder = _Recorder()
     run(recorder, timed=False)
     n_steps = round(periods * s.episode.step_s / dt)
     sim = periods * s.episode.step_s
     best: dict[str, float] = {"wall_s": math.inf, "base_s": math.inf}
+    walls: list[float] = []
     base_d = mujoco.MjData(m)
     for _ in range(repeats):
         proxy = _MujocoProxy()
         wall, water_s, ctrl_s = run(proxy, timed=True)
+        walls.append(wall)
         if wall < best["wall_s"]:
             best.update(wall_s=wall, water=water_s, control=ctrl_s, mjstep=proxy.step.total)
         best["base_s"] = min(best["base_s"], _replay(m, base_d, snap, recorder.inputs))
-    return {**_speed_row(best, dt, hold, terrain, f"{warmup}–{warmup + periods} s", n_steps, sim),
-            "peaks": "every step" if every else "every update"}
+    row = _speed_row(best, dt, hold, terrain, f"{warmup}–{warmup + periods} s", n_steps, sim)
+    return {**row, "peaks": "every step" if every else "every update",
+            "code": "compiled" if compiled else "Python (before)", "rtf_slowest": sim / max(walls)}
 
 
 def _replay(m: Any, d: Any, snap: Any, inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]) -> float:
@@ -171,44 +192,52 @@ def _speed_row(best: dict[str, float], dt: float, hold: int, terrain: str, windo
 
 
 #: (timestep s, physics steps per control / water-force update, terrain collision, peaks read
-#: every physics step) measured by ``speed``; the first is the default, 10 ms × 4 on the
-#: heightfield with the peaks read per update the first build's default.
-SPEED_CASES = ((0.02, 5, "planes", True), (0.02, 5, "planes", False), (0.01, 10, "planes", True),
-               (0.01, 10, "planes", False), (0.01, 4, "heightfield", False), (0.004, 25, "planes", True))
+#: every physics step, compiled per-update code) measured by ``speed``; the first is the
+#: default, the second the same with the previous build's plain-Python per-update code.
+SPEED_CASES = ((0.02, 5, "planes", True, True), (0.02, 5, "planes", True, False),
+               (0.02, 5, "planes", False, True), (0.01, 10, "planes", True, True),
+               (0.004, 25, "planes", True, True))
 #: (warm-up periods, timed periods): with the benchmark's commands the vehicles drive on the
 #: banks for the first ~6 s (12–16 wheel/terrain contacts) and float from ~7 s on (none); the
 #: middle window is the previous benchmark's.
 WINDOWS = ((0, 5), (3, 10), (8, 10))
 
 
-def speed(periods: int, repeats: int = 5) -> str:
-    """``periods`` only scales the windows (10 = the windows of :data:`WINDOWS`)."""
-    rows = [_speed_case(dt, hold, w, max(1, round(n * periods / 10)), repeats, terrain=terrain, every=every)
-            for dt, hold, terrain, every in SPEED_CASES for w, n in WINDOWS]
+def speed(periods: int, repeats: int = 5, cases: int = len(SPEED_CASES)) -> str:
+    """``periods`` only scales the windows (10 = the windows of :data:`WINDOWS`); ``cases``: the
+    first so many of :data:`SPEED_CASES`. The default and the previous code alternate window by
+    window (the same machine load for both)."""
+    rows = [_speed_case(dt, hold, w, max(1, round(n * periods / 10)), repeats, terrain=terrain, every=every,
+                        compiled=compiled)
+            for dt, hold, terrain, every, compiled in SPEED_CASES[:cases] for w, n in WINDOWS]
     load = os.getloadavg()
     lines = ["## Speed: Scenario III physics alone (3 AAVs + 3 victims, water forces and control)", "",
              f"Load average during the run: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on "
              f"{os.cpu_count()} cores (shared machine). All times are CPU time of this process "
-             f"(``time.process_time``), the fastest of {repeats} repeats from the same start state, each "
-             "alternating with its `mj_step`-only baseline. Windows: 0–5 s the vehicles drive on the "
+             f"(``time.process_time``), the fastest of {repeats} repeats from the same start state "
+             "(\"slowest\": the slowest repeat), each alternating with its `mj_step`-only baseline. "
+             "Windows: 0–5 s the vehicles drive on the "
              "banks (12–16 wheel/terrain contacts), 8–18 s they float (no contacts), 3–13 s is the "
              "previous benchmark's mixed window.", "",
-             "| timestep | substeps per update | terrain collision | peaks read | simulated window | steps/s "
-             "| real-time factor | mj_step-alone RTF "
+             "| timestep | substeps per update | peaks read | per-update code | simulated window "
+             "| real-time factor | slowest repeat | mj_step-alone RTF "
              "| water force share | controller share | mj_step share | water µs/update "
              "| controller µs/update | mj_step µs/update | all Python µs/update |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
-        lines.append(f"| {r['dt'] * 1e3:g} ms | {r['hold']} | {r['terrain']} | {r['peaks']} | {r['window']} "
-                     f"| {r['steps_per_s']:.0f} | {r['rtf']:.1f}× "
+        lines.append(f"| {r['dt'] * 1e3:g} ms | {r['hold']} | {r['peaks']} | {r['code']} | {r['window']} "
+                     f"| {r['rtf']:.1f}× | {r['rtf_slowest']:.1f}× "
                      f"| {r['baseline_rtf']:.1f}× | {100 * r['water_share']:.1f} % "
                      f"| {100 * r['control_share']:.1f} % | {100 * r['mjstep_share']:.1f} % "
                      f"| {r['water_us']:.0f} | {r['control_us']:.0f} | {r['mjstep_us']:.0f} "
                      f"| {r['python_us']:.0f} |")
-    lines += ["", "Shares are of the physics loop's CPU time; other Python (vehicle state, checks, loop) = "
-              "the rest; \"all Python\" is everything but `mj_step`. The first row is the default "
-              "(`physics.timestep_s` = 20 ms, water forces and control updated every 100 ms, the "
-              "peaks read every physics step). "
+    lines += ["", "Shares are of the physics loop's CPU time; \"controller\" is the vehicle "
+              "measurements, the controller and the added mass; other Python (contact loads, "
+              "per-step peaks, checks, loop) = the rest; \"all Python\" is everything but `mj_step`. "
+              "The first row is the default (`physics.timestep_s` = 20 ms, water forces and control "
+              "updated every 100 ms, the peaks read every physics step, compiled per-update code); "
+              "\"Python (before)\" is the same with `MujocoTruth.compiled = False`, the previous "
+              "build's per-update code (bit-identical results). "
               "`mj_step`-alone RTF: the same model stepped from the same start state with nothing else."]
     return "\n".join(lines) + "\n"
 
@@ -469,6 +498,7 @@ def main() -> None:
     ap.add_argument("--timesteps", type=float, nargs="+", default=[0.004, 0.01, 0.02])
     ap.add_argument("--periods", type=int, default=20)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--cases", type=int, default=len(SPEED_CASES), help="speed: the first so many cases")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--planners", nargs="+", default=["greedy"])
     ap.add_argument("--scenarios", nargs="+", default=["I", "II", "III"])
@@ -476,7 +506,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args()
     if a.mode == "speed":
-        text = speed(a.periods, a.repeats)
+        text = speed(a.periods, a.repeats, a.cases)
     elif a.mode == "validate":
         text = validate()
     elif a.mode == "sanity":
