@@ -442,7 +442,14 @@ def step_peaks(efc_force: FloatArray, nefc: int, ncon: int, qacc: FloatArray, li
     return flags | 2 if top > peaks[0] else flags
 
 
-@njit(cache=True, nogil=True)
+#: The contact fields are strided views into MuJoCo's contact structs (layout "A"), except with
+#: at most one contact (contiguous): one explicit signature serves both, without a second
+#: compilation.
+_CONTACT_LOADS_SIG = ("Tuple((int64, boolean))(float64[::1], int32[:], int32[:, :], int64, int64[::1], "
+                      "float64[::1], float64[::1], int64[:, ::1], float64[::1])")
+
+
+@njit(_CONTACT_LOADS_SIG, cache=True, nogil=True)
 def contact_loads(efc_force: FloatArray, efc_address: NDArray[np.int32], geom: NDArray[np.int32],
                   ncon: int, slot: NDArray[np.int64], loads: FloatArray, qacc: FloatArray,
                   lin: NDArray[np.int64], peaks: FloatArray) -> tuple[int, bool]:  # pragma: no cover
@@ -472,3 +479,20 @@ def contact_loads(efc_force: FloatArray, efc_address: NDArray[np.int32], geom: N
             peaks[2] = a * a
             changed = True
     return new, changed
+
+
+@njit(cache=True, nogil=True)
+def state_check(warn_number: NDArray[np.int32], warn_ids: NDArray[np.int64], qpos: FloatArray,
+                qvel: FloatArray) -> int:  # pragma: no cover - compiled
+    """0 when the state is sane; 1 when a fatal MuJoCo warning was counted (``warn_number`` at
+    ``warn_ids``); 2 when ``Σ qpos + Σ qvel`` is not finite (a NaN or infinity anywhere)."""
+    for w in warn_ids:
+        if warn_number[w] != 0:
+            return 1
+    s1 = 0.0
+    for x in qpos:
+        s1 += x
+    s2 = 0.0
+    for x in qvel:
+        s2 += x
+    return 0 if math.isfinite(s1 + s2) else 2

@@ -55,6 +55,7 @@ class ContactMonitor:
         self._peaks = np.zeros(3)
         self._lin_c = np.ascontiguousarray(self._lin)
         self._qacc = data.qacc
+        self._loads_flat = self.wheel_loads_n.reshape(-1)  # a view
         self.reset()
 
     def reset(self) -> None:
@@ -141,8 +142,7 @@ class ContactMonitor:
         d = self.data
         con = d.contact
         k, accel = _kernels.contact_loads(d.efc_force, con.efc_address, con.geom, d.ncon, self._slot,
-                                          self.wheel_loads_n.reshape(-1), self._qacc, self._lin_c,
-                                          self._peaks)
+                                          self._loads_flat, self._qacc, self._lin_c, self._peaks)
         if k >= 0:
             self.peak_force_n = float(self._peaks[0])
             self.peak_body = self._body_name(int(con.geom[k, 0]), int(con.geom[k, 1]))

@@ -69,6 +69,7 @@ from aavsim import world
 from aavsim.config import Scenario, build_options, spec
 from aavsim.drift import Turbulence
 from aavsim.errors import ConfigError, PhysicsError
+from aavsim.physics import _kernels
 from aavsim.physics.contacts import ContactMonitor
 from aavsim.physics.control import Controller, ControllerGains, WheelState, actuator_map, measured_speed
 from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
@@ -282,7 +283,7 @@ class MujocoTruth:
         self._vic_body = np.array([t.body_id for t in self._vic], dtype=np.int64)
         self._vic_lin = dofs(self._vic, 3)
         self._ones3 = np.ones(3)
-        self._warn_ids = np.array([int(getattr(mujoco.mjtWarning, w)) for w in FATAL_WARNINGS])
+        self._warn_ids = np.array([int(getattr(mujoco.mjtWarning, w)) for w in FATAL_WARNINGS], dtype=np.int64)
         self._warn_number, self._qpos, self._qvel = d.warning.number, d.qpos, d.qvel
         self._water_mocap = self.arena.water_mocap
         self._ray_group = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
@@ -299,8 +300,6 @@ class MujocoTruth:
 
     def _init_kernel(self) -> None:
         """Arrays and views the compiled per-update kernels take (captured once)."""
-        from aavsim.physics import _kernels as k
-
         m, d, c = self.model, self.data, self.controller
         self._kgains, self._kctrl_ids, self._kbounds, self._kwidths, self._kbrakes = \
             c.kernel_arrays(0.5 / JET_RADIUS_M)
@@ -314,12 +313,11 @@ class MujocoTruth:
         self._am = np.ascontiguousarray(self.water.added_mass, dtype=float)
         self._views = (d.xmat, d.qvel, d.site_xpos, d.ctrl, m.dof_frictionloss, m.dof_armature)
         self._wet_a = np.zeros(self._nv, dtype=bool)
-        self._kernels = k
 
     def _update_compiled(self, level: float, t_s: float, dt_s: float) -> None:
         """:meth:`_control_inputs`, :meth:`Controller.update` and :meth:`_set_added_mass` in two
         compiled calls (the same operations)."""
-        k, c, w = self._kernels, self.controller, self.water
+        k, c, w = _kernels, self.controller, self.water
         xmat, qvel, site_xpos, ctrl, frictionloss, armature = self._views
         k.control_update(xmat, qvel, site_xpos, ctrl, frictionloss, self._kidx, self._wet_a,
                          w.centre_speed_mps, w.fraction, self._contacts.wheel_loads_n, self._kvconst,
@@ -410,6 +408,9 @@ class MujocoTruth:
 
     def _check(self, update: int) -> None:
         """Raise :class:`PhysicsError` after a fatal MuJoCo warning or a non-finite state."""
+        if self._fast and not _kernels.state_check(self._warn_number, self._warn_ids, self._qpos,
+                                                        self._qvel):
+            return
         if self._warn_number[self._warn_ids].any():
             where = f"(update {update} of {self._n_updates} in the period)"
             d = self.data
