@@ -283,3 +283,23 @@ def test_compiled_updates_are_bit_identical_to_the_python_reference(name: str,
         truth.close()
     assert np.array_equal(runs[0][0], runs[1][0])
     assert runs[0][1] == runs[1][1]
+
+
+@pytest.mark.parametrize("terrain", ["planes", "heightfield"])
+def test_line_of_sight_from_every_vehicle_at_once_equals_one_vehicle_at_a_time(terrain: str) -> None:
+    """``line_of_sight_all`` (what the sensors call) gives each vehicle's ``line_of_sight``:
+    victims across the valley, one buried in a bank, one under the surface."""
+    import mujoco
+
+    from aavsim.config import load_scenario
+
+    t = MujocoTruth(load_scenario("III"), np.random.default_rng(0), terrain_collision=terrain)
+    v = t.arena.victims
+    t.data.qpos[v[1].qpos_adr:v[1].qpos_adr + 3] = (30.0, 20.0, 1.0)  # buried in the east bank
+    t.data.qpos[v[2].qpos_adr + 2] -= 1.0  # under water
+    mujoco.mj_forward(t.model, t.data)
+    ids = np.arange(3, dtype=np.int64)
+    every = t.line_of_sight_all(ids)
+    assert every.shape == (3, 3) and every[:, 0].all() and not every[:, 1:].any()
+    assert np.array_equal(every, np.array([t.line_of_sight(i, ids) for i in range(3)]))
+    assert t.line_of_sight_all(np.zeros(0, dtype=np.int64)).shape == (3, 0)

@@ -71,7 +71,7 @@ from aavsim.drift import Turbulence
 from aavsim.errors import ConfigError, PhysicsError
 from aavsim.physics import _kernels
 from aavsim.physics.contacts import ContactMonitor
-from aavsim.physics.control import Controller, ControllerGains, WheelState, actuator_map, measured_speed
+from aavsim.physics.control import Controller, ControllerGains, WheelState, actuator_map
 from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
 
 #: Called after each physics sub-step with the sim time in s (:class:`aavsim.sim.truth.Truth`).
@@ -357,15 +357,24 @@ class MujocoTruth:
         yaw_rate = (mat[:, 6:9] * d.qvel[self._veh_lin + 3]) @ self._ones3
         return pos, heading, lin, yaw_rate
 
-    def _speed(self, pos: FloatArray, heading: FloatArray, lin: FloatArray) -> FloatArray:
+    def _speed(self, pos: FloatArray, heading: FloatArray, lin: FloatArray) -> tuple[FloatArray, BoolArray]:
+        """Speed along the heading (over ground on land, through the water when wet: the
+        :func:`~aavsim.physics.control.measured_speed` of the current (0, −w) at the chassis,
+        the same operations with the depth taken once) and whether each vehicle is wet."""
         s = self.scenario
-        wet = world.in_river(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
-        cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
-        return measured_speed(lin, heading, cur, wet)
+        depth = world.river_depth(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
+        wet = depth > 0.0
+        w = world.surface_speed(s.river, depth)
+        # lin − (0, −w) where wet: x − 0 is x exactly, so only the y component changes.
+        vy = lin[:, 1] - np.where(wet, -w, 0.0)
+        return np.asarray(lin[:, 0] * np.cos(heading) + vy * np.sin(heading), dtype=float), wet
 
     def vehicle_states(self) -> FloatArray:
-        pos, heading, lin, _ = self._vehicle_arrays()
-        v = np.maximum(self._speed(pos, heading, lin), 0.0)
+        d = self.data
+        pos = d.xpos[self._veh_body]
+        mat = d.xmat[self._veh_body]
+        heading = np.arctan2(mat[:, 3], mat[:, 0])  # chassis +x projected on the ground
+        v = np.maximum(self._speed(pos, heading, d.qvel[self._veh_lin])[0], 0.0)
         return np.column_stack([pos[:, 0], pos[:, 1], v, heading])
 
     def vehicle_poses(self) -> FloatArray:
@@ -511,11 +520,9 @@ class MujocoTruth:
                 self._du = self.turbulence.step(self._u0, period, self._rng) - self._u0
             self.water.water_accel_mps2[self._nv:] = self._du / period
         pos, heading, lin, _ = self._vehicle_arrays()
-        wet = world.in_river(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
-        cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
+        v, wet = self._speed(pos, heading, lin)
         self._wet_l = wet.tolist()
         self._wet_a = np.ascontiguousarray(wet, dtype=bool)
-        v = measured_speed(lin, heading, cur, wet)
         self.controller.set_command(controls, np.column_stack([pos[:, 0], pos[:, 1], v, heading]),
                                     self._d_ref)
 
@@ -594,6 +601,15 @@ class MujocoTruth:
         ends = d.xpos[bodies] + d.xmat[bodies][:, [2, 5, 8]] * half_z[:, None]  # body z axis
         level = float(d.mocap_pos[self._water_mocap, 2])
         return self.line_of_sight_points(vehicle, ends) & (ends[:, 2] >= level - SURFACE_TOLERANCE_M)
+
+    def line_of_sight_all(self, targets: NDArray[np.int64]) -> BoolArray:
+        """(N, K) :meth:`line_of_sight` from every vehicle at once: with the planes terrain the
+        analytic answer does not depend on the vehicle and is computed once."""
+        idx = np.asarray(targets, dtype=np.int64)
+        if self.options.terrain_collision != "planes" or not idx.size:
+            return np.array([self.line_of_sight(i, idx) for i in range(self._nv)], dtype=bool
+                            ).reshape(self._nv, idx.size)
+        return np.tile(self.line_of_sight(0, idx), (self._nv, 1))
 
     def line_of_sight_points(self, vehicle: int, points_m: FloatArray) -> BoolArray:
         """Terrain line of sight from a vehicle's sensor site to world points (K, 3) in m (for

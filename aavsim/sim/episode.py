@@ -329,7 +329,7 @@ class EpisodeStepper:
         self.vehicles, self.targets = vehicles, targets
         before = task.active.copy()
         events = task.update(self.k, vehicles, targets)
-        visible, fixes, depth_obs = self.sensors.observe(truth, sunk, task.active)
+        visible, fixes, depth_obs = self.sensors.observe(truth, sunk, task.active, vehicles, targets)
         self.tracker.step(fixes, depth_obs)
         self.history.add_state(vehicles, targets, task.active, truth.depth_ref(), self.tracker.river.mean)
         self.last_sunk, self.last_visible, self.last_fixes = sunk, visible, fixes
@@ -387,9 +387,10 @@ def _play_step(stepper: EpisodeStepper, planner: Planner, observers: Sequence[Ob
     if outcome.failed:
         return
     stepper.history.add_plan(plan, belief.target_ids, ms)
-    record = stepper.record(plan, belief.target_ids, outcome, ms)
-    for ob in observers:
-        ob.on_step(record, stepper.truth)
+    if observers:  # the record is for observers only
+        record = stepper.record(plan, belief.target_ids, outcome, ms)
+        for ob in observers:
+            ob.on_step(record, stepper.truth)
 
 
 def _planner(planner: str | Planner, options: Mapping[str, Any] | None,

@@ -121,15 +121,22 @@ class Sensors:
         visible = np.zeros((n, m), dtype=bool)
         ids = np.flatnonzero(active & ~sunk).astype(np.int64)
         if ids.size:
+            every = getattr(truth, "line_of_sight_all", None) if self._ray else None
+            if every is not None:  # all vehicles in one call (the same answers)
+                visible[:, ids] = every(ids)
+                return visible
             for i in range(n):
                 visible[i, ids] = truth.line_of_sight(i, ids) if self._ray else True
         return visible
 
-    def observe(self, truth: Truth, sunk: BoolArray,
-                active: BoolArray) -> tuple[BoolArray, FloatArray, FloatArray]:
-        """Visibility (N, M), eq (3) fixes (N, M, 2) and eq (2) depth readings (N,) now."""
+    def observe(self, truth: Truth, sunk: BoolArray, active: BoolArray, vehicles: FloatArray | None = None,
+                targets: FloatArray | None = None) -> tuple[BoolArray, FloatArray, FloatArray]:
+        """Visibility (N, M), eq (3) fixes (N, M, 2) and eq (2) depth readings (N,) now.
+        ``vehicles``, ``targets``: the truth's current states when the caller has them already
+        (default: read from ``truth``)."""
         visible = self.visibility(truth, sunk, active)
-        fixes = observe_targets(truth.target_states(), visible, self._s.sensor, self._rng)
-        depth = observe_depth(truth.vehicle_states(), truth.depth_ref(), self._s.terrain,
-                              self._s.sensor, self._rng)
+        fixes = observe_targets(truth.target_states() if targets is None else targets, visible,
+                                self._s.sensor, self._rng)
+        depth = observe_depth(truth.vehicle_states() if vehicles is None else vehicles, truth.depth_ref(),
+                              self._s.terrain, self._s.sensor, self._rng)
         return visible, fixes, depth
