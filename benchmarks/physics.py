@@ -6,6 +6,7 @@ Usage::
     python benchmarks/physics.py validate
     python benchmarks/physics.py episodes    [--seeds 0 1 2] [--planners greedy nbo] [--scenarios I II III]
     python benchmarks/physics.py sanity      [--seeds 0 … 9] [--planners greedy nbo] [--timesteps 0.004 0.01 0.02]
+    python benchmarks/physics.py endtoend    [--seeds 0 1 2] [--planners greedy nbo] [--scenarios I II III]
 
 ``speed`` runs Scenario III (3 vehicles, 3 victims) physics alone — low-level control and water
 forces included, no planner — for several (timestep, control_substeps) settings and three
@@ -402,6 +403,76 @@ def episodes(scenarios: list[str], planners: list[str], seeds: list[int], max_st
     return "\n".join(out) + "\n"
 
 
+def _timed_episode(s: Any, planner: str, seed: int) -> dict[str, float]:
+    """One ``run_episode`` at mujoco fidelity with all defaults: CPU time of the whole episode,
+    of the planner's ``plan`` calls and of ``MujocoTruth.step`` (``time.process_time``)."""
+    from aavsim.sim.episode import run_episode
+    from planners.base import make_planner
+
+    pl = make_planner(planner)
+    plan, step = _Timed(pl.plan), _Timed(MujocoTruth.step)
+    pl.plan = plan  # type: ignore[method-assign]
+
+    def timed_step(self: MujocoTruth, *a: Any, **k: Any) -> None:
+        step(self, *a, **k)
+
+    MujocoTruth.step = timed_step  # type: ignore[method-assign]
+    try:
+        t0 = time.process_time()
+        r = run_episode(s, pl, "mujoco", seed)
+        cpu = time.process_time() - t0
+    finally:
+        MujocoTruth.step = step.fn  # type: ignore[method-assign]
+    return {"sim_s": r.steps * s.episode.step_s, "cpu_s": cpu, "planner_s": plan.total,
+            "physics_s": step.total, "steps": r.steps, "ok": float(r.status == "ok")}
+
+
+def end_to_end(scenarios: list[str], planners: list[str], seeds: list[int], compare: bool = True) -> str:
+    """``run_episode`` end to end (mujoco fidelity, all defaults) per planner × scenario: the
+    first seed right after the scenario's compiled model was dropped (its build included), the
+    others reusing it; with ``compare`` each is also run with the previous build's per-update
+    code (``MujocoTruth.compiled = False``). The process's one-off start (importing and loading
+    the compiled kernels) is measured first and given on its own."""
+    from aavsim.physics import arena
+
+    t0 = time.process_time()
+    _timed_episode(load_scenario("I"), "greedy", 0)  # loads the compiled kernels, builds I
+    warm = time.process_time() - t0
+    out = ["## End to end: `run_episode` at mujoco fidelity, all defaults", "",
+           f"CPU time (``time.process_time``) per episode; load average {os.getloadavg()[0]:.1f} on "
+           f"{os.cpu_count()} cores. The process's one-off start (the compiled kernels loaded from "
+           f"their cache, plus Scenario I's build, one short episode): {warm:.2f} s. Columns: the "
+           "first seed with its model build, the real-time factor over the other seeds (model "
+           "reused), the planner's and the physics' (``MujocoTruth.step``) shares of their CPU, "
+           "and what the rest would give with an infinitely fast planner.", "",
+           "| planner | scenario | per-update code | first seed (build included) | other seeds: sim s / CPU s "
+           "| real-time factor | planner share | physics share | without the planner |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    saved = MujocoTruth.compiled
+    try:
+        for pl in planners:
+            for sc in scenarios:
+                s = load_scenario(sc)
+                for compiled in (True, False) if compare else (True,):
+                    MujocoTruth.compiled = compiled
+                    arena._CACHE.clear()
+                    rows = [_timed_episode(s, pl, seed) for seed in seeds]
+                    first, rest = rows[0], rows[1:] or rows
+                    sim = sum(r["sim_s"] for r in rest)
+                    cpu = sum(r["cpu_s"] for r in rest)
+                    plan = sum(r["planner_s"] for r in rest)
+                    phys = sum(r["physics_s"] for r in rest)
+                    out.append(f"| {pl} | {sc} | {'compiled' if compiled else 'Python (before)'} "
+                               f"| {first['sim_s'] / first['cpu_s']:.0f}× ({first['sim_s']:.0f} s, "
+                               f"{first['cpu_s']:.2f} s) | {sim:.0f} / {cpu:.2f} | {sim / cpu:.0f}× "
+                               f"| {100 * plan / cpu:.0f} % | {100 * phys / cpu:.0f} % "
+                               f"| {sim / (cpu - plan):.0f}× |")
+                    print(out[-1], flush=True)
+    finally:
+        MujocoTruth.compiled = saved
+    return "\n".join(out) + "\n"
+
+
 class _Grab(Observer):
     """Observer that keeps the episode's true world (for its :meth:`diagnostics`)."""
 
@@ -492,7 +563,7 @@ def report(recs: list[dict[str, Any]]) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("mode", choices=["speed", "validate", "episodes", "sanity", "report"])
+    ap.add_argument("mode", choices=["speed", "validate", "episodes", "sanity", "report", "endtoend"])
     ap.add_argument("--records", type=Path, nargs="+", default=None,
                     help="sanity: append one JSON line per episode to the first; report: read them all")
     ap.add_argument("--timesteps", type=float, nargs="+", default=[0.004, 0.01, 0.02])
@@ -504,11 +575,14 @@ def main() -> None:
     ap.add_argument("--scenarios", nargs="+", default=["I", "II", "III"])
     ap.add_argument("--max-steps", type=int, default=None)
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--no-compare", action="store_true", help="endtoend: skip the previous code's runs")
     a = ap.parse_args()
     if a.mode == "speed":
         text = speed(a.periods, a.repeats, a.cases)
     elif a.mode == "validate":
         text = validate()
+    elif a.mode == "endtoend":
+        text = end_to_end(a.scenarios, a.planners, a.seeds, not a.no_compare)
     elif a.mode == "sanity":
         text = sanity(a.scenarios, a.planners, a.seeds, a.timesteps, a.max_steps,
                       a.records[0] if a.records else None)

@@ -268,7 +268,8 @@ class Controller:
         self._frictionloss = frictionloss
         self._brake_ids = actuators.brakes.reshape(-1).astype(np.int64)
 
-    def set_command(self, controls: FloatArray, states: FloatArray, depth_ref_m: float) -> None:
+    def set_command(self, controls: FloatArray, states: FloatArray, depth_ref_m: float,
+                    wet: BoolArray | None = None) -> None:
         """Start a period: clip (f, φ) to each vehicle's medium and fix the references.
 
         The medium's box and speed cap are the world model's (:func:`aavsim.world.control_bounds`
@@ -279,10 +280,15 @@ class Controller:
             states: (N, 4) measured (p_m, q_m, v_mps, θ_rad); v along the heading, through the
                 water when wet.
             depth_ref_m: the true river level d_ref (m).
+            wet: (N,) ``aavsim.world.in_river`` at the states' positions when the caller has
+                it already (default: computed here).
         """
         x = np.asarray(states, dtype=float).reshape(-1, 4)
         veh = self.scenario.vehicle
-        bounds = world.control_bounds(x, depth_ref_m, self.scenario.terrain, veh)
+        if wet is None:
+            wet = world.in_river(self.scenario.terrain, x[:, world.P], x[:, world.Q], depth_ref_m)
+        lim = world.medium_limits(veh)
+        bounds = np.where(wet[:, None], lim[1], lim[0])  # world.control_bounds
         c = world.clip_controls(np.asarray(controls, dtype=float).reshape(-1, 2), bounds)
         f, phi = c[:, 0], c[:, 1]
         T = self.scenario.episode.step_s
@@ -293,7 +299,7 @@ class Controller:
         k = world.kinematic_constants(self.scenario.terrain, self.scenario.river, self.scenario.vehicle, T)
         self._rate = world.heading_change(self._v0, f, phi, self._vmax, k) / T
         self._theta0 = x[:, world.THETA].copy()
-        self._wet = world.in_river(self.scenario.terrain, x[:, world.P], x[:, world.Q], depth_ref_m)
+        self._wet = np.asarray(wet, dtype=bool)
         self._may_hold = (self._a_ff <= 0.0) & ~self._wet
         # Plain-float copies for the per-update hot path (:meth:`update`).
         self._period = list(zip(self._v0.tolist(), self._a_ff.tolist(), self._vmax.tolist(),

@@ -519,12 +519,15 @@ class MujocoTruth:
             if self.turbulence.accel_noise_m2ps3 > 0.0:
                 self._du = self.turbulence.step(self._u0, period, self._rng) - self._u0
             self.water.water_accel_mps2[self._nv:] = self._du / period
-        pos, heading, lin, _ = self._vehicle_arrays()
-        v, wet = self._speed(pos, heading, lin)
+        d = self.data
+        pos = d.xpos[self._veh_body]
+        mat = d.xmat[self._veh_body]
+        heading = np.arctan2(mat[:, 3], mat[:, 0])  # chassis +x projected on the ground
+        v, wet = self._speed(pos, heading, d.qvel[self._veh_lin])
         self._wet_l = wet.tolist()
         self._wet_a = np.ascontiguousarray(wet, dtype=bool)
         self.controller.set_command(controls, np.column_stack([pos[:, 0], pos[:, 1], v, heading]),
-                                    self._d_ref)
+                                    self._d_ref, wet)
 
     def _set_added_mass(self) -> None:
         """Added mass scaled by submersion into the free joints' armature: world x/y from the
