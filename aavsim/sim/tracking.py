@@ -107,15 +107,16 @@ class Tracker:
             depth_obs: (N,) per-vehicle d_ref observations, NaN for vehicles on land.
         """
         self.river.predict()
-        for z in np.asarray(depth_obs, dtype=float):
-            if np.isfinite(z):
-                self.river.update(float(z))
+        depth = np.asarray(depth_obs, dtype=float)
+        for z in depth[np.isfinite(depth)].tolist():
+            self.river.update(z)
         obs = np.asarray(target_obs, dtype=float)
+        seen = np.isfinite(obs).all(axis=2).T.tolist()  # (M, N): vehicle i has a fix of target j
         for j, track in enumerate(self.targets):
             track.predict()
-            for z in obs[:, j, :]:
-                if np.all(np.isfinite(z)):
-                    track.update(z)
+            for i, ok in enumerate(seen[j]):
+                if ok:
+                    track.update(obs[i, j, :])
 
     def means(self) -> FloatArray:
         """(M, 4) track means."""
