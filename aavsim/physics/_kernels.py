@@ -1,14 +1,24 @@
 """Compiled per-update kernels of the MuJoCo world (numba, ``nopython`` mode, IEEE arithmetic).
 
-The water forces of every floating body are computed here in one call per control update
-instead of per body in Python: the same formulas as the scalar reference
-(:meth:`aavsim.physics.water.WaterForces.compute_scalar`), operation for operation and in the
-same order, so the results are bit-identical (no ``fastmath``: numba compiles without
-reassociation or fused multiply–add; ``tests/test_water.py`` checks equality on random states).
-The maths is documented in :mod:`aavsim.physics.water`.
+Per control update the MuJoCo world (:class:`aavsim.physics.MujocoTruth`) runs a few compiled
+calls instead of Python over vehicles and bodies: the water forces of every floating body
+(:func:`hull_depths`, :func:`surface_speeds`, :func:`water_wrenches`), the vehicles'
+measurements and low-level controller (:func:`control_update`), the added mass
+(:func:`added_mass_armature`), the contact loads and peaks (:func:`contact_loads`,
+:func:`step_peaks` after every physics step) and the state check (:func:`state_check`). Each is
+the plain-Python reference (``WaterForces.compute_scalar``, ``MujocoTruth._control_inputs``,
+``Controller.update``, ``MujocoTruth._set_added_mass``, ``ContactMonitor.sample`` /
+``sample_peaks``) operation for operation and in the same order, so the results are
+bit-identical: no ``fastmath`` (no reassociation, no fused multiply–add), Python's ``min``/``max``
+and float ``%`` semantics, the C library's ``atan2``/``cos``/``sin``/``tan`` as Python's ``math``
+calls, and numpy's own ``log`` kept outside the kernels where the reference used numpy
+(``tests/test_water.py``, ``tests/test_mujoco_truth.py`` check equality). The maths is in
+:mod:`aavsim.physics.water`, :mod:`aavsim.physics.control` and :mod:`aavsim.physics.contacts`.
 
-The kernels are compiled on first use and cached on disk (``cache=True``); a fresh cache costs
-a few seconds once per installation.
+The kernels are compiled on first use and cached on disk (``cache=True``, next to this file or
+in numba's user cache directory): a fresh cache costs a few seconds once per installation;
+afterwards a process pays ≈ 0.5 s CPU once (importing numba and loading the kernels), not per
+episode.
 """
 
 from __future__ import annotations

@@ -6,6 +6,9 @@ The normal force of contact ``i`` comes from the constraint forces ``efc_force``
 the pyramidal friction cone (MuJoCo's default) the normal force is the sum of the contact's
 ``2 (dim − 1)`` pyramid-edge forces; with the elliptic cone it is the first row. This is what
 ``mujoco.mj_contactForce`` returns as the normal component, for all contacts in a few numpy calls.
+With the elliptic cone (the arena's) the MuJoCo world reads them with the compiled
+:meth:`ContactMonitor.sample_compiled` and :meth:`ContactMonitor.sample_peaks_compiled`
+(:mod:`aavsim.physics._kernels`): the same loads and peaks, one call each.
 """
 
 from __future__ import annotations

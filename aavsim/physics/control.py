@@ -46,9 +46,10 @@ dry-friction torque ``brake_mu · m g r / 4`` on every spin joint (``dof_frictio
 constraint and so stable at any timestep.
 
 :meth:`Controller.set_command` (once per period) is numpy; :meth:`Controller.update` (every
-control update, the hot path) runs per vehicle in plain Python floats and writes all actuators
-with one indexed assignment — for a few vehicles ~2.8× faster than numpy calls on 3-element
-arrays (≈ 35 µs instead of ≈ 95 µs per update for 3 vehicles, ``benchmarks/physics.py speed``).
+control update) runs per vehicle in plain Python floats and writes all actuators with one indexed
+assignment. The MuJoCo world runs the same operations compiled
+(:func:`aavsim.physics._kernels.control_update` with :meth:`Controller.kernel_arrays`: ≈ 3 µs
+instead of ≈ 25 µs per update for 3 vehicles, measurements included; bit-identical, tested).
 """
 
 from __future__ import annotations

@@ -17,9 +17,11 @@ One period T (the planner's step) is ``T / (Δt · n_hold)`` control updates; ea
    and the diagnostics (:mod:`aavsim.physics.contacts`),
 6. calls ``on_substep(sim_time_s)``.
 
-Steps 1–3 run in plain Python floats over the few vehicles and bodies (one gather per MuJoCo
-array, views into ``mjData`` captured once): numpy call overhead on 3-element arrays, not
-arithmetic, was what they cost (``benchmarks/results/physics.md``).
+Steps 1–3 and the reads of step 5 are compiled kernels (:mod:`aavsim.physics._kernels`, numba;
+views into ``mjData`` captured once): on a handful of vehicles and bodies numpy's per-call
+overhead, not arithmetic, was what the Python versions cost. The plain-Python versions stay as
+the reference (``MujocoTruth.compiled = False``): both give the same physics bit for bit
+(``tests/test_mujoco_truth.py``, ``benchmarks/results/physics.md``).
 
 World stream, per period: the victims' turbulent perturbations (two normals per victim, in
 victim order, :class:`aavsim.drift.Turbulence` over T), then the eq (4) river walk. Inside the

@@ -6,12 +6,14 @@ is ours. Every floating body (vehicle chassis, victim) carries one box hull (hal
 for all bodies in one call, a world-frame force and a torque about the body's centre of mass into
 ``data.xfrc_applied``.
 
-**Implementation (speed).** The hot path reads the bodies' poses and velocities with one gather
-per MuJoCo array and does the per-body maths in plain Python floats (:func:`_submerged_one` and
-:meth:`WaterForces.compute`): for the handful of bodies of a scenario (6 in Scenario III) this is
-~3.5× faster than the numpy-vectorised form (≈ 65 µs instead of ≈ 230 µs per update, measured in
-``benchmarks/physics.py speed``), whose cost was numpy call overhead, not arithmetic.
-:func:`submerged_box` keeps the vectorised closed form as the reference (tested equal).
+**Implementation (speed).** One compiled pass over all bodies per update
+(:mod:`aavsim.physics._kernels`, numba): the stations' river depths, numpy's ``log`` of them (the
+same ``np.log`` as :func:`aavsim.world.surface_speed`, whose last bit can differ from the C
+library's), the eq (1) speeds, then every body's wrench written straight into
+``data.xfrc_applied``: ≈ 7 µs per update for Scenario III's six bodies. The same formulas body by
+body in plain Python floats (:meth:`WaterForces.compute_scalar`, ≈ 45–60 µs) are kept as the
+reference the kernel is tested bit-identical against (``WaterForces.compiled = False`` selects
+them); :func:`submerged_box` keeps the vectorised closed form (tested equal).
 
 **Submerged volume (exact, closed form).** In box coordinates shifted to ``y ∈ [0, 2h]`` and
 axes flipped so that the water-plane normal ``n`` (world +z expressed in the box frame) has
