@@ -62,42 +62,27 @@ def submerged_one(h0: float, h1: float, h2: float, n0: float, n1: float, n2: flo
     t = c - e0
     if t > 0.0:
         t3 = -t * t * t
-        vol += t3
-        m0 += t3
-        tm += t3 * t
+        vol += t3; m0 += t3; tm += t3 * t  # noqa: E702
     t = c - e1
     if t > 0.0:
         t3 = -t * t * t
-        vol += t3
-        m1 += t3
-        tm += t3 * t
+        vol += t3; m1 += t3; tm += t3 * t  # noqa: E702
     t = c - e0 - e1
     if t > 0.0:
         t3 = t * t * t
-        vol += t3
-        m0 += t3
-        m1 += t3
-        tm += t3 * t
+        vol += t3; m0 += t3; m1 += t3; tm += t3 * t  # noqa: E702
     t = c - e2
     if t > 0.0:
         t3 = -t * t * t
-        vol += t3
-        m2 += t3
-        tm += t3 * t
+        vol += t3; m2 += t3; tm += t3 * t  # noqa: E702
     t = c - e0 - e2
     if t > 0.0:
         t3 = t * t * t
-        vol += t3
-        m0 += t3
-        m2 += t3
-        tm += t3 * t
+        vol += t3; m0 += t3; m2 += t3; tm += t3 * t  # noqa: E702
     t = c - e1 - e2
     if t > 0.0:
         t3 = t * t * t
-        vol += t3
-        m1 += t3
-        m2 += t3
-        tm += t3 * t
+        vol += t3; m1 += t3; m2 += t3; tm += t3 * t  # noqa: E702
     k = 1.0 / (6.0 * a0 * a1 * a2)
     vol *= k
     if not vol > 1e-9 * box:
@@ -147,6 +132,36 @@ def _drag(k: FloatArray, r: FloatArray, v0: float, v1: float, v2: float, f: floa
 
 
 @njit(cache=True, nogil=True)
+def _hull_centre(r: FloatArray, c_0: float, c_1: float, c_2: float, x0: float, x1: float, x2: float,
+                 v0: float, v1: float, v2: float, w0: float, w1: float, w2: float
+                 ) -> tuple[float, float, float, float, float, float]:  # pragma: no cover - compiled
+    """Position and velocity of a hull centre off the body origin: r_c = R c, v += (R ω) × r_c."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]
+    rc0 = r00 * c_0 + r01 * c_1 + r02 * c_2
+    rc1 = r10 * c_0 + r11 * c_1 + r12 * c_2
+    rc2 = r20 * c_0 + r21 * c_1 + r22 * c_2
+    ww0 = r00 * w0 + r01 * w1 + r02 * w2
+    ww1 = r10 * w0 + r11 * w1 + r12 * w2
+    ww2 = r20 * w0 + r21 * w1 + r22 * w2
+    return (x0 + rc0, x1 + rc1, x2 + rc2,
+            v0 + ww1 * rc2 - ww2 * rc1, v1 + ww2 * rc0 - ww0 * rc2, v2 + ww0 * rc1 - ww1 * rc0)
+
+
+@njit(cache=True, nogil=True)
+def _ahead(r: FloatArray, x2: float, v2: float, w0: float, w1: float, w2: float, lead_s: float
+           ) -> tuple[float, float, float, float]:  # pragma: no cover - compiled
+    """Hull height and world +z in the hull frame extrapolated ``lead_s`` ahead
+    (d/dt (R^T e_z) = −ω_local × (R^T e_z)); unchanged without a lead."""
+    r20, r21, r22 = r[6], r[7], r[8]
+    if lead_s == 0.0:
+        return x2, r20, r21, r22
+    n0, n1, n2 = (r20 - lead_s * (w1 * r22 - w2 * r21), r21 - lead_s * (w2 * r20 - w0 * r22),
+                  r22 - lead_s * (w0 * r21 - w1 * r20))
+    inv = 1.0 / math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    return x2 + lead_s * v2, n0 * inv, n1 * inv, n2 * inv
+
+
+@njit(cache=True, nogil=True)
 def water_wrenches(consts: FloatArray, ids: NDArray[np.int64], dof: NDArray[np.int64],
                    xpos: FloatArray, xmat: FloatArray, xipos: FloatArray, qvel: FloatArray,
                    enabled: NDArray[np.bool_], loss_m3: FloatArray, box_m3: FloatArray,
@@ -175,22 +190,8 @@ def water_wrenches(consts: FloatArray, ids: NDArray[np.int64], dof: NDArray[np.i
         a = dof[b]
         v0, v1, v2, w0, w1, w2 = qvel[a], qvel[a + 1], qvel[a + 2], qvel[a + 3], qvel[a + 4], qvel[a + 5]
         if c_0 != 0.0 or c_1 != 0.0 or c_2 != 0.0:
-            rc0 = r00 * c_0 + r01 * c_1 + r02 * c_2
-            rc1 = r10 * c_0 + r11 * c_1 + r12 * c_2
-            rc2 = r20 * c_0 + r21 * c_1 + r22 * c_2
-            ww0 = r00 * w0 + r01 * w1 + r02 * w2
-            ww1 = r10 * w0 + r11 * w1 + r12 * w2
-            ww2 = r20 * w0 + r21 * w1 + r22 * w2
-            x0, x1, x2 = x0 + rc0, x1 + rc1, x2 + rc2
-            v0, v1, v2 = v0 + ww1 * rc2 - ww2 * rc1, v1 + ww2 * rc0 - ww0 * rc2, v2 + ww0 * rc1 - ww1 * rc0
-        n0, n1, n2 = r20, r21, r22
-        z = x2
-        if lead_s != 0.0:
-            z = x2 + lead_s * v2
-            n0, n1, n2 = (r20 - lead_s * (w1 * r22 - w2 * r21), r21 - lead_s * (w2 * r20 - w0 * r22),
-                          r22 - lead_s * (w0 * r21 - w1 * r20))
-            inv = 1.0 / math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-            n0, n1, n2 = n0 * inv, n1 * inv, n2 * inv
+            x0, x1, x2, v0, v1, v2 = _hull_centre(r, c_0, c_1, c_2, x0, x1, x2, v0, v1, v2, w0, w1, w2)
+        z, n0, n1, n2 = _ahead(r, x2, v2, w0, w1, w2, lead_s)
         vol, y0, y1, y2 = submerged_one(h0, h1, h2, n0, n1, n2, level - z)
         if vol == 0.0:
             continue
@@ -199,13 +200,10 @@ def water_wrenches(consts: FloatArray, ids: NDArray[np.int64], dof: NDArray[np.i
         py = x1 + r10 * y0 + r11 * y1 + r12 * y2
         pz = x2 + r20 * y0 + r21 * y1 + r22 * y2
         com = xipos[ids[b]]
-        if multi[b]:
-            _drag(k, r, v0 - vel[b, 0], v1 - vel[b, 1], v2, f, w_all[b], w_all.shape[1], stations,
-                  px - com[0], py - com[1], pz - com[2], w0, w1, w2, out)
-        else:
-            one[0] = w_all[b, centre]
-            _drag(k, r, v0 - vel[b, 0], v1 - vel[b, 1], v2, f, one, 1, stations,
-                  px - com[0], py - com[1], pz - com[2], w0, w1, w2, out)
+        one[0] = w_all[b, centre]  # a short hull samples the current at its centre only
+        cur, nk = (w_all[b], w_all.shape[1]) if multi[b] else (one, 1)
+        _drag(k, r, v0 - vel[b, 0], v1 - vel[b, 1], v2, f, cur, nk, stations,
+              px - com[0], py - com[1], pz - com[2], w0, w1, w2, out)
         fx, fy, fz, tx, ty, tz = out[0], out[1], out[2], out[3], out[4], out[5]
         fb = rhog * vol * (1.0 - loss_m3[b] / box_m3[b])
         sc = min(1.0, vol * k[19])

@@ -129,9 +129,9 @@ class MujocoOptions:
             line of sight.
         diagnostics_every_step: read the peaks of :meth:`MujocoTruth.diagnostics` (largest
             contact force, chassis acceleration) after every physics step, so a single-step peak
-            is never missed (default; one ``mj_step`` call and a few array reads per step, ≈ 6 %
-            of an episode's CPU at 20 ms); false reads them after every control update only (the
-            last step of each hold).
+            is never missed (default; one ``mj_step`` call and one compiled read per step, ≈ 2 µs:
+            ≈ 7 % of the physics CPU at 20 ms on land); false reads them after every control
+            update only (the last step of each hold).
     """
 
     timestep_s: float = spec(0.02, lo=0.0, hi=0.02, lo_open=True)
