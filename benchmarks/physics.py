@@ -440,8 +440,9 @@ def end_to_end(scenarios: list[str], planners: list[str], seeds: list[int], comp
     warm = time.process_time() - t0
     out = ["## End to end: `run_episode` at mujoco fidelity, all defaults", "",
            f"CPU time (``time.process_time``) per episode; load average {os.getloadavg()[0]:.1f} on "
-           f"{os.cpu_count()} cores. The process's one-off start (the compiled kernels loaded from "
-           f"their cache, plus Scenario I's build, one short episode): {warm:.2f} s. Columns: the "
+           f"{os.cpu_count()} cores. The process's first episode (the compiled kernels loaded from "
+           f"their cache, Scenario I built, one greedy episode; importing numba is not in it): "
+           f"{warm:.2f} s. Columns: the "
            "first seed with its model build, the real-time factor over the other seeds (model "
            "reused), the planner's and the physics' (``MujocoTruth.step``) shares of their CPU, "
            "and what the rest would give with an infinitely fast planner.", "",
