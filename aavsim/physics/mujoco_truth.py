@@ -284,7 +284,6 @@ class MujocoTruth:
         self._veh_lin, self._veh_dof6 = dofs(self._veh, 3), dofs(self._veh, 6)
         self._vic_body = np.array([t.body_id for t in self._vic], dtype=np.int64)
         self._vic_lin = dofs(self._vic, 3)
-        self._ones3 = np.ones(3)
         self._warn_ids = np.array([int(getattr(mujoco.mjtWarning, w)) for w in FATAL_WARNINGS], dtype=np.int64)
         self._warn_number, self._qpos, self._qvel = d.warning.number, d.qpos, d.qvel
         self._water_mocap = self.arena.water_mocap
@@ -349,16 +348,6 @@ class MujocoTruth:
         self._wet_a = np.zeros(self._nv, dtype=bool)
 
     # -- state -------------------------------------------------------------------------
-    def _vehicle_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        d = self.data
-        pos = d.xpos[self._veh_body]
-        mat = d.xmat[self._veh_body]
-        heading = np.arctan2(mat[:, 3], mat[:, 0])  # chassis +x projected on the ground
-        lin = d.qvel[self._veh_lin]
-        # Yaw rate: world z of the body-frame angular velocity (third row of R).
-        yaw_rate = (mat[:, 6:9] * d.qvel[self._veh_lin + 3]) @ self._ones3
-        return pos, heading, lin, yaw_rate
-
     def _speed(self, pos: FloatArray, heading: FloatArray, lin: FloatArray) -> tuple[FloatArray, BoolArray]:
         """Speed along the heading (over ground on land, through the water when wet: the
         :func:`~aavsim.physics.control.measured_speed` of the current (0, −w) at the chassis,
