@@ -238,6 +238,7 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
     t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.01)
     lin = t.arena.vehicles[0].dof_adr + np.arange(3)
     seen: list[float] = []
+    forces: list[float] = []
 
     class Spy:
         def __getattr__(self, name: str) -> object:
@@ -248,11 +249,15 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
             for _ in range(nstep):
                 mujoco.mj_step(m, d)
                 seen.append(float(np.linalg.norm(d.qacc[lin])))
+                # Elliptic cone: a contact's normal force is its first constraint row.
+                forces.append(float(d.efc_force[d.contact.efc_address[:d.ncon]].max()) if d.ncon else 0.0)
 
     monkeypatch.setattr(mujoco_truth, "mujoco", Spy())
     _run(t, [(1.0, 0.0)] * 4)
     assert len(seen) == 400
-    assert t.diagnostics()["peak_accel_mps2"] == pytest.approx(max(seen), rel=1e-12)
+    diag = t.diagnostics()
+    assert diag["peak_accel_mps2"] == pytest.approx(max(seen), rel=1e-12)
+    assert max(forces) > 0.0 and diag["peak_contact_force_N"] == max(forces)
     t.close()
 
 
