@@ -6,6 +6,9 @@ The normal force of contact ``i`` comes from the constraint forces ``efc_force``
 the pyramidal friction cone (MuJoCo's default) the normal force is the sum of the contact's
 ``2 (dim − 1)`` pyramid-edge forces; with the elliptic cone it is the first row. This is what
 ``mujoco.mj_contactForce`` returns as the normal component, for all contacts in a few numpy calls.
+With the elliptic cone (the arena's) the MuJoCo world reads them with the compiled
+:meth:`ContactMonitor.sample_compiled` and :meth:`ContactMonitor.sample_peaks_compiled`
+(:mod:`aavsim.physics._kernels`): the same loads and peaks, one call each.
 """
 
 from __future__ import annotations
@@ -17,6 +20,8 @@ from typing import Any
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
+
+from aavsim.physics import _kernels
 
 FloatArray = NDArray[np.float64]
 
@@ -59,6 +64,12 @@ class ContactMonitor:
         self.wheel_loads_n = np.zeros((n, 4))
         self._init_vehicle_contacts(vehicles)
         self._vel_prev: list[float] = [0.0] * (3 * n)
+        #: The compiled reads (:meth:`sample_compiled`, :meth:`sample_peaks_compiled`): the peaks
+        #: mirrored in an array (force, |a|, |a|²) the kernels update, and views captured once.
+        self._peaks = np.zeros(3)
+        self._lin_c = np.ascontiguousarray(self._lin)
+        self._qacc = data.qacc
+        self._loads_flat = self.wheel_loads_n.reshape(-1)  # a view
         self.reset()
 
     def _init_vehicle_contacts(self, vehicles: Sequence[Any]) -> None:
@@ -87,6 +98,7 @@ class ContactMonitor:
         self._near = self._vv
         self.peak_window_accel_mps2 = 0.0
         self._vel_prev = self.data.qvel[self._lin_flat].tolist()
+        self._peaks[:] = 0.0
 
     def normal_forces(self) -> FloatArray:
         """(ncon,) normal force of every active contact (N)."""
@@ -227,6 +239,45 @@ class ContactMonitor:
             if t - self._last_touch.get(key, -math.inf) > CONTACT_EVENT_GAP_S:
                 self.vehicle_contacts += 1
             self._last_touch[key] = t
+
+    def sample_compiled(self) -> None:
+        """:meth:`sample` by one compiled call (:func:`aavsim.physics._kernels.contact_loads`,
+        the same values); the pyramidal cone takes :meth:`sample`."""
+        if not self._elliptic:
+            self.sample()
+            return
+        d = self.data
+        con = d.contact
+        k, accel = _kernels.contact_loads(d.efc_force, con.efc_address, con.geom, d.ncon, self._slot,
+                                          self._loads_flat, self._qacc, self._lin_c, self._peaks)
+        if k >= 0:
+            self.peak_force_n = float(self._peaks[0])
+            self.peak_body = self._body_name(int(con.geom[k, 0]), int(con.geom[k, 1]))
+        if accel:
+            self.peak_accel_mps2, self._peak_a2 = float(self._peaks[1]), float(self._peaks[2])
+        self.after_update()
+
+    def sample_peaks_compiled(self) -> None:
+        """:meth:`sample_peaks` by one compiled call (:func:`aavsim.physics._kernels.step_peaks`;
+        the same peaks, the acceleration's exact |a|² read every step instead of after the
+        bound); the contacts are read here only when the largest constraint force passes the
+        peak. The pyramidal cone takes :meth:`sample_peaks`."""
+        if not self._elliptic:
+            self.sample_peaks()
+            return
+        d = self.data
+        flags = _kernels.step_peaks(d.efc_force, d.nefc, d.ncon, self._qacc, self._lin_c, self._peaks)
+        if flags & 1:
+            self.peak_accel_mps2, self._peak_a2 = float(self._peaks[1]), float(self._peaks[2])
+        if flags & 2:
+            con = d.contact
+            normal = d.efc_force[con.efc_address[:d.ncon]]
+            if normal.max() > self.peak_force_n:
+                k = int(normal.argmax())
+                self.peak_force_n = float(normal[k])
+                self._peaks[0] = self.peak_force_n
+                self.peak_body = self._body_name(int(con.geom1[k]), int(con.geom2[k]))
+        self.after_step()
 
     def _body_name(self, g1: int, g2: int) -> str:
         """Name of the contact's body that is not the world (terrain) body."""

@@ -46,9 +46,10 @@ dry-friction torque ``brake_mu · m g r / 4`` on every spin joint (``dof_frictio
 constraint and so stable at any timestep.
 
 :meth:`Controller.set_command` (once per period) is numpy; :meth:`Controller.update` (every
-control update, the hot path) runs per vehicle in plain Python floats and writes all actuators
-with one indexed assignment — for a few vehicles ~2.8× faster than numpy calls on 3-element
-arrays (≈ 35 µs instead of ≈ 95 µs per update for 3 vehicles, ``benchmarks/physics.py speed``).
+control update) runs per vehicle in plain Python floats and writes all actuators with one indexed
+assignment. The MuJoCo world runs the same operations compiled
+(:func:`aavsim.physics._kernels.control_update` with :meth:`Controller.kernel_arrays`: ≈ 3 µs
+instead of ≈ 25 µs per update for 3 vehicles, measurements included; bit-identical, tested).
 """
 
 from __future__ import annotations
@@ -233,6 +234,9 @@ class Controller:
         veh = scenario.vehicle
         self._L, self._W = veh.wheelbase_m, veh.track_m
         self._integral = [0.0] * n
+        #: The integral terms of the compiled path (:meth:`kernel_arrays`), kept apart from the
+        #: Python path's list; a controller is driven by one of the two.
+        self._integral_a = np.zeros(n)
         self._a_ff = np.zeros(n)
         self._v0 = np.zeros(n)
         self._vmax = np.full(n, veh.land.max_speed_mps)
@@ -265,7 +269,8 @@ class Controller:
         self._frictionloss = frictionloss
         self._brake_ids = actuators.brakes.reshape(-1).astype(np.int64)
 
-    def set_command(self, controls: FloatArray, states: FloatArray, depth_ref_m: float) -> None:
+    def set_command(self, controls: FloatArray, states: FloatArray, depth_ref_m: float,
+                    wet: BoolArray | None = None) -> None:
         """Start a period: clip (f, φ) to each vehicle's medium and fix the references.
 
         The medium's box and speed cap are the world model's (:func:`aavsim.world.control_bounds`
@@ -276,10 +281,15 @@ class Controller:
             states: (N, 4) measured (p_m, q_m, v_mps, θ_rad); v along the heading, through the
                 water when wet.
             depth_ref_m: the true river level d_ref (m).
+            wet: (N,) ``aavsim.world.in_river`` at the states' positions when the caller has
+                it already (default: computed here).
         """
         x = np.asarray(states, dtype=float).reshape(-1, 4)
         veh = self.scenario.vehicle
-        bounds = world.control_bounds(x, depth_ref_m, self.scenario.terrain, veh)
+        if wet is None:
+            wet = world.in_river(self.scenario.terrain, x[:, world.P], x[:, world.Q], depth_ref_m)
+        lim = world.medium_limits(veh)
+        bounds = np.where(wet[:, None], lim[1], lim[0])  # world.control_bounds
         c = world.clip_controls(np.asarray(controls, dtype=float).reshape(-1, 2), bounds)
         f, phi = c[:, 0], c[:, 1]
         T = self.scenario.episode.step_s
@@ -290,13 +300,40 @@ class Controller:
         k = world.kinematic_constants(self.scenario.terrain, self.scenario.river, self.scenario.vehicle, T)
         self._rate = world.heading_change(self._v0, f, phi, self._vmax, k) / T
         self._theta0 = x[:, world.THETA].copy()
-        self._wet = world.in_river(self.scenario.terrain, x[:, world.P], x[:, world.Q], depth_ref_m)
+        self._wet = np.asarray(wet, dtype=bool)
         self._may_hold = (self._a_ff <= 0.0) & ~self._wet
         # Plain-float copies for the per-update hot path (:meth:`update`).
         self._period = list(zip(self._v0.tolist(), self._a_ff.tolist(), self._vmax.tolist(),
                                 self._steer_max.tolist(), self._rate.tolist(), self._theta0.tolist(),
                                 (-phi).tolist(), self._wet.tolist(), self._may_hold.tolist(),
                                 strict=True))
+        #: The same per-period values as an (N, 9) array for the compiled path (bools as 0/1).
+        self._period_a = np.array(self._period, dtype=float).reshape(-1, 9)
+
+    def kernel_arrays(self, k_jet: float) -> tuple[FloatArray, IntArray, FloatArray, IntArray, IntArray]:
+        """The controller's constants for the compiled update
+        (:func:`aavsim.physics._kernels.control_update`): the gains vector (``k_jet``, the jets'
+        submersion per metre of depth, included), the (N, ≤6) actuator ids and their (N, ≤6, 2)
+        ranges per vehicle (steer, drive, thrust), the four widths and the (N, k) brake dofs.
+
+        Raises:
+            ValueError: more than two steering, drive or thrust actuators per vehicle (the
+                compiled update handles up to two of each).
+        """
+        g, n = self.gains, len(self._mass)
+        n_steer, n_drive, n_thrust, n_brake = self._widths
+        if max(n_steer, n_drive, n_thrust) > 2:
+            raise ValueError("the compiled controller drives at most two actuators of each kind")
+        gains = np.array([g.speed_kp_per_s, g.speed_ki_per_s2, g.integral_limit_n, g.heading_k_per_s,
+                          g.min_speed_mps, float(g.steer_mode == "direct"), g.brake_speed_mps,
+                          g.yaw_thrust_n_per_radps, g.max_yaw_thrust_n, g.traction_mu, g.slip_limit_mps,
+                          self.act.wheel_radius_m, self._L, 0.5 * self._W, k_jet,
+                          float(g.steer_mode != "direct" and n_thrust == 2)])
+        width = n_steer + n_drive + n_thrust
+        ids = self._ctrl_ids.reshape(n, width) if n else np.zeros((0, width), dtype=np.int64)
+        bounds = np.array(self._bounds, dtype=float).reshape(n, width, 2)
+        return (gains, np.ascontiguousarray(ids), bounds, np.array(self._widths, dtype=np.int64),
+                np.ascontiguousarray(self._brake_ids.reshape(n, n_brake)))
 
     def update(self, ctrl: FloatArray, t_s: float, dt_s: float, speed_mps: FloatArray | Sequence[float],
                heading_rad: FloatArray | Sequence[float],
