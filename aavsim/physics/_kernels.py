@@ -217,26 +217,35 @@ def water_wrenches(consts: FloatArray, ids: NDArray[np.int64], dof: NDArray[np.i
         wz = rise * rise_par[0]
         _drag(k, r, v0 - vel[b, 0], v1 - vel[b, 1], v2 - wz, f, cur, nk, stations,
               px - com[0], py - com[1], pz - com[2], w0, w1, w2, out)
-        fx, fy, fz, tx, ty, tz = out[0], out[1], out[2], out[3], out[4], out[5]
-        fb = rhog * vol * (1.0 - loss_m3[b] / box_m3[b])
-        sc = min(1.0, vol * k[19])
-        fk = (rho * vol + sc * k[20])
-        ex2, ex3 = acc[b, 0], acc[b, 1]
-        fx += fk * ex2
-        fy += fk * ex3
-        fv = fb
-        if rise != 0.0:
-            fv += (rho * vol + min(1.0, vol * k[19]) * k[21]) * rise * rise_par[1]
-        fz += fv
-        ax, ay = px - com[0], py - com[1]
-        tx += ay * fv
-        ty -= ax * fv
-        tx -= (pz - com[2]) * fk * ex3
-        ty += (pz - com[2]) * fk * ex2
-        tz += ax * fk * ex3 - ay * fk * ex2
-        row[0], row[1], row[2], row[3], row[4], row[5] = fx, fy, fz, tx, ty, tz
+        _pressure_forces(k, vol, rho, rhog * vol * (1.0 - loss_m3[b] / box_m3[b]), acc[b, 0], acc[b, 1],
+                         rise, rise_par[1], px - com[0], py - com[1], pz - com[2], out)
+        row[0], row[1], row[2], row[3], row[4], row[5] = out[0], out[1], out[2], out[3], out[4], out[5]
         frac[b] = f
-        scale[b] = sc
+        scale[b] = min(1.0, vol * k[19])
+
+
+@njit(cache=True, nogil=True)
+def _pressure_forces(k: FloatArray, vol: float, rho: float, fb: float, ex2: float, ex3: float, rise: float,
+                     rise_accel: float, ax: float, ay: float, az: float, out: FloatArray
+                     ) -> None:  # pragma: no cover - compiled
+    """Add buoyancy ``fb`` and the horizontal and vertical Froude–Krylov and added-mass forces
+    of the accelerating water to the drag wrench ``out`` (arm (ax, ay, az) from the CoM to the
+    submerged centroid), as ``WaterForces._body_wrench`` does."""
+    fx, fy, fz, tx, ty, tz = out[0], out[1], out[2], out[3], out[4], out[5]
+    sc = min(1.0, vol * k[19])
+    fk = (rho * vol + sc * k[20])
+    fx += fk * ex2
+    fy += fk * ex3
+    fv = fb
+    if rise != 0.0:
+        fv += (rho * vol + min(1.0, vol * k[19]) * k[21]) * rise * rise_accel
+    fz += fv
+    tx += ay * fv
+    ty -= ax * fv
+    tx -= az * fk * ex3
+    ty += az * fk * ex2
+    tz += ax * fk * ex3 - ay * fk * ex2
+    out[0], out[1], out[2], out[3], out[4], out[5] = fx, fy, fz, tx, ty, tz
 
 
 @njit(cache=True, nogil=True)
