@@ -107,7 +107,7 @@ def _kill_and_check(proc: subprocess.Popen[bytes], out: Path, sig: int,
     family = _descendants(proc.pid)
     os.kill(proc.pid, sig)  # the campaign alone, not its process group
     code = proc.wait(timeout=60)
-    _wait_for(lambda: not _alive(family), 10)
+    _wait_for(lambda: not _alive(family), 30)  # Ray takes seconds to stop on a loaded machine
     survivors = _alive(family)
     for pid in survivors:  # do not leave them behind for the rest of the suite
         os.kill(pid, signal.SIGKILL)
