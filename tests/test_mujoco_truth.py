@@ -197,7 +197,8 @@ def test_diagnostics_report_peaks_warnings_and_the_timestep() -> None:
     t = MujocoTruth(_small(), np.random.default_rng(0))
     _run(t, [(1.0, 0.0)] * 2)
     diag = t.diagnostics()
-    assert set(diag) == {"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2", "warnings",
+    assert set(diag) == {"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2", "peak_accel_window_mps2",
+                         "accel_window_s", "vehicle_contacts", "peak_vehicle_contact_force_N", "warnings",
                          "timestep_s"}
     weight = t.scenario.physics.vehicle_mass_kg * 9.81
     assert 0.0 < diag["peak_contact_force_N"] < 3.0 * weight
@@ -238,6 +239,7 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
     t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.01)
     lin = t.arena.vehicles[0].dof_adr + np.arange(3)
     seen: list[float] = []
+    forces: list[float] = []
 
     class Spy:
         def __getattr__(self, name: str) -> object:
@@ -248,9 +250,81 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
             for _ in range(nstep):
                 mujoco.mj_step(m, d)
                 seen.append(float(np.linalg.norm(d.qacc[lin])))
+                # Elliptic cone: a contact's normal force is its first constraint row.
+                forces.append(float(d.efc_force[d.contact.efc_address[:d.ncon]].max()) if d.ncon else 0.0)
 
     monkeypatch.setattr(mujoco_truth, "mujoco", Spy())
     _run(t, [(1.0, 0.0)] * 4)
     assert len(seen) == 400
-    assert t.diagnostics()["peak_accel_mps2"] == pytest.approx(max(seen), rel=1e-12)
+    diag = t.diagnostics()
+    assert diag["peak_accel_mps2"] == pytest.approx(max(seen), rel=1e-12)
+    assert max(forces) > 0.0 and diag["peak_contact_force_N"] == max(forces)
     t.close()
+
+
+def test_a_floating_victim_rides_the_walking_river_level_and_stays_in_sight() -> None:
+    # Eq (4)'s level walk (the paper's sigma 0.1 m per step) raises and lowers the water; the
+    # water column moves with it, so a victim that is not sinking stays at its draft and in sight
+    # (seen 96 % of these steps; 55 % when the surface moved through still water).
+    s = _small(river={"depth_ref_m": 2.0, "depth_walk_var_m2": 0.01})
+    seen, moved = [], []
+    for seed in range(4):
+        t = MujocoTruth(s, np.random.default_rng(seed))
+        levels = []
+        for _ in range(60):
+            t.step(np.zeros((1, 2)), np.array([True]), np.array([False]))
+            seen.append(bool(t.line_of_sight(0, np.array([0]))[0]))
+            levels.append(t.depth_ref())
+        t.close()
+        moved.append(np.ptp(levels))
+    assert min(moved) > 0.4  # the level did move, by metres
+    assert np.mean(seen) >= 0.9
+
+
+@pytest.mark.parametrize("name", ["I", "III"])
+def test_compiled_updates_are_bit_identical_to_the_python_reference(name: str,
+                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled per-update kernels (water, measurements, controller, added mass) and the
+    plain-Python reference give the same physics bit for bit: random commands on land and
+    afloat, sinking victims, victims removed, 40 periods (state, controls, brakes, armature,
+    diagnostics)."""
+    from aavsim.config import load_scenario
+
+    scenario = load_scenario(name)
+    runs = []
+    for compiled in (False, True):
+        monkeypatch.setattr(MujocoTruth, "compiled", compiled)
+        truth = MujocoTruth(scenario, np.random.default_rng(5))
+        rng = np.random.default_rng(9)
+        n, m = len(scenario.vehicles), len(scenario.targets)
+        rows = []
+        for k in range(40):
+            controls = np.column_stack([rng.uniform(-1.5, 1.5, n), rng.uniform(-0.6, 0.6, n)])
+            active = np.arange(m) >= k // 15
+            truth.step(controls, active, rng.random(m) < 0.2)
+            d, mdl = truth.data, truth.model
+            rows.append(np.concatenate([d.qpos, d.qvel, d.ctrl, mdl.dof_frictionloss, mdl.dof_armature]))
+        runs.append((np.array(rows), truth.diagnostics()))
+        truth.close()
+    assert np.array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1] == runs[1][1]
+
+
+@pytest.mark.parametrize("terrain", ["planes", "heightfield"])
+def test_line_of_sight_from_every_vehicle_at_once_equals_one_vehicle_at_a_time(terrain: str) -> None:
+    """``line_of_sight_all`` (what the sensors call) gives each vehicle's ``line_of_sight``:
+    victims across the valley, one buried in a bank, one under the surface."""
+    import mujoco
+
+    from aavsim.config import load_scenario
+
+    t = MujocoTruth(load_scenario("III"), np.random.default_rng(0), terrain_collision=terrain)
+    v = t.arena.victims
+    t.data.qpos[v[1].qpos_adr:v[1].qpos_adr + 3] = (30.0, 20.0, 1.0)  # buried in the east bank
+    t.data.qpos[v[2].qpos_adr + 2] -= 1.0  # under water
+    mujoco.mj_forward(t.model, t.data)
+    ids = np.arange(3, dtype=np.int64)
+    every = t.line_of_sight_all(ids)
+    assert every.shape == (3, 3) and every[:, 0].all() and not every[:, 1:].any()
+    assert np.array_equal(every, np.array([t.line_of_sight(i, ids) for i in range(3)]))
+    assert t.line_of_sight_all(np.zeros(0, dtype=np.int64)).shape == (3, 0)

@@ -266,3 +266,72 @@ def test_scalar_kernel_matches_the_vectorised_submerged_box() -> None:
     np.testing.assert_allclose(one[:, 0], vol, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(one[:, 1:], cen, atol=1e-6)
     assert 0.0 < np.mean(vol > 0) < 1.0 and np.any(vol == 8 * np.prod(half, axis=1))  # wet, dry, full
+
+
+def _ride_the_level(moving_water: bool) -> float:
+    """A floating victim while the surface rises at 0.1 m/s for 5 s and falls for 5 s; the
+    largest depth (m) of the top of its box under the surface after the first 0.5 s."""
+    half, level0, rate = (0.85, 0.225, 0.05), 5.0, 0.1
+    draft = 75.0 / (RHO * 4 * half[0] * half[1])
+    m, d = _box_world(75.0, half, z0=level0 + half[2] - draft)
+    w = _water(m, half, victim=True)
+    m.dof_armature[2] = w.added_mass[0, 2]  # heave added mass, as the MuJoCo world applies it
+    mujoco.mj_setConst(m, d)  # a lone free body's mass matrix is cached (dof_M0)
+    mujoco.mj_forward(m, d)
+    dt, worst, level, speed = m.opt.timestep, 0.0, level0, 0.0
+    for k in range(round(10.0 / dt)):
+        new = rate if k * dt < 5.0 else -rate
+        if moving_water:
+            w.level_rate_mps, w.level_accel_mps2 = new, (new - speed) / dt
+        speed = new
+        level += speed * dt
+        w.apply(d, level)
+        mujoco.mj_step(m, d)
+        if k * dt > 0.5:
+            worst = max(worst, level - (d.qpos[2] + half[2]))
+    return worst
+
+
+def test_victim_rises_and_falls_with_the_water_surface() -> None:
+    # The water column rises with its surface (continuity), so a nearly neutral body rides it;
+    # a surface plane moving through still water would leave the body behind.
+    assert _ride_the_level(moving_water=True) < 0.02
+    assert _ride_the_level(moving_water=False) > 0.05
+
+
+def test_compiled_kernel_is_bit_identical_to_the_scalar_reference() -> None:
+    """The compiled pass over all bodies gives exactly the scalar Python reference's wrenches,
+    submersion fractions, added-mass scales and centre currents: Scenario III's six bodies
+    (three hulls off their body origin, three victims) at random heights, tilts and velocities
+    across the water level, with a lead, a sinking victim, a turbulent flow, a moving surface and
+    a disabled body."""
+    from aavsim.config import load_scenario
+    from aavsim.physics import MujocoTruth
+
+    truth = MujocoTruth(load_scenario("III"), np.random.default_rng(0))
+    m, d, w = truth.model, truth.data, truth.water
+    rng = np.random.default_rng(3)
+    free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    w.buoyancy_loss_m3[4] = 0.004
+    w.water_velocity_mps[3:] = rng.normal(0.0, 0.3, (3, 2))
+    w.water_accel_mps2[3:] = rng.normal(0.0, 0.1, (3, 2))
+    checked = 0
+    for trial in range(60):
+        for j in free:
+            a, v = m.jnt_qposadr[j], m.jnt_dofadr[j]
+            d.qpos[a:a + 3] = (rng.uniform(-30.0, 30.0), rng.uniform(-20.0, 20.0), rng.uniform(-2.0, 2.0))
+            d.qpos[a + 3:a + 7] = Rotation.from_rotvec(rng.normal(0.0, 0.4, 3)).as_quat(scalar_first=True)
+            d.qvel[v:v + 6] = rng.normal(0.0, 1.5, 6)
+        mujoco.mj_kinematics(m, d)
+        w.enabled[:] = True
+        w.enabled[5] = trial % 3 != 0
+        # The surface still, then rising or falling with the water column (every other trial).
+        w.level_rate_mps, w.level_accel_mps2 = (0.0, 0.0) if trial % 2 else tuple(rng.normal(0.0, 0.2, 2))
+        for lead in (0.0, 0.05):
+            ref = w.compute_scalar(d.xpos, d.xmat, d.xipos, d.qvel, 0.5, lead)
+            frac, scale, centre = w.fraction.copy(), w.added_scale.copy(), w.centre_speed_mps.copy()
+            got = w.compute(d.xpos, d.xmat, d.xipos, d.qvel, 0.5, lead)
+            assert np.array_equal(got, ref) and np.array_equal(w.fraction, frac)
+            assert np.array_equal(w.added_scale, scale) and np.array_equal(w.centre_speed_mps, centre)
+            checked += int(np.count_nonzero((frac > 0.0) & (frac < 1.0)))
+    assert checked > 50  # partly submerged bodies were among them

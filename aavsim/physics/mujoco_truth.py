@@ -17,15 +17,21 @@ One period T (the planner's step) is ``T / (Δt · n_hold)`` control updates; ea
    and the diagnostics (:mod:`aavsim.physics.contacts`),
 6. calls ``on_substep(sim_time_s)``.
 
-Steps 1–3 run in plain Python floats over the few vehicles and bodies (one gather per MuJoCo
-array, views into ``mjData`` captured once): numpy call overhead on 3-element arrays, not
-arithmetic, was what they cost (``benchmarks/results/physics.md``).
+Steps 1–3 and the reads of step 5 are compiled kernels (:mod:`aavsim.physics._kernels`, numba;
+views into ``mjData`` captured once): on a handful of vehicles and bodies numpy's per-call
+overhead, not arithmetic, was what the Python versions cost. The plain-Python versions stay as
+the reference (``MujocoTruth.compiled = False``): both give the same physics bit for bit
+(``tests/test_mujoco_truth.py``, ``benchmarks/results/physics.md``).
 
 World stream, per period: the victims' turbulent perturbations (two normals per victim, in
 victim order, :class:`aavsim.drift.Turbulence` over T), then the eq (4) river walk. Inside the
 period the physical water level ramps linearly from d_ref[k] to d_ref[k+1] (a 0.1 m jump of the
 whole river surface in one physics step would kick every hull in heave); the water mocap plane
-and the current follow the ramped level.
+and the current follow the ramped level, and the water itself rises with its surface
+(``WaterForces.level_rate_mps``: the drag acts on velocities relative to it). A plane moving
+through still water would instead leave a nearly neutral victim behind: before this, with eq (4)'s
+0.1 m-per-step walk, victims that were not sinking spent about two thirds of the time more than
+5 cm under the surface.
 
 Victims: each feels the water velocity ``w(p, q) + u`` (the eq (1) current plus its own
 Ornstein–Uhlenbeck perturbation u, linear in time over the period, so its acceleration is
@@ -69,8 +75,9 @@ from aavsim import world
 from aavsim.config import Scenario, build_options, spec
 from aavsim.drift import Turbulence
 from aavsim.errors import ConfigError, PhysicsError
+from aavsim.physics import _kernels
 from aavsim.physics.contacts import ContactMonitor
-from aavsim.physics.control import Controller, ControllerGains, WheelState, actuator_map, measured_speed
+from aavsim.physics.control import Controller, ControllerGains, WheelState, actuator_map
 from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
 
 #: Called after each physics sub-step with the sim time in s (:class:`aavsim.sim.truth.Truth`).
@@ -126,9 +133,9 @@ class MujocoOptions:
             line of sight.
         diagnostics_every_step: read the peaks of :meth:`MujocoTruth.diagnostics` (largest
             contact force, chassis acceleration) after every physics step, so a single-step peak
-            is never missed (default; one ``mj_step`` call and a few array reads per step, ≈ 6 %
-            of an episode's CPU at 20 ms); false reads them after every control update only (the
-            last step of each hold).
+            is never missed (default; one ``mj_step`` call and one compiled read per step, ≈ 2 µs:
+            ≈ 7 % of the physics CPU at 20 ms on land); false reads them after every control
+            update only (the last step of each hold).
     """
 
     timestep_s: float = spec(0.02, lo=0.0, hi=0.02, lo_open=True)
@@ -211,6 +218,11 @@ class MujocoTruth:
     """
 
     fidelity = "mujoco"
+    #: Per-update work (water forces, vehicle measurements, controller, added mass) by the
+    #: compiled kernels of :mod:`aavsim.physics._kernels` (default) or, when false, by the
+    #: plain-Python reference code: bit-identical results (``tests/test_mujoco_truth.py``); the
+    #: switch is read when a world is created (the speed benchmark's "before").
+    compiled: bool = True
 
     @property
     def scene(self) -> MujocoTruth:
@@ -244,6 +256,10 @@ class MujocoTruth:
                                      frictionloss=self.model.dof_frictionloss,
                                      added_mass_kg=self.water.added_mass[:self._nv, 0])
         self._init_indices()
+        self._fast = bool(type(self).compiled)
+        self.water.compiled = self._fast
+        if self._fast:
+            self._init_kernel()
         self._init_state()
 
     def _init_water(self, params: WaterParams) -> None:
@@ -272,13 +288,12 @@ class MujocoTruth:
         self._veh_lin, self._veh_dof6 = dofs(self._veh, 3), dofs(self._veh, 6)
         self._vic_body = np.array([t.body_id for t in self._vic], dtype=np.int64)
         self._vic_lin = dofs(self._vic, 3)
-        self._ones3 = np.ones(3)
-        self._warn_ids = np.array([int(getattr(mujoco.mjtWarning, w)) for w in FATAL_WARNINGS])
+        self._warn_ids = np.array([int(getattr(mujoco.mjtWarning, w)) for w in FATAL_WARNINGS], dtype=np.int64)
         self._warn_number, self._qpos, self._qvel = d.warning.number, d.qpos, d.qvel
         self._water_mocap = self.arena.water_mocap
         self._ray_group = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
         self._ray_geom = np.zeros(1, dtype=np.int32)
-        self._contacts = ContactMonitor(self.model, self.data, self._veh, self._dt)
+        self._contacts = ContactMonitor(self.model, self.data, self._veh, self._dt, self._dt * self._hold)
         self._jet_sites = np.array([v.jet_sites for v in self._veh], dtype=np.int64).reshape(-1, 2)
         self._spin_dofs = np.array([[self.model.jnt_dofadr[j] for j in v.wheel_joints[:2]]
                                     for v in self._veh], dtype=np.int64).reshape(-1, 2)
@@ -287,6 +302,34 @@ class MujocoTruth:
         self._arm_dofs = six[:, [0, 1, 2, 5]].ravel()
         self._arm_base_l = self.model.dof_armature[self._arm_dofs].reshape(-1, 4).tolist()
         self._am_l = self.water.added_mass.tolist()
+
+    def _init_kernel(self) -> None:
+        """Arrays and views the compiled per-update kernels take (captured once)."""
+        m, d, c = self.model, self.data, self.controller
+        self._kgains, self._kctrl_ids, self._kbounds, self._kwidths, self._kbrakes = \
+            c.kernel_arrays(0.5 / JET_RADIUS_M)
+        self._kidx = np.column_stack([self._veh_body, self._veh_dof6[:, 0], self._jet_sites,
+                                      self._spin_dofs]).astype(np.int64).reshape(self._nv, 6)
+        self._kvconst = np.column_stack([self._veh_weight_l, self._veh_lin_drag_l, self._veh_quad_drag_l,
+                                         c._mass, c._mass_land, c._mass_water, c._brake_nm]
+                                        ).astype(float).reshape(self._nv, 7)
+        self._arm_dofs4 = np.ascontiguousarray(self._arm_dofs.reshape(-1, 4))
+        self._arm_base = np.array(self._arm_base_l, dtype=float).reshape(-1, 4)
+        self._am = np.ascontiguousarray(self.water.added_mass, dtype=float)
+        self._views = (d.xmat, d.qvel, d.site_xpos, d.ctrl, m.dof_frictionloss, m.dof_armature)
+        self._wet_a = np.zeros(self._nv, dtype=bool)
+
+    def _update_compiled(self, level: float, t_s: float, dt_s: float) -> None:
+        """:meth:`_control_inputs`, :meth:`Controller.update` and :meth:`_set_added_mass` in two
+        compiled calls (the same operations)."""
+        k, c, w = _kernels, self.controller, self.water
+        xmat, qvel, site_xpos, ctrl, frictionloss, armature = self._views
+        k.control_update(xmat, qvel, site_xpos, ctrl, frictionloss, self._kidx, self._wet_a,
+                         w.centre_speed_mps, w.fraction, self._contacts.wheel_loads_n, self._kvconst,
+                         c._period_a, c._integral_a, self._kgains, self._kctrl_ids, self._kbounds,
+                         self._kwidths, self._kbrakes, level, t_s, dt_s)
+        k.added_mass_armature(xmat, w.body_ids, w.added_scale, self._am, self._arm_base, self._arm_dofs4,
+                              armature)
 
     def _init_state(self) -> None:
         """Victims at the local river velocity (as in the kinematic world), water at d_ref."""
@@ -306,27 +349,27 @@ class MujocoTruth:
         mujoco.mj_forward(m, d)
         self._last_targets = self._target_rows()
         self._wet_l = [False] * self._nv
+        self._wet_a = np.zeros(self._nv, dtype=bool)
 
     # -- state -------------------------------------------------------------------------
-    def _vehicle_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    def _speed(self, pos: FloatArray, heading: FloatArray, lin: FloatArray) -> tuple[FloatArray, BoolArray]:
+        """Speed along the heading (over ground on land, through the water when wet: the
+        :func:`~aavsim.physics.control.measured_speed` of the current (0, −w) at the chassis,
+        the same operations with the depth taken once) and whether each vehicle is wet."""
+        s = self.scenario
+        depth = world.river_depth(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
+        wet = depth > 0.0
+        w = world.surface_speed(s.river, depth)
+        # lin − (0, −w) where wet: x − 0 is x exactly, so only the y component changes.
+        vy = lin[:, 1] - np.where(wet, -w, 0.0)
+        return np.asarray(lin[:, 0] * np.cos(heading) + vy * np.sin(heading), dtype=float), wet
+
+    def vehicle_states(self) -> FloatArray:
         d = self.data
         pos = d.xpos[self._veh_body]
         mat = d.xmat[self._veh_body]
         heading = np.arctan2(mat[:, 3], mat[:, 0])  # chassis +x projected on the ground
-        lin = d.qvel[self._veh_lin]
-        # Yaw rate: world z of the body-frame angular velocity (third row of R).
-        yaw_rate = (mat[:, 6:9] * d.qvel[self._veh_lin + 3]) @ self._ones3
-        return pos, heading, lin, yaw_rate
-
-    def _speed(self, pos: FloatArray, heading: FloatArray, lin: FloatArray) -> FloatArray:
-        s = self.scenario
-        wet = world.in_river(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
-        cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
-        return measured_speed(lin, heading, cur, wet)
-
-    def vehicle_states(self) -> FloatArray:
-        pos, heading, lin, _ = self._vehicle_arrays()
-        v = np.maximum(self._speed(pos, heading, lin), 0.0)
+        v = np.maximum(self._speed(pos, heading, d.qvel[self._veh_lin])[0], 0.0)
         return np.column_stack([pos[:, 0], pos[:, 1], v, heading])
 
     def vehicle_poses(self) -> FloatArray:
@@ -369,6 +412,9 @@ class MujocoTruth:
 
     def _check(self, update: int) -> None:
         """Raise :class:`PhysicsError` after a fatal MuJoCo warning or a non-finite state."""
+        if self._fast and not _kernels.state_check(self._warn_number, self._warn_ids, self._qpos,
+                                                        self._qvel):
+            return
         if self._warn_number[self._warn_ids].any():
             where = f"(update {update} of {self._n_updates} in the period)"
             d = self.data
@@ -390,17 +436,26 @@ class MujocoTruth:
         dt_update = self._dt * self._hold
         d_start = self._d_ref
         d_end = world.depth_ref_walk(d_start, s.river.depth_walk_var_m2, self._rng)
+        rate_before, rate = self.water.level_rate_mps, (d_end - d_start) / period
         d = self.data
         for u in range(self._n_updates):
-            level = d_start + (d_end - d_start) * (u + 1) / self._n_updates
-            d.mocap_pos[self._water_mocap, 2] = level
+            # The water rises with its surface; its vertical speed changes over the first hold.
+            self.water.level_rate_mps = 0.5 * (rate_before + rate) if u == 0 else rate
+            self.water.level_accel_mps2 = (rate - rate_before) / dt_update if u == 0 else 0.0
+            # Forces see the level at the hold's middle (as the turbulence); the surface plane
+            # (sensing, rendering) ends the hold at its end value.
+            level = d_start + (d_end - d_start) * (u + 0.5) / self._n_updates
+            d.mocap_pos[self._water_mocap, 2] = d_start + (d_end - d_start) * (u + 1) / self._n_updates
             if len(self._vic):  # the turbulent perturbation at the middle of this hold
                 self.water.water_velocity_mps[self._nv:] = self._u0 + self._du * ((u + 0.5) / self._n_updates)
             self.water.apply(d, level, self._lead_s)
-            speeds, headings, yaws, resists, wheels = self._control_inputs(level)
-            self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists,
-                                   wheels)
-            self._set_added_mass()
+            if self._fast:
+                self._update_compiled(level, u * dt_update, dt_update)
+            else:
+                speeds, headings, yaws, resists, wheels = self._control_inputs(level)
+                self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists,
+                                       wheels)
+                self._set_added_mass()
             if self._parked.size:  # hold parked victims against gravity
                 d.xfrc_applied[self._parked] = self._park_wrench
             self._advance(t0 + u * dt_update, on_substep)
@@ -426,7 +481,10 @@ class MujocoTruth:
                 done += n
                 self.sim_time_s = t_start + done * self._dt
                 on_substep(self.sim_time_s)
-        self._contacts.sample()
+        if self._fast:
+            self._contacts.sample_compiled()
+        else:
+            self._contacts.sample()
 
     def _steps(self, m: Any, d: Any, n: int, every: bool, last: bool) -> None:
         """``n`` physics steps, the peaks sampled after each one when ``every`` (but the hold's
@@ -434,7 +492,8 @@ class MujocoTruth:
         if not every:
             mujoco.mj_step(m, d, n)
             return
-        step, peaks = mujoco.mj_step, self._contacts.sample_peaks
+        step = mujoco.mj_step
+        peaks = self._contacts.sample_peaks_compiled if self._fast else self._contacts.sample_peaks
         for _ in range(n - 1 if last else n):
             step(m, d)
             peaks()
@@ -461,13 +520,15 @@ class MujocoTruth:
             if self.turbulence.accel_noise_m2ps3 > 0.0:
                 self._du = self.turbulence.step(self._u0, period, self._rng) - self._u0
             self.water.water_accel_mps2[self._nv:] = self._du / period
-        pos, heading, lin, _ = self._vehicle_arrays()
-        wet = world.in_river(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
-        cur = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
+        d = self.data
+        pos = d.xpos[self._veh_body]
+        mat = d.xmat[self._veh_body]
+        heading = np.arctan2(mat[:, 3], mat[:, 0])  # chassis +x projected on the ground
+        v, wet = self._speed(pos, heading, d.qvel[self._veh_lin])
         self._wet_l = wet.tolist()
-        v = measured_speed(lin, heading, cur, wet)
+        self._wet_a = np.ascontiguousarray(wet, dtype=bool)
         self.controller.set_command(controls, np.column_stack([pos[:, 0], pos[:, 1], v, heading]),
-                                    self._d_ref)
+                                    self._d_ref, wet)
 
     def _set_added_mass(self) -> None:
         """Added mass scaled by submersion into the free joints' armature: world x/y from the
@@ -521,13 +582,19 @@ class MujocoTruth:
 
         Returns:
             ``{"peak_contact_force_N": float, "peak_contact_body": str, "peak_accel_mps2": float,
-            "warnings": {name: count}, "timestep_s": float}``: the largest contact normal force
-            (N) and the body that felt it (the non-terrain body of the contact), the largest
-            chassis acceleration (m/s², the kinematic acceleration of the chassis origin, so
-            gravity is excluded), every MuJoCo warning raised (name → count; a fatal one also
-            ends the episode), and the MuJoCo timestep (s). Forces and accelerations are sampled
-            after every physics step (``diagnostics_every_step``, the default), or after every
-            control update only (the last physics step of each hold) when it is false.
+            "peak_accel_window_mps2": float, "accel_window_s": float, "vehicle_contacts": int,
+            "peak_vehicle_contact_force_N": float, "warnings": {name: count},
+            "timestep_s": float}``: the largest contact normal force (N) and the body that felt
+            it (the non-terrain body of the contact); the largest chassis acceleration (m/s², of
+            the chassis origin, so gravity is excluded) in one physics step, |q̈|, and averaged
+            over each control update, |v(t_k) − v(t_{k−1})| / W with W = ``accel_window_s`` the
+            update interval (0.1 s at every timestep by default): the sustained acceleration,
+            not a single step's; the number of vehicle–vehicle (fender)
+            contact events and the largest total normal force between two vehicles (N); every
+            MuJoCo warning raised (name → count; a fatal one also ends the episode), and the
+            MuJoCo timestep (s). Forces and accelerations are sampled after every physics step
+            (``diagnostics_every_step``, the default), or after every control update only (the
+            last physics step of each hold) when it is false.
         """
         return self._contacts.diagnostics() if self._closed is None else dict(self._closed)
 
@@ -544,6 +611,15 @@ class MujocoTruth:
         ends = d.xpos[bodies] + d.xmat[bodies][:, [2, 5, 8]] * half_z[:, None]  # body z axis
         level = float(d.mocap_pos[self._water_mocap, 2])
         return self.line_of_sight_points(vehicle, ends) & (ends[:, 2] >= level - SURFACE_TOLERANCE_M)
+
+    def line_of_sight_all(self, targets: NDArray[np.int64]) -> BoolArray:
+        """(N, K) :meth:`line_of_sight` from every vehicle at once: with the planes terrain the
+        analytic answer does not depend on the vehicle and is computed once."""
+        idx = np.asarray(targets, dtype=np.int64)
+        if self.options.terrain_collision != "planes" or not idx.size:
+            return np.array([self.line_of_sight(i, idx) for i in range(self._nv)], dtype=bool
+                            ).reshape(self._nv, idx.size)
+        return np.tile(self.line_of_sight(0, idx), (self._nv, 1))
 
     def line_of_sight_points(self, vehicle: int, points_m: FloatArray) -> BoolArray:
         """Terrain line of sight from a vehicle's sensor site to world points (K, 3) in m (for

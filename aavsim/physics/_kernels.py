@@ -1,0 +1,531 @@
+"""Compiled per-update kernels of the MuJoCo world (numba, ``nopython`` mode, IEEE arithmetic).
+
+Per control update the MuJoCo world (:class:`aavsim.physics.MujocoTruth`) runs a few compiled
+calls instead of Python over vehicles and bodies: the water forces of every floating body
+(:func:`hull_depths`, :func:`surface_speeds`, :func:`water_wrenches`), the vehicles'
+measurements and low-level controller (:func:`control_update`), the added mass
+(:func:`added_mass_armature`), the contact loads and peaks (:func:`contact_loads`,
+:func:`step_peaks` after every physics step) and the state check (:func:`state_check`). Each is
+the plain-Python reference (``WaterForces.compute_scalar``, ``MujocoTruth._control_inputs``,
+``Controller.update``, ``MujocoTruth._set_added_mass``, ``ContactMonitor.sample`` /
+``sample_peaks``) operation for operation and in the same order, so the results are
+bit-identical: no ``fastmath`` (no reassociation, no fused multiply–add), Python's ``min``/``max``
+and float ``%`` semantics, the C library's ``atan2``/``cos``/``sin``/``tan`` as Python's ``math``
+calls, and numpy's own ``log`` kept outside the kernels where the reference used numpy
+(``tests/test_water.py``, ``tests/test_mujoco_truth.py`` check equality). The maths is in
+:mod:`aavsim.physics.water`, :mod:`aavsim.physics.control` and :mod:`aavsim.physics.contacts`.
+
+The kernels are compiled on first use and cached on disk (``cache=True``, next to this file or
+in numba's user cache directory): a fresh cache costs a few seconds once per installation;
+afterwards a process pays ≈ 0.5 s CPU once (importing numba and loading the kernels), not per
+episode.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+#: Smallest normal component used by the closed-form volume (as :mod:`aavsim.physics.water`).
+N_EPS = 1e-4
+
+
+@njit(cache=True, nogil=True)
+def submerged_one(h0: float, h1: float, h2: float, n0: float, n1: float, n2: float,
+                  c_depth: float) -> tuple[float, float, float, float]:  # pragma: no cover - compiled
+    """Submerged volume (m³) and centroid (box frame, m) of one box: the scalar closed form of
+    :func:`aavsim.physics.water.submerged_box`."""
+    a0 = n0 if n0 > 0.0 else -n0
+    a1 = n1 if n1 > 0.0 else -n1
+    a2 = n2 if n2 > 0.0 else -n2
+    if a0 < N_EPS:
+        a0 = N_EPS
+    if a1 < N_EPS:
+        a1 = N_EPS
+    if a2 < N_EPS:
+        a2 = N_EPS
+    e0, e1, e2 = 2.0 * a0 * h0, 2.0 * a1 * h1, 2.0 * a2 * h2
+    reach = e0 + e1 + e2
+    c = c_depth + 0.5 * reach
+    box = 8.0 * h0 * h1 * h2
+    if c >= reach:
+        return box, 0.0, 0.0, 0.0
+    if c <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    t3 = c * c * c
+    vol, m0, m1, m2, tm = t3, 0.0, 0.0, 0.0, t3 * c
+    t = c - e0
+    if t > 0.0:
+        t3 = -t * t * t
+        vol += t3; m0 += t3; tm += t3 * t  # noqa: E702
+    t = c - e1
+    if t > 0.0:
+        t3 = -t * t * t
+        vol += t3; m1 += t3; tm += t3 * t  # noqa: E702
+    t = c - e0 - e1
+    if t > 0.0:
+        t3 = t * t * t
+        vol += t3; m0 += t3; m1 += t3; tm += t3 * t  # noqa: E702
+    t = c - e2
+    if t > 0.0:
+        t3 = -t * t * t
+        vol += t3; m2 += t3; tm += t3 * t  # noqa: E702
+    t = c - e0 - e2
+    if t > 0.0:
+        t3 = t * t * t
+        vol += t3; m0 += t3; m2 += t3; tm += t3 * t  # noqa: E702
+    t = c - e1 - e2
+    if t > 0.0:
+        t3 = t * t * t
+        vol += t3; m1 += t3; m2 += t3; tm += t3 * t  # noqa: E702
+    k = 1.0 / (6.0 * a0 * a1 * a2)
+    vol *= k
+    if not vol > 1e-9 * box:
+        return 0.0, 0.0, 0.0, 0.0
+    vol = min(vol, box)
+    tm *= k
+    y0 = (m0 * k * 2.0 * h0 + tm / (4.0 * a0)) / vol
+    y1 = (m1 * k * 2.0 * h1 + tm / (4.0 * a1)) / vol
+    y2 = (m2 * k * 2.0 * h2 + tm / (4.0 * a2)) / vol
+    return (vol, (y0 - h0) * math.copysign(1.0, n0), (y1 - h1) * math.copysign(1.0, n1),
+            (y2 - h2) * math.copysign(1.0, n2))
+
+
+@njit(cache=True, nogil=True)
+def _drag(k: FloatArray, r: FloatArray, v0: float, v1: float, v2: float, f: float,
+          w_cur: FloatArray, nk: int, stations: FloatArray, a0: float, a1: float, a2: float,
+          w0: float, w1: float, w2: float, out: FloatArray) -> None:  # pragma: no cover - compiled
+    """Drag over the ``nk`` current stations and the rotational damping, world force and torque
+    about the CoM into ``out[:6]`` (``WaterForces._drag``)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]
+    h0, l0, l1, l2, q0, q1, q2 = k[0], k[7], k[8], k[9], k[10], k[11], k[12]
+    fs = f / nk
+    fx = fy = fz = tx = ty = tz = 0.0
+    for j in range(nk):
+        vy = v1 + w_cur[j]
+        u0 = r00 * v0 + r10 * vy + r20 * v2
+        u1 = r01 * v0 + r11 * vy + r21 * v2
+        u2 = r02 * v0 + r12 * vy + r22 * v2
+        fl0 = -fs * (l0 * u0 + q0 * abs(u0) * u0)
+        fl1 = -fs * (l1 * u1 + q1 * abs(u1) * u1)
+        fl2 = -fs * (l2 * u2 + q2 * abs(u2) * u2)
+        gx = r00 * fl0 + r01 * fl1 + r02 * fl2
+        gy = r10 * fl0 + r11 * fl1 + r12 * fl2
+        gz = r20 * fl0 + r21 * fl1 + r22 * fl2
+        s = (stations[j] if nk > 1 else 0.0) * h0
+        ax, ay, az = a0 + r00 * s, a1 + r10 * s, a2 + r20 * s
+        fx, fy, fz = fx + gx, fy + gy, fz + gz
+        tx, ty, tz = tx + ay * gz - az * gy, ty + az * gx - ax * gz, tz + ax * gy - ay * gx
+    k0, k1, k2, kq0, kq1, kq2 = k[13], k[14], k[15], k[16], k[17], k[18]
+    tl0 = -f * (k0 * w0 + kq0 * abs(w0) * w0)
+    tl1 = -f * (k1 * w1 + kq1 * abs(w1) * w1)
+    tl2 = -f * (k2 * w2 + kq2 * abs(w2) * w2)
+    out[0], out[1], out[2] = fx, fy, fz
+    out[3] = tx + r00 * tl0 + r01 * tl1 + r02 * tl2
+    out[4] = ty + r10 * tl0 + r11 * tl1 + r12 * tl2
+    out[5] = tz + r20 * tl0 + r21 * tl1 + r22 * tl2
+
+
+@njit(cache=True, nogil=True)
+def _hull_centre(r: FloatArray, c_0: float, c_1: float, c_2: float, x0: float, x1: float, x2: float,
+                 v0: float, v1: float, v2: float, w0: float, w1: float, w2: float
+                 ) -> tuple[float, float, float, float, float, float]:  # pragma: no cover - compiled
+    """Position and velocity of a hull centre off the body origin: r_c = R c, v += (R ω) × r_c."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]
+    rc0 = r00 * c_0 + r01 * c_1 + r02 * c_2
+    rc1 = r10 * c_0 + r11 * c_1 + r12 * c_2
+    rc2 = r20 * c_0 + r21 * c_1 + r22 * c_2
+    ww0 = r00 * w0 + r01 * w1 + r02 * w2
+    ww1 = r10 * w0 + r11 * w1 + r12 * w2
+    ww2 = r20 * w0 + r21 * w1 + r22 * w2
+    return (x0 + rc0, x1 + rc1, x2 + rc2,
+            v0 + ww1 * rc2 - ww2 * rc1, v1 + ww2 * rc0 - ww0 * rc2, v2 + ww0 * rc1 - ww1 * rc0)
+
+
+@njit(cache=True, nogil=True)
+def _ahead(r: FloatArray, x2: float, v2: float, w0: float, w1: float, w2: float, lead_s: float
+           ) -> tuple[float, float, float, float]:  # pragma: no cover - compiled
+    """Hull height and world +z in the hull frame extrapolated ``lead_s`` ahead
+    (d/dt (R^T e_z) = −ω_local × (R^T e_z)); unchanged without a lead."""
+    r20, r21, r22 = r[6], r[7], r[8]
+    if lead_s == 0.0:
+        return x2, r20, r21, r22
+    n0, n1, n2 = (r20 - lead_s * (w1 * r22 - w2 * r21), r21 - lead_s * (w2 * r20 - w0 * r22),
+                  r22 - lead_s * (w0 * r21 - w1 * r20))
+    inv = 1.0 / math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    return x2 + lead_s * v2, n0 * inv, n1 * inv, n2 * inv
+
+
+@njit(cache=True, nogil=True)
+def _rise_share(rise_par: FloatArray, p: float, z: float, level: float) -> float:  # pragma: no cover - compiled
+    """``WaterForces._rise_share``: the share of the surface's vertical motion the water at
+    east position ``p`` and height ``z`` follows."""
+    bed = rise_par[3] * p if p > 0.0 else -rise_par[2] * p
+    if level <= bed:
+        return 0.0
+    return min(1.0, max(0.0, (z - bed) / (level - bed)))
+
+
+@njit(cache=True, nogil=True)
+def water_wrenches(consts: FloatArray, ids: NDArray[np.int64], dof: NDArray[np.int64],
+                   xpos: FloatArray, xmat: FloatArray, xipos: FloatArray, qvel: FloatArray,
+                   enabled: NDArray[np.bool_], loss_m3: FloatArray, box_m3: FloatArray,
+                   vel: FloatArray, acc: FloatArray, w_all: FloatArray, multi: NDArray[np.bool_],
+                   stations: FloatArray, centre: int, level: float, lead_s: float, rhog: float,
+                   rho: float, xfrc: FloatArray, frac: FloatArray, scale: FloatArray,
+                   rise_par: FloatArray) -> None:  # pragma: no cover - compiled
+    """Every floating body's world wrench about its CoM into ``xfrc[ids[b]]`` (``xfrc_applied``),
+    its submersion fraction into ``frac[b]`` and added-mass scale into ``scale[b]``
+    (``WaterForces._body_wrench``, operation for operation). ``rise_par``: the surface's
+    vertical speed (m/s) and acceleration (m/s²), the terrain's west and east slopes."""
+    out = np.zeros(6)
+    one = np.zeros(1)
+    for b in range(ids.shape[0]):
+        row = xfrc[ids[b]]
+        frac[b] = 0.0
+        scale[b] = 0.0
+        row[:] = 0.0
+        if not enabled[b]:
+            continue
+        k = consts[b]
+        h0, h1, h2, c_0, c_1, c_2, inv_box = k[0], k[1], k[2], k[3], k[4], k[5], k[6]
+        r = xmat[ids[b]]
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]
+        p = xpos[ids[b]]
+        x0, x1, x2 = p[0], p[1], p[2]
+        a = dof[b]
+        v0, v1, v2, w0, w1, w2 = qvel[a], qvel[a + 1], qvel[a + 2], qvel[a + 3], qvel[a + 4], qvel[a + 5]
+        if c_0 != 0.0 or c_1 != 0.0 or c_2 != 0.0:
+            x0, x1, x2, v0, v1, v2 = _hull_centre(r, c_0, c_1, c_2, x0, x1, x2, v0, v1, v2, w0, w1, w2)
+        z, n0, n1, n2 = _ahead(r, x2, v2, w0, w1, w2, lead_s)
+        vol, y0, y1, y2 = submerged_one(h0, h1, h2, n0, n1, n2, level - z)
+        if vol == 0.0:
+            continue
+        f = vol * inv_box
+        px = x0 + r00 * y0 + r01 * y1 + r02 * y2
+        py = x1 + r10 * y0 + r11 * y1 + r12 * y2
+        pz = x2 + r20 * y0 + r21 * y1 + r22 * y2
+        com = xipos[ids[b]]
+        one[0] = w_all[b, centre]  # a short hull samples the current at its centre only
+        cur, nk = (w_all[b], w_all.shape[1]) if multi[b] else (one, 1)
+        rise = _rise_share(rise_par, x0, pz, level) if rise_par[0] != 0.0 or rise_par[1] != 0.0 else 0.0
+        wz = rise * rise_par[0]
+        _drag(k, r, v0 - vel[b, 0], v1 - vel[b, 1], v2 - wz, f, cur, nk, stations,
+              px - com[0], py - com[1], pz - com[2], w0, w1, w2, out)
+        _pressure_forces(k, vol, rho, rhog * vol * (1.0 - loss_m3[b] / box_m3[b]), acc[b, 0], acc[b, 1],
+                         rise, rise_par[1], px - com[0], py - com[1], pz - com[2], out)
+        row[0], row[1], row[2], row[3], row[4], row[5] = out[0], out[1], out[2], out[3], out[4], out[5]
+        frac[b] = f
+        scale[b] = min(1.0, vol * k[19])
+
+
+@njit(cache=True, nogil=True)
+def _pressure_forces(k: FloatArray, vol: float, rho: float, fb: float, ex2: float, ex3: float, rise: float,
+                     rise_accel: float, ax: float, ay: float, az: float, out: FloatArray
+                     ) -> None:  # pragma: no cover - compiled
+    """Add buoyancy ``fb`` and the horizontal and vertical Froude–Krylov and added-mass forces
+    of the accelerating water to the drag wrench ``out`` (arm (ax, ay, az) from the CoM to the
+    submerged centroid), as ``WaterForces._body_wrench`` does."""
+    fx, fy, fz, tx, ty, tz = out[0], out[1], out[2], out[3], out[4], out[5]
+    sc = min(1.0, vol * k[19])
+    fk = (rho * vol + sc * k[20])
+    fx += fk * ex2
+    fy += fk * ex3
+    fv = fb
+    if rise != 0.0:
+        fv += (rho * vol + min(1.0, vol * k[19]) * k[21]) * rise * rise_accel
+    fz += fv
+    tx += ay * fv
+    ty -= ax * fv
+    tx -= az * fk * ex3
+    ty += az * fk * ex2
+    tz += ax * fk * ex3 - ay * fk * ex2
+    out[0], out[1], out[2], out[3], out[4], out[5] = fx, fy, fz, tx, ty, tz
+
+
+@njit(cache=True, nogil=True)
+def hull_depths(ids: NDArray[np.int64], xpos: FloatArray, xmat: FloatArray, center: FloatArray,
+                station_m: FloatArray, slope_west: float, slope_east: float, level: float,
+                depth: FloatArray, log_arg: FloatArray) -> None:  # pragma: no cover - compiled
+    """River depth ``max(0, d_ref − z(p))`` at each hull's current stations into ``depth``
+    (B, K) and ``max(depth, 1e-300)`` into ``log_arg`` (the argument of eq (1)'s logarithm,
+    which numpy takes so that it is numpy's ``log`` as in :func:`aavsim.world.surface_speed`).
+
+    The station's east position is ``p = x + (R c)_x + s_k R_00`` (hull centre ``c``, station
+    offset ``s_k``); the same operations as ``WaterForces._surface_speeds`` and
+    :func:`aavsim.world.river_depth`, in the same order."""
+    for b in range(ids.shape[0]):
+        r = xmat[ids[b]]
+        cp = xpos[ids[b], 0] + ((r[0] * center[b, 0] + r[1] * center[b, 1]) + r[2] * center[b, 2])
+        for j in range(depth.shape[1]):
+            p = cp + station_m[b, j] * r[0]
+            z = -slope_west * p if p < 0.0 else slope_east * p
+            d = level - z
+            if d < 0.0:
+                d = 0.0
+            depth[b, j] = d
+            log_arg[b, j] = d if d >= 1e-300 or d != d else 1e-300
+
+
+@njit(cache=True, nogil=True)
+def surface_speeds(c1_mps: float, c2: float, depth: FloatArray, log_d: FloatArray,
+                   out: FloatArray) -> None:  # pragma: no cover - compiled
+    """Eq (1) from the depths and their logarithms: ``max(C1 (ln d + C2), 0) · [d > 0]`` into
+    ``out`` (:func:`aavsim.world.surface_speed_kernel`, the same operations)."""
+    for b in range(depth.shape[0]):
+        for j in range(depth.shape[1]):
+            w = c1_mps * (log_d[b, j] + c2)
+            if w < 0.0:
+                w = 0.0
+            out[b, j] = w * (1.0 if depth[b, j] > 0.0 else 0.0)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _py_max(a: float, b: float) -> float:  # pragma: no cover - compiled
+    """Python's ``max(a, b)`` for floats (the first unless the second is larger)."""
+    return b if b > a else a
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _py_min(a: float, b: float) -> float:  # pragma: no cover - compiled
+    """Python's ``min(a, b)`` for floats (the first unless the second is smaller)."""
+    return b if b < a else a
+
+
+#: Columns of the controller's per-period array (``Controller.set_command``).
+P_V0, P_AFF, P_VMAX, P_STEER_MAX, P_RATE, P_THETA0, P_DELTA_DIRECT, P_WET, P_MAY_HOLD = range(9)
+#: Entries of the gains vector (``Controller.kernel_gains``).
+(G_KP, G_KI, G_LIM, G_HEADING, G_VMIN, G_DIRECT, G_BRAKE_V, G_YAW_K, G_MAX_YAW, G_MU, G_SLIP,
+ G_RADIUS, G_LENGTH, G_HALF_TRACK, G_K_JET, G_DIFFERENTIAL) = range(16)
+#: Columns of the per-vehicle constants (``MujocoTruth``): weight (N), hull linear and quadratic
+#: surge drag, mass, feed-forward mass on land and afloat (kg), brake torque (N·m).
+V_WEIGHT, V_LIN, V_QUAD, V_MASS, V_MASS_LAND, V_MASS_WATER, V_BRAKE = range(7)
+#: Columns of the per-vehicle indices: chassis body, free-joint dof, left/right jet site,
+#: left/right front spin dof.
+I_BODY, I_DOF, I_JET_L, I_JET_R, I_SPIN_L, I_SPIN_R = range(6)
+
+
+@njit(cache=True, nogil=True)
+def _vehicle_input(xmat: FloatArray, qvel: FloatArray, site_xpos: FloatArray, idx: NDArray[np.int64],
+                   wet: bool, centre_speed: float, frac: float, vc: FloatArray, level: float,
+                   k_jet: float) -> tuple[float, float, float, float, float, float]:  # pragma: no cover
+    """One vehicle's speed along the heading, heading, yaw rate, known resistance and the jets'
+    submersion (``MujocoTruth._control_inputs``, the same operations)."""
+    r = xmat[idx[I_BODY]]
+    a = idx[I_DOF]
+    vx, vy, w0, w1, w2 = qvel[a], qvel[a + 1], qvel[a + 3], qvel[a + 4], qvel[a + 5]
+    th = math.atan2(r[3], r[0])
+    if wet:
+        vy += centre_speed
+    v = vx * math.cos(th) + vy * math.sin(th)
+    yaw = r[6] * w0 + r[7] * w1 + r[8] * w2
+    resist = vc[V_WEIGHT] * r[6] + frac * (vc[V_LIN] + vc[V_QUAD] * abs(v)) * v
+    jl = (level - site_xpos[idx[I_JET_L], 2]) * k_jet + 0.5
+    jr = (level - site_xpos[idx[I_JET_R], 2]) * k_jet + 0.5
+    return v, th, yaw, resist, _py_min(_py_max(jl, 0.0), 1.0), _py_min(_py_max(jr, 0.0), 1.0)
+
+
+@njit(cache=True, nogil=True)
+def _force(p: FloatArray, g: FloatArray, vc: FloatArray, integral: FloatArray, i: int, t_s: float,
+           ki_dt: float, v: float, resist: float) -> tuple[float, bool]:  # pragma: no cover
+    """Longitudinal force demand and the brake hold (``Controller._force``)."""
+    a_ff = p[P_AFF]
+    v_ref_raw = p[P_V0] + a_ff * t_s
+    v_ref = _py_min(_py_max(v_ref_raw, 0.0), p[P_VMAX])
+    if v_ref_raw != v_ref:
+        a_ff = 0.0
+    err = v_ref - v
+    bv = g[G_BRAKE_V]
+    if v_ref < bv and abs(v) < bv and p[P_MAY_HOLD] != 0.0:
+        integral[i] = 0.0
+        return 0.0, True
+    m = vc[V_MASS]
+    lim = g[G_LIM]
+    x = _py_min(_py_max(integral[i] + ki_dt * m * err, -lim), lim)
+    integral[i] = x
+    m_eff = vc[V_MASS_WATER] if p[P_WET] != 0.0 else vc[V_MASS_LAND]
+    return m_eff * a_ff + m * g[G_KP] * err + x + resist, False
+
+
+@njit(cache=True, nogil=True)
+def _steer(p: FloatArray, g: FloatArray, t_s: float, v: float, heading: float
+           ) -> tuple[float, float]:  # pragma: no cover - compiled
+    """Bicycle steering angle and commanded turn rate (``Controller._steer``)."""
+    if g[G_DIRECT] != 0.0:
+        return p[P_DELTA_DIRECT], 0.0
+    rate = p[P_RATE]
+    e_theta = p[P_THETA0] + rate * t_s - heading
+    r_cmd = rate + g[G_HEADING] * (math.pi - (math.pi - e_theta) % (2.0 * math.pi))
+    return math.atan(g[G_LENGTH] * r_cmd / _py_max(v, g[G_VMIN])), r_cmd
+
+
+@njit(cache=True, nogil=True)
+def _drive_one(g: FloatArray, force_n: float, v: float, load: float, spin: float
+               ) -> float:  # pragma: no cover - compiled
+    """One driven wheel's torque (``Controller._drive``)."""
+    r = g[G_RADIUS]
+    cap = g[G_MU] * load * r
+    tau = _py_min(_py_max(force_n * r, -cap), cap)
+    slip = spin * r - v
+    if tau * slip > 0.0 and abs(slip) > g[G_SLIP]:
+        tau = 0.0
+    return tau
+
+
+@njit(cache=True, nogil=True)
+def control_update(xmat: FloatArray, qvel: FloatArray, site_xpos: FloatArray, ctrl: FloatArray,
+                   frictionloss: FloatArray, idx: NDArray[np.int64], wet: NDArray[np.bool_],
+                   centre_speed: FloatArray, fraction: FloatArray, wheel_loads: FloatArray,
+                   vconst: FloatArray, period: FloatArray, integral: FloatArray, g: FloatArray,
+                   ctrl_ids: NDArray[np.int64], bounds: FloatArray, widths: NDArray[np.int64],
+                   brake_ids: NDArray[np.int64], level: float, t_s: float, dt_s: float
+                   ) -> None:  # pragma: no cover - compiled
+    """The measurements and the low-level controller of every vehicle into ``ctrl`` and the
+    brakes into ``frictionloss`` (``MujocoTruth._control_inputs`` then ``Controller.update``,
+    the same operations in the same order; :mod:`aavsim.physics.control` has the maths)."""
+    n_steer, n_drive, n_thrust, n_brake = widths[0], widths[1], widths[2], widths[3]
+    ki_dt = g[G_KI] * dt_s
+    row = np.empty(6)
+    for i in range(idx.shape[0]):
+        vc, p = vconst[i], period[i]
+        v, th, yaw, resist, jet_l, jet_r = _vehicle_input(xmat, qvel, site_xpos, idx[i], wet[i],
+                                                          centre_speed[i], fraction[i], vc, level,
+                                                          g[G_K_JET])
+        force, holding = _force(p, g, vc, integral, i, t_s, ki_dt, v, resist)
+        delta, r_cmd = _steer(p, g, t_s, v, th)
+        length, ht = g[G_LENGTH], g[G_HALF_TRACK]
+        tan_d = math.tan(_py_min(_py_max(delta, -p[P_STEER_MAX]), p[P_STEER_MAX]))
+        row[0] = math.atan2(length * tan_d, length - ht * tan_d)
+        row[1] = math.atan2(length * tan_d, length + ht * tan_d)
+        k = n_steer
+        half = 0.5 * force
+        row[k] = _drive_one(g, half, v, wheel_loads[i, 0], qvel[idx[i, I_SPIN_L]])
+        row[k + 1] = _drive_one(g, half, v, wheel_loads[i, 1], qvel[idx[i, I_SPIN_R]])
+        k += n_drive
+        base = 0.5 * force if p[P_WET] != 0.0 else 0.0
+        diff = 0.0
+        if g[G_DIFFERENTIAL] != 0.0 and base != 0.0:
+            diff = _py_min(_py_max(g[G_YAW_K] * (r_cmd - yaw), -g[G_MAX_YAW]), g[G_MAX_YAW])
+        row[k] = (base - diff) * jet_l
+        row[k + 1] = (base + diff) * jet_r
+        for j in range(n_steer + n_drive + n_thrust):
+            x, lo, hi = row[j], bounds[i, j, 0], bounds[i, j, 1]
+            ctrl[ctrl_ids[i, j]] = lo if x < lo else hi if x > hi else x
+        for j in range(n_brake):
+            frictionloss[brake_ids[i, j]] = vc[V_BRAKE] if holding else 0.0
+
+
+@njit(cache=True, nogil=True)
+def added_mass_armature(xmat: FloatArray, ids: NDArray[np.int64], scale: FloatArray, am: FloatArray,
+                        base: FloatArray, dofs: NDArray[np.int64], armature: FloatArray
+                        ) -> None:  # pragma: no cover - compiled
+    """Added mass scaled by submersion into the free joints' armature
+    (``MujocoTruth._set_added_mass``, the same operations)."""
+    for b in range(ids.shape[0]):
+        r = xmat[ids[b]]
+        cx, cy = r[0], r[3]
+        h = cx * cx + cy * cy
+        c2 = cx * cx / h if h > 1e-12 else 1.0
+        sc, ms, mw = scale[b], am[b, 0], am[b, 1]
+        armature[dofs[b, 0]] = base[b, 0] + sc * (ms * c2 + mw * (1.0 - c2))
+        armature[dofs[b, 1]] = base[b, 1] + sc * (ms * (1.0 - c2) + mw * c2)
+        armature[dofs[b, 2]] = base[b, 2] + sc * am[b, 2]
+        armature[dofs[b, 3]] = base[b, 3] + sc * am[b, 3]
+
+
+@njit(cache=True, nogil=True)
+def _accel_peak(qacc: FloatArray, lin: NDArray[np.int64]) -> float:  # pragma: no cover - compiled
+    """Largest |a|² over the vehicles of the linear free-joint accelerations ``qacc[lin[i]]``
+    (``(a_x² + a_y²) + a_z²``, numpy's order for a sum over three)."""
+    best = 0.0
+    for i in range(lin.shape[0]):
+        ax, ay, az = qacc[lin[i, 0]], qacc[lin[i, 1]], qacc[lin[i, 2]]
+        a2 = (ax * ax + ay * ay) + az * az
+        if a2 > best or i == 0:
+            best = a2
+    return best
+
+
+@njit(cache=True, nogil=True)
+def step_peaks(efc_force: FloatArray, nefc: int, ncon: int, qacc: FloatArray, lin: NDArray[np.int64],
+               peaks: FloatArray) -> int:  # pragma: no cover - compiled
+    """The per-step peak read (elliptic cones). Updates the chassis acceleration peak
+    ``peaks[1]`` (|a|, m/s²) and ``peaks[2]`` (its square) in place. Returns bit 0 set when
+    they changed, bit 1 set when the largest constraint force passes the contact-force peak
+    ``peaks[0]`` (it bounds every contact's normal force, the first row of the contact's
+    constraint), so that the caller reads the contacts."""
+    flags = 0
+    if lin.shape[0]:
+        a2 = _accel_peak(qacc, lin)
+        if a2 > peaks[2]:
+            peaks[2] = a2
+            peaks[1] = math.sqrt(a2)
+            flags = 1
+    if ncon == 0 or nefc == 0:
+        return flags
+    top = efc_force[0]
+    for j in range(1, nefc):
+        if efc_force[j] > top:
+            top = efc_force[j]
+    return flags | 2 if top > peaks[0] else flags
+
+
+#: The contact fields are strided views into MuJoCo's contact structs (layout "A"), except with
+#: at most one contact (contiguous): one explicit signature serves both, without a second
+#: compilation.
+_CONTACT_LOADS_SIG = ("Tuple((int64, boolean))(float64[::1], int32[:], int32[:, :], int64, int64[::1], "
+                      "float64[::1], float64[::1], int64[:, ::1], float64[::1])")
+
+
+@njit(_CONTACT_LOADS_SIG, cache=True, nogil=True)
+def contact_loads(efc_force: FloatArray, efc_address: NDArray[np.int32], geom: NDArray[np.int32],
+                  ncon: int, slot: NDArray[np.int64], loads: FloatArray, qacc: FloatArray,
+                  lin: NDArray[np.int64], peaks: FloatArray) -> tuple[int, bool]:  # pragma: no cover
+    """The per-update read (elliptic cones): every wheel's summed contact normal load into
+    ``loads`` (flat, slot 4·i + w, summed in contact order) and the peaks updated in place
+    (``peaks[0]`` contact force, ``peaks[1]`` |a| and ``peaks[2]`` = ``peaks[1]²``, as
+    ``ContactMonitor.sample`` sets them). Returns the index of the contact that set a new force
+    peak (−1: none) and whether the acceleration peak changed."""
+    loads[:] = 0.0
+    best, top = -1, 0.0
+    for i in range(ncon):
+        f = efc_force[efc_address[i]]
+        s = max(slot[geom[i, 0]], slot[geom[i, 1]])
+        if s >= 0:
+            loads[s] += f
+        if best < 0 or f > top:
+            best, top = i, f
+    new = -1
+    if best >= 0 and top > peaks[0]:
+        peaks[0] = top
+        new = best
+    changed = False
+    if lin.shape[0]:
+        a = math.sqrt(_accel_peak(qacc, lin))
+        if a > peaks[1]:
+            peaks[1] = a
+            peaks[2] = a * a
+            changed = True
+    return new, changed
+
+
+@njit(cache=True, nogil=True)
+def state_check(warn_number: NDArray[np.int32], warn_ids: NDArray[np.int64], qpos: FloatArray,
+                qvel: FloatArray) -> int:  # pragma: no cover - compiled
+    """0 when the state is sane; 1 when a fatal MuJoCo warning was counted (``warn_number`` at
+    ``warn_ids``); 2 when ``Σ qpos + Σ qvel`` is not finite (a NaN or infinity anywhere)."""
+    for w in warn_ids:
+        if warn_number[w] != 0:
+            return 1
+    s1 = 0.0
+    for x in qpos:
+        s1 += x
+    s2 = 0.0
+    for x in qvel:
+        s2 += x
+    return 0 if math.isfinite(s1 + s2) else 2
