@@ -241,66 +241,10 @@ def submerged_box(half: FloatArray, n_local: FloatArray, c_depth: FloatArray
     return vol, s * (y - half)
 
 
-def _submerged_one(h0: float, h1: float, h2: float, n0: float, n1: float, n2: float,
-                   c_depth: float) -> tuple[float, float, float, float]:
-    """:func:`submerged_box` for one box in plain Python floats (the hot path: for a handful of
-    bodies this is several times faster than the numpy version; the same formula, term by
-    term, tested equal). Returns ``(volume, centroid x, y, z)`` in the box frame."""
-    a0 = n0 if n0 > 0.0 else -n0
-    a1 = n1 if n1 > 0.0 else -n1
-    a2 = n2 if n2 > 0.0 else -n2
-    if a0 < _N_EPS:
-        a0 = _N_EPS
-    if a1 < _N_EPS:
-        a1 = _N_EPS
-    if a2 < _N_EPS:
-        a2 = _N_EPS
-    e0, e1, e2 = 2.0 * a0 * h0, 2.0 * a1 * h1, 2.0 * a2 * h2
-    reach = e0 + e1 + e2
-    c = c_depth + 0.5 * reach
-    box = 8.0 * h0 * h1 * h2
-    if c >= reach:
-        return box, 0.0, 0.0, 0.0
-    if c <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0
-    # Inclusion–exclusion over the vertices below the plane; vertex (1,1,1) has t = c − reach < 0.
-    t3 = c * c * c
-    vol, m0, m1, m2, tm = t3, 0.0, 0.0, 0.0, t3 * c
-    t = c - e0
-    if t > 0.0:
-        t3 = -t * t * t
-        vol += t3; m0 += t3; tm += t3 * t  # noqa: E702
-    t = c - e1
-    if t > 0.0:
-        t3 = -t * t * t
-        vol += t3; m1 += t3; tm += t3 * t  # noqa: E702
-    t = c - e0 - e1
-    if t > 0.0:
-        t3 = t * t * t
-        vol += t3; m0 += t3; m1 += t3; tm += t3 * t  # noqa: E702
-    t = c - e2
-    if t > 0.0:
-        t3 = -t * t * t
-        vol += t3; m2 += t3; tm += t3 * t  # noqa: E702
-    t = c - e0 - e2
-    if t > 0.0:
-        t3 = t * t * t
-        vol += t3; m0 += t3; m2 += t3; tm += t3 * t  # noqa: E702
-    t = c - e1 - e2
-    if t > 0.0:
-        t3 = t * t * t
-        vol += t3; m1 += t3; m2 += t3; tm += t3 * t  # noqa: E702
-    k = 1.0 / (6.0 * a0 * a1 * a2)
-    vol *= k
-    if not vol > 1e-9 * box:
-        return 0.0, 0.0, 0.0, 0.0
-    vol = min(vol, box)
-    tm *= k
-    y0 = (m0 * k * 2.0 * h0 + tm / (4.0 * a0)) / vol
-    y1 = (m1 * k * 2.0 * h1 + tm / (4.0 * a1)) / vol
-    y2 = (m2 * k * 2.0 * h2 + tm / (4.0 * a2)) / vol
-    return (vol, (y0 - h0) * math.copysign(1.0, n0), (y1 - h1) * math.copysign(1.0, n1),
-            (y2 - h2) * math.copysign(1.0, n2))
+#: :func:`submerged_box` for one box in plain Python floats (the scalar reference path): the
+#: compiled kernel's own Python source (``py_func``), so the formula is written once. Returns
+#: ``(volume, centroid x, y, z)`` in the box frame.
+_submerged_one = _kernels.submerged_one.py_func
 
 
 class WaterForces:
@@ -459,20 +403,9 @@ class WaterForces:
 
     def compute_scalar(self, xpos: FloatArray, xmat: FloatArray, xipos: FloatArray, qvel: FloatArray,
                 depth_ref_m: float, lead_s: float = 0.0) -> FloatArray:
-        """:meth:`compute` body by body in plain Python floats: the reference the compiled kernel
-        is tested against (bit for bit), and the previous implementation (``compiled = False``).
-
-        Args:
-            xpos: (nbody, 3) body origins (``data.xpos``).
-            xmat: (nbody, 9) body orientations (``data.xmat``).
-            xipos: (nbody, 3) body centres of mass (``data.xipos``).
-            qvel: (nv,) generalised velocities (``data.qvel``).
-            depth_ref_m: the true river level d_ref (the water plane is z = d_ref).
-            lead_s: evaluate the submerged volume with each hull moved and tilted ahead by its
-                linear and angular velocity over this time (half the hold interval when the forces
-                are held over several steps: it cancels the half-interval lag of the zero-order
-                hold, which would otherwise eat the heave, roll and pitch damping).
-        """
+        """:meth:`compute` body by body in plain Python floats (the same arguments): the reference
+        the compiled kernel is tested against (bit for bit), and the previous implementation
+        (``compiled = False``)."""
         ids = self.body_ids
         rot = xmat[ids]
         xp, xm, xi = xpos[ids].tolist(), rot.tolist(), xipos[ids].tolist()
