@@ -229,9 +229,13 @@ def control_bounds(state: ArrayLike, d_ref: ArrayLike, terrain: TerrainConfig,
                    vehicle: VehicleConfig) -> FloatArray:
     """Per-vehicle ``(f_max, φ_max, v_max)`` of the medium at the vehicle's position, shape (..., 3)."""
     s = np.asarray(state, dtype=float)
-    wet = in_river(terrain, s[..., P], s[..., Q], d_ref)
+    return medium_bounds(in_river(terrain, s[..., P], s[..., Q], d_ref), vehicle)
+
+
+def medium_bounds(wet: ArrayLike, vehicle: VehicleConfig) -> FloatArray:
+    """:func:`control_bounds` from whether each vehicle is in the river, shape (..., 3)."""
     lim = medium_limits(vehicle)
-    return np.where(wet[..., None], lim[1], lim[0])
+    return np.where(np.asarray(wet, dtype=bool)[..., None], lim[1], lim[0])
 
 
 def clip_controls(control: ArrayLike, bounds: ArrayLike) -> FloatArray:

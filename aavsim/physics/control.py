@@ -288,8 +288,7 @@ class Controller:
         veh = self.scenario.vehicle
         if wet is None:
             wet = world.in_river(self.scenario.terrain, x[:, world.P], x[:, world.Q], depth_ref_m)
-        lim = world.medium_limits(veh)
-        bounds = np.where(wet[:, None], lim[1], lim[0])  # world.control_bounds
+        bounds = world.medium_bounds(wet, veh)
         c = world.clip_controls(np.asarray(controls, dtype=float).reshape(-1, 2), bounds)
         f, phi = c[:, 0], c[:, 1]
         T = self.scenario.episode.step_s

@@ -77,7 +77,7 @@ from aavsim.drift import Turbulence
 from aavsim.errors import ConfigError, PhysicsError
 from aavsim.physics import _kernels
 from aavsim.physics.contacts import ContactMonitor
-from aavsim.physics.control import Controller, ControllerGains, WheelState, actuator_map
+from aavsim.physics.control import Controller, ControllerGains, WheelState, actuator_map, measured_speed
 from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
 
 #: Called after each physics sub-step with the sim time in s (:class:`aavsim.sim.truth.Truth`).
@@ -317,7 +317,6 @@ class MujocoTruth:
         self._arm_base = np.array(self._arm_base_l, dtype=float).reshape(-1, 4)
         self._am = np.ascontiguousarray(self.water.added_mass, dtype=float)
         self._views = (d.xmat, d.qvel, d.site_xpos, d.ctrl, m.dof_frictionloss, m.dof_armature)
-        self._wet_a = np.zeros(self._nv, dtype=bool)
 
     def _update_compiled(self, level: float, t_s: float, dt_s: float) -> None:
         """:meth:`_control_inputs`, :meth:`Controller.update` and :meth:`_set_added_mass` in two
@@ -352,25 +351,24 @@ class MujocoTruth:
         self._wet_a = np.zeros(self._nv, dtype=bool)
 
     # -- state -------------------------------------------------------------------------
-    def _speed(self, pos: FloatArray, heading: FloatArray, lin: FloatArray) -> tuple[FloatArray, BoolArray]:
-        """Speed along the heading (over ground on land, through the water when wet: the
+    def _planar(self) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray]:
+        """Per vehicle: chassis position (N, 3), heading (its +x projected on the ground), speed
+        along the heading (over ground on land, through the water when wet:
         :func:`~aavsim.physics.control.measured_speed` of the current (0, −w) at the chassis,
-        the same operations with the depth taken once) and whether each vehicle is wet."""
-        s = self.scenario
+        the depth taken once) and whether it is wet."""
+        s, d = self.scenario, self.data
+        pos = d.xpos[self._veh_body]
+        mat = d.xmat[self._veh_body]
+        heading = np.arctan2(mat[:, 3], mat[:, 0])
         depth = world.river_depth(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
         wet = depth > 0.0
         w = world.surface_speed(s.river, depth)
-        # lin − (0, −w) where wet: x − 0 is x exactly, so only the y component changes.
-        vy = lin[:, 1] - np.where(wet, -w, 0.0)
-        return np.asarray(lin[:, 0] * np.cos(heading) + vy * np.sin(heading), dtype=float), wet
+        current = np.stack([np.zeros_like(w), -w], axis=-1)
+        return pos, heading, measured_speed(d.qvel[self._veh_lin], heading, current, wet), wet
 
     def vehicle_states(self) -> FloatArray:
-        d = self.data
-        pos = d.xpos[self._veh_body]
-        mat = d.xmat[self._veh_body]
-        heading = np.arctan2(mat[:, 3], mat[:, 0])  # chassis +x projected on the ground
-        v = np.maximum(self._speed(pos, heading, d.qvel[self._veh_lin])[0], 0.0)
-        return np.column_stack([pos[:, 0], pos[:, 1], v, heading])
+        pos, heading, v, _ = self._planar()
+        return np.column_stack([pos[:, 0], pos[:, 1], np.maximum(v, 0.0), heading])
 
     def vehicle_poses(self) -> FloatArray:
         d = self.data
@@ -520,11 +518,7 @@ class MujocoTruth:
             if self.turbulence.accel_noise_m2ps3 > 0.0:
                 self._du = self.turbulence.step(self._u0, period, self._rng) - self._u0
             self.water.water_accel_mps2[self._nv:] = self._du / period
-        d = self.data
-        pos = d.xpos[self._veh_body]
-        mat = d.xmat[self._veh_body]
-        heading = np.arctan2(mat[:, 3], mat[:, 0])  # chassis +x projected on the ground
-        v, wet = self._speed(pos, heading, d.qvel[self._veh_lin])
+        pos, heading, v, wet = self._planar()
         self._wet_l = wet.tolist()
         self._wet_a = np.ascontiguousarray(wet, dtype=bool)
         self.controller.set_command(controls, np.column_stack([pos[:, 0], pos[:, 1], v, heading]),

@@ -121,12 +121,7 @@ class Sensors:
         visible = np.zeros((n, m), dtype=bool)
         ids = np.flatnonzero(active & ~sunk).astype(np.int64)
         if ids.size:
-            every = getattr(truth, "line_of_sight_all", None) if self._ray else None
-            if every is not None:  # all vehicles in one call (the same answers)
-                visible[:, ids] = every(ids)
-                return visible
-            for i in range(n):
-                visible[i, ids] = truth.line_of_sight(i, ids) if self._ray else True
+            visible[:, ids] = truth.line_of_sight_all(ids) if self._ray else True
         return visible
 
     def observe(self, truth: Truth, sunk: BoolArray, active: BoolArray, vehicles: FloatArray | None = None,

@@ -106,6 +106,10 @@ class Truth(Protocol):
         handled by the sensing model). Always true at kinematic fidelity."""
         ...
 
+    def line_of_sight_all(self, targets: NDArray[np.int64]) -> BoolArray:
+        """(N, K) :meth:`line_of_sight` from every vehicle at once."""
+        ...
+
     def diagnostics(self) -> dict[str, Any] | None:
         """Physics diagnostics of the episode so far (peak contact force and acceleration,
         warnings, timestep), or ``None`` when the world has no physics."""
@@ -175,6 +179,9 @@ class KinematicTruth:
     def line_of_sight(self, vehicle: int, targets: NDArray[np.int64]) -> BoolArray:
         return np.ones(len(targets), dtype=bool)
 
+    def line_of_sight_all(self, targets: NDArray[np.int64]) -> BoolArray:
+        return np.ones((self.scenario.n_vehicles, len(targets)), dtype=bool)
+
     def diagnostics(self) -> dict[str, Any] | None:
         return None
 
@@ -207,6 +214,7 @@ class CompositeTruth:
         self._terrain = victims.terrain
         self._rng = rng
         self._none = np.zeros(0, dtype=bool)
+        self._n = vehicles.vehicle_states().shape[0]
 
     @property
     def sim_time_s(self) -> float:
@@ -234,10 +242,19 @@ class CompositeTruth:
         self.vehicles.step(controls, self._none, self._none, on_substep)
 
     def line_of_sight(self, vehicle: int, targets: NDArray[np.int64]) -> BoolArray:
+        return self.vehicles.line_of_sight_points(vehicle, self._surface_points(targets))
+
+    def line_of_sight_all(self, targets: NDArray[np.int64]) -> BoolArray:
+        pts = self._surface_points(targets)
+        return np.array([self.vehicles.line_of_sight_points(i, pts) for i in range(self._n)],
+                        dtype=bool).reshape(self._n, len(pts))
+
+    def _surface_points(self, targets: NDArray[np.int64]) -> FloatArray:
+        """(K, 3) each victim's point at the surface: (p, q, max(z_terrain(p, q), d_ref))."""
         x = self.victims.states()[np.asarray(targets, dtype=np.int64)]
         p, q = x[:, world.TP], x[:, world.TQ]
         z = np.maximum(world.elevation(self._terrain, p, q), self.depth_ref())
-        return self.vehicles.line_of_sight_points(vehicle, np.column_stack([p, q, z]))
+        return np.column_stack([p, q, z])
 
     def diagnostics(self) -> dict[str, Any] | None:
         return self.vehicles.diagnostics()
