@@ -14,32 +14,11 @@ import time
 from pathlib import Path
 
 import pytest
+from zero_planner import zero_planner_source
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
 
-SLOW = '''
-import time
-import numpy as np
-from planners.base import Plan, register
-
-class Snail:
-    """Zero controls, 50 ms per step: episodes that are still running when the test kills."""
-    name = "snail"
-    def __init__(self, **options):
-        pass
-    def reset(self, rng):
-        pass
-    def plan(self, belief):
-        time.sleep(0.05)
-        n, m = belief.n_vehicles, belief.n_targets
-        veh = belief.vehicles
-        return Plan(controls=np.zeros((n, 2)), assignment=(np.arange(n) % m).astype(np.int64),
-                    nominal_paths=np.repeat(veh[:, None, :2], 2, axis=1),
-                    target_paths=np.repeat(belief.target_means[:, None, [0, 2]], 2, axis=1),
-                    objective=0.0)
-
-register("snail")(Snail)
-'''
+SLOW = zero_planner_source("snail", "0.05")  # episodes still running when the test kills
 
 
 def _stat(pid: int) -> tuple[str, int] | None:

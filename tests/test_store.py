@@ -20,34 +20,13 @@ import time
 from pathlib import Path
 
 import pytest
+from zero_planner import zero_planner_source
 
 from aavsim.campaign import grid as campaign
 from aavsim.campaign import store
 from aavsim.errors import ConfigError
 
-STILL = '''
-import os, time
-import numpy as np
-from planners.base import Plan, register
-
-class Still:
-    """Zero controls; sleeps AAVSIM_TEST_SLEEP_S per step (a slow episode)."""
-    name = "still"
-    def __init__(self, **options):
-        self.options = options
-    def reset(self, rng):
-        pass
-    def plan(self, belief):
-        time.sleep(float(os.environ.get("AAVSIM_TEST_SLEEP_S", "0")))
-        n, m = belief.n_vehicles, belief.n_targets
-        veh = belief.vehicles
-        return Plan(controls=np.zeros((n, 2)), assignment=(np.arange(n) % m).astype(np.int64),
-                    nominal_paths=np.repeat(veh[:, None, :2], 2, axis=1),
-                    target_paths=np.repeat(belief.target_means[:, None, [0, 2]], 2, axis=1),
-                    objective=0.0)
-
-register("still")(Still)
-'''
+STILL = zero_planner_source("still", 'float(os.environ.get("AAVSIM_TEST_SLEEP_S", "0"))')
 BASE = ["--planners", "greedy", "--runs", "2", "--max-steps", "8", "--workers", "1", "--quiet"]
 
 
