@@ -83,6 +83,7 @@ from dm_control import mjcf
 from numpy.typing import NDArray
 
 from aavsim.config import Scenario
+from aavsim.physics.control import TYRE_GROUND_MU
 from aavsim.world import elevation
 
 FloatArray = NDArray[np.float64]
@@ -102,8 +103,10 @@ HFIELD_MARGIN_M = 10.0
 START_CLEARANCE_M = 0.0
 #: Gap left between a stranded victim and the terrain at the start (m).
 VICTIM_CLEARANCE_M = 0.005
-#: Terrain contact friction (sliding, torsional, rolling), wheels and hulls alike.
-TERRAIN_FRICTION = (1.0, 0.005, 0.0001)
+#: Terrain contact friction (sliding, torsional, rolling): wet earth (``TYRE_GROUND_MU``) for the
+#: wheels' explicit pairs; a hull or a victim touching the terrain takes the larger of its own
+#: and this (MuJoCo's default mixing), 0.6 and 0.8.
+TERRAIN_FRICTION = (TYRE_GROUND_MU, 0.005, 0.0001)
 #: How the vehicles and victims collide with the terrain (see :func:`build_arena`).
 TERRAIN_COLLISIONS = ("planes", "heightfield")
 #: Wheel–terrain contact: normal reference (tyre compliance, see models/aav/README.md) and the
@@ -670,9 +673,10 @@ def _add_wheel_pairs(root: mjcf.RootElement, wheels: list[mjcf.Element], terrain
     (``WHEEL_SOLREF_FRICTION``): a tyre's lateral force builds up over its relaxation length
     instead of stopping a sideways slip within one step."""
     names = ("terrain_west", "terrain_east") if terrain_collision == "planes" else ("terrain",)
+    mu, torsion, rolling = TERRAIN_FRICTION
     for g in wheels:
         for name in names:
-            root.contact.add("pair", geom1=g, geom2=name, condim=3, friction=(1.0, 1.0, 0.005, 0.0001, 0.0001),
+            root.contact.add("pair", geom1=g, geom2=name, condim=3, friction=(mu, mu, torsion, rolling, rolling),
                              solref=WHEEL_SOLREF, solreffriction=WHEEL_SOLREF_FRICTION, solimp=WHEEL_SOLIMP)
 
 

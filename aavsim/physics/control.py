@@ -71,6 +71,12 @@ BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
 
 STEER_MODES = ("track", "direct")
+#: Tyre–ground friction coefficient on the arena's terrain: a tyre on wet earth, the banks of a
+#: flooded valley (peak adhesion coefficient 0.55 of an earth road, wet: J. Y. Wong, *Theory of
+#: Ground Vehicles*, 4th ed., Table 1.3; dry earth 0.68, dry asphalt 0.8–0.9). The wheel–terrain
+#: contacts use it (:mod:`aavsim.physics.arena`), and the controller's traction and brake
+#: limits default to it (the grip the tyres actually have).
+TYRE_GROUND_MU = 0.55
 
 
 @dataclass(frozen=True)
@@ -107,9 +113,9 @@ class ControllerGains:
     brake_speed_mps: float = spec(0.3, lo=0.0)
     yaw_thrust_n_per_radps: float = spec(4000.0, lo=0.0)
     max_yaw_thrust_n: float = spec(500.0, lo=0.0)
-    traction_mu: float = spec(0.8, lo=0.0, hi=2.0)
+    traction_mu: float = spec(TYRE_GROUND_MU, lo=0.0, hi=2.0)
     slip_limit_mps: float = spec(0.5, lo=0.0, lo_open=True)
-    brake_mu: float = spec(0.8, lo=0.0, hi=2.0)
+    brake_mu: float = spec(TYRE_GROUND_MU, lo=0.0, hi=2.0)
 
     def __post_init__(self) -> None:
         if self.steer_mode not in STEER_MODES:  # direct construction bypasses build_options
@@ -442,5 +448,5 @@ def measured_speed(lin_vel: FloatArray, heading_rad: FloatArray, current: FloatA
     return np.asarray(v[:, 0] * np.cos(heading_rad) + v[:, 1] * np.sin(heading_rad), dtype=float)
 
 
-__all__ = ["STEER_MODES", "ActuatorMap", "Controller", "ControllerGains", "actuator_map",
+__all__ = ["STEER_MODES", "TYRE_GROUND_MU", "ActuatorMap", "Controller", "ControllerGains", "actuator_map",
            "measured_speed", "wrap_angle"]
