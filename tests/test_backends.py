@@ -118,6 +118,19 @@ def test_sigterm_stops_workers_and_saves_the_finished_rows(tmp_path: Path) -> No
     assert (out / "summary.json").exists() and not (out / "campaign.lock").exists()
 
 
+def test_a_local_worker_dies_of_sigterm_even_though_the_campaign_handles_it() -> None:
+    # Workers are forked after the campaign installed its SIGTERM handler; if they kept it, the
+    # pool's terminate() would be caught as a task's result and the campaign's exit would hang.
+    code = ("import os, signal\n"
+            "from aavsim.campaign import backends, grid\n"
+            "signal.signal(signal.SIGTERM, grid._on_sigterm)\n"
+            "backends._init_worker((), os.getppid())\n"
+            "print(signal.getsignal(signal.SIGTERM) is signal.SIG_DFL, "
+            "signal.getsignal(signal.SIGINT) is signal.SIG_IGN)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.split() == ["True", "True"]
+
+
 def test_sigterm_shuts_down_the_local_ray_the_campaign_started(tmp_path: Path) -> None:
     pytest.importorskip("ray")
     proc, out = _start(tmp_path, "--backend", "ray", "--workers", "2")

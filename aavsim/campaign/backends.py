@@ -194,6 +194,10 @@ def run_serial(specs: Sequence[EpisodeSpec], on_row: OnRow) -> None:
 def _init_worker(plugins: tuple[str, ...], parent_pid: int) -> None:
     # Ctrl-C goes to the whole process group: only the parent handles it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A forked worker inherits the campaign's SIGTERM handler, which raises an interrupt: the pool
+    # would catch it as the task's result, the worker would live on (ignoring the next TERM) and
+    # the campaign's exit would wait for it. The pool stops its workers with SIGTERM: die of it.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     die_with_parent(parent_pid)
     load_plugins(plugins)
 
