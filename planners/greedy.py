@@ -33,9 +33,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from aavsim.config import spec
+from planners import objectives
 from planners._options import build_config
 from planners.base import Belief, Plan, register
-from planners.objectives import candidate_paths
+from planners.objectives import candidate_paths, kernels
 from planners.rollout import nominal_targets, rollout, scale_controls
 
 FloatArray = NDArray[np.float64]
@@ -195,6 +196,39 @@ class GreedyPlanner:
         D = target_distances(P[1], Q[1], tgt)
         return D, _tie_key(P[1], Q[1], th1, D, tgt, u), P, Q
 
+    def _descend_compiled(self, belief: Belief, u: FloatArray, tgt: FloatArray, centre: int
+                          ) -> tuple[IntArray, float, FloatArray, FloatArray]:
+        """:meth:`_candidates` and the descents of :meth:`optimise` on them by the compiled
+        kernels (:func:`planners._compiled.greedy_descent`; ``centre`` < 0: the grid's two
+        starts, else a refinement from candidate ``centre``): the choice, its value, and the
+        positions p, q (2, N, G) at k+1, k+2."""
+        kern = kernels()
+        P, Q, th1, _ = candidate_paths(belief, belief.vehicles, u[:, :, None, :])
+        D, dy, dx = kern.nearest_targets(P[1], Q[1], tgt)
+        tie = kern.tie_keys(np.arctan2(dy, dx), th1, u)
+        idx, val, found = kern.greedy_descent(D, tie, self.config.sweeps, centre)
+        assert found
+        return idx, val, P, Q
+
+    def _optimise_compiled(self, belief: Belief, tgt: FloatArray) -> tuple[FloatArray, float, FloatArray]:
+        """:meth:`optimise` by the compiled kernels (the same floats)."""
+        n, c = belief.n_vehicles, self.config
+        rows = np.arange(n)
+        u = np.broadcast_to(self._grid, (n, *self._grid.shape)).copy()
+        best_idx, best_val, P, Q = self._descend_compiled(belief, u, tgt, -1)
+        u_best = u[rows, best_idx]  # (N, 2)
+        pos = np.stack([P[:, rows, best_idx], Q[:, rows, best_idx]], axis=-1).transpose(1, 0, 2)
+        half = 1.0 / max(c.grid_accel - 1, c.grid_steer - 1, 1)
+        centre = self._local.shape[0] // 2
+        for _ in range(c.refine_levels):
+            cand = np.clip(u_best[:, None, :] + half * self._local[None], -1.0, 1.0)
+            idx, val, P, Q = self._descend_compiled(belief, cand, tgt, centre)
+            if val <= best_val:
+                u_best, best_val = cand[rows, idx], val
+                pos = np.stack([P[:, rows, idx], Q[:, rows, idx]], axis=-1).transpose(1, 0, 2)
+            half *= 0.5
+        return u_best, best_val, pos
+
     def optimise(self, belief: Belief, tgt: FloatArray | None = None
                  ) -> tuple[FloatArray, float, FloatArray]:
         """Normalised controls (N, 2) minimising eq (22), the value reached, and the nominal
@@ -203,6 +237,8 @@ class GreedyPlanner:
         c = self.config
         if tgt is None:
             tgt = nominal_targets(belief.model, belief.target_means, 2)[:, 2]  # (M, 2)
+        if objectives.COMPILED:
+            return self._optimise_compiled(belief, np.ascontiguousarray(tgt, dtype=float))
         u = np.broadcast_to(self._grid, (n, *self._grid.shape)).copy()
         D, tie, P, Q = self._candidates(belief, u, tgt)
         dmin = D.min(axis=2)

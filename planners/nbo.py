@@ -51,6 +51,7 @@ from planners.objectives import (
     ECTG_CHOICES,
     RADIUS_CHOICES,
     candidate_paths,
+    distance_objective,
     indicator_radius,
     pair_targets,
     path_objective,
@@ -199,8 +200,10 @@ class NBOPlanner:
     def score(self, belief: Belief, pairs: PairProblem, u: FloatArray) -> Scored:
         """Exact J_i of candidates u (P, C, H, 2) → (P, C), and their positions (H+1, P, C)."""
         P, Q, th, v = candidate_paths(belief, belief.vehicles[pairs.vehicle], u)
-        return path_objective(belief, P, Q, th, *pair_targets(pairs.paths), self.config.ectg, v,
-                              pairs.radius), P, Q
+        tx, ty = pair_targets(pairs.paths)
+        if self.config.ectg == "distance":
+            return distance_objective(belief, P, Q, tx, ty, pairs.radius)[:, 0], P, Q
+        return path_objective(belief, P, Q, th, tx, ty, self.config.ectg, v, pairs.radius), P, Q
 
     def _radius(self, belief: Belief) -> FloatArray | None:
         """(M, H+2) indicator radius per target and step, or None for d_thresh."""
@@ -238,11 +241,15 @@ class NBOPlanner:
         warm = self._warm_plans(belief, rows)
         cand = np.concatenate([np.broadcast_to(self._prims, (n, *self._prims.shape)), warm], axis=1)
         P, Q, th, v = candidate_paths(belief, belief.vehicles[rows], cand)
-        tx = tpaths[:, :, 0].T[:, None, :, None]  # (H+2, 1, M, 1)
-        ty = tpaths[:, :, 1].T[:, None, :, None]
+        tx = tpaths[:, :, 0].T[:, None, :]  # (H+2, 1, M)
+        ty = tpaths[:, :, 1].T[:, None, :]
         radius = self._radius(belief)
-        full = path_objective(belief, P[:, :, None], Q[:, :, None], th[:, None], tx, ty, self.config.ectg,
-                              v[:, None], None if radius is None else radius.T[:, None, :, None])
+        r = None if radius is None else radius.T[:, None, :]
+        if self.config.ectg == "distance":
+            full = distance_objective(belief, P, Q, tx, ty, r)
+        else:
+            full = path_objective(belief, P[:, :, None], Q[:, :, None], th[:, None], tx[..., None], ty[..., None],
+                                  self.config.ectg, v[:, None], None if r is None else r[..., None])
         cols = np.arange(m)
         score = np.concatenate([full[:, :, :k], full[:, cols, k + cols][:, :, None]], axis=2).reshape(n * m, k + 1)
         best = np.argmin(score, axis=1)

@@ -17,10 +17,13 @@ Greedy, eq (22): the symmetric distance of the nominal positions one move ahead:
 
 from __future__ import annotations
 
+from functools import lru_cache
+from types import ModuleType
+
 import numpy as np
 from numpy.typing import NDArray
 
-from aavsim.world import medium_kernel, step_normalised_kernel
+from aavsim.world import KinematicConstants, medium_kernel, step_normalised_kernel
 from planners.base import Belief
 
 FloatArray = NDArray[np.float64]
@@ -41,6 +44,30 @@ PURSUIT_BRAKE_SPEED_MPS = 0.5
 PURSUIT_MAX_LEAD = 0.0
 
 
+#: Whether the planners' hot paths run the compiled kernels of :mod:`planners._compiled` (the
+#: same floats as the numpy reference, which runs when this is false).
+COMPILED = True
+
+_KERNELS: list[ModuleType] = []
+
+
+def kernels() -> ModuleType:
+    """:mod:`planners._compiled`, imported on first use (importing numba takes a while)."""
+    if not _KERNELS:
+        from planners import _compiled
+
+        _KERNELS.append(_compiled)
+    return _KERNELS[0]
+
+
+@lru_cache(maxsize=64)
+def constants_array(k: KinematicConstants) -> FloatArray:
+    """The kernels' view of the step's constants (read-only, cached per world)."""
+    out = np.array(k, dtype=float)
+    out.setflags(write=False)
+    return out
+
+
 def candidate_paths(belief: Belief, state0: FloatArray, u: FloatArray
                     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Nominal positions of candidate plans: one batched rollout of eqs (19)/(21).
@@ -55,6 +82,27 @@ def candidate_paths(belief: Belief, state0: FloatArray, u: FloatArray
         one contiguous block; the (V, C) final heading θ_{H+1} (rad) and speed v_{H+1} (m/s;
         the last move is under zero control, so θ and v do not change in it).
     """
+    if COMPILED:
+        return _compiled_paths(belief, state0, u)
+    return candidate_paths_numpy(belief, state0, u)
+
+
+def _compiled_paths(belief: Belief, state0: FloatArray, u: FloatArray
+                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`candidate_paths` by :func:`planners._compiled.rollout_planar` and
+    :func:`~planners._compiled.rollout_q`, with numpy's ``log`` of the depths between them."""
+    kern = kernels()
+    kc = constants_array(belief.model.constants)
+    s0 = np.ascontiguousarray(state0, dtype=float)
+    P, SQ, DEP, LOG, th, v = kern.rollout_planar(kc, s0, np.ascontiguousarray(u, dtype=float),
+                                                 float(belief.depth_ref_m))
+    np.log(LOG, out=LOG)
+    return P, kern.rollout_q(kc, s0, SQ, DEP, LOG), th, v
+
+
+def candidate_paths_numpy(belief: Belief, state0: FloatArray, u: FloatArray
+                          ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The numpy reference of :func:`candidate_paths` (the world's kernels, step by step)."""
     h = u.shape[2]
     consts, d_ref = belief.model.constants, belief.depth_ref_m
     P = np.empty((h + 1, *u.shape[:2]))
@@ -104,6 +152,19 @@ def path_objective(belief: Belief, P: FloatArray, Q: FloatArray, th: FloatArray,
                                     (tx[-1] - tx[-2], ty[-1] - ty[-2]))
     offset = np.stack([tx[-1] - P[-1], ty[-1] - Q[-1]], axis=-1)
     return count + intercept_time(belief, d[-1], th, offset)
+
+
+def distance_objective(belief: Belief, P: FloatArray, Q: FloatArray, tx: FloatArray, ty: FloatArray,
+                       radius: FloatArray | None = None) -> FloatArray:
+    """:func:`path_objective` with eq (17)'s distance cost-to-go for rows of candidates against
+    rows of targets: P, Q (H+1, V, C); tx, ty, radius (H+2, B, T) with B = V (row v against its
+    own T targets) or B = 1 (every row against the same T); returns (V, T, C)."""
+    if COMPILED:
+        r = np.full((1, 1, 1), belief.rescue_radius_m) if radius is None else np.ascontiguousarray(radius)
+        out: FloatArray = kernels().distance_objective(P, Q, np.ascontiguousarray(tx), np.ascontiguousarray(ty), r)
+        return out
+    return path_objective(belief, P[:, :, None], Q[:, :, None], np.zeros(()), tx[..., None], ty[..., None],
+                          radius=None if radius is None else radius[..., None])
 
 
 def pair_targets(target_paths: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -1,0 +1,408 @@
+"""Compiled planner kernels (numba, ``nopython`` mode, IEEE arithmetic, no ``fastmath``).
+
+The planners' hot loops are many numpy calls on small arrays (a few vehicles × a few hundred
+candidates × a few steps): the candidate rollouts of eqs (19)/(21), the distances of eqs (17)/(22)
+and the greedy coordinate descent. These kernels do the same operations in the same order, so the
+results are bit-identical to the numpy reference (``planners.objectives.candidate_paths``,
+``path_objective``, ``planners.greedy._coordinate_descent``; ``tests/test_planner_kernels.py``
+checks equality):
+
+- numpy's ``log`` and ``arctan2`` are not the C library's (numpy has its own vector code), so they
+  stay numpy calls between the kernels: a rollout's river speeds need the logs of the depths along
+  the path, and the positions p (and with them the depths, the speeds and the headings) do not
+  depend on the current, which only shifts q. One kernel rolls out (p, v, θ) and the depths, numpy
+  takes the logs of all of them at once, a second kernel adds the current to q
+  (:func:`rollout_planar`, :func:`rollout_q`).
+- ``cos``, ``sin``, ``hypot`` and ``sqrt`` are the C library's in both (checked in the tests);
+  sums follow numpy's pairwise summation (:func:`pairwise_sum`), ``np.minimum``/``np.maximum``
+  and ``np.argmin`` their NaN rules.
+
+The kernels are compiled on first use and cached on disk (``cache=True``); this module is imported
+only when a planner first plans (importing numba costs ≈ 0.3 s once per process).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: Objective values within this (m) of each other are ties (as ``planners.greedy.TIE_TOL_M``).
+TIE_TOL_M = 1e-9
+#: Numpy's pairwise-summation block (``PW_BLOCKSIZE``).
+_PW_BLOCK = 128
+
+
+@njit(cache=True, nogil=True)
+def np_max(a: float, b: float) -> float:  # pragma: no cover - compiled
+    """``np.maximum(a, b)``: a NaN ``a`` is returned, else the larger (``a`` on equality)."""
+    return a if (a >= b or a != a) else b
+
+
+@njit(cache=True, nogil=True)
+def np_min(a: float, b: float) -> float:  # pragma: no cover - compiled
+    """``np.minimum(a, b)``: a NaN ``a`` is returned, else the smaller (``a`` on equality)."""
+    return a if (a <= b or a != a) else b
+
+
+@njit(cache=True, nogil=True)
+def _block_sum(a: FloatArray, start: int, n: int) -> float:  # pragma: no cover - compiled
+    """Numpy's pairwise sum of ``a[start:start + n]`` for n ≤ 128: left to right from −0 below 8
+    terms, else eight running sums combined as a tree, then the rest left to right."""
+    if n < 8:
+        res = -0.0
+        for i in range(start, start + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
+    i = 8
+    while i < n - (n % 8):
+        j = start + i
+        r0 += a[j]; r1 += a[j + 1]; r2 += a[j + 2]; r3 += a[j + 3]  # noqa: E702
+        r4 += a[j + 4]; r5 += a[j + 5]; r6 += a[j + 6]; r7 += a[j + 7]  # noqa: E702
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[start + i]
+        i += 1
+    return res
+
+
+@njit(cache=True, nogil=True)
+def pairwise_sum(a: FloatArray, start: int, n: int) -> float:  # pragma: no cover - compiled
+    """``a[start:start + n].sum()`` as numpy adds it: blocks of at most 128 (:func:`_block_sum`),
+    longer runs split in two (the first half a multiple of 8) and the halves' sums added. The
+    recursion runs on an explicit stack (numba's cache does not keep recursive functions)."""
+    if n <= _PW_BLOCK:
+        return _block_sum(a, start, n)
+    starts = np.empty(64, dtype=np.int64)
+    sizes = np.empty(64, dtype=np.int64)
+    stage = np.zeros(64, dtype=np.int64)
+    vals = np.empty(64)
+    top, nv = 0, 0
+    starts[0], sizes[0] = start, n
+    while top >= 0:
+        s0, n0 = starts[top], sizes[top]
+        if n0 <= _PW_BLOCK:
+            vals[nv] = _block_sum(a, s0, n0)
+            nv += 1
+            top -= 1
+            continue
+        n2 = n0 // 2
+        n2 -= n2 % 8
+        if stage[top] == 2:
+            vals[nv - 2] = vals[nv - 2] + vals[nv - 1]
+            nv -= 1
+            top -= 1
+            continue
+        stage[top] += 1
+        first = stage[top] == 1
+        top += 1
+        starts[top], sizes[top], stage[top] = (s0, n2, 0) if first else (s0 + n2, n0 - n2, 0)
+    return vals[0]
+
+
+@njit(cache=True, nogil=True)
+def _depth(kc: FloatArray, p: float, d_ref: float) -> float:  # pragma: no cover - compiled
+    """River depth d_ref − z(p) (``aavsim.world.medium_kernel``)."""
+    sw, se = kc[0], kc[1]
+    if sw == se:
+        z = abs(p) * sw
+    else:
+        z = -sw * p if p < 0.0 else se * p
+    return d_ref - z
+
+
+@njit(cache=True, nogil=True)
+def rollout_planar(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: float
+                   ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray
+                              ]:  # pragma: no cover - compiled
+    """East positions, speeds and headings of candidate plans, and the depths along them.
+
+    ``planners.objectives.candidate_paths`` without the current's shift of q: H steps of
+    ``aavsim.world.step_normalised_kernel`` under u, then a zero-control move.
+
+    Args:
+        kc: the :class:`~aavsim.world.KinematicConstants` as an array (field order).
+        state0: (V, 4) start states (p, q, v, θ).
+        u: (V, C, H, 2) normalised controls.
+        d_ref: nominal reference depth (m).
+
+    Returns:
+        p (H+1, V, C) after each move (m); the moves' q increments v T sin θ (H+1, V, C) (m); the
+        depths before each move (H+1, V, C) (m) and the same clipped at 10⁻³⁰⁰ (numpy's ``log``
+        of it is eq (1)'s); the final heading (V, C) (rad) and speed (V, C) (m/s).
+    """
+    nv, nc, h = u.shape[0], u.shape[1], u.shape[2]
+    T, gain = kc[10], kc[11]
+    P = np.empty((h + 1, nv, nc))
+    SQ = np.empty((h + 1, nv, nc))
+    DEP = np.empty((h + 1, nv, nc))
+    LG = np.empty((h + 1, nv, nc))
+    TH = np.empty((nv, nc))
+    V = np.empty((nv, nc))
+    for a in range(nv):
+        for c in range(nc):
+            p, v, th = state0[a, 0], state0[a, 2], state0[a, 3]
+            for k in range(h + 1):
+                d = _depth(kc, p, d_ref)
+                DEP[k, a, c] = d
+                LG[k, a, c] = np_max(d, 1e-300)
+                vT = v * T
+                P[k, a, c] = p + vT * math.cos(th)
+                SQ[k, a, c] = vT * math.sin(th)
+                if k == h:
+                    break
+                wet = d > 0.0
+                f = u[a, c, k, 0] * (kc[5] if wet else kc[4])
+                phi = u[a, c, k, 1] * (kc[7] if wet else kc[6])
+                tcos = T * math.cos(phi)
+                raw = v + f * tcos
+                f_applied = -v / tcos if raw < 0.0 else f
+                th = th - gain * f_applied * math.sin(phi)
+                v = np_min(np_max(raw, 0.0), kc[9] if wet else kc[8])
+                p = P[k, a, c]
+            TH[a, c] = th
+            V[a, c] = v
+    return P, SQ, DEP, LG, TH, V
+
+
+@njit(cache=True, nogil=True)
+def rollout_q(kc: FloatArray, state0: FloatArray, SQ: FloatArray, DEP: FloatArray, LOG: FloatArray
+              ) -> FloatArray:  # pragma: no cover - compiled
+    """North positions (H+1, V, C) of :func:`rollout_planar`'s plans: each move adds v T sin θ,
+    then the current's −w T with eq (1)'s ``w = max(0, C1 (ln d + C2))`` (0 where d ≤ 0) from
+    numpy's logs ``LOG`` of the clipped depths."""
+    h1, nv, nc = SQ.shape[0], SQ.shape[1], SQ.shape[2]
+    c1, c2, T = kc[2], kc[3], kc[10]
+    Q = np.empty((h1, nv, nc))
+    for a in range(nv):
+        for c in range(nc):
+            q = state0[a, 1]
+            for k in range(h1):
+                w = np_max(c1 * (LOG[k, a, c] + c2), 0.0) * (1.0 if DEP[k, a, c] > 0.0 else 0.0)
+                q = q + SQ[k, a, c]
+                q -= w * T
+                Q[k, a, c] = q
+    return Q
+
+
+@njit(cache=True, nogil=True)
+def distance_objective(P: FloatArray, Q: FloatArray, TX: FloatArray, TY: FloatArray, R: FloatArray
+                       ) -> FloatArray:  # pragma: no cover - compiled
+    """Eq (18)'s J_i with eq (17)'s distance cost-to-go (``path_objective(ectg="distance")``).
+
+    Args:
+        P, Q: (H+1, V, C) positions ŝ_1 … ŝ_{H+1} (m).
+        TX, TY: (H+2, B, T) nominal target positions ξ̂_0 … ξ̂_{H+1} (m), B = V (row v against
+            its own targets) or 1 (every row against the same T targets).
+        R: the indicator radius (H+2, B, T), or (1, 1, 1) for one radius (m).
+
+    Returns:
+        (V, T, C): Σ_{k=2}^{H+1} 1{‖ŝ_k − ξ̂_k‖ > r_k} + ‖ŝ_{H+1} − ξ̂_{H+1}‖.
+    """
+    h1, nv, nc = P.shape[0], P.shape[1], P.shape[2]
+    nb, nt = TX.shape[1], TX.shape[2]
+    one_r = R.shape[0] == 1
+    out = np.empty((nv, nt, nc))
+    for a in range(nv):
+        b = a if nb > 1 else 0
+        for t in range(nt):
+            for c in range(nc):
+                count = 0
+                d = 0.0
+                for k in range(1, h1):
+                    d = np.hypot(P[k, a, c] - TX[k + 1, b, t], Q[k, a, c] - TY[k + 1, b, t])
+                    r = R[0, 0, 0] if one_r else R[k + 1, b, t]
+                    if d > r:
+                        count += 1
+                out[a, t, c] = count + d
+    return out
+
+
+@njit(cache=True, nogil=True)
+def nearest_targets(px: FloatArray, py: FloatArray, targets: FloatArray
+                    ) -> tuple[FloatArray, FloatArray, FloatArray]:  # pragma: no cover - compiled
+    """Distances (N, G, M) of positions (N, G) to targets (M, 2) (``greedy.target_distances``)
+    and the offsets (y, x) to each position's nearest target (the ``arctan2`` arguments of
+    ``greedy._tie_key``)."""
+    n, g, m = px.shape[0], px.shape[1], targets.shape[0]
+    D = np.empty((n, g, m))
+    DY = np.empty((n, g))
+    DX = np.empty((n, g))
+    for i in range(n):
+        for c in range(g):
+            x, y = px[i, c], py[i, c]
+            best, bv = 0, np.inf
+            for j in range(m):
+                dx = x - targets[j, 0]
+                dy = y - targets[j, 1]
+                d = math.sqrt(dx * dx + dy * dy)
+                D[i, c, j] = d
+                if j == 0 or (bv == bv and (d < bv or d != d)):
+                    best, bv = j, d
+            DY[i, c] = targets[best, 1] - y
+            DX[i, c] = targets[best, 0] - x
+    return D, DY, DX
+
+
+@njit(cache=True, nogil=True)
+def _argmin_tie(obj: FloatArray, tie: FloatArray) -> int:  # pragma: no cover - compiled
+    """``greedy._argmin_tie``: among ``obj ≤ min(obj) + tol``, the first least ``tie``."""
+    omin = obj[0]
+    for g in range(1, obj.shape[0]):
+        omin = np_min(omin, obj[g])
+    thr = omin + TIE_TOL_M
+    best, bv = 0, np.inf
+    for g in range(obj.shape[0]):
+        x = tie[g] if obj[g] <= thr else np.inf
+        if x != x:
+            return g
+        if x < bv:
+            best, bv = g, x
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _best_response(D: FloatArray, dmin: FloatArray, idx: IntArray, i: int, m_oth: FloatArray,
+                   buf: FloatArray, obj: FloatArray) -> None:  # pragma: no cover - compiled
+    """Vehicle i's eq (22) value of each of its candidates, the others' choices fixed, into obj."""
+    n, g, m = D.shape[0], D.shape[1], D.shape[2]
+    cnt = 0
+    for o in range(n):
+        if o == i:
+            continue
+        for j in range(m):
+            x = D[o, idx[o], j]
+            m_oth[j] = x if cnt == 0 else np_min(m_oth[j], x)
+        buf[cnt] = dmin[o, idx[o]]
+        cnt += 1
+    if cnt == 0:
+        m_oth[:] = np.inf
+    const = pairwise_sum(buf, 0, cnt) if cnt else 0.0
+    for c in range(g):
+        for j in range(m):
+            buf[j] = np_min(D[i, c, j], m_oth[j])
+        obj[c] = dmin[i, c] + pairwise_sum(buf, 0, m) + const
+
+
+@njit(cache=True, nogil=True)
+def coordinate_descent(D: FloatArray, dmin: FloatArray, tie: FloatArray, idx0: IntArray, sweeps: int
+                       ) -> tuple[IntArray, float]:  # pragma: no cover - compiled
+    """``greedy._coordinate_descent``: best responses until every vehicle confirms its choice."""
+    n, g, m = D.shape[0], D.shape[1], D.shape[2]
+    idx = idx0.copy()
+    m_oth = np.empty(m)
+    buf = np.empty(max(n, m))
+    obj = np.empty(g)
+    last_change = -1
+    for s in range(sweeps):
+        stop = False
+        for i in range(n):
+            if s and last_change <= s * n + i - n:
+                stop = True
+                break
+            _best_response(D, dmin, idx, i, m_oth, buf, obj)
+            best = _argmin_tie(obj, tie[i])
+            now = idx[i]
+            if obj[best] < obj[now] - TIE_TOL_M or (obj[best] <= obj[now] + TIE_TOL_M
+                                                     and tie[i, best] < tie[i, now] - 1e-12):
+                idx[i] = best
+                last_change = s * n + i
+        if stop or last_change < s * n:
+            break
+    return idx, _symmetric(D, idx, buf)
+
+
+@njit(cache=True, nogil=True)
+def _symmetric(D: FloatArray, idx: IntArray, buf: FloatArray) -> float:  # pragma: no cover - compiled
+    """Eq (22) of the choice idx: ``cur.min(axis=1).sum() + cur.min(axis=0).sum()``."""
+    n, m = D.shape[0], D.shape[2]
+    for i in range(n):
+        x = D[i, idx[i], 0]
+        for j in range(1, m):
+            x = np_min(x, D[i, idx[i], j])
+        buf[i] = x
+    rows = pairwise_sum(buf, 0, n)
+    for j in range(m):
+        x = D[0, idx[0], j]
+        for i in range(1, n):
+            x = np_min(x, D[i, idx[i], j])
+        buf[j] = x
+    return rows + pairwise_sum(buf, 0, m)
+
+
+@njit(cache=True, nogil=True)
+def tie_keys(bearing: FloatArray, th1: FloatArray, u: FloatArray) -> FloatArray:  # pragma: no cover - compiled
+    """``greedy._tie_key`` from numpy's bearings (N, G): ``|wrap(β − θ₁)| + 10⁻³ |u_φ|``."""
+    n, g = bearing.shape[0], bearing.shape[1]
+    out = np.empty((n, g))
+    two_pi = 2.0 * np.pi
+    for i in range(n):
+        for c in range(g):
+            err = abs((bearing[i, c] - th1[i, c] + np.pi) % two_pi - np.pi)
+            out[i, c] = err + 1e-3 * abs(u[i, c, 1])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def min_over_targets(D: FloatArray, with_sum: bool) -> tuple[FloatArray, FloatArray]:  # pragma: no cover - compiled
+    """``D.min(axis=2)`` and, with ``with_sum``, ``D.min(axis=2) + D.sum(axis=2)`` (N, G)."""
+    n, g, m = D.shape[0], D.shape[1], D.shape[2]
+    dmin = np.empty((n, g))
+    both = np.empty((n, g) if with_sum else (0, 0))
+    for i in range(n):
+        for c in range(g):
+            x = D[i, c, 0]
+            for j in range(1, m):
+                x = np_min(x, D[i, c, j])
+            dmin[i, c] = x
+            if with_sum:
+                both[i, c] = x + pairwise_sum(D[i, c], 0, m)
+    return dmin, both
+
+
+@njit(cache=True, nogil=True)
+def greedy_descent(D: FloatArray, tie: FloatArray, sweeps: int, centre: int
+                   ) -> tuple[IntArray, float, bool]:  # pragma: no cover - compiled
+    """``GreedyPlanner.optimise``'s descents on one candidate set: from ``centre`` (≥ 0, a
+    refinement) or (centre < 0) from the nearest-target and stand-alone starts, the better one.
+
+    Returns:
+        The choice (N,), its eq (22) value, and whether any start gave a value below +inf.
+    """
+    n = D.shape[0]
+    dmin, both = min_over_targets(D, centre < 0)
+    if centre >= 0:
+        idx, val = coordinate_descent(D, dmin, tie, np.full(n, centre, dtype=np.int64), sweeps)
+        return idx, val, True
+    best_idx, best_val, found = np.zeros(n, dtype=np.int64), np.inf, False
+    s0 = np.empty(n, dtype=np.int64)
+    for start in range(2):
+        key = dmin if start == 0 else both
+        for i in range(n):
+            s0[i] = _argmin_tie(key[i], tie[i])
+        idx, val = coordinate_descent(D, dmin, tie, s0, sweeps)
+        if val < best_val:
+            best_idx, best_val, found = idx, val, True
+    return best_idx, best_val, found
+
+
+@njit(cache=True, nogil=True)
+def _libm_probe(x: FloatArray, y: FloatArray) -> FloatArray:  # pragma: no cover - compiled
+    """cos x, sin x, √|x|, hypot(x, y) and x mod 2π as compiled code computes them (the tests
+    check that numpy gives the same floats, which the kernels rely on)."""
+    out = np.empty((5, x.shape[0]))
+    for i in range(x.shape[0]):
+        out[0, i] = math.cos(x[i])
+        out[1, i] = math.sin(x[i])
+        out[2, i] = math.sqrt(abs(x[i]))
+        out[3, i] = np.hypot(x[i], y[i])
+        out[4, i] = x[i] % (2.0 * np.pi)
+    return out

@@ -1,0 +1,122 @@
+"""The compiled planner kernels (planners/_compiled.py) give the numpy reference's floats exactly."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from aavsim.config import load_scenario
+from aavsim.world import WorldModel
+from planners import _compiled as K
+from planners import objectives
+from planners.base import Belief, make_planner
+from planners.greedy import _coordinate_descent
+
+SCEN = load_scenario("III")
+MODEL = WorldModel.planner_view(SCEN)
+
+
+def _belief(rng: np.random.Generator, n: int, m: int, model: WorldModel = MODEL) -> Belief:
+    """Vehicles on both banks and in the river (some stopped, some at speed), victims drifting."""
+    veh = np.column_stack([rng.uniform(-70.0, 70.0, n), rng.uniform(-20.0, 120.0, n),
+                           rng.choice([0.0, 0.0, 1.5, 4.0, 9.0], n) * rng.uniform(0.5, 1.0, n),
+                           rng.uniform(-np.pi, np.pi, n)])
+    tgt = np.column_stack([rng.uniform(-35.0, 35.0, m), rng.normal(0.0, 0.3, m), rng.uniform(30.0, 140.0, m),
+                           rng.uniform(-2.0, -0.5, m)])
+    return Belief(vehicles=veh, target_means=tgt, target_covs=np.tile(np.eye(4), (m, 1, 1)),
+                  target_ids=np.arange(m), depth_ref_m=float(rng.uniform(3.0, 7.0)), depth_ref_var_m2=0.01,
+                  model=model, rescue_radius_m=5.0)
+
+
+@pytest.fixture
+def reference(monkeypatch: pytest.MonkeyPatch) -> pytest.MonkeyPatch:
+    """Run the planners on the numpy reference (``objectives.COMPILED = False``)."""
+    monkeypatch.setattr(objectives, "COMPILED", False)
+    return monkeypatch
+
+
+def test_numpy_and_the_c_library_agree_where_the_kernels_rely_on_it() -> None:
+    """cos, sin, sqrt, hypot and float % are the same in numpy and in compiled code (log and
+    arctan2 are not on every machine, so the kernels leave them to numpy)."""
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-200.0, 200.0, 50_000), rng.uniform(-200.0, 200.0, 50_000)
+    got = K._libm_probe(x, y)
+    np.testing.assert_array_equal(got[0], np.cos(x))
+    np.testing.assert_array_equal(got[1], np.sin(x))
+    np.testing.assert_array_equal(got[2], np.sqrt(np.abs(x)))
+    np.testing.assert_array_equal(got[3], np.hypot(x, y))
+    np.testing.assert_array_equal(got[4], x % (2.0 * np.pi))
+
+
+@pytest.mark.parametrize("n", [*range(0, 40), 127, 128, 129, 200, 255, 256, 257, 300, 1000, 4099])
+def test_pairwise_sum_is_numpys_sum(n: int) -> None:
+    rng = np.random.default_rng(n)
+    a = rng.uniform(0.0, 100.0, n + 3) * 10.0 ** rng.uniform(-8, 8, n + 3)
+    assert K.pairwise_sum(a, 3, n) == a[3:].sum()
+    table = a[3:].reshape(1, n) if n else np.zeros((1, 0))
+    assert K.pairwise_sum(a, 3, n) == table.sum(axis=1)[0]
+
+
+@pytest.mark.parametrize("n,m,c,h", [(1, 1, 1, 1), (3, 3, 625, 1), (2, 5, 63, 6), (4, 9, 48, 6), (11, 2, 13, 3)])
+def test_candidate_paths_and_objective_are_the_references(n: int, m: int, c: int, h: int) -> None:
+    rng = np.random.default_rng(n * 100 + c)
+    b = _belief(rng, n, m)
+    u = np.clip(rng.normal(0.0, 0.8, (n, c, h, 2)), -1.0, 1.0)
+    u[:, : c // 3] = np.round(u[:, : c // 3])  # full brakes, stops and full turns
+    got = objectives.candidate_paths(b, b.vehicles, u)
+    want = objectives.candidate_paths_numpy(b, b.vehicles, u)
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)
+    P, Q = got[0], got[1]
+    tp = rng.uniform(-50.0, 150.0, (h + 2, 1, m)), rng.uniform(-50.0, 150.0, (h + 2, 1, m))
+    radius = rng.uniform(2.0, 6.0, (h + 2, 1, m))
+    for r in (None, radius):
+        want_obj = objectives.path_objective(b, P[:, :, None], Q[:, :, None], got[2][:, None], tp[0][..., None],
+                                             tp[1][..., None], radius=None if r is None else r[..., None])
+        np.testing.assert_array_equal(objectives.distance_objective(b, P, Q, *tp, r), want_obj)
+
+
+def test_paths_on_a_valley_with_unequal_slopes() -> None:
+    terrain = dataclasses.replace(SCEN.terrain, slope_east=SCEN.terrain.slope_west * 1.7)
+    b = _belief(np.random.default_rng(3), 3, 2, dataclasses.replace(MODEL, terrain=terrain))
+    u = np.clip(np.random.default_rng(4).normal(0.0, 0.8, (3, 40, 4, 2)), -1.0, 1.0)
+    for g, w in zip(objectives.candidate_paths(b, b.vehicles, u),
+                    objectives.candidate_paths_numpy(b, b.vehicles, u), strict=True):
+        np.testing.assert_array_equal(g, w)
+
+
+def test_compiled_descent_is_the_reference() -> None:
+    rng = np.random.default_rng(5)
+    for trial in range(300):
+        n, g, m = int(rng.integers(1, 12)), int(rng.integers(2, 40)), int(rng.integers(1, 12))
+        D = rng.uniform(0.0, 50.0, (n, g, m))
+        if trial % 3 == 0:  # exact ties, as for the braking controls of a stopped vehicle
+            D = np.round(D / 10.0) * 10.0
+        tie = rng.uniform(0.0, 1.0, (n, g))
+        idx0 = rng.integers(0, g, n)
+        dmin, _ = K.min_over_targets(D, False)
+        for sweeps in (1, 2, 8):
+            want = _coordinate_descent(D, tie, idx0, sweeps)
+            got = K.coordinate_descent(D, dmin, tie, idx0, sweeps)
+            np.testing.assert_array_equal(got[0], want[0])
+            assert got[1] == want[1]
+
+
+@pytest.mark.parametrize("planner", ["greedy", "nbo", "nbo-primitives"])
+@pytest.mark.parametrize("n,m", [(3, 3), (1, 2), (4, 9), (9, 3)])
+def test_plans_are_the_references_bit_for_bit(planner: str, n: int, m: int, reference: pytest.MonkeyPatch) -> None:
+    """Whole planning steps (warm starts and the CEM stream included), compiled against numpy."""
+    beliefs = [_belief(np.random.default_rng(10 * n + m + k), n, m) for k in range(3)]
+    plans = {}
+    for compiled in (False, True):
+        reference.setattr(objectives, "COMPILED", compiled)
+        pl = make_planner(planner)
+        pl.reset(np.random.default_rng(1))
+        plans[compiled] = [pl.plan(b) for b in beliefs]
+    for a, b in zip(plans[False], plans[True], strict=True):
+        np.testing.assert_array_equal(a.controls, b.controls)
+        np.testing.assert_array_equal(a.assignment, b.assignment)
+        np.testing.assert_array_equal(a.nominal_paths, b.nominal_paths)
+        assert a.objective == b.objective
