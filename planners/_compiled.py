@@ -148,15 +148,24 @@ def rollout_planar(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: flo
     TH = np.empty((nv, nc))
     V = np.empty((nv, nc))
     for a in range(nv):
+        # the first move's position and depth are the same for every candidate of a vehicle
+        p, v, th = state0[a, 0], state0[a, 2], state0[a, 3]
+        d0 = _depth(kc, p, d_ref)
+        vT = v * T
+        p1, sq1 = p + vT * math.cos(th), vT * math.sin(th)
         for c in range(nc):
             p, v, th = state0[a, 0], state0[a, 2], state0[a, 3]
             for k in range(h + 1):
-                d = _depth(kc, p, d_ref)
+                if k == 0:
+                    d = d0
+                    P[0, a, c], SQ[0, a, c] = p1, sq1
+                else:
+                    d = _depth(kc, p, d_ref)
+                    vT = v * T
+                    P[k, a, c] = p + vT * math.cos(th)
+                    SQ[k, a, c] = vT * math.sin(th)
                 DEP[k, a, c] = d
                 LG[k, a, c] = np_max(d, 1e-300)
-                vT = v * T
-                P[k, a, c] = p + vT * math.cos(th)
-                SQ[k, a, c] = vT * math.sin(th)
                 if k == h:
                     break
                 wet = d > 0.0
@@ -287,9 +296,15 @@ def _best_response(D: FloatArray, dmin: FloatArray, idx: IntArray, i: int, m_oth
         m_oth[:] = np.inf
     const = pairwise_sum(buf, 0, cnt) if cnt else 0.0
     for c in range(g):
-        for j in range(m):
-            buf[j] = np_min(D[i, c, j], m_oth[j])
-        obj[c] = dmin[i, c] + pairwise_sum(buf, 0, m) + const
+        if m < 8:  # numpy adds fewer than 8 terms left to right
+            closer = -0.0
+            for j in range(m):
+                closer += np_min(D[i, c, j], m_oth[j])
+        else:
+            for j in range(m):
+                buf[j] = np_min(D[i, c, j], m_oth[j])
+            closer = pairwise_sum(buf, 0, m)
+        obj[c] = dmin[i, c] + closer + const
 
 
 @njit(cache=True, nogil=True)
