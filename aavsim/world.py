@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -98,9 +98,9 @@ class WorldModel:
         )
         return cls(s.terrain, r, s.vehicle, s.episode.step_s)
 
-    @property
+    @cached_property
     def constants(self) -> KinematicConstants:
-        """The scalars of one step (cached per model)."""
+        """The scalars of one step (cached per model: hashing the configs costs microseconds)."""
         return kinematic_constants(self.terrain, self.river, self.vehicle, self.step_s)
 
     def elevation(self, p: ArrayLike, q: ArrayLike | None = None) -> FloatArray:

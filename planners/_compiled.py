@@ -24,6 +24,7 @@ only when a planner first plans (importing numba costs ≈ 0.3 s once per proces
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -261,16 +262,54 @@ def nearest_targets(px: FloatArray, py: FloatArray, targets: FloatArray
     return D, DY, DX
 
 
+class TieKeys(NamedTuple):
+    """The greedy tie-break keys of :func:`tie_keys`, each computed when first needed.
+
+    Attributes:
+        bearing: (N, G) numpy's bearings to each candidate's nearest target (rad).
+        th1: (N, G) the candidates' headings θ_{k+1} (rad).
+        u: (N, G, 2) the normalised candidates.
+        key: (N, G) the keys computed so far; ``have`` (N, G) says which.
+    """
+
+    bearing: FloatArray
+    th1: FloatArray
+    u: FloatArray
+    key: FloatArray
+    have: NDArray[np.bool_]
+
+
+def lazy_tie_keys(bearing: FloatArray, th1: FloatArray, u: FloatArray) -> TieKeys:
+    """:class:`TieKeys` with none computed yet."""
+    return TieKeys(bearing, th1, u, np.empty(bearing.shape), np.zeros(bearing.shape, dtype=np.bool_))
+
+
+def known_tie_keys(key: FloatArray) -> TieKeys:
+    """:class:`TieKeys` of keys already computed (N, G)."""
+    z = np.zeros(key.shape)
+    return TieKeys(z, z, np.zeros((*key.shape, 2)), key, np.ones(key.shape, dtype=np.bool_))
+
+
 @njit(cache=True, nogil=True)
-def _argmin_tie(obj: FloatArray, tie: FloatArray) -> int:  # pragma: no cover - compiled
-    """``greedy._argmin_tie``: among ``obj ≤ min(obj) + tol``, the first least ``tie``."""
+def _tie(t: TieKeys, i: int, c: int) -> float:  # pragma: no cover - compiled
+    """Candidate c of vehicle i's key ``|wrap(β − θ₁)| + 10⁻³ |u_φ|`` (computed once)."""
+    if not t.have[i, c]:
+        err = abs((t.bearing[i, c] - t.th1[i, c] + np.pi) % (2.0 * np.pi) - np.pi)
+        t.key[i, c] = err + 1e-3 * abs(t.u[i, c, 1])
+        t.have[i, c] = True
+    return t.key[i, c]
+
+
+@njit(cache=True, nogil=True)
+def _argmin_tie(obj: FloatArray, t: TieKeys, i: int) -> int:  # pragma: no cover - compiled
+    """``greedy._argmin_tie``: among ``obj ≤ min(obj) + tol``, the first least tie key."""
     omin = obj[0]
     for g in range(1, obj.shape[0]):
         omin = np_min(omin, obj[g])
     thr = omin + TIE_TOL_M
     best, bv = 0, np.inf
     for g in range(obj.shape[0]):
-        x = tie[g] if obj[g] <= thr else np.inf
+        x = _tie(t, i, g) if obj[g] <= thr else np.inf
         if x != x:
             return g
         if x < bv:
@@ -308,7 +347,7 @@ def _best_response(D: FloatArray, dmin: FloatArray, idx: IntArray, i: int, m_oth
 
 
 @njit(cache=True, nogil=True)
-def coordinate_descent(D: FloatArray, dmin: FloatArray, tie: FloatArray, idx0: IntArray, sweeps: int
+def coordinate_descent(D: FloatArray, dmin: FloatArray, tie: TieKeys, idx0: IntArray, sweeps: int
                        ) -> tuple[IntArray, float]:  # pragma: no cover - compiled
     """``greedy._coordinate_descent``: best responses until every vehicle confirms its choice."""
     n, g, m = D.shape[0], D.shape[1], D.shape[2]
@@ -324,10 +363,10 @@ def coordinate_descent(D: FloatArray, dmin: FloatArray, tie: FloatArray, idx0: I
                 stop = True
                 break
             _best_response(D, dmin, idx, i, m_oth, buf, obj)
-            best = _argmin_tie(obj, tie[i])
+            best = _argmin_tie(obj, tie, i)
             now = idx[i]
             if obj[best] < obj[now] - TIE_TOL_M or (obj[best] <= obj[now] + TIE_TOL_M
-                                                     and tie[i, best] < tie[i, now] - 1e-12):
+                                                     and _tie(tie, i, best) < _tie(tie, i, now) - 1e-12):
                 idx[i] = best
                 last_change = s * n + i
         if stop or last_change < s * n:
@@ -384,10 +423,11 @@ def min_over_targets(D: FloatArray, with_sum: bool) -> tuple[FloatArray, FloatAr
 
 
 @njit(cache=True, nogil=True)
-def greedy_descent(D: FloatArray, tie: FloatArray, sweeps: int, centre: int
+def greedy_descent(D: FloatArray, tie: TieKeys, sweeps: int, centre: int
                    ) -> tuple[IntArray, float, bool]:  # pragma: no cover - compiled
     """``GreedyPlanner.optimise``'s descents on one candidate set: from ``centre`` (≥ 0, a
-    refinement) or (centre < 0) from the nearest-target and stand-alone starts, the better one.
+    refinement) or (centre < 0) from the nearest-target and stand-alone starts, the better one
+    (a second start equal to the first gives the same descent and is not run again).
 
     Returns:
         The choice (N,), its eq (22) value, and whether any start gave a value below +inf.
@@ -399,10 +439,14 @@ def greedy_descent(D: FloatArray, tie: FloatArray, sweeps: int, centre: int
         return idx, val, True
     best_idx, best_val, found = np.zeros(n, dtype=np.int64), np.inf, False
     s0 = np.empty(n, dtype=np.int64)
+    first = np.empty(n, dtype=np.int64)
     for start in range(2):
         key = dmin if start == 0 else both
         for i in range(n):
-            s0[i] = _argmin_tie(key[i], tie[i])
+            s0[i] = _argmin_tie(key[i], tie, i)
+        if start == 1 and np.array_equal(s0, first):
+            break
+        first[:] = s0
         idx, val = coordinate_descent(D, dmin, tie, s0, sweeps)
         if val < best_val:
             best_idx, best_val, found = idx, val, True

@@ -205,7 +205,7 @@ class GreedyPlanner:
         kern = kernels()
         P, Q, th1, _ = candidate_paths(belief, belief.vehicles, u[:, :, None, :])
         D, dy, dx = kern.nearest_targets(P[1], Q[1], tgt)
-        tie = kern.tie_keys(np.arctan2(dy, dx), th1, u)
+        tie = kern.lazy_tie_keys(np.arctan2(dy, dx), th1, u)
         idx, val, found = kern.greedy_descent(D, tie, self.config.sweeps, centre)
         assert found
         return idx, val, P, Q

@@ -87,6 +87,22 @@ def test_paths_on_a_valley_with_unequal_slopes() -> None:
         np.testing.assert_array_equal(g, w)
 
 
+def test_tie_keys_are_the_reference() -> None:
+    from planners.greedy import _tie_key, target_distances
+
+    rng = np.random.default_rng(8)
+    px, py, th1 = (rng.uniform(-80.0, 80.0, (3, 200)) for _ in range(3))
+    targets = rng.uniform(-80.0, 80.0, (4, 2))
+    u = rng.uniform(-1.0, 1.0, (3, 200, 2))
+    D, dy, dx = K.nearest_targets(px, py, targets)
+    np.testing.assert_array_equal(D, target_distances(px, py, targets))
+    want = _tie_key(px, py, th1, D, targets, u)
+    np.testing.assert_array_equal(K.tie_keys(np.arctan2(dy, dx), th1, u), want)
+    lazy = K.lazy_tie_keys(np.arctan2(dy, dx), th1, u)
+    got = np.array([[K._tie.py_func(lazy, i, c) for c in range(200)] for i in range(3)])
+    np.testing.assert_array_equal(got, want)
+
+
 def test_compiled_descent_is_the_reference() -> None:
     rng = np.random.default_rng(5)
     for trial in range(300):
@@ -99,7 +115,7 @@ def test_compiled_descent_is_the_reference() -> None:
         dmin, _ = K.min_over_targets(D, False)
         for sweeps in (1, 2, 8):
             want = _coordinate_descent(D, tie, idx0, sweeps)
-            got = K.coordinate_descent(D, dmin, tie, idx0, sweeps)
+            got = K.coordinate_descent(D, dmin, K.known_tie_keys(tie), idx0, sweeps)
             np.testing.assert_array_equal(got[0], want[0])
             assert got[1] == want[1]
 
