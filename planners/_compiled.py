@@ -454,6 +454,30 @@ def greedy_descent(D: FloatArray, tie: TieKeys, sweeps: int, centre: int
 
 
 @njit(cache=True, nogil=True)
+def keep_better(u: FloatArray, best_s: FloatArray, best_p: FloatArray, best_q: FloatArray, cand: FloatArray,
+                score: FloatArray, P: FloatArray, Q: FloatArray
+                ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:  # pragma: no cover - compiled
+    """``NBOPlanner._keep_better``: per pair r, candidate ``argmin score[r]`` (numpy's first
+    minimum, or first NaN) replaces the plan u[r] (and its score and positions) when its score is
+    strictly lower."""
+    nu, s, bp, bq = u.copy(), best_s.copy(), best_p.copy(), best_q.copy()
+    for r in range(u.shape[0]):
+        bi, bv = 0, score[r, 0]
+        for c in range(1, score.shape[1]):
+            x = score[r, c]
+            if bv != bv:
+                break
+            if x < bv or x != x:
+                bi, bv = c, x
+        if bv < best_s[r]:
+            nu[r] = cand[r, bi]
+            s[r] = bv
+            bp[:, r] = P[:, r, bi]
+            bq[:, r] = Q[:, r, bi]
+    return nu, s, bp, bq
+
+
+@njit(cache=True, nogil=True)
 def _libm_probe(x: FloatArray, y: FloatArray) -> FloatArray:  # pragma: no cover - compiled
     """cos x, sin x, √|x|, hypot(x, y) and x mod 2π as compiled code computes them (the tests
     check that numpy gives the same floats, which the kernels rely on)."""

@@ -44,6 +44,7 @@ from numpy.typing import NDArray
 
 from aavsim.config import spec
 from aavsim.errors import ConfigError
+from planners import objectives
 from planners._options import build_config
 from planners.assignment import SPARE_RULES, assignment_regret, choose_assignment
 from planners.base import Belief, Plan, register
@@ -284,6 +285,11 @@ class NBOPlanner:
     def _keep_better(u: FloatArray, best: Scored, cand: FloatArray, scored: Scored
                      ) -> tuple[FloatArray, Scored]:
         """Per pair, the best of ``cand`` (P, C, H, 2) where it is strictly better than ``u``."""
+        if objectives.COMPILED:
+            c = np.ascontiguousarray
+            nu, s, p, q = objectives.kernels().keep_better(
+                c(u), c(best[0]), c(best[1]), c(best[2]), c(cand), c(scored[0]), c(scored[1]), c(scored[2]))
+            return nu, (s, p, q)
         score, P, Q = scored
         rows = np.arange(u.shape[0])
         bi = np.argmin(score, axis=1)
@@ -303,15 +309,16 @@ class NBOPlanner:
         kp = u.shape[0]
         rows = np.arange(kp)
         mean, std = u.copy(), np.full(u.shape, c.init_std)
-        for _ in range(c.iterations):
+        for it in range(c.iterations):
             noise = self._rng.standard_normal((kp, c.samples, *u.shape[1:]))
             cand = np.clip(mean[:, None] + std[:, None] * noise, -1.0, 1.0)
             cand[:, 0] = u
             scored = self.score(belief, pairs, cand)
-            elite = np.argpartition(scored[0], c.elites - 1, axis=1)[:, : c.elites]
-            eu = cand[rows[:, None], elite]  # (P', E, H, 2)
-            mean = (1.0 - c.smoothing) * mean + c.smoothing * eu.mean(axis=1)
-            std = np.maximum((1.0 - c.smoothing) * std + c.smoothing * eu.std(axis=1), c.min_std)
+            if it + 1 < c.iterations:  # the last iteration's elite statistics would go unused
+                elite = np.argpartition(scored[0], c.elites - 1, axis=1)[:, : c.elites]
+                eu = cand[rows[:, None], elite]  # (P', E, H, 2)
+                mean = (1.0 - c.smoothing) * mean + c.smoothing * eu.mean(axis=1)
+                std = np.maximum((1.0 - c.smoothing) * std + c.smoothing * eu.std(axis=1), c.min_std)
             u, best = self._keep_better(u, best, cand, scored)
         for _ in range(c.polish_iterations):
             u, best = self._polish(belief, pairs, u, best)

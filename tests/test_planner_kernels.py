@@ -120,15 +120,21 @@ def test_compiled_descent_is_the_reference() -> None:
             assert got[1] == want[1]
 
 
-@pytest.mark.parametrize("planner", ["greedy", "nbo", "nbo-primitives"])
+PLANNERS = [("greedy", {}), ("nbo", {}), ("nbo-primitives", {}), ("nbo-decentralised", {}),
+            ("nbo", {"iterations": 3, "radius": "confident", "polish_iterations": 2}),
+            ("nbo", {"ectg": "intercept-time", "target_motion": "current"})]
+
+
+@pytest.mark.parametrize("planner,options", PLANNERS)
 @pytest.mark.parametrize("n,m", [(3, 3), (1, 2), (4, 9), (9, 3)])
-def test_plans_are_the_references_bit_for_bit(planner: str, n: int, m: int, reference: pytest.MonkeyPatch) -> None:
+def test_plans_are_the_references_bit_for_bit(planner: str, options: dict[str, object], n: int, m: int,
+                                              reference: pytest.MonkeyPatch) -> None:
     """Whole planning steps (warm starts and the CEM stream included), compiled against numpy."""
     beliefs = [_belief(np.random.default_rng(10 * n + m + k), n, m) for k in range(3)]
     plans = {}
     for compiled in (False, True):
         reference.setattr(objectives, "COMPILED", compiled)
-        pl = make_planner(planner)
+        pl = make_planner(planner, **options)
         pl.reset(np.random.default_rng(1))
         plans[compiled] = [pl.plan(b) for b in beliefs]
     for a, b in zip(plans[False], plans[True], strict=True):
