@@ -95,27 +95,39 @@ class TargetTrack:
 
 
 class RiverTrack:
-    """Scalar Kalman filter on the reference depth d_ref."""
+    """Scalar Kalman filter on the reference depth d_ref (eq 4: F = H = 1).
+
+    The filter's 1 × 1 matrix products are single multiplications, so it runs on floats with
+    :class:`KalmanFilter`'s operations in its order (bit-identical, ``tests/test_tracking.py``)::
+
+        predict:  P ← P + Q
+        update:   S = P + R,  K = P · (1 / S),  x ← x + K (z − x),
+                  P ← ((1 − K) P)(1 − K) + (K R) K
+    """
 
     def __init__(self, scenario: Scenario) -> None:
-        self.kf = KalmanFilter(x=np.array([[scenario.river.depth_ref_m]]),
-                               P=np.eye(1) * scenario.sensor.depth_var_m2, F=np.eye(1),
-                               Q=np.eye(1) * scenario.river.depth_walk_var_m2, H=np.eye(1),
-                               R=np.eye(1) * scenario.sensor.depth_var_m2)
+        self.x = float(scenario.river.depth_ref_m)
+        self.P = float(scenario.sensor.depth_var_m2)
+        self.Q = float(scenario.river.depth_walk_var_m2)
+        self.R = float(scenario.sensor.depth_var_m2)
 
     def predict(self) -> None:
-        self.kf.predict()
+        self.P = self.P + self.Q
 
     def update(self, z: float) -> None:
-        self.kf.update(np.array([[float(z)]]))
+        P, R = self.P, self.R
+        K = P * (1.0 / (P + R))
+        self.x = self.x + K * (float(z) - self.x)
+        a = 1.0 - K
+        self.P = (a * P) * a + (K * R) * K
 
     @property
     def mean(self) -> float:
-        return float(self.kf.x[0, 0])
+        return self.x
 
     @property
     def var(self) -> float:
-        return float(self.kf.P[0, 0])
+        return self.P
 
 
 class Tracker:
