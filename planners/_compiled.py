@@ -478,6 +478,48 @@ def keep_better(u: FloatArray, best_s: FloatArray, best_p: FloatArray, best_q: F
 
 
 @njit(cache=True, nogil=True)
+def table_totals(costs: FloatArray, maps: IntArray) -> FloatArray:  # pragma: no cover - compiled
+    """``costs[np.arange(N), maps].sum(axis=1)``: each assignment's (K, N) table cost."""
+    k, n = maps.shape
+    out = np.empty(k)
+    buf = np.empty(n)
+    for a in range(k):
+        for i in range(n):
+            buf[i] = costs[i, maps[a, i]]
+        out[a] = pairwise_sum(buf, 0, n)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def first_argmin(x: FloatArray) -> int:  # pragma: no cover - compiled
+    """``np.argmin``: the first minimum, or the first NaN."""
+    bi, bv = 0, x[0]
+    for c in range(1, x.shape[0]):
+        if bv != bv:
+            break
+        if x[c] < bv or x[c] != x[c]:
+            bi, bv = c, x[c]
+    return bi
+
+
+@njit(cache=True, nogil=True)
+def regret_small(costs: FloatArray, maps: IntArray) -> FloatArray:  # pragma: no cover - compiled
+    """``assignment.assignment_regret`` on an enumerated table: per pair (i, j) the least total
+    of the assignments with g(i) = j, minus the least total."""
+    totals = table_totals(costs, maps)
+    n, m = costs.shape
+    forced = np.full((n, m), np.inf)
+    for i in range(n):
+        for a in range(maps.shape[0]):
+            j = maps[a, i]
+            forced[i, j] = np_min(forced[i, j], totals[a])
+    best = totals[0]
+    for a in range(1, totals.shape[0]):
+        best = np_min(best, totals[a])
+    return forced - best
+
+
+@njit(cache=True, nogil=True)
 def _libm_probe(x: FloatArray, y: FloatArray) -> FloatArray:  # pragma: no cover - compiled
     """cos x, sin x, √|x|, hypot(x, y) and x mod 2π as compiled code computes them (the tests
     check that numpy gives the same floats, which the kernels rely on)."""

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from aavsim.errors import PlannerError
+from planners import objectives
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -77,6 +78,9 @@ def choose_assignment(costs: FloatArray, spare: str = "cheapest") -> IntArray:
         return _hardest(costs, _covering(costs))
     if _small(n, m):
         maps = feasible_assignments(n, m)
+        if objectives.COMPILED:
+            kern = objectives.kernels()
+            return maps[kern.first_argmin(kern.table_totals(np.ascontiguousarray(costs, dtype=float), maps))].copy()
         totals = costs[np.arange(n), maps].sum(axis=1)
         return maps[int(np.argmin(totals))].copy()
     if n <= m:
@@ -127,6 +131,9 @@ def assignment_regret(costs: FloatArray) -> FloatArray:
     n, m = costs.shape
     if _small(n, m):
         maps = feasible_assignments(n, m)
+        if objectives.COMPILED:
+            regret: FloatArray = objectives.kernels().regret_small(np.ascontiguousarray(costs, dtype=float), maps)
+            return regret
         totals = costs[np.arange(n), maps].sum(axis=1)  # (K,)
         forced = np.full((n, m), np.inf)
         for i in range(n):

@@ -154,13 +154,21 @@ def path_objective(belief: Belief, P: FloatArray, Q: FloatArray, th: FloatArray,
     return count + intercept_time(belief, d[-1], th, offset)
 
 
+@lru_cache(maxsize=16)
+def _one_radius(radius_m: float) -> FloatArray:
+    """The (1, 1, 1) radius array of :func:`distance_objective` (read-only, cached)."""
+    out = np.full((1, 1, 1), radius_m)
+    out.setflags(write=False)
+    return out
+
+
 def distance_objective(belief: Belief, P: FloatArray, Q: FloatArray, tx: FloatArray, ty: FloatArray,
                        radius: FloatArray | None = None) -> FloatArray:
     """:func:`path_objective` with eq (17)'s distance cost-to-go for rows of candidates against
     rows of targets: P, Q (H+1, V, C); tx, ty, radius (H+2, B, T) with B = V (row v against its
     own T targets) or B = 1 (every row against the same T); returns (V, T, C)."""
     if COMPILED:
-        r = np.full((1, 1, 1), belief.rescue_radius_m) if radius is None else np.ascontiguousarray(radius)
+        r = _one_radius(belief.rescue_radius_m) if radius is None else np.ascontiguousarray(radius)
         out: FloatArray = kernels().distance_objective(P, Q, np.ascontiguousarray(tx), np.ascontiguousarray(ty), r)
         return out
     return path_objective(belief, P[:, :, None], Q[:, :, None], np.zeros(()), tx[..., None], ty[..., None],

@@ -103,7 +103,7 @@ def nominal_targets(model: WorldModel, means: ArrayLike, steps: int, motion: str
     """
     x = np.asarray(means, dtype=float)
     out = np.empty((x.shape[0], steps + 1, 2))
-    out[:, 0] = x[:, [0, 2]]
+    out[:, 0] = x[:, ::2]  # (p, q)
     if motion == "current":
         if d_ref is None:
             raise ValueError("target motion 'current' needs the reference depth d_ref")
@@ -118,5 +118,5 @@ def nominal_targets(model: WorldModel, means: ArrayLike, steps: int, motion: str
     cur = x
     for s in range(steps):
         cur = cur @ Ft
-        out[:, s + 1] = cur[:, [0, 2]]
+        out[:, s + 1] = cur[:, ::2]
     return out

@@ -103,6 +103,23 @@ def test_tie_keys_are_the_reference() -> None:
     np.testing.assert_array_equal(got, want)
 
 
+@pytest.mark.parametrize("n,m", [(1, 1), (2, 3), (3, 3), (4, 2), (3, 7), (12, 2), (9, 1)])
+def test_assignment_tables_are_the_reference(n: int, m: int, reference: pytest.MonkeyPatch) -> None:
+    from planners.assignment import assignment_regret, choose_assignment
+
+    rng = np.random.default_rng(n * 10 + m)
+    for trial in range(20):
+        costs = rng.uniform(0.0, 20.0, (n, m)) * 10.0 ** rng.uniform(-3, 3)
+        if trial % 4 == 0:
+            costs = np.round(costs)  # ties
+        got = {}
+        for compiled in (False, True):
+            reference.setattr(objectives, "COMPILED", compiled)
+            got[compiled] = (assignment_regret(costs), choose_assignment(costs), choose_assignment(costs, "hardest"))
+        for a, b in zip(got[False], got[True], strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
 def test_compiled_descent_is_the_reference() -> None:
     rng = np.random.default_rng(5)
     for trial in range(300):
