@@ -423,16 +423,18 @@ def min_over_targets(D: FloatArray, with_sum: bool) -> tuple[FloatArray, FloatAr
 
 
 @njit(cache=True, nogil=True)
-def greedy_descent(D: FloatArray, tie: TieKeys, sweeps: int, centre: int
+def greedy_descent(D: FloatArray, bearing: FloatArray, th1: FloatArray, u: FloatArray, sweeps: int, centre: int
                    ) -> tuple[IntArray, float, bool]:  # pragma: no cover - compiled
     """``GreedyPlanner.optimise``'s descents on one candidate set: from ``centre`` (≥ 0, a
     refinement) or (centre < 0) from the nearest-target and stand-alone starts, the better one
-    (a second start equal to the first gives the same descent and is not run again).
+    (a second start equal to the first gives the same descent and is not run again). The tie
+    keys come from numpy's bearings, the headings θ_{k+1} and the candidates u (:class:`TieKeys`).
 
     Returns:
         The choice (N,), its eq (22) value, and whether any start gave a value below +inf.
     """
     n = D.shape[0]
+    tie = TieKeys(bearing, th1, u, np.empty(bearing.shape), np.zeros(bearing.shape, dtype=np.bool_))
     dmin, both = min_over_targets(D, centre < 0)
     if centre >= 0:
         idx, val = coordinate_descent(D, dmin, tie, np.full(n, centre, dtype=np.int64), sweeps)
@@ -451,6 +453,29 @@ def greedy_descent(D: FloatArray, tie: TieKeys, sweeps: int, centre: int
         if val < best_val:
             best_idx, best_val, found = idx, val, True
     return best_idx, best_val, found
+
+
+@njit(cache=True, nogil=True)
+def greedy_targets(kc: FloatArray, state0: FloatArray, SQ: FloatArray, DEP: FloatArray, LOG: FloatArray,
+                   P: FloatArray, targets: FloatArray
+                   ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:  # pragma: no cover - compiled
+    """:func:`rollout_q` of one-step candidates, then :func:`nearest_targets` of their k+2
+    positions: q (2, N, G), the distances (N, G, M) and the offsets (y, x) to the nearest."""
+    Q = rollout_q(kc, state0, SQ, DEP, LOG)
+    D, DY, DX = nearest_targets(P[1], Q[1], targets)
+    return Q, D, DY, DX
+
+
+@njit(cache=True, nogil=True)
+def refine_candidates(u_best: FloatArray, half: float, local: FloatArray) -> FloatArray:  # pragma: no cover - compiled
+    """``np.clip(u_best[:, None, :] + half * local[None], -1, 1)``: the (N, R, 2) refinement grid."""
+    n, r = u_best.shape[0], local.shape[0]
+    out = np.empty((n, r, 2))
+    for i in range(n):
+        for c in range(r):
+            for a in range(2):
+                out[i, c, a] = np_min(np_max(u_best[i, a] + half * local[c, a], -1.0), 1.0)
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -475,6 +500,34 @@ def keep_better(u: FloatArray, best_s: FloatArray, best_p: FloatArray, best_q: F
             bp[:, r] = P[:, r, bi]
             bq[:, r] = Q[:, r, bi]
     return nu, s, bp, bq
+
+
+@njit(cache=True, nogil=True)
+def first_select(full: FloatArray, cand: FloatArray, P: FloatArray, Q: FloatArray, k: int
+                 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:  # pragma: no cover - compiled
+    """``NBOPlanner._first_population``'s choice: pair (i, j) (row i·M + j) scores the K shared
+    candidates and its own warm start (column K + j) of vehicle i's (N, M, K+M) scores ``full``;
+    returns the (N·M, K+1) scores, each pair's best candidate (numpy's first minimum), its score
+    and its positions p, q (H+1, N·M)."""
+    n, m = full.shape[0], full.shape[1]
+    h1 = P.shape[0]
+    score = np.empty((n * m, k + 1))
+    best_u = np.empty((n * m, cand.shape[2], cand.shape[3]))
+    best_s = np.empty(n * m)
+    bp = np.empty((h1, n * m))
+    bq = np.empty((h1, n * m))
+    for a in range(n):
+        for t in range(m):
+            row = a * m + t
+            score[row, :k] = full[a, t, :k]
+            score[row, k] = full[a, t, k + t]
+            bi = first_argmin(score[row])
+            col = bi if bi < k else k + t
+            best_u[row] = cand[a, col]
+            best_s[row] = score[row, bi]
+            bp[:, row] = P[:, a, col]
+            bq[:, row] = Q[:, a, col]
+    return score, best_u, best_s, bp, bq
 
 
 @njit(cache=True, nogil=True)

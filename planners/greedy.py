@@ -203,10 +203,13 @@ class GreedyPlanner:
         starts, else a refinement from candidate ``centre``): the choice, its value, and the
         positions p, q (2, N, G) at k+1, k+2."""
         kern = kernels()
-        P, Q, th1, _ = candidate_paths(belief, belief.vehicles, u[:, :, None, :])
-        D, dy, dx = kern.nearest_targets(P[1], Q[1], tgt)
-        tie = kern.lazy_tie_keys(np.arctan2(dy, dx), th1, u)
-        idx, val, found = kern.greedy_descent(D, tie, self.config.sweeps, centre)
+        kc = objectives.constants_array(belief.model.constants)
+        s0 = np.ascontiguousarray(belief.vehicles, dtype=float)
+        P, SQ, DEP, LOG, th1, _ = kern.rollout_planar(kc, s0, u.reshape(u.shape[0], u.shape[1], 1, 2),
+                                                      float(belief.depth_ref_m))
+        np.log(LOG, out=LOG)
+        Q, D, dy, dx = kern.greedy_targets(kc, s0, SQ, DEP, LOG, P, tgt)
+        idx, val, found = kern.greedy_descent(D, np.arctan2(dy, dx), th1, u, self.config.sweeps, centre)
         assert found
         return idx, val, P, Q
 
@@ -220,8 +223,9 @@ class GreedyPlanner:
         pos = np.stack([P[:, rows, best_idx], Q[:, rows, best_idx]], axis=-1).transpose(1, 0, 2)
         half = 1.0 / max(c.grid_accel - 1, c.grid_steer - 1, 1)
         centre = self._local.shape[0] // 2
+        refine = kernels().refine_candidates
         for _ in range(c.refine_levels):
-            cand = np.clip(u_best[:, None, :] + half * self._local[None], -1.0, 1.0)
+            cand = refine(u_best, half, self._local)
             idx, val, P, Q = self._descend_compiled(belief, cand, tgt, centre)
             if val <= best_val:
                 u_best, best_val = cand[rows, idx], val

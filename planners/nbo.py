@@ -251,6 +251,11 @@ class NBOPlanner:
         else:
             full = path_objective(belief, P[:, :, None], Q[:, :, None], th[:, None], tx[..., None], ty[..., None],
                                   self.config.ectg, v[:, None], None if r is None else r[..., None])
+        if objectives.COMPILED:
+            c = np.ascontiguousarray
+            out: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray] = objectives.kernels().first_select(
+                c(full), c(cand), P, Q, k)
+            return out
         cols = np.arange(m)
         score = np.concatenate([full[:, :, :k], full[:, cols, k + cols][:, :, None]], axis=2).reshape(n * m, k + 1)
         best = np.argmin(score, axis=1)
@@ -272,9 +277,9 @@ class NBOPlanner:
         _, best_u, best_s, bp, bq = self._first_population(belief, rows, tpaths)
         keep = np.flatnonzero(assignment_regret(best_s.reshape(n, m)).ravel() <= self.config.prune_margin)
         if keep.size and (self.config.iterations or self.config.polish_iterations):
-            tj = np.tile(np.arange(m), n)[keep]
+            tj = keep % m  # pair index = vehicle · M + target
             radius = self._radius(belief)
-            sub = PairProblem(np.repeat(rows, m)[keep], tj, tpaths[tj],
+            sub = PairProblem(rows[keep // m], tj, tpaths[tj],
                               None if radius is None else radius[tj].T[:, :, None])
             best_u[keep], best_s[keep], bp[:, keep], bq[:, keep] = self._refine(
                 belief, sub, best_u[keep], (best_s[keep], bp[:, keep], bq[:, keep]))
