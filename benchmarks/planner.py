@@ -12,6 +12,8 @@ Run by hand::
 
     /work/venv/bin/python benchmarks/planner.py                 # default sizes (a few minutes)
     /work/venv/bin/python benchmarks/planner.py --record        # re-record the fixtures
+    /work/venv/bin/python benchmarks/planner.py --reference-states 0 --numpy-reference
+                                                                # compiled kernels vs numpy
 """
 
 from __future__ import annotations
@@ -206,6 +208,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--reference-max-iterations", type=int, default=100,
                     help="SLSQP iterations per start (default 100; smaller only for smoke runs)")
     ap.add_argument("--repeats", type=int, default=3, help="NBO timing repeats (min per state)")
+    ap.add_argument("--numpy-reference", action="store_true",
+                    help="also time every planner on its numpy reference (compiled kernels off)")
     ap.add_argument("--fixtures", type=Path, default=RESULTS)
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args(argv)
@@ -290,6 +294,41 @@ def scaling(sizes: Sequence[int], steps: int = 4) -> list[str]:
     return out
 
 
+#: Planners timed on their compiled kernels against their numpy reference (``--numpy-reference``).
+COMPILED_PLANNERS = ("greedy", "nbo", "nbo-primitives", "nbo-decentralised")
+
+
+def numpy_reference(sets: Sequence[str], fixtures: Path, repeats: int) -> list[str]:
+    """CPU ms per planning step of each planner on its compiled kernels and on the numpy
+    reference (``planners.objectives.COMPILED = False``), interleaved in this process (minimum
+    per state over the repeats), and whether both give the same objective on every state."""
+    from planners import objectives
+
+    out = ["", "Compiled kernels against the numpy reference (same process, interleaved, minimum "
+           "per state over the repeats):", "",
+           "| states | planner | compiled CPU median ms | numpy reference CPU median ms | speed-up "
+           "| same objective on every state |", "| --- | --- | --- | --- | --- | --- |"]
+    for name in sets:
+        beliefs, episodes = load_states(fixtures / f"belief_states_{name}.npz")
+        for planner in COMPILED_PLANNERS:
+            cpu: dict[bool, list[np.ndarray]] = {True: [], False: []}
+            obj: dict[bool, np.ndarray] = {}
+            for _ in range(max(1, repeats)):
+                for compiled in (False, True):
+                    objectives.COMPILED = compiled
+                    try:
+                        _, c, obj[compiled] = run_solver(make_planner(planner), beliefs, episodes)
+                    finally:
+                        objectives.COMPILED = True
+                    cpu[compiled].append(c)
+            fast, slow = (float(np.median(np.min(cpu[k], axis=0))) for k in (True, False))
+            same = bool(np.array_equal(obj[True], obj[False]))
+            print(f"{name:5} {planner:20} compiled {fast:.3f} ms, numpy {slow:.3f} ms (x{slow / fast:.1f}), "
+                  f"same objectives: {same}")
+            out.append(f"| {name} | {planner} | {fast:.3f} | {slow:.3f} | ×{slow / fast:.1f} | {same} |")
+    return out
+
+
 def _run(args: argparse.Namespace, argv: Sequence[str] | None, pin: str) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     lines = ["# Planning-step benchmark: NBO planners vs the SLSQP reference", "",
@@ -310,6 +349,8 @@ def _run(args: argparse.Namespace, argv: Sequence[str] | None, pin: str) -> int:
         summary += comp
     sizes = [int(x) for x in args.scaling.split(",") if x]
     extra = scaling(sizes) if sizes else []
+    if args.numpy_reference:
+        extra += numpy_reference([s for s in args.sets.split(",") if s], args.fixtures, args.repeats)
     (args.out / "planner.md").write_text("\n".join(lines + summary + extra) + "\n", encoding="utf-8")
     print(f"wrote {args.out / 'planner.md'}")
     return 0

@@ -24,7 +24,7 @@ def test_planner_benchmark_records_and_reports(tmp_path: Path) -> None:
     bench = load("planner")
     assert bench.main(["--sets", "III", "--record", "--record-seeds", "1", "--record-steps", "3",
                        "--reference-states", "1", "--reference-max-iterations", "3", "--repeats", "1",
-                       "--fixtures", str(tmp_path),
+                       "--numpy-reference", "--fixtures", str(tmp_path),
                        "--out", str(tmp_path)]) == 0
     beliefs, episodes = bench.load_states(tmp_path / "belief_states_III.npz")
     assert len(beliefs) == 3 and episodes == [0, 0, 0]
@@ -32,6 +32,7 @@ def test_planner_benchmark_records_and_reports(tmp_path: Path) -> None:
     text = (tmp_path / "planner.md").read_text()
     assert "| III | nbo | 3 |" in text and "| III | reference | 1 |" in text
     assert "| III | nbo (same states as ref) | 1 |" in text
+    assert "| III | greedy |" in text and "| True |" in text and "| False |" not in text
 
 
 def test_shipped_fixtures_load() -> None:
