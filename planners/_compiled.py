@@ -531,6 +531,49 @@ def first_select(full: FloatArray, cand: FloatArray, P: FloatArray, Q: FloatArra
 
 
 @njit(cache=True, nogil=True)
+def cem_candidates(mean: FloatArray, std: FloatArray, noise: FloatArray, u: FloatArray
+                   ) -> FloatArray:  # pragma: no cover - compiled
+    """``NBOPlanner._refine``'s samples: ``clip(mean + std · noise, −1, 1)`` (P, S, H, 2) per pair,
+    the first replaced by the pair's plan u."""
+    kp, ns, h = noise.shape[0], noise.shape[1], noise.shape[2]
+    out = np.empty((kp, ns, h, 2))
+    for r in range(kp):
+        for c in range(ns):
+            for k in range(h):
+                for a in range(2):
+                    if c == 0:
+                        out[r, 0, k, a] = u[r, k, a]
+                    else:
+                        x = mean[r, k, a] + std[r, k, a] * noise[r, c, k, a]
+                        out[r, c, k, a] = np_min(np_max(x, -1.0), 1.0)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def line_candidates(u: FloatArray, vals: FloatArray, fd_step: float, steps: FloatArray
+                    ) -> FloatArray:  # pragma: no cover - compiled
+    """``NBOPlanner._polish``'s line search (P, L, H, 2): the forward-difference gradient g of the
+    probes' scores ``vals`` (P, 2H+1), the direction ``−g / max(max|g|, 10⁻¹²)`` and
+    ``clip(u + step · direction, −1, 1)`` for each step length."""
+    kp, h = u.shape[0], u.shape[1]
+    grad = np.empty((kp, h, 2))
+    out = np.empty((kp, steps.shape[0], h, 2))
+    for r in range(kp):
+        top = 0.0
+        for q in range(2 * h):
+            g = (vals[r, 1 + q] - vals[r, 0]) / fd_step
+            grad[r, q // 2, q % 2] = g
+            top = abs(g) if q == 0 else np_max(top, abs(g))
+        scale = np_max(top, 1e-12)
+        for ll in range(steps.shape[0]):
+            for k in range(h):
+                for a in range(2):
+                    x = u[r, k, a] + steps[ll] * (-grad[r, k, a] / scale)
+                    out[r, ll, k, a] = np_min(np_max(x, -1.0), 1.0)
+    return out
+
+
+@njit(cache=True, nogil=True)
 def table_totals(costs: FloatArray, maps: IntArray) -> FloatArray:  # pragma: no cover - compiled
     """``costs[np.arange(N), maps].sum(axis=1)``: each assignment's (K, N) table cost."""
     k, n = maps.shape

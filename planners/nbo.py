@@ -316,8 +316,11 @@ class NBOPlanner:
         mean, std = u.copy(), np.full(u.shape, c.init_std)
         for it in range(c.iterations):
             noise = self._rng.standard_normal((kp, c.samples, *u.shape[1:]))
-            cand = np.clip(mean[:, None] + std[:, None] * noise, -1.0, 1.0)
-            cand[:, 0] = u
+            if objectives.COMPILED:
+                cand = objectives.kernels().cem_candidates(mean, std, noise, u)
+            else:
+                cand = np.clip(mean[:, None] + std[:, None] * noise, -1.0, 1.0)
+                cand[:, 0] = u
             scored = self.score(belief, pairs, cand)
             if it + 1 < c.iterations:  # the last iteration's elite statistics would go unused
                 elite = np.argpartition(scored[0], c.elites - 1, axis=1)[:, : c.elites]
@@ -340,6 +343,9 @@ class NBOPlanner:
         kp, h = u.shape[0], u.shape[1]
         probe = u[:, None] + _FD_STEP * self._fd_basis[None]  # (P, 2H+1, H, 2)
         vals = self.score(belief, pairs, probe)[0]
+        if objectives.COMPILED:
+            cand = objectives.kernels().line_candidates(np.ascontiguousarray(u), vals, _FD_STEP, _LINE_STEPS)
+            return self._keep_better(u, best, cand, self.score(belief, pairs, cand))
         grad = ((vals[:, 1:] - vals[:, :1]) / _FD_STEP).reshape(kp, h, 2)
         scale = np.maximum(np.abs(grad).max(axis=(1, 2)), 1e-12)
         direction = -grad / scale[:, None, None]
