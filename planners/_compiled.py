@@ -417,7 +417,12 @@ def min_over_targets(D: FloatArray, with_sum: bool) -> tuple[FloatArray, FloatAr
             for j in range(1, m):
                 x = np_min(x, D[i, c, j])
             dmin[i, c] = x
-            if with_sum:
+            if with_sum and m < 8:  # numpy adds fewer than 8 terms left to right
+                t = -0.0
+                for j in range(m):
+                    t += D[i, c, j]
+                both[i, c] = x + t
+            elif with_sum:
                 both[i, c] = x + pairwise_sum(D[i, c], 0, m)
     return dmin, both
 
