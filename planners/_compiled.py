@@ -237,6 +237,15 @@ def distance_objective(P: FloatArray, Q: FloatArray, TX: FloatArray, TY: FloatAr
 
 
 @njit(cache=True, nogil=True)
+def q_and_distance(kc: FloatArray, state0: FloatArray, SQ: FloatArray, DEP: FloatArray, LOG: FloatArray,
+                   P: FloatArray, TX: FloatArray, TY: FloatArray, R: FloatArray
+                   ) -> tuple[FloatArray, FloatArray]:  # pragma: no cover - compiled
+    """:func:`rollout_q` then :func:`distance_objective`: q (H+1, V, C) and the (V, T, C) objectives."""
+    Q = rollout_q(kc, state0, SQ, DEP, LOG)
+    return Q, distance_objective(P, Q, TX, TY, R)
+
+
+@njit(cache=True, nogil=True)
 def nearest_targets(px: FloatArray, py: FloatArray, targets: FloatArray
                     ) -> tuple[FloatArray, FloatArray, FloatArray]:  # pragma: no cover - compiled
     """Distances (N, G, M) of positions (N, G) to targets (M, 2) (``greedy.target_distances``)

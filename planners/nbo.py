@@ -37,6 +37,7 @@ only the first control of the chosen plan is applied; the next step re-plans.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -52,10 +53,10 @@ from planners.objectives import (
     ECTG_CHOICES,
     RADIUS_CHOICES,
     candidate_paths,
-    distance_objective,
     indicator_radius,
     pair_targets,
     path_objective,
+    paths_and_distance,
 )
 from planners.rollout import TARGET_MOTIONS, nominal_targets, rollout, scale_controls
 
@@ -149,6 +150,12 @@ class PairProblem:
     paths: FloatArray
     radius: FloatArray | None = None  # (H+2, P, 1) indicator radius, None: d_thresh
 
+    @cached_property
+    def targets_xy(self) -> tuple[FloatArray, FloatArray]:
+        """The pairs' target paths as the (H+2, P, 1) ``tx, ty`` of the objective (contiguous)."""
+        tx, ty = pair_targets(self.paths)
+        return np.ascontiguousarray(tx), np.ascontiguousarray(ty)
+
 
 class PairTable(NamedTuple):
     """Every optimised vehicle–target pair's best plan (N' vehicles, M targets).
@@ -200,10 +207,11 @@ class NBOPlanner:
 
     def score(self, belief: Belief, pairs: PairProblem, u: FloatArray) -> Scored:
         """Exact J_i of candidates u (P, C, H, 2) → (P, C), and their positions (H+1, P, C)."""
-        P, Q, th, v = candidate_paths(belief, belief.vehicles[pairs.vehicle], u)
-        tx, ty = pair_targets(pairs.paths)
+        tx, ty = pairs.targets_xy
         if self.config.ectg == "distance":
-            return distance_objective(belief, P, Q, tx, ty, pairs.radius)[:, 0], P, Q
+            full, P, Q = paths_and_distance(belief, belief.vehicles[pairs.vehicle], u, tx, ty, pairs.radius)
+            return full[:, 0], P, Q
+        P, Q, th, v = candidate_paths(belief, belief.vehicles[pairs.vehicle], u)
         return path_objective(belief, P, Q, th, tx, ty, self.config.ectg, v, pairs.radius), P, Q
 
     def _radius(self, belief: Belief) -> FloatArray | None:
@@ -241,14 +249,14 @@ class NBOPlanner:
         n, m, k = rows.shape[0], belief.n_targets, self._prims.shape[0]
         warm = self._warm_plans(belief, rows)
         cand = np.concatenate([np.broadcast_to(self._prims, (n, *self._prims.shape)), warm], axis=1)
-        P, Q, th, v = candidate_paths(belief, belief.vehicles[rows], cand)
         tx = tpaths[:, :, 0].T[:, None, :]  # (H+2, 1, M)
         ty = tpaths[:, :, 1].T[:, None, :]
         radius = self._radius(belief)
         r = None if radius is None else radius.T[:, None, :]
         if self.config.ectg == "distance":
-            full = distance_objective(belief, P, Q, tx, ty, r)
+            full, P, Q = paths_and_distance(belief, belief.vehicles[rows], cand, tx, ty, r)
         else:
+            P, Q, th, v = candidate_paths(belief, belief.vehicles[rows], cand)
             full = path_objective(belief, P[:, :, None], Q[:, :, None], th[:, None], tx[..., None], ty[..., None],
                                   self.config.ectg, v[:, None], None if r is None else r[..., None])
         if objectives.COMPILED:

@@ -175,6 +175,24 @@ def distance_objective(belief: Belief, P: FloatArray, Q: FloatArray, tx: FloatAr
                           radius=None if radius is None else radius[..., None])
 
 
+def paths_and_distance(belief: Belief, state0: FloatArray, u: FloatArray, tx: FloatArray, ty: FloatArray,
+                       radius: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`candidate_paths` then :func:`distance_objective`: the (V, T, C) objectives and the
+    positions p, q (H+1, V, C) (compiled: two kernels with numpy's ``log`` between them)."""
+    if not COMPILED:
+        P, Q, _, _ = candidate_paths(belief, state0, u)
+        return distance_objective(belief, P, Q, tx, ty, radius), P, Q
+    kern = kernels()
+    kc = constants_array(belief.model.constants)
+    s0 = np.ascontiguousarray(state0, dtype=float)
+    P, SQ, DEP, LOG, _, _ = kern.rollout_planar(kc, s0, np.ascontiguousarray(u, dtype=float),
+                                                float(belief.depth_ref_m))
+    np.log(LOG, out=LOG)
+    r = _one_radius(belief.rescue_radius_m) if radius is None else np.ascontiguousarray(radius)
+    Q, out = kern.q_and_distance(kc, s0, SQ, DEP, LOG, P, np.ascontiguousarray(tx), np.ascontiguousarray(ty), r)
+    return out, P, Q
+
+
 def pair_targets(target_paths: FloatArray) -> tuple[FloatArray, FloatArray]:
     """(P, H+2, 2) per-pair target paths as the (H+2, P, 1) ``tx, ty`` of :func:`path_objective`."""
     return target_paths[:, :, 0].T[:, :, None], target_paths[:, :, 1].T[:, :, None]
