@@ -155,10 +155,11 @@ class Tracker:
         obs = np.asarray(target_obs, dtype=float)
         seen = np.isfinite(obs).all(axis=2).T.tolist()  # (M, N): vehicle i has a fix of target j
         for j, track in enumerate(self.targets):
-            track.predict()
+            kf = track.kf
+            kf.predict()
             for i, ok in enumerate(seen[j]):
                 if ok:
-                    track.update(obs[i, j, :])
+                    kf.update(obs[i, j, :])
 
     def means(self) -> FloatArray:
         """(M, 4) track means."""
