@@ -1,24 +1,37 @@
 """Compiled planner kernels (numba, ``nopython`` mode, IEEE arithmetic, no ``fastmath``).
 
 The planners' hot loops are many numpy calls on small arrays (a few vehicles × a few hundred
-candidates × a few steps): the candidate rollouts of eqs (19)/(21), the distances of eqs (17)/(22)
-and the greedy coordinate descent. These kernels do the same operations in the same order, so the
-results are bit-identical to the numpy reference (``planners.objectives.candidate_paths``,
-``path_objective``, ``planners.greedy._coordinate_descent``; ``tests/test_planner_kernels.py``
-checks equality):
+candidates × a few steps). These kernels do the same operations in the same order as the numpy
+reference that runs when ``planners.objectives.COMPILED`` is false, so plans are bit-identical
+(``tests/test_planner_kernels.py`` checks every kernel and whole planning steps):
+
+- rollouts of eqs (19)/(21) (``objectives.candidate_paths``: :func:`rollout_planar`,
+  :func:`rollout_q`) and eq (18)'s indicator count + distance cost-to-go
+  (``objectives.path_objective``: :func:`distance_objective`);
+- greedy, eq (22): the target distances, the tie-break keys and the coordinate descent
+  (``greedy._candidates``, ``_coordinate_descent``: :func:`greedy_targets`, :func:`greedy_descent`)
+  and the refinement grids (:func:`refine_candidates`);
+- NBO: the first population's choice, the CEM samples, the polish line search and the
+  keep-better selection (``nbo.NBOPlanner``: :func:`first_select`, :func:`cem_candidates`,
+  :func:`line_candidates`, :func:`keep_better`), and the enumerated assignment tables
+  (``assignment``: :func:`table_totals`, :func:`regret_small`).
+
+What makes them the reference's floats:
 
 - numpy's ``log`` and ``arctan2`` are not the C library's (numpy has its own vector code), so they
   stay numpy calls between the kernels: a rollout's river speeds need the logs of the depths along
   the path, and the positions p (and with them the depths, the speeds and the headings) do not
   depend on the current, which only shifts q. One kernel rolls out (p, v, θ) and the depths, numpy
-  takes the logs of all of them at once, a second kernel adds the current to q
-  (:func:`rollout_planar`, :func:`rollout_q`).
-- ``cos``, ``sin``, ``hypot`` and ``sqrt`` are the C library's in both (checked in the tests);
-  sums follow numpy's pairwise summation (:func:`pairwise_sum`), ``np.minimum``/``np.maximum``
-  and ``np.argmin`` their NaN rules.
+  takes the logs of all of them at once, a second kernel adds the current to q; likewise numpy's
+  ``arctan2`` gives the greedy bearings between :func:`greedy_targets` and :func:`greedy_descent`;
+- ``cos``, ``sin``, ``hypot``, ``sqrt`` and float ``%`` are the same in both (checked in the tests);
+  sums follow numpy's pairwise summation (:func:`pairwise_sum`), ``np.minimum``/``np.maximum``,
+  ``np.clip`` and ``np.argmin`` their NaN rules.
 
-The kernels are compiled on first use and cached on disk (``cache=True``); this module is imported
-only when a planner first plans (importing numba costs ≈ 0.3 s once per process).
+The kernels are compiled on first use and cached on disk (``cache=True``): a fresh cache costs
+≈ 13 s CPU once (all planners); afterwards a process pays ≈ 0.05 s per planner the first time it
+plans (loading its kernels). This module is imported only then (importing numba costs ≈ 0.3 s,
+already paid at mujoco fidelity).
 """
 
 from __future__ import annotations
@@ -272,7 +285,7 @@ def nearest_targets(px: FloatArray, py: FloatArray, targets: FloatArray
 
 
 class TieKeys(NamedTuple):
-    """The greedy tie-break keys of :func:`tie_keys`, each computed when first needed.
+    """The greedy tie-break keys of ``greedy._tie_key``, each computed when first needed.
 
     Attributes:
         bearing: (N, G) numpy's bearings to each candidate's nearest target (rad).
@@ -399,19 +412,6 @@ def _symmetric(D: FloatArray, idx: IntArray, buf: FloatArray) -> float:  # pragm
             x = np_min(x, D[i, idx[i], j])
         buf[j] = x
     return rows + pairwise_sum(buf, 0, m)
-
-
-@njit(cache=True, nogil=True)
-def tie_keys(bearing: FloatArray, th1: FloatArray, u: FloatArray) -> FloatArray:  # pragma: no cover - compiled
-    """``greedy._tie_key`` from numpy's bearings (N, G): ``|wrap(β − θ₁)| + 10⁻³ |u_φ|``."""
-    n, g = bearing.shape[0], bearing.shape[1]
-    out = np.empty((n, g))
-    two_pi = 2.0 * np.pi
-    for i in range(n):
-        for c in range(g):
-            err = abs((bearing[i, c] - th1[i, c] + np.pi) % two_pi - np.pi)
-            out[i, c] = err + 1e-3 * abs(u[i, c, 1])
-    return out
 
 
 @njit(cache=True, nogil=True)

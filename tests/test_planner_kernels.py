@@ -97,7 +97,6 @@ def test_tie_keys_are_the_reference() -> None:
     D, dy, dx = K.nearest_targets(px, py, targets)
     np.testing.assert_array_equal(D, target_distances(px, py, targets))
     want = _tie_key(px, py, th1, D, targets, u)
-    np.testing.assert_array_equal(K.tie_keys(np.arctan2(dy, dx), th1, u), want)
     lazy = K.lazy_tie_keys(np.arctan2(dy, dx), th1, u)
     got = np.array([[K._tie.py_func(lazy, i, c) for c in range(200)] for i in range(3)])
     np.testing.assert_array_equal(got, want)
