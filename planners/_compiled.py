@@ -134,7 +134,7 @@ def _depth(kc: FloatArray, p: float, d_ref: float) -> float:  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def rollout_planar(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: float
+def rollout_planar(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: float, period: int = 0
                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray
                               ]:  # pragma: no cover - compiled
     """East positions, speeds and headings of candidate plans, and the depths along them.
@@ -147,6 +147,10 @@ def rollout_planar(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: flo
         state0: (V, 4) start states (p, q, v, θ).
         u: (V, C, H, 2) normalised controls.
         d_ref: nominal reference depth (m).
+        period: > 0 when the first steering values repeat with this period over the candidates
+            (the greedy's grids): candidate c then reuses cos φ and sin φ of its first move from
+            candidate c mod period where the steering is the same bits (the same floats for any
+            u; it only saves work).
 
     Returns:
         p (H+1, V, C) after each move (m); the moves' q increments v T sin θ (H+1, V, C) (m); the
@@ -154,46 +158,64 @@ def rollout_planar(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: flo
         of it is eq (1)'s); the final heading (V, C) (rad) and speed (V, C) (m/s).
     """
     nv, nc, h = u.shape[0], u.shape[1], u.shape[2]
-    T, gain = kc[10], kc[11]
-    P = np.empty((h + 1, nv, nc))
-    SQ = np.empty((h + 1, nv, nc))
-    DEP = np.empty((h + 1, nv, nc))
-    LG = np.empty((h + 1, nv, nc))
-    TH = np.empty((nv, nc))
-    V = np.empty((nv, nc))
+    out = (np.empty((h + 1, nv, nc)), np.empty((h + 1, nv, nc)), np.empty((h + 1, nv, nc)),
+           np.empty((h + 1, nv, nc)), np.empty((nv, nc)), np.empty((nv, nc)))
+    trig = np.empty((2, max(period, 1)))
     for a in range(nv):
-        # the first move's position and depth are the same for every candidate of a vehicle
+        _rollout_vehicle(kc, state0, u, d_ref, a, period, trig, *out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _rollout_vehicle(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: float, a: int, period: int,
+                     trig: FloatArray, P: FloatArray, SQ: FloatArray, DEP: FloatArray, LG: FloatArray,
+                     TH: FloatArray, V: FloatArray) -> None:  # pragma: no cover - compiled
+    """:func:`rollout_planar` of vehicle a's candidates (``trig``: the first moves' cos φ, sin φ)."""
+    nc, h = u.shape[1], u.shape[2]
+    T, gain = kc[10], kc[11]
+    # the first move's position and depth are the same for every candidate of a vehicle
+    p, v, th = state0[a, 0], state0[a, 2], state0[a, 3]
+    d0 = _depth(kc, p, d_ref)
+    vT = v * T
+    p1, sq1 = p + vT * math.cos(th), vT * math.sin(th)
+    for c in range(nc):
         p, v, th = state0[a, 0], state0[a, 2], state0[a, 3]
-        d0 = _depth(kc, p, d_ref)
-        vT = v * T
-        p1, sq1 = p + vT * math.cos(th), vT * math.sin(th)
-        for c in range(nc):
-            p, v, th = state0[a, 0], state0[a, 2], state0[a, 3]
-            for k in range(h + 1):
-                if k == 0:
-                    d = d0
-                    P[0, a, c], SQ[0, a, c] = p1, sq1
-                else:
-                    d = _depth(kc, p, d_ref)
-                    vT = v * T
-                    P[k, a, c] = p + vT * math.cos(th)
-                    SQ[k, a, c] = vT * math.sin(th)
-                DEP[k, a, c] = d
-                LG[k, a, c] = np_max(d, 1e-300)
-                if k == h:
-                    break
-                wet = d > 0.0
-                f = u[a, c, k, 0] * (kc[5] if wet else kc[4])
-                phi = u[a, c, k, 1] * (kc[7] if wet else kc[6])
-                tcos = T * math.cos(phi)
-                raw = v + f * tcos
-                f_applied = -v / tcos if raw < 0.0 else f
-                th = th - gain * f_applied * math.sin(phi)
-                v = np_min(np_max(raw, 0.0), kc[9] if wet else kc[8])
-                p = P[k, a, c]
-            TH[a, c] = th
-            V[a, c] = v
-    return P, SQ, DEP, LG, TH, V
+        for k in range(h + 1):
+            if k == 0:
+                d = d0
+                P[0, a, c], SQ[0, a, c] = p1, sq1
+            else:
+                d = _depth(kc, p, d_ref)
+                vT = v * T
+                P[k, a, c] = p + vT * math.cos(th)
+                SQ[k, a, c] = vT * math.sin(th)
+            DEP[k, a, c] = d
+            LG[k, a, c] = np_max(d, 1e-300)
+            if k == h:
+                break
+            wet = d > 0.0
+            f = u[a, c, k, 0] * (kc[5] if wet else kc[4])
+            phi = u[a, c, k, 1] * (kc[7] if wet else kc[6])
+            if k == 0 and period > 0 and c >= period and _same(u[a, c, 0, 1], u[a, c % period, 0, 1]):
+                cos_phi, sin_phi = trig[0, c % period], trig[1, c % period]
+            else:
+                cos_phi, sin_phi = math.cos(phi), math.sin(phi)
+                if k == 0 and c < period:
+                    trig[0, c], trig[1, c] = cos_phi, sin_phi
+            tcos = T * cos_phi
+            raw = v + f * tcos
+            f_applied = -v / tcos if raw < 0.0 else f
+            th = th - gain * f_applied * sin_phi
+            v = np_min(np_max(raw, 0.0), kc[9] if wet else kc[8])
+            p = P[k, a, c]
+        TH[a, c] = th
+        V[a, c] = v
+
+
+@njit(cache=True, nogil=True)
+def _same(x: float, y: float) -> bool:  # pragma: no cover - compiled
+    """Whether two floats are the same bits (equal, and of one sign when zero; NaN never)."""
+    return x == y and (x != 0.0 or math.copysign(1.0, x) == math.copysign(1.0, y))
 
 
 @njit(cache=True, nogil=True)

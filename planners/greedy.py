@@ -196,17 +196,18 @@ class GreedyPlanner:
         D = target_distances(P[1], Q[1], tgt)
         return D, _tie_key(P[1], Q[1], th1, D, tgt, u), P, Q
 
-    def _descend_compiled(self, belief: Belief, u: FloatArray, tgt: FloatArray, centre: int
+    def _descend_compiled(self, belief: Belief, u: FloatArray, tgt: FloatArray, centre: int, period: int
                           ) -> tuple[IntArray, float, FloatArray, FloatArray]:
         """:meth:`_candidates` and the descents of :meth:`optimise` on them by the compiled
         kernels (:func:`planners._compiled.greedy_descent`; ``centre`` < 0: the grid's two
-        starts, else a refinement from candidate ``centre``): the choice, its value, and the
-        positions p, q (2, N, G) at k+1, k+2."""
+        starts, else a refinement from candidate ``centre``; ``period``: the grid's steering
+        points, repeated over the candidates): the choice, its value, and the positions p, q
+        (2, N, G) at k+1, k+2."""
         kern = kernels()
         kc = objectives.constants_array(belief.model.constants)
         s0 = np.ascontiguousarray(belief.vehicles, dtype=float)
         P, SQ, DEP, LOG, th1, _ = kern.rollout_planar(kc, s0, u.reshape(u.shape[0], u.shape[1], 1, 2),
-                                                      float(belief.depth_ref_m))
+                                                      float(belief.depth_ref_m), period)
         np.log(LOG, out=LOG)
         Q, D, dy, dx = kern.greedy_targets(kc, s0, SQ, DEP, LOG, P, tgt)
         idx, val, found = kern.greedy_descent(D, np.arctan2(dy, dx), th1, u, self.config.sweeps, centre)
@@ -218,7 +219,7 @@ class GreedyPlanner:
         n, c = belief.n_vehicles, self.config
         rows = np.arange(n)
         u = np.broadcast_to(self._grid, (n, *self._grid.shape)).copy()
-        best_idx, best_val, P, Q = self._descend_compiled(belief, u, tgt, -1)
+        best_idx, best_val, P, Q = self._descend_compiled(belief, u, tgt, -1, c.grid_steer)
         u_best = u[rows, best_idx]  # (N, 2)
         pos = np.stack([P[:, rows, best_idx], Q[:, rows, best_idx]], axis=-1).transpose(1, 0, 2)
         half = 1.0 / max(c.grid_accel - 1, c.grid_steer - 1, 1)
@@ -226,7 +227,7 @@ class GreedyPlanner:
         refine = kernels().refine_candidates
         for _ in range(c.refine_levels):
             cand = refine(u_best, half, self._local)
-            idx, val, P, Q = self._descend_compiled(belief, cand, tgt, centre)
+            idx, val, P, Q = self._descend_compiled(belief, cand, tgt, centre, c.refine_points)
             if val <= best_val:
                 u_best, best_val = cand[rows, idx], val
                 pos = np.stack([P[:, rows, idx], Q[:, rows, idx]], axis=-1).transpose(1, 0, 2)

@@ -78,6 +78,25 @@ def test_candidate_paths_and_objective_are_the_references(n: int, m: int, c: int
         np.testing.assert_array_equal(objectives.distance_objective(b, P, Q, *tp, r), want_obj)
 
 
+@pytest.mark.parametrize("period", [1, 5, 7, 25])
+def test_rollout_reusing_the_first_steering_is_the_plain_rollout(period: int) -> None:
+    """Steering repeated with the period (grids), or not (random, and signed zeros), gives the
+    same floats as the rollout that computes every candidate's steering."""
+    rng = np.random.default_rng(period)
+    b = _belief(rng, 3, 2)
+    kc = objectives.constants_array(b.model.constants)
+    steer = np.linspace(-1.0, 1.0, period)
+    grid = np.stack(np.broadcast_arrays(rng.uniform(-1, 1, (3, 6, 1)), steer[None, None, :]), axis=-1)
+    grid = np.ascontiguousarray(grid.reshape(3, 6 * period, 1, 2))
+    rand = np.clip(rng.normal(0.0, 0.8, (3, 6 * period, 1, 2)), -1.0, 1.0)
+    rand[:, ::3, 0, 1] = -0.0
+    rand[:, 1::3, 0, 1] = 0.0
+    for u in (grid, rand):
+        for got, want in zip(K.rollout_planar(kc, b.vehicles, u, b.depth_ref_m, period),
+                             K.rollout_planar(kc, b.vehicles, u, b.depth_ref_m, 0), strict=True):
+            np.testing.assert_array_equal(got, want)
+
+
 def test_paths_on_a_valley_with_unequal_slopes() -> None:
     terrain = dataclasses.replace(SCEN.terrain, slope_east=SCEN.terrain.slope_west * 1.7)
     b = _belief(np.random.default_rng(3), 3, 2, dataclasses.replace(MODEL, terrain=terrain))
