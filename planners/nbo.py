@@ -37,6 +37,7 @@ only the first control of the chosen plan is applied; the next step re-plans.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -44,6 +45,7 @@ from numpy.typing import NDArray
 
 from aavsim.config import spec
 from aavsim.errors import ConfigError
+from planners import objectives
 from planners._options import build_config
 from planners.assignment import SPARE_RULES, assignment_regret, choose_assignment
 from planners.base import Belief, Plan, register
@@ -54,6 +56,7 @@ from planners.objectives import (
     indicator_radius,
     pair_targets,
     path_objective,
+    paths_and_distance,
 )
 from planners.rollout import TARGET_MOTIONS, nominal_targets, rollout, scale_controls
 
@@ -147,6 +150,12 @@ class PairProblem:
     paths: FloatArray
     radius: FloatArray | None = None  # (H+2, P, 1) indicator radius, None: d_thresh
 
+    @cached_property
+    def targets_xy(self) -> tuple[FloatArray, FloatArray]:
+        """The pairs' target paths as the (H+2, P, 1) ``tx, ty`` of the objective (contiguous)."""
+        tx, ty = pair_targets(self.paths)
+        return np.ascontiguousarray(tx), np.ascontiguousarray(ty)
+
 
 class PairTable(NamedTuple):
     """Every optimised vehicle–target pair's best plan (N' vehicles, M targets).
@@ -198,9 +207,12 @@ class NBOPlanner:
 
     def score(self, belief: Belief, pairs: PairProblem, u: FloatArray) -> Scored:
         """Exact J_i of candidates u (P, C, H, 2) → (P, C), and their positions (H+1, P, C)."""
+        tx, ty = pairs.targets_xy
+        if self.config.ectg == "distance":
+            full, P, Q = paths_and_distance(belief, belief.vehicles[pairs.vehicle], u, tx, ty, pairs.radius)
+            return full[:, 0], P, Q
         P, Q, th, v = candidate_paths(belief, belief.vehicles[pairs.vehicle], u)
-        return path_objective(belief, P, Q, th, *pair_targets(pairs.paths), self.config.ectg, v,
-                              pairs.radius), P, Q
+        return path_objective(belief, P, Q, th, tx, ty, self.config.ectg, v, pairs.radius), P, Q
 
     def _radius(self, belief: Belief) -> FloatArray | None:
         """(M, H+2) indicator radius per target and step, or None for d_thresh."""
@@ -237,12 +249,21 @@ class NBOPlanner:
         n, m, k = rows.shape[0], belief.n_targets, self._prims.shape[0]
         warm = self._warm_plans(belief, rows)
         cand = np.concatenate([np.broadcast_to(self._prims, (n, *self._prims.shape)), warm], axis=1)
-        P, Q, th, v = candidate_paths(belief, belief.vehicles[rows], cand)
-        tx = tpaths[:, :, 0].T[:, None, :, None]  # (H+2, 1, M, 1)
-        ty = tpaths[:, :, 1].T[:, None, :, None]
+        tx = tpaths[:, :, 0].T[:, None, :]  # (H+2, 1, M)
+        ty = tpaths[:, :, 1].T[:, None, :]
         radius = self._radius(belief)
-        full = path_objective(belief, P[:, :, None], Q[:, :, None], th[:, None], tx, ty, self.config.ectg,
-                              v[:, None], None if radius is None else radius.T[:, None, :, None])
+        r = None if radius is None else radius.T[:, None, :]
+        if self.config.ectg == "distance":
+            full, P, Q = paths_and_distance(belief, belief.vehicles[rows], cand, tx, ty, r)
+        else:
+            P, Q, th, v = candidate_paths(belief, belief.vehicles[rows], cand)
+            full = path_objective(belief, P[:, :, None], Q[:, :, None], th[:, None], tx[..., None], ty[..., None],
+                                  self.config.ectg, v[:, None], None if r is None else r[..., None])
+        if objectives.COMPILED:
+            c = np.ascontiguousarray
+            out: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray] = objectives.kernels().first_select(
+                c(full), c(cand), P, Q, k)
+            return out
         cols = np.arange(m)
         score = np.concatenate([full[:, :, :k], full[:, cols, k + cols][:, :, None]], axis=2).reshape(n * m, k + 1)
         best = np.argmin(score, axis=1)
@@ -264,9 +285,9 @@ class NBOPlanner:
         _, best_u, best_s, bp, bq = self._first_population(belief, rows, tpaths)
         keep = np.flatnonzero(assignment_regret(best_s.reshape(n, m)).ravel() <= self.config.prune_margin)
         if keep.size and (self.config.iterations or self.config.polish_iterations):
-            tj = np.tile(np.arange(m), n)[keep]
+            tj = keep % m  # pair index = vehicle · M + target
             radius = self._radius(belief)
-            sub = PairProblem(np.repeat(rows, m)[keep], tj, tpaths[tj],
+            sub = PairProblem(rows[keep // m], tj, tpaths[tj],
                               None if radius is None else radius[tj].T[:, :, None])
             best_u[keep], best_s[keep], bp[:, keep], bq[:, keep] = self._refine(
                 belief, sub, best_u[keep], (best_s[keep], bp[:, keep], bq[:, keep]))
@@ -277,6 +298,11 @@ class NBOPlanner:
     def _keep_better(u: FloatArray, best: Scored, cand: FloatArray, scored: Scored
                      ) -> tuple[FloatArray, Scored]:
         """Per pair, the best of ``cand`` (P, C, H, 2) where it is strictly better than ``u``."""
+        if objectives.COMPILED:
+            c = np.ascontiguousarray
+            nu, s, p, q = objectives.kernels().keep_better(
+                c(u), c(best[0]), c(best[1]), c(best[2]), c(cand), c(scored[0]), c(scored[1]), c(scored[2]))
+            return nu, (s, p, q)
         score, P, Q = scored
         rows = np.arange(u.shape[0])
         bi = np.argmin(score, axis=1)
@@ -296,15 +322,19 @@ class NBOPlanner:
         kp = u.shape[0]
         rows = np.arange(kp)
         mean, std = u.copy(), np.full(u.shape, c.init_std)
-        for _ in range(c.iterations):
+        for it in range(c.iterations):
             noise = self._rng.standard_normal((kp, c.samples, *u.shape[1:]))
-            cand = np.clip(mean[:, None] + std[:, None] * noise, -1.0, 1.0)
-            cand[:, 0] = u
+            if objectives.COMPILED:
+                cand = objectives.kernels().cem_candidates(mean, std, noise, u)
+            else:
+                cand = np.clip(mean[:, None] + std[:, None] * noise, -1.0, 1.0)
+                cand[:, 0] = u
             scored = self.score(belief, pairs, cand)
-            elite = np.argpartition(scored[0], c.elites - 1, axis=1)[:, : c.elites]
-            eu = cand[rows[:, None], elite]  # (P', E, H, 2)
-            mean = (1.0 - c.smoothing) * mean + c.smoothing * eu.mean(axis=1)
-            std = np.maximum((1.0 - c.smoothing) * std + c.smoothing * eu.std(axis=1), c.min_std)
+            if it + 1 < c.iterations:  # the last iteration's elite statistics would go unused
+                elite = np.argpartition(scored[0], c.elites - 1, axis=1)[:, : c.elites]
+                eu = cand[rows[:, None], elite]  # (P', E, H, 2)
+                mean = (1.0 - c.smoothing) * mean + c.smoothing * eu.mean(axis=1)
+                std = np.maximum((1.0 - c.smoothing) * std + c.smoothing * eu.std(axis=1), c.min_std)
             u, best = self._keep_better(u, best, cand, scored)
         for _ in range(c.polish_iterations):
             u, best = self._polish(belief, pairs, u, best)
@@ -321,6 +351,9 @@ class NBOPlanner:
         kp, h = u.shape[0], u.shape[1]
         probe = u[:, None] + _FD_STEP * self._fd_basis[None]  # (P, 2H+1, H, 2)
         vals = self.score(belief, pairs, probe)[0]
+        if objectives.COMPILED:
+            cand = objectives.kernels().line_candidates(np.ascontiguousarray(u), vals, _FD_STEP, _LINE_STEPS)
+            return self._keep_better(u, best, cand, self.score(belief, pairs, cand))
         grad = ((vals[:, 1:] - vals[:, :1]) / _FD_STEP).reshape(kp, h, 2)
         scale = np.maximum(np.abs(grad).max(axis=(1, 2)), 1e-12)
         direction = -grad / scale[:, None, None]
