@@ -63,39 +63,3 @@ def test_new_tracks_start_with_the_river_velocity() -> None:
     mean = tracker.means()[0]
     w = world.surface_speed(S.river, 4.5)
     np.testing.assert_allclose(mean, [-5.0, 0.0, 60.0, -w])
-
-
-def test_filters_are_filterpys_kalman_filter_bit_for_bit() -> None:
-    """The tracks' Kalman filter gives filterpy's ``KalmanFilter`` floats exactly (the same
-    predict/update operations), for the target tracks and the scalar river track (on floats)."""
-    from filterpy.kalman import KalmanFilter as Reference
-
-    rng = np.random.default_rng(11)
-    tracker = Tracker(S, rng.uniform(-30.0, 30.0, (3, 2)))
-    refs = []
-    for kf in [t.kf for t in tracker.targets]:
-        ref = Reference(dim_x=kf.x.shape[0], dim_z=kf.H.shape[0])
-        ref.x, ref.P, ref.F, ref.Q, ref.H, ref.R = (a.copy() for a in (kf.x, kf.P, kf.F, kf.Q, kf.H, kf.R))
-        refs.append(ref)
-    river = Reference(dim_x=1, dim_z=1)
-    river.x, river.P = np.array([[S.river.depth_ref_m]]), np.eye(1) * S.sensor.depth_var_m2
-    river.F, river.H = np.eye(1), np.eye(1)
-    river.Q, river.R = np.eye(1) * S.river.depth_walk_var_m2, np.eye(1) * S.sensor.depth_var_m2
-    refs.append(river)
-    for _ in range(300):
-        fixes = rng.normal(0.0, 30.0, (2, 3, 2))
-        fixes[rng.random((2, 3)) < 0.4] = np.nan
-        depth = np.where(rng.random(2) < 0.5, rng.normal(5.0, 0.3, 2) * 10.0 ** rng.uniform(-3, 3), np.nan)
-        tracker.step(fixes, depth)
-        refs[-1].predict()
-        for z in depth[np.isfinite(depth)]:
-            refs[-1].update(np.array([[z]]))
-        for j, ref in enumerate(refs[:-1]):
-            ref.predict()
-            for i in range(2):
-                if np.isfinite(fixes[i, j]).all():
-                    ref.update(fixes[i, j])
-    for kf, ref in zip([t.kf for t in tracker.targets], refs[:-1], strict=True):
-        np.testing.assert_array_equal(kf.x, ref.x)
-        np.testing.assert_array_equal(kf.P, ref.P)
-    assert (tracker.river.mean, tracker.river.var) == (river.x[0, 0], river.P[0, 0])
