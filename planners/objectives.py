@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -87,16 +88,24 @@ def candidate_paths(belief: Belief, state0: FloatArray, u: FloatArray
     return candidate_paths_numpy(belief, state0, u)
 
 
-def _compiled_paths(belief: Belief, state0: FloatArray, u: FloatArray
-                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """:func:`candidate_paths` by :func:`planners._compiled.rollout_planar` and
-    :func:`~planners._compiled.rollout_q`, with numpy's ``log`` of the depths between them."""
+def _planar_rollout(belief: Belief, state0: FloatArray, u: FloatArray) -> tuple[Any, ...]:
+    """The first kernel of a compiled rollout (:func:`planners._compiled.rollout_planar`) and
+    numpy's ``log`` of the depths (in place): ``(kern, constants, state0, P, SQ, DEP, LOG, θ, v)``
+    for the q kernel that follows."""
     kern = kernels()
     kc = constants_array(belief.model.constants)
     s0 = np.ascontiguousarray(state0, dtype=float)
     P, SQ, DEP, LOG, th, v = kern.rollout_planar(kc, s0, np.ascontiguousarray(u, dtype=float),
                                                  float(belief.depth_ref_m))
     np.log(LOG, out=LOG)
+    return kern, kc, s0, P, SQ, DEP, LOG, th, v
+
+
+def _compiled_paths(belief: Belief, state0: FloatArray, u: FloatArray
+                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`candidate_paths` by :func:`planners._compiled.rollout_planar` and
+    :func:`~planners._compiled.rollout_q`, with numpy's ``log`` of the depths between them."""
+    kern, kc, s0, P, SQ, DEP, LOG, th, v = _planar_rollout(belief, state0, u)
     return P, kern.rollout_q(kc, s0, SQ, DEP, LOG), th, v
 
 
@@ -182,12 +191,7 @@ def paths_and_distance(belief: Belief, state0: FloatArray, u: FloatArray, tx: Fl
     if not COMPILED:
         P, Q, _, _ = candidate_paths(belief, state0, u)
         return distance_objective(belief, P, Q, tx, ty, radius), P, Q
-    kern = kernels()
-    kc = constants_array(belief.model.constants)
-    s0 = np.ascontiguousarray(state0, dtype=float)
-    P, SQ, DEP, LOG, _, _ = kern.rollout_planar(kc, s0, np.ascontiguousarray(u, dtype=float),
-                                                float(belief.depth_ref_m))
-    np.log(LOG, out=LOG)
+    kern, kc, s0, P, SQ, DEP, LOG, _, _ = _planar_rollout(belief, state0, u)
     r = _one_radius(belief.rescue_radius_m) if radius is None else np.ascontiguousarray(radius)
     Q, out = kern.q_and_distance(kc, s0, SQ, DEP, LOG, P, np.ascontiguousarray(tx), np.ascontiguousarray(ty), r)
     return out, P, Q
