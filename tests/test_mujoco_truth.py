@@ -141,8 +141,9 @@ def test_line_of_sight_is_blocked_by_the_terrain_only() -> None:
 def test_forced_divergence_is_a_physics_error() -> None:
     t = MujocoTruth(_small(), np.random.default_rng(0))
     wheel = t.arena.vehicles[0].wheel_bodies[0]
-    t.data.xfrc_applied[wheel, :3] = 1e300  # an absurd force
-    with pytest.raises(PhysicsError, match=r"^MuJoCo warning BADQACC \(index \d+\) at t = 0\.100 s \(update 1 of 10"):
+    t.data.xfrc_applied[wheel, :3] = 1e300  # absurd: MuJoCo 4.0 flags the acceleration, 4.1 the position
+    with pytest.raises(PhysicsError, match=r"^MuJoCo warning BAD(QACC|QPOS|QVEL) \(index \d+\) "
+                                           r"at t = 0\.100 s \(update 1 of 10"):
         t.step(np.zeros((1, 2)), np.array([True]), np.array([False]))
 
 
