@@ -156,6 +156,10 @@ MIN_VEHICLE_MASS_KG = 100.0
 MIN_VICTIM_MASS_KG = 20.0
 
 
+#: Default tyre–terrain friction coefficient: a tyre on wet earth (see :class:`PhysicsConfig`).
+TYRE_GROUND_MU = 0.55
+
+
 @dataclass(frozen=True)
 class PhysicsConfig:
     """MuJoCo-fidelity settings (ignored at kinematic fidelity).
@@ -164,6 +168,14 @@ class PhysicsConfig:
     average-rescue-time distributions agree with 4 ms (30 seeds of I–III with both planners: every
     paired 95 % interval of the difference contains 0), and at which the validation tests pass;
     at most 20 ms, the largest tested (``benchmarks/results/physics.md``).
+
+    ``tyre_ground_mu`` is the friction coefficient of the tyres on the terrain: by default a tyre
+    on wet earth, the banks of a flooded valley (peak adhesion 0.55 of an earth road, wet; dry
+    0.68, dry asphalt 0.8–0.9: J. Y. Wong, *Theory of Ground Vehicles*, Table 1.3). The wheels'
+    terrain contacts use it, and so do the vehicle controller's traction and brake limits unless
+    its gains set them. A handbook value, not calibrated to a real bank: the NBO planners' margin
+    over greedy in Scenario III depends on it (README, Results), so sweep it
+    (``--sweep physics.tyre_ground_mu=0.55,1.0``) before concluding there.
     """
 
     timestep_s: float = _f(0.02, lo=0.0, hi=0.02, lo_open=True)
@@ -173,6 +185,8 @@ class PhysicsConfig:
                                why_lo="MuJoCo diverged with a 10 kg victim at the default timestep")
     water_density_kgpm3: float = _f(1000.0, lo=0.0, hi=2000.0, lo_open=True, why_hi="mud is below 2000")
     heightfield_cell_m: float = _f(1.0, lo=0.1, hi=10.0)
+    tyre_ground_mu: float = _f(TYRE_GROUND_MU, lo=0.0, hi=2.0, lo_open=True,
+                               why_hi="above any tyre on any ground")
 
 
 @dataclass(frozen=True)

@@ -296,3 +296,16 @@ def test_wheels_follow_the_scenario_wheelbase_and_track(scenario: Scenario) -> N
     assert fl[0] - rl[0] == pytest.approx(2.6)
     assert fl[1] - fr[1] == pytest.approx(1.6)
     assert not _settle(arena, 0.5, brakes=1.0).warning.number.any()
+
+
+@pytest.mark.parametrize("mu", [None, 1.0])
+def test_wheels_grip_the_terrain_with_the_scenario_tyre_friction(scenario: Scenario, mu: float | None) -> None:
+    s = scenario if mu is None else with_overrides(scenario, {"physics.tyre_ground_mu": mu})
+    want = 0.55 if mu is None else mu  # wet earth by default
+    m = build_arena(s).model
+    wheel = {m.geom(f"aav_0/{w}_wheel").id for w in ("front_left", "rear_right")}
+    pairs = [k for k in range(m.npair) if {int(m.pair_geom1[k]), int(m.pair_geom2[k])} & wheel]
+    assert len(pairs) == 4  # each wheel against the two valley planes
+    assert all(m.pair_friction[k, :2].tolist() == [want, want] for k in pairs)
+    terrain = [m.geom(n).id for n in ("terrain_west", "terrain_east")]
+    assert m.geom_friction[terrain, 0].tolist() == [want, want]

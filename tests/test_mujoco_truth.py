@@ -329,3 +329,13 @@ def test_line_of_sight_from_every_vehicle_at_once_equals_one_vehicle_at_a_time(t
     assert every.shape == (3, 3) and every[:, 0].all() and not every[:, 1:].any()
     assert np.array_equal(every, np.array([t.line_of_sight(i, ids) for i in range(3)]))
     assert t.line_of_sight_all(np.zeros(0, dtype=np.int64)).shape == (3, 0)
+
+
+def test_controller_grip_is_the_scenario_tyre_friction_unless_given() -> None:
+    wet = MujocoTruth(_small(), np.random.default_rng(0))
+    assert (wet.controller.gains.traction_mu, wet.controller.gains.brake_mu) == (0.55, 0.55)
+    dry = _small(physics={"tyre_ground_mu": 1.0})
+    t = MujocoTruth(dry, np.random.default_rng(0), gains={"brake_mu": 0.3})
+    assert (t.controller.gains.traction_mu, t.controller.gains.brake_mu) == (1.0, 0.3)
+    m = dry.physics.vehicle_mass_kg  # brake torque per wheel μ_b m g r / 4 (r = 0.4 m)
+    assert t.controller._brake_nm[0] == pytest.approx(0.3 * m * 9.81 * 0.4 / 4.0, rel=1e-3)

@@ -83,7 +83,6 @@ from dm_control import mjcf
 from numpy.typing import NDArray
 
 from aavsim.config import Scenario
-from aavsim.physics.control import TYRE_GROUND_MU
 from aavsim.world import elevation
 
 FloatArray = NDArray[np.float64]
@@ -103,10 +102,10 @@ HFIELD_MARGIN_M = 10.0
 START_CLEARANCE_M = 0.0
 #: Gap left between a stranded victim and the terrain at the start (m).
 VICTIM_CLEARANCE_M = 0.005
-#: Terrain contact friction (sliding, torsional, rolling): wet earth (``TYRE_GROUND_MU``) for the
-#: wheels' explicit pairs; a hull or a victim touching the terrain takes the larger of its own
-#: and this (MuJoCo's default mixing), 0.6 and 0.8.
-TERRAIN_FRICTION = (TYRE_GROUND_MU, 0.005, 0.0001)
+#: Terrain contact friction, torsional and rolling (the sliding coefficient is the scenario's
+#: ``physics.tyre_ground_mu``, for the wheels' explicit pairs and the terrain geoms; a hull or a
+#: victim touching the terrain takes the larger of its own, 0.6 and 0.8, and that: MuJoCo's mixing).
+TERRAIN_FRICTION_TORSION_ROLL = (0.005, 0.0001)
 #: How the vehicles and victims collide with the terrain (see :func:`build_arena`).
 TERRAIN_COLLISIONS = ("planes", "heightfield")
 #: Wheel–terrain contact: normal reference (tyre compliance, see models/aav/README.md) and the
@@ -525,7 +524,7 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid, victims: bool = True,
     _add_terrain_and_water(root, scenario, grid, terrain_collision)
     _add_top_camera(root, scenario)
     wheels, fenders = _add_vehicles(root, scenario)
-    _add_wheel_pairs(root, wheels, terrain_collision)
+    _add_wheel_pairs(root, wheels, terrain_collision, scenario.physics.tyre_ground_mu)
     _add_fender_pairs(root, fenders, scenario)
     if victims:
         _add_victims(root, scenario)
@@ -574,15 +573,16 @@ def _add_terrain_and_water(root: mjcf.RootElement, scenario: Scenario, grid: Hei
                    size=grid.size)
     wb = root.worldbody
     planes = terrain_collision == "planes"
+    friction = (scenario.physics.tyre_ground_mu, *TERRAIN_FRICTION_TORSION_ROLL)
     wb.add("geom", name="terrain", type="hfield", hfield="terrain", pos=grid.center_m,
            material="terrain", group=0, contype=0, conaffinity=0 if planes else 1, condim=3,
-           friction=TERRAIN_FRICTION)
+           friction=friction)
     if planes:  # z = slope_west·(−p) and z = slope_east·p: the V is the upper envelope of the two
         t = scenario.terrain
         for name, normal in (("terrain_west", (t.slope_west, 0.0, 1.0)), ("terrain_east", (-t.slope_east, 0.0, 1.0))):
             wb.add("geom", name=name, type="plane", size=(0.0, 0.0, 1.0), pos=(0.0, 0.0, 0.0),
                    zaxis=normal, group=3, contype=0, conaffinity=1, condim=3,
-                   friction=TERRAIN_FRICTION, rgba=(0.0, 0.0, 0.0, 0.0))
+                   friction=friction, rgba=(0.0, 0.0, 0.0, 0.0))
     water = wb.add("body", name="water", mocap=True,
                    pos=(grid.center_m[0], grid.center_m[1], scenario.river.depth_ref_m))
     water.add("geom", name="water_surface", type="plane",
@@ -668,12 +668,13 @@ def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> tuple[list[mjcf
     return wheels, fenders
 
 
-def _add_wheel_pairs(root: mjcf.RootElement, wheels: list[mjcf.Element], terrain_collision: str) -> None:
+def _add_wheel_pairs(root: mjcf.RootElement, wheels: list[mjcf.Element], terrain_collision: str,
+                     mu: float) -> None:
     """Wheel–terrain contacts as explicit pairs with a softer friction reference
     (``WHEEL_SOLREF_FRICTION``): a tyre's lateral force builds up over its relaxation length
     instead of stopping a sideways slip within one step."""
     names = ("terrain_west", "terrain_east") if terrain_collision == "planes" else ("terrain",)
-    mu, torsion, rolling = TERRAIN_FRICTION
+    torsion, rolling = TERRAIN_FRICTION_TORSION_ROLL
     for g in wheels:
         for name in names:
             root.contact.add("pair", geom1=g, geom2=name, condim=3, friction=(mu, mu, torsion, rolling, rolling),

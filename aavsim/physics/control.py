@@ -63,7 +63,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from aavsim import world
-from aavsim.config import Scenario, spec
+from aavsim.config import TYRE_GROUND_MU, Scenario, spec
 from aavsim.errors import ConfigError
 
 FloatArray = NDArray[np.float64]
@@ -71,12 +71,6 @@ BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
 
 STEER_MODES = ("track", "direct")
-#: Tyre–ground friction coefficient on the arena's terrain: a tyre on wet earth, the banks of a
-#: flooded valley (peak adhesion coefficient 0.55 of an earth road, wet: J. Y. Wong, *Theory of
-#: Ground Vehicles*, 4th ed., Table 1.3; dry earth 0.68, dry asphalt 0.8–0.9). The wheel–terrain
-#: contacts use it (:mod:`aavsim.physics.arena`), and the controller's traction and brake
-#: limits default to it (the grip the tyres actually have).
-TYRE_GROUND_MU = 0.55
 
 
 @dataclass(frozen=True)
@@ -98,6 +92,8 @@ class ControllerGains:
         max_yaw_thrust_n: clamp of D.
         traction_mu: drive torque per driven wheel is at most ``traction_mu · N · r`` (N the
             wheel's measured normal load, r the wheel radius): no torque on an unloaded wheel.
+            The MuJoCo world sets it and ``brake_mu`` to the scenario's
+            ``physics.tyre_ground_mu`` unless they are given (the grip the tyres have).
         slip_limit_mps: drive torque is cut while the wheel's surface speed ω r runs ahead of
             (or behind, braking) the vehicle's speed by more than this.
         brake_mu: brake torque capacity per wheel ``brake_mu · m g r / 4`` (the tyre's grip at
@@ -448,5 +444,5 @@ def measured_speed(lin_vel: FloatArray, heading_rad: FloatArray, current: FloatA
     return np.asarray(v[:, 0] * np.cos(heading_rad) + v[:, 1] * np.sin(heading_rad), dtype=float)
 
 
-__all__ = ["STEER_MODES", "TYRE_GROUND_MU", "ActuatorMap", "Controller", "ControllerGains", "actuator_map",
+__all__ = ["STEER_MODES", "ActuatorMap", "Controller", "ControllerGains", "actuator_map",
            "measured_speed", "wrap_angle"]

@@ -145,14 +145,17 @@ class MujocoOptions:
     diagnostics_every_step: bool = True
 
 
-def _gains(value: Any) -> ControllerGains:
+def _gains(value: Any, tyre_ground_mu: float) -> ControllerGains:
+    """The controller's gains; its traction and brake limits are the scenario's tyre friction
+    unless given."""
+    grip = {"traction_mu": tyre_ground_mu, "brake_mu": tyre_ground_mu}
     if value is None:
-        return ControllerGains()
+        return ControllerGains(traction_mu=tyre_ground_mu, brake_mu=tyre_ground_mu)
     if isinstance(value, ControllerGains):
         return value
     if isinstance(value, Mapping):
         try:
-            return build_options(ControllerGains, value, OPTIONS_SOURCE)
+            return build_options(ControllerGains, {**grip, **value}, OPTIONS_SOURCE)
         except ConfigError as exc:
             raise ConfigError(exc.source, f"gains.{exc.field}", exc.allowed) from None
     raise ConfigError(OPTIONS_SOURCE, "gains", f"expected a mapping, got {value!r}")
@@ -173,7 +176,7 @@ def _options(scenario: Scenario, options: Mapping[str, Any]
         water = WaterParams(density_kgpm3=scenario.physics.water_density_kgpm3)
     elif not isinstance(water, WaterParams):
         raise ConfigError(OPTIONS_SOURCE, "water", f"expected WaterParams, got {water!r}")
-    return opts, _gains(options.get("gains")), water
+    return opts, _gains(options.get("gains"), scenario.physics.tyre_ground_mu), water
 
 
 def _updates_per_period(period: float, dt: float, hold_option: int) -> tuple[int, int]:
