@@ -94,7 +94,7 @@ Coefficients and sources (:class:`WaterParams`):
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -245,6 +245,9 @@ def submerged_box(half: FloatArray, n_local: FloatArray, c_depth: FloatArray
 #: compiled kernel's own Python source (``py_func``), so the formula is written once. Returns
 #: ``(volume, centroid x, y, z)`` in the box frame.
 _submerged_one = _kernels.submerged_one.py_func
+#: The drag over the current stations and the rotational damping, world force and torque about
+#: the CoM into ``out[:6]``: the compiled kernel's own Python source, as above.
+_drag_one: Callable[..., None] = _kernels._drag.py_func  # plain sequences in, floats out
 
 
 class WaterForces:
@@ -481,8 +484,10 @@ class WaterForces:
         pz = x2 + r20 * y0 + r21 * y1 + r22 * y2
         rise = self._rise_share(x0, pz, level) if self.level_rate_mps or self.level_accel_mps2 else 0.0
         wz = rise * self.level_rate_mps
-        fx, fy, fz, tx, ty, tz = self._drag(k, rot, (v0 - extra[0], v1 - extra[1], v2 - wz), f, w_cur,
-                                            (px - com[0], py - com[1], pz - com[2]), (w0, w1, w2))
+        out = [0.0] * 6
+        _drag_one(k, rot, v0 - extra[0], v1 - extra[1], v2 - wz, f, w_cur, len(w_cur), self._stations,
+                  px - com[0], py - com[1], pz - com[2], w0, w1, w2, out)
+        fx, fy, fz, tx, ty, tz = out
         fb = self._rhog * vol * (1.0 - loss)
         fk = (self.params.density_kgpm3 * vol + min(1.0, vol * k[19]) * k[20])  # Froude–Krylov + added
         fx += fk * extra[2]
@@ -507,42 +512,6 @@ class WaterForces:
         if level <= bed:
             return 0.0
         return min(1.0, max(0.0, (z - bed) / (level - bed)))
-
-    def _drag(self, k: tuple[float, ...], rot: list[float], vel: tuple[float, float, float], f: float,
-              w_cur: list[float], arm: tuple[float, float, float], omega: tuple[float, float, float]
-              ) -> tuple[float, float, float, float, float, float]:
-        """Drag split between the current stations along the hull (each 1/K of the hull, at the
-        submerged centroid shifted along the hull axis) and the rotational damping; world
-        force and torque about the CoM."""
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
-        h0, l0, l1, l2, q0, q1, q2 = k[0], k[7], k[8], k[9], k[10], k[11], k[12]
-        v0, v1, v2 = vel
-        w0, w1, w2 = omega
-        nk = len(w_cur)
-        fs = f / nk
-        stations = self._stations if nk > 1 else (0.0,)
-        fx = fy = fz = tx = ty = tz = 0.0
-        for j, w in enumerate(w_cur):
-            vy = v1 + w  # velocity relative to the surface current (0, −w) at this station
-            u0 = r00 * v0 + r10 * vy + r20 * v2  # u = R^T v
-            u1 = r01 * v0 + r11 * vy + r21 * v2
-            u2 = r02 * v0 + r12 * vy + r22 * v2
-            fl0 = -fs * (l0 * u0 + q0 * abs(u0) * u0)
-            fl1 = -fs * (l1 * u1 + q1 * abs(u1) * u1)
-            fl2 = -fs * (l2 * u2 + q2 * abs(u2) * u2)
-            gx = r00 * fl0 + r01 * fl1 + r02 * fl2
-            gy = r10 * fl0 + r11 * fl1 + r12 * fl2
-            gz = r20 * fl0 + r21 * fl1 + r22 * fl2
-            s = stations[j] * h0
-            ax, ay, az = arm[0] + r00 * s, arm[1] + r10 * s, arm[2] + r20 * s
-            fx, fy, fz = fx + gx, fy + gy, fz + gz
-            tx, ty, tz = tx + ay * gz - az * gy, ty + az * gx - ax * gz, tz + ax * gy - ay * gx
-        k0, k1, k2, kq0, kq1, kq2 = k[13:19]
-        tl0 = -f * (k0 * w0 + kq0 * abs(w0) * w0)
-        tl1 = -f * (k1 * w1 + kq1 * abs(w1) * w1)
-        tl2 = -f * (k2 * w2 + kq2 * abs(w2) * w2)
-        return (fx, fy, fz, tx + r00 * tl0 + r01 * tl1 + r02 * tl2,
-                ty + r10 * tl0 + r11 * tl1 + r12 * tl2, tz + r20 * tl0 + r21 * tl1 + r22 * tl2)
 
     def surface_speed(self, p: FloatArray, depth_ref_m: float) -> FloatArray:
         """Eq (1) surface speed w (m/s) at east positions ``p`` on the true river
