@@ -59,30 +59,20 @@ def submerged_one(h0: float, h1: float, h2: float, n0: float, n1: float, n2: flo
         return 0.0, 0.0, 0.0, 0.0
     t3 = c * c * c
     vol, m0, m1, m2, tm = t3, 0.0, 0.0, 0.0, t3 * c
-    t = c - e0
-    if t > 0.0:
-        t3 = -t * t * t
-        vol += t3; m0 += t3; tm += t3 * t  # noqa: E702
-    t = c - e1
-    if t > 0.0:
-        t3 = -t * t * t
-        vol += t3; m1 += t3; tm += t3 * t  # noqa: E702
-    t = c - e0 - e1
-    if t > 0.0:
-        t3 = t * t * t
-        vol += t3; m0 += t3; m1 += t3; tm += t3 * t  # noqa: E702
-    t = c - e2
-    if t > 0.0:
-        t3 = -t * t * t
-        vol += t3; m2 += t3; tm += t3 * t  # noqa: E702
-    t = c - e0 - e2
-    if t > 0.0:
-        t3 = t * t * t
-        vol += t3; m0 += t3; m2 += t3; tm += t3 * t  # noqa: E702
-    t = c - e1 - e2
-    if t > 0.0:
-        t3 = t * t * t
-        vol += t3; m1 += t3; m2 += t3; tm += t3 * t  # noqa: E702
+    # Inclusion–exclusion over the box corners the plane passes ({0}, {1}, {0, 1}, {2}, {0, 2},
+    # {1, 2}: bit i of the mask is axis i); a corner of an odd number of axes subtracts.
+    for mask in range(1, 7):
+        b0, b1, b2 = float(mask & 1), float((mask >> 1) & 1), float(mask >> 2)
+        t = c - b0 * e0 - b1 * e1 - b2 * e2  # exact: the 0/1 factors add nothing but their terms
+        if t > 0.0:
+            t3 = t * t * t
+            if b0 + b1 + b2 == 1.0:
+                t3 = -t3
+            vol += t3
+            tm += t3 * t
+            m0 += b0 * t3
+            m1 += b1 * t3
+            m2 += b2 * t3
     k = 1.0 / (6.0 * a0 * a1 * a2)
     vol *= k
     if not vol > 1e-9 * box:
@@ -101,7 +91,7 @@ def _drag(k: FloatArray, r: FloatArray, v0: float, v1: float, v2: float, f: floa
           w_cur: FloatArray, nk: int, stations: FloatArray, a0: float, a1: float, a2: float,
           w0: float, w1: float, w2: float, out: FloatArray) -> None:  # pragma: no cover - compiled
     """Drag over the ``nk`` current stations and the rotational damping, world force and torque
-    about the CoM into ``out[:6]`` (``WaterForces._drag``)."""
+    about the CoM into ``out[:6]`` (the scalar reference runs this source, ``py_func``)."""
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]
     h0, l0, l1, l2, q0, q1, q2 = k[0], k[7], k[8], k[9], k[10], k[11], k[12]
     fs = f / nk
