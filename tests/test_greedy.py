@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from descent_cases import descent_cases
 
 from aavsim.config import load_scenario
 from aavsim.errors import ConfigError
@@ -140,14 +141,8 @@ def _plain_descent(D: np.ndarray, tie: np.ndarray, idx: np.ndarray, sweeps: int)
 def test_descent_that_skips_confirmed_vehicles_equals_full_sweeps() -> None:
     from planners.greedy import _coordinate_descent
 
-    rng = np.random.default_rng(5)
-    for trial in range(200):
-        n, g, m = int(rng.integers(1, 6)), int(rng.integers(2, 30)), int(rng.integers(1, 5))
-        D = rng.uniform(0.0, 50.0, (n, g, m))
-        if trial % 3 == 0:  # exact ties, as for the braking controls of a stopped vehicle
-            D = np.round(D / 10.0) * 10.0
-        tie = rng.uniform(0.0, 1.0, (n, g))
-        idx0 = rng.integers(0, g, n)
+    for D, tie, idx0 in descent_cases(200, 6, 30, 5):
+        n = D.shape[0]
         for sweeps in (1, 2, 8):
             got, val = _coordinate_descent(D, tie, idx0, sweeps)
             np.testing.assert_array_equal(got, _plain_descent(D, tie, idx0, sweeps))

@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from descent_cases import descent_cases
 
 from aavsim.config import load_scenario
 from aavsim.world import WorldModel
@@ -139,14 +140,7 @@ def test_assignment_tables_are_the_reference(n: int, m: int, reference: pytest.M
 
 
 def test_compiled_descent_is_the_reference() -> None:
-    rng = np.random.default_rng(5)
-    for trial in range(300):
-        n, g, m = int(rng.integers(1, 12)), int(rng.integers(2, 40)), int(rng.integers(1, 12))
-        D = rng.uniform(0.0, 50.0, (n, g, m))
-        if trial % 3 == 0:  # exact ties, as for the braking controls of a stopped vehicle
-            D = np.round(D / 10.0) * 10.0
-        tie = rng.uniform(0.0, 1.0, (n, g))
-        idx0 = rng.integers(0, g, n)
+    for D, tie, idx0 in descent_cases(300, 12, 40, 12):
         dmin, _ = K.min_over_targets(D, False)
         for sweeps in (1, 2, 8):
             want = _coordinate_descent(D, tie, idx0, sweeps)
