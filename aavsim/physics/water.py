@@ -248,6 +248,10 @@ _submerged_one = _kernels.submerged_one.py_func
 #: The drag over the current stations and the rotational damping, world force and torque about
 #: the CoM into ``out[:6]``: the compiled kernel's own Python source, as above.
 _drag_one: Callable[..., None] = _kernels._drag.py_func  # plain sequences in, floats out
+#: ... the hull centre off the body origin (r_c = R c, v += (R ω) × r_c) and the height and tilt
+#: extrapolated ``lead_s`` ahead (d/dt (R^T e_z) = −ω_local × (R^T e_z)), likewise.
+_hull_centre: Callable[..., tuple[float, ...]] = _kernels._hull_centre.py_func
+_ahead: Callable[..., tuple[float, float, float, float]] = _kernels._ahead.py_func
 
 
 class WaterForces:
@@ -456,24 +460,9 @@ class WaterForces:
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
         x0, x1, x2 = pos
         v0, v1, v2, w0, w1, w2 = qv
-        if c_0 or c_1 or c_2:  # hull centre off the body origin: r_c = R c, v += (R ω) × r_c
-            rc0 = r00 * c_0 + r01 * c_1 + r02 * c_2
-            rc1 = r10 * c_0 + r11 * c_1 + r12 * c_2
-            rc2 = r20 * c_0 + r21 * c_1 + r22 * c_2
-            ww0 = r00 * w0 + r01 * w1 + r02 * w2
-            ww1 = r10 * w0 + r11 * w1 + r12 * w2
-            ww2 = r20 * w0 + r21 * w1 + r22 * w2
-            x0, x1, x2 = x0 + rc0, x1 + rc1, x2 + rc2
-            v0, v1, v2 = v0 + ww1 * rc2 - ww2 * rc1, v1 + ww2 * rc0 - ww0 * rc2, v2 + ww0 * rc1 - ww1 * rc0
-        n0, n1, n2 = r20, r21, r22  # world +z in the hull frame (third row of R)
-        z = x2
-        if lead_s:
-            # Extrapolate height and tilt: d/dt (R^T e_z) = −ω_local × (R^T e_z).
-            z = x2 + lead_s * v2
-            n0, n1, n2 = (r20 - lead_s * (w1 * r22 - w2 * r21), r21 - lead_s * (w2 * r20 - w0 * r22),
-                          r22 - lead_s * (w0 * r21 - w1 * r20))
-            inv = 1.0 / math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-            n0, n1, n2 = n0 * inv, n1 * inv, n2 * inv
+        if c_0 or c_1 or c_2:  # hull centre off the body origin
+            x0, x1, x2, v0, v1, v2 = _hull_centre(rot, c_0, c_1, c_2, x0, x1, x2, v0, v1, v2, w0, w1, w2)
+        z, n0, n1, n2 = _ahead(rot, x2, v2, w0, w1, w2, lead_s)  # height, world +z in the hull frame
         vol, y0, y1, y2 = _submerged_one(h0, h1, h2, n0, n1, n2, level - z)
         if vol == 0.0:  # dry
             return _ZERO6, 0.0, 0.0
