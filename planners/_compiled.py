@@ -323,7 +323,8 @@ class TieKeys(NamedTuple):
     have: NDArray[np.bool_]
 
 
-def lazy_tie_keys(bearing: FloatArray, th1: FloatArray, u: FloatArray) -> TieKeys:
+@njit(cache=True, nogil=True)
+def lazy_tie_keys(bearing: FloatArray, th1: FloatArray, u: FloatArray) -> TieKeys:  # pragma: no cover
     """:class:`TieKeys` with none computed yet."""
     return TieKeys(bearing, th1, u, np.empty(bearing.shape), np.zeros(bearing.shape, dtype=np.bool_))
 
@@ -470,7 +471,7 @@ def greedy_descent(D: FloatArray, bearing: FloatArray, th1: FloatArray, u: Float
         The choice (N,), its eq (22) value, and whether any start gave a value below +inf.
     """
     n = D.shape[0]
-    tie = TieKeys(bearing, th1, u, np.empty(bearing.shape), np.zeros(bearing.shape, dtype=np.bool_))
+    tie = lazy_tie_keys(bearing, th1, u)
     dmin, both = min_over_targets(D, centre < 0)
     if centre >= 0:
         idx, val = coordinate_descent(D, dmin, tie, np.full(n, centre, dtype=np.int64), sweeps)
