@@ -54,23 +54,22 @@ class RescueTask:
     def update(self, step: int, vehicles: FloatArray, targets: FloatArray) -> tuple[str, ...]:
         """Apply the rescue and loss rules at time ``step``; return the events, in order."""
         (q_south, q_north), (p_west, p_east) = self._q, self._p
-        dx = vehicles[:, None, world.P] - targets[None, :, world.TP]
-        dy = vehicles[:, None, world.Q] - targets[None, :, world.TQ]
-        d = np.sqrt(dx * dx + dy * dy).tolist()  # (N, M) distances, as numpy's norm computes them
-        tp, tq = targets[:, world.TP].tolist(), targets[:, world.TQ].tolist()
+        pos = world.target_positions(targets)
+        d = np.linalg.norm(vehicles[:, None, [world.P, world.Q]] - pos[None, :, :], axis=-1)
         events: list[str] = []
-        for j in np.flatnonzero(self.active).tolist():
-            col = [row[j] for row in d]
-            close = [i for i, dist in enumerate(col) if dist <= self._radius]
-            if close:
-                i = min(close, key=col.__getitem__)  # the nearest (the first of equals)
+        for j in np.flatnonzero(self.active):
+            close = np.flatnonzero(d[:, j] <= self._radius)
+            if close.size:
+                i = int(close[np.argmin(d[close, j])])
                 self.active[j] = False
                 self.rescued_by[j] = i
                 self.rescue_times[j] = step
-                self.rescue_points.append({"target": j, "vehicle": i, "step": step, "p_m": tp[j], "q_m": tq[j]})
+                self.rescue_points.append({"target": int(j), "vehicle": i, "step": step,
+                                           "p_m": float(pos[j, 0]), "q_m": float(pos[j, 1])})
                 events.append(f"target {j} rescued by vehicle {i} at step {step}")
-            elif not (q_south <= tq[j] <= q_north and p_west <= tp[j] <= p_east):
+            elif not (q_south <= targets[j, world.TQ] <= q_north
+                      and p_west <= targets[j, world.TP] <= p_east):
                 self.active[j] = False
-                self.lost.append(j)
+                self.lost.append(int(j))
                 events.append(f"target {j} lost off the map at step {step}")
         return tuple(events)
