@@ -56,6 +56,8 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from aavsim import fmath
+
 if TYPE_CHECKING:  # config imports this module at run time; the dataclasses are only annotations
     from aavsim.config import RiverConfig, Scenario, TerrainConfig, VehicleConfig
 
@@ -186,7 +188,7 @@ def surface_speed_scalar(c1_mps: float, c2: float, depth_m: float) -> float:
 
 def surface_speed_kernel(c1_mps: float, c2: float, depth_m: FloatArray) -> FloatArray:
     """Vectorised eq (1) on an array of depths (any sign; 0 where the depth is ≤ 0), m/s."""
-    w = c1_mps * (np.log(np.maximum(depth_m, 1e-300)) + c2)
+    w = c1_mps * (fmath.log(np.maximum(depth_m, 1e-300)) + c2)
     out: FloatArray = np.maximum(w, 0.0) * (depth_m > 0.0)
     return out
 

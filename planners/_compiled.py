@@ -18,12 +18,14 @@ reference that runs when ``planners.objectives.COMPILED`` is false, so plans are
 
 What makes them the reference's floats:
 
-- numpy's ``log`` and ``arctan2`` are not the C library's (numpy has its own vector code), so they
-  stay numpy calls between the kernels: a rollout's river speeds need the logs of the depths along
-  the path, and the positions p (and with them the depths, the speeds and the headings) do not
-  depend on the current, which only shifts q. One kernel rolls out (p, v, θ) and the depths, numpy
-  takes the logs of all of them at once, a second kernel adds the current to q; likewise numpy's
-  ``arctan2`` gives the greedy bearings between :func:`greedy_targets` and :func:`greedy_descent`;
+- the logarithms and the greedy bearings are :mod:`aavsim.fmath`'s (the C library's ``log`` and
+  ``atan2`` as numpy ufuncs, the same bits on every CPU; numpy's own differ on AVX-512 machines),
+  called between the kernels as numpy's were: a rollout's river speeds need the logs of the depths
+  along the path, and the positions p (and with them the depths, the speeds and the headings) do
+  not depend on the current, which only shifts q. One kernel rolls out (p, v, θ) and the depths,
+  ``fmath.log`` takes the logs of all of them at once, a second kernel adds the current to q;
+  likewise ``fmath.arctan2`` gives the greedy bearings between :func:`greedy_targets` and
+  :func:`greedy_descent` (both could now move inside the kernels, as the same C functions);
 - ``cos``, ``sin``, ``hypot``, ``sqrt`` and float ``%`` are the same in both (checked in the tests);
   sums follow numpy's pairwise summation (:func:`pairwise_sum`), ``np.minimum``/``np.maximum``,
   ``np.clip`` and ``np.argmin`` their NaN rules.
@@ -154,7 +156,7 @@ def rollout_planar(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: flo
 
     Returns:
         p (H+1, V, C) after each move (m); the moves' q increments v T sin θ (H+1, V, C) (m); the
-        depths before each move (H+1, V, C) (m) and the same clipped at 10⁻³⁰⁰ (numpy's ``log``
+        depths before each move (H+1, V, C) (m) and the same clipped at 10⁻³⁰⁰ (``fmath.log``
         of it is eq (1)'s); the final heading (V, C) (rad) and speed (V, C) (m/s).
     """
     nv, nc, h = u.shape[0], u.shape[1], u.shape[2]
@@ -223,7 +225,7 @@ def rollout_q(kc: FloatArray, state0: FloatArray, SQ: FloatArray, DEP: FloatArra
               ) -> FloatArray:  # pragma: no cover - compiled
     """North positions (H+1, V, C) of :func:`rollout_planar`'s plans: each move adds v T sin θ,
     then the current's −w T with eq (1)'s ``w = max(0, C1 (ln d + C2))`` (0 where d ≤ 0) from
-    numpy's logs ``LOG`` of the clipped depths."""
+    ``fmath.log`` of the clipped depths, ``LOG``."""
     h1, nv, nc = SQ.shape[0], SQ.shape[1], SQ.shape[2]
     c1, c2, T = kc[2], kc[3], kc[10]
     Q = np.empty((h1, nv, nc))

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from aavsim import fmath
 from aavsim.config import spec
 from planners import objectives
 from planners._options import build_config
@@ -156,7 +157,7 @@ def _tie_key(px: FloatArray, py: FloatArray, th1: FloatArray, d: FloatArray, tar
     """:func:`heading_tie_key` from the scored positions (N, G), headings θ_{k+1} (N, G) and the
     distances d (N, G, M) to the targets."""
     near = targets[np.argmin(d, axis=2)]  # (N, G, 2)
-    bearing = np.arctan2(near[..., 1] - py, near[..., 0] - px)
+    bearing = fmath.arctan2(near[..., 1] - py, near[..., 0] - px)
     err = np.abs((bearing - th1 + np.pi) % (2.0 * np.pi) - np.pi)
     out: FloatArray = err + 1e-3 * np.abs(u[..., 1])
     return out
@@ -208,9 +209,9 @@ class GreedyPlanner:
         s0 = np.ascontiguousarray(belief.vehicles, dtype=float)
         P, SQ, DEP, LOG, th1, _ = kern.rollout_planar(kc, s0, u.reshape(u.shape[0], u.shape[1], 1, 2),
                                                       float(belief.depth_ref_m), period)
-        np.log(LOG, out=LOG)
+        fmath.log(LOG, out=LOG)
         Q, D, dy, dx = kern.greedy_targets(kc, s0, SQ, DEP, LOG, P, tgt)
-        idx, val, found = kern.greedy_descent(D, np.arctan2(dy, dx), th1, u, self.config.sweeps, centre)
+        idx, val, found = kern.greedy_descent(D, fmath.arctan2(dy, dx), th1, u, self.config.sweeps, centre)
         assert found
         return idx, val, P, Q
 

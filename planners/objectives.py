@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from aavsim import fmath
 from aavsim.world import KinematicConstants, medium_kernel, step_normalised_kernel
 from planners.base import Belief
 
@@ -90,21 +91,21 @@ def candidate_paths(belief: Belief, state0: FloatArray, u: FloatArray
 
 def _planar_rollout(belief: Belief, state0: FloatArray, u: FloatArray) -> tuple[Any, ...]:
     """The first kernel of a compiled rollout (:func:`planners._compiled.rollout_planar`) and
-    numpy's ``log`` of the depths (in place): ``(kern, constants, state0, P, SQ, DEP, LOG, θ, v)``
+    ``fmath.log`` of the depths (in place): ``(kern, constants, state0, P, SQ, DEP, LOG, θ, v)``
     for the q kernel that follows."""
     kern = kernels()
     kc = constants_array(belief.model.constants)
     s0 = np.ascontiguousarray(state0, dtype=float)
     P, SQ, DEP, LOG, th, v = kern.rollout_planar(kc, s0, np.ascontiguousarray(u, dtype=float),
                                                  float(belief.depth_ref_m))
-    np.log(LOG, out=LOG)
+    fmath.log(LOG, out=LOG)
     return kern, kc, s0, P, SQ, DEP, LOG, th, v
 
 
 def _compiled_paths(belief: Belief, state0: FloatArray, u: FloatArray
                     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """:func:`candidate_paths` by :func:`planners._compiled.rollout_planar` and
-    :func:`~planners._compiled.rollout_q`, with numpy's ``log`` of the depths between them."""
+    :func:`~planners._compiled.rollout_q`, with ``fmath.log`` of the depths between them."""
     kern, kc, s0, P, SQ, DEP, LOG, th, v = _planar_rollout(belief, state0, u)
     return P, kern.rollout_q(kc, s0, SQ, DEP, LOG), th, v
 
@@ -187,7 +188,7 @@ def distance_objective(belief: Belief, P: FloatArray, Q: FloatArray, tx: FloatAr
 def paths_and_distance(belief: Belief, state0: FloatArray, u: FloatArray, tx: FloatArray, ty: FloatArray,
                        radius: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
     """:func:`candidate_paths` then :func:`distance_objective`: the (V, T, C) objectives and the
-    positions p, q (H+1, V, C) (compiled: two kernels with numpy's ``log`` between them)."""
+    positions p, q (H+1, V, C) (compiled: two kernels with ``fmath.log`` between them)."""
     if not COMPILED:
         P, Q, _, _ = candidate_paths(belief, state0, u)
         return distance_objective(belief, P, Q, tx, ty, radius), P, Q
@@ -239,7 +240,7 @@ def intercept_time(belief: Belief, distance_m: FloatArray, heading_rad: FloatArr
     fastest turn of eq (19) in water, ``ω = 2 f_max T² L sin φ_max / (W² + L²)`` per step.
     """
     k = belief.model.constants
-    bearing = np.arctan2(offset_m[..., 1], offset_m[..., 0])
+    bearing = fmath.arctan2(offset_m[..., 1], offset_m[..., 0])
     err = np.abs((bearing - heading_rad + np.pi) % (2.0 * np.pi) - np.pi)
     omega = k.turn_gain_s2pm * k.accel_water_mps2 * np.sin(k.steer_water_rad)
     close = np.maximum(distance_m - belief.rescue_radius_m, 0.0) / (k.speed_water_mps * k.step_s)
@@ -282,7 +283,7 @@ def pursuit_time(belief: Belief, state: tuple[FloatArray, FloatArray, FloatArray
     t = np.zeros(shape)
     for step in range(1, PURSUIT_STEPS + 1):
         lead = (step - 1) + np.minimum(prev / close_step, PURSUIT_MAX_LEAD)
-        err = np.arctan2(ty + vy * lead - q, tx + vx * lead - p) - th
+        err = fmath.arctan2(ty + vy * lead - q, tx + vx * lead - p) - th
         err = (err + np.pi) % (2.0 * np.pi) - np.pi
         steer = np.clip(PURSUIT_GAIN * err, -1.0, 1.0)
         # facing away and moving: brake while steering (eq 19 turns the other way under braking)

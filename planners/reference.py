@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
+from aavsim import fmath
 from aavsim.config import spec
 from planners._options import build_config
 from planners.assignment import choose_assignment
@@ -94,7 +95,7 @@ class ReferencePlanner:
             d, th, off = pair_rollout(belief, vi, tp, x.reshape(1, -1, h, 2))
             z = np.clip((d[0] - radius) / tau, -50.0, 50.0)
             ctg = d[0, :, -1] if c.ectg == "distance" else intercept_time(belief, d[0, :, -1], th[0], off[0])
-            out: FloatArray = np.sum(1.0 / (1.0 + np.exp(-z)), axis=-1) + ctg
+            out: FloatArray = np.sum(1.0 / (1.0 + fmath.exp(-z)), axis=-1) + ctg
             return out
 
         def fun(x: FloatArray) -> tuple[float, FloatArray]:

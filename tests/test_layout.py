@@ -117,14 +117,16 @@ def test_no_import_cycle_between_modules() -> None:
 # What each layer may import of this project (prefixes); anything not listed is refused.
 ALLOWED = {
     "aavsim.errors": (),
+    # The C library's log, exp and atan2 as numpy ufuncs (the same bits on every CPU).
+    "aavsim.fmath": (),
     # The scenario check that a victim starts in the river asks the world model for the terrain;
     # the world model names the config's dataclasses only for typing (no cycle).
     "aavsim.config": ("aavsim.errors", "aavsim.world"),
-    "aavsim.world": ("aavsim.config", "aavsim.errors"),
+    "aavsim.world": ("aavsim.config", "aavsim.errors", "aavsim.fmath"),
     "aavsim.drift": ("aavsim.config", "aavsim.errors"),
-    "planners": ("planners", "aavsim.config", "aavsim.world", "aavsim.errors"),
+    "planners": ("planners", "aavsim.config", "aavsim.world", "aavsim.errors", "aavsim.fmath"),
     "aavsim.physics": ("aavsim.physics", "aavsim.config", "aavsim.world", "aavsim.errors", "aavsim.drift",
-                       "aavsim.models"),
+                       "aavsim.models", "aavsim.fmath"),
 }
 
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from descent_cases import descent_cases
 
+from aavsim import fmath
 from aavsim.config import load_scenario
 from aavsim.world import WorldModel
 from planners import _compiled as K
@@ -39,8 +40,8 @@ def reference(monkeypatch: pytest.MonkeyPatch) -> pytest.MonkeyPatch:
 
 
 def test_numpy_and_the_c_library_agree_where_the_kernels_rely_on_it() -> None:
-    """cos, sin, sqrt, hypot and float % are the same in numpy and in compiled code (log and
-    arctan2 are not on every machine, so the kernels leave them to numpy)."""
+    """cos, sin, sqrt, hypot and float % are the same in numpy and in compiled code (numpy's log
+    and arctan2 are not on every machine, so the planners take aavsim.fmath's between kernels)."""
     rng = np.random.default_rng(0)
     x, y = rng.uniform(-200.0, 200.0, 50_000), rng.uniform(-200.0, 200.0, 50_000)
     got = K._libm_probe(x, y)
@@ -117,7 +118,7 @@ def test_tie_keys_are_the_reference() -> None:
     D, dy, dx = K.nearest_targets(px, py, targets)
     np.testing.assert_array_equal(D, target_distances(px, py, targets))
     want = _tie_key(px, py, th1, D, targets, u)
-    lazy = K.lazy_tie_keys(np.arctan2(dy, dx), th1, u)
+    lazy = K.lazy_tie_keys(fmath.arctan2(dy, dx), th1, u)
     got = np.array([[K._tie.py_func(lazy, i, c) for c in range(200)] for i in range(3)])
     np.testing.assert_array_equal(got, want)
 

@@ -241,10 +241,13 @@ def _pressure_forces(k: FloatArray, vol: float, rho: float, fb: float, ex2: floa
 @njit(cache=True, nogil=True)
 def hull_depths(ids: NDArray[np.int64], xpos: FloatArray, xmat: FloatArray, center: FloatArray,
                 station_m: FloatArray, slope_west: float, slope_east: float, level: float,
-                depth: FloatArray, log_arg: FloatArray) -> None:  # pragma: no cover - compiled
+                depth: FloatArray, log_d: FloatArray) -> None:  # pragma: no cover - compiled
     """River depth ``max(0, d_ref − z(p))`` at each hull's current stations into ``depth``
-    (B, K) and ``max(depth, 1e-300)`` into ``log_arg`` (the argument of eq (1)'s logarithm,
-    which numpy takes so that it is numpy's ``log`` as in :func:`aavsim.world.surface_speed`).
+    (B, K) and ``ln max(depth, 1e-300)`` into ``log_d`` (eq (1)'s logarithm). The logarithm is
+    the C library's (``math.log``, as :func:`aavsim.world.surface_speed_scalar` takes it), not
+    numpy's: numpy's float64 ``log`` uses its own SIMD code on AVX-512 machines, which differs
+    from the C library's in the last bit, and an episode amplifies that bit into a different
+    trajectory, so the physics would depend on the CPU it runs on.
 
     The station's east position is ``p = x + (R c)_x + s_k R_00`` (hull centre ``c``, station
     offset ``s_k``); the same operations as ``WaterForces._surface_speeds`` and
@@ -259,7 +262,7 @@ def hull_depths(ids: NDArray[np.int64], xpos: FloatArray, xmat: FloatArray, cent
             if d < 0.0:
                 d = 0.0
             depth[b, j] = d
-            log_arg[b, j] = d if d >= 1e-300 or d != d else 1e-300
+            log_d[b, j] = math.log(d if d >= 1e-300 or d != d else 1e-300)
 
 
 @njit(cache=True, nogil=True)

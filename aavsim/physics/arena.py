@@ -358,26 +358,55 @@ def _wheel_offsets(scenario: Scenario) -> FloatArray:
     return off
 
 
+def _rotate_xy(off: FloatArray, heading: float) -> tuple[FloatArray, FloatArray]:
+    """Chassis-frame offsets (K, ≥ 2) turned by ``heading`` into world x and y (m), written as
+    elementwise products so the bits do not depend on the BLAS kernel of the machine."""
+    c, s = math.cos(heading), math.sin(heading)
+    return off[:, 0] * c - off[:, 1] * s, off[:, 0] * s + off[:, 1] * c
+
+
+def _plane_slopes(dx: FloatArray, dy: FloatArray, z: FloatArray) -> tuple[float, float]:
+    """Least-squares plane z ≈ z₀ + b_x·dx + b_y·dy through the points: with the centred sums
+    S_uv = Σ (u − ū)(v − v̄), b_x = (S_yy S_xz − S_xy S_yz) / D and
+    b_y = (S_xx S_yz − S_xy S_xz) / D, D = S_xx S_yy − S_xy² (in Python floats, not LAPACK,
+    so the start pose is the same on every machine)."""
+    xs, ys, zs = (list(map(float, a)) for a in (dx, dy, z))
+    n = len(xs)
+    mx, my, mz = sum(xs) / n, sum(ys) / n, sum(zs) / n
+    u = [x - mx for x in xs]
+    v = [y - my for y in ys]
+    w = [t - mz for t in zs]
+    sxx = sum(a * a for a in u)
+    syy = sum(b * b for b in v)
+    sxy = sum(a * b for a, b in zip(u, v, strict=True))
+    sxz = sum(a * c for a, c in zip(u, w, strict=True))
+    syz = sum(b * c for b, c in zip(v, w, strict=True))
+    det = sxx * syy - sxy * sxy
+    return (syy * sxz - sxy * syz) / det, (sxx * syz - sxy * sxz) / det
+
+
 def _terrain_fit_pose(scenario: Scenario, p: float, q: float,
                       heading: float) -> tuple[FloatArray, FloatArray]:
     """Chassis position and quaternion resting the four wheels on the terrain (see docstring)."""
     info = _aav_info()
     off = _wheel_offsets(scenario)
+    dx, dy = _rotate_xy(off, heading)
+    z = elevation(scenario.terrain, p + dx)
+    bx, by = _plane_slopes(dx, dy, z)
+    norm = math.sqrt(bx * bx + by * by + 1.0)
+    n = (-bx / norm, -by / norm, 1.0 / norm)
     c, s = math.cos(heading), math.sin(heading)
-    xy = np.array([p, q]) + off[:, :2] @ np.array([[c, s], [-s, c]])
-    z = elevation(scenario.terrain, xy[:, 0])
-    a = np.column_stack([np.ones(4), xy[:, 0] - p, xy[:, 1] - q])
-    _, bx, by = np.linalg.lstsq(a, z, rcond=None)[0]
-    n = np.array([-bx, -by, 1.0]) / math.sqrt(bx * bx + by * by + 1.0)
-    fwd = np.array([c, s, 0.0])
-    x_ax = fwd - (fwd @ n) * n
-    x_ax /= np.linalg.norm(x_ax)
-    rot = np.column_stack([x_ax, np.cross(n, x_ax), n])
+    along = c * n[0] + s * n[1]  # fwd · n, fwd = (c, s, 0)
+    x_ax = (c - along * n[0], s - along * n[1], -along * n[2])
+    length = math.sqrt(x_ax[0] * x_ax[0] + x_ax[1] * x_ax[1] + x_ax[2] * x_ax[2])
+    x_ax = (x_ax[0] / length, x_ax[1] / length, x_ax[2] / length)
+    y_ax = (n[1] * x_ax[2] - n[2] * x_ax[1], n[2] * x_ax[0] - n[0] * x_ax[2], n[0] * x_ax[1] - n[1] * x_ax[0])
+    rot = np.array([[x_ax[i], y_ax[i], n[i]] for i in range(3)])
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, rot.ravel())
-    centres = off @ rot.T  # wheel centres relative to the chassis origin, world axes
-    xy_w = centres[:, :2] + np.array([p, q])
-    need = elevation(scenario.terrain, xy_w[:, 0]) + info.wheel_radius_m / n[2] - centres[:, 2]
+    # Wheel centres relative to the chassis origin, world axes: rot · offset, row by row.
+    centres = off[:, 0:1] * rot[:, 0] + off[:, 1:2] * rot[:, 1] + off[:, 2:3] * rot[:, 2]
+    need = elevation(scenario.terrain, centres[:, 0] + p) + info.wheel_radius_m / n[2] - centres[:, 2]
     pos = np.array([p, q, float(need.max()) + START_CLEARANCE_M])
     return pos, quat
 
@@ -408,10 +437,9 @@ def _wheels_clear(scenario: Scenario, pos: FloatArray, heading: float) -> bool:
     """Whether every wheel of a level chassis at ``pos`` with ``heading`` is above the terrain
     (the wheel's lowest point against the elevation under its centre)."""
     off = _wheel_offsets(scenario)
-    c, s = math.cos(heading), math.sin(heading)
-    xy = pos[:2] + off[:, :2] @ np.array([[c, s], [-s, c]])
+    dx, _ = _rotate_xy(off, heading)
     bottom = pos[2] + off[:, 2] - _aav_info().wheel_radius_m
-    return bool((bottom >= elevation(scenario.terrain, xy[:, 0])).all())
+    return bool((bottom >= elevation(scenario.terrain, pos[0] + dx)).all())
 
 
 def _floating_height(scenario: Scenario) -> float:

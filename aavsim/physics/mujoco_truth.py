@@ -71,7 +71,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from aavsim import world
+from aavsim import fmath, world
 from aavsim.config import Scenario, build_options, spec
 from aavsim.drift import Turbulence
 from aavsim.errors import ConfigError, PhysicsError
@@ -362,7 +362,7 @@ class MujocoTruth:
         s, d = self.scenario, self.data
         pos = d.xpos[self._veh_body]
         mat = d.xmat[self._veh_body]
-        heading = np.arctan2(mat[:, 3], mat[:, 0])
+        heading = fmath.arctan2(mat[:, 3], mat[:, 0])
         depth = world.river_depth(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
         wet = depth > 0.0
         w = world.surface_speed(s.river, depth)

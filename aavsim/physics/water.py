@@ -7,9 +7,9 @@ for all bodies in one call, a world-frame force and a torque about the body's ce
 ``data.xfrc_applied``.
 
 **Implementation (speed).** One compiled pass over all bodies per update
-(:mod:`aavsim.physics._kernels`, numba): the stations' river depths, numpy's ``log`` of them (the
-same ``np.log`` as :func:`aavsim.world.surface_speed`, whose last bit can differ from the C
-library's), the eq (1) speeds, then every body's wrench written straight into
+(:mod:`aavsim.physics._kernels`, numba): the stations' river depths and the C library's ``log`` of
+them (as :func:`aavsim.world.surface_speed` takes it through :mod:`aavsim.fmath`; numpy's own
+differs in the last bit on AVX-512 machines), the eq (1) speeds, then every body's wrench written straight into
 ``data.xfrc_applied``: ≈ 7 µs per update for Scenario III's six bodies. The same formulas body by
 body in plain Python floats (:meth:`WaterForces.compute_scalar`, ≈ 45–60 µs) are kept as the
 reference the kernel is tested bit-identical against (``WaterForces.compiled = False`` selects
@@ -396,7 +396,6 @@ class WaterForces:
         depth, log_d, w_all = self._depth_buf, self._log_buf, self._speed_buf
         _kernels.hull_depths(ids, xpos, xmat, self.center, self._station_m, self.terrain.slope_west,
                              self.terrain.slope_east, level, depth, log_d)
-        np.log(log_d, out=log_d)  # numpy's log, as world.surface_speed takes it
         _kernels.surface_speeds(self.river.c1_mps, self.river.c2, depth, log_d, w_all)
         #: Surface speed at each hull's centre (m/s), for callers that need the current there.
         self.centre_speed_mps = w_all[:, self._centre_station].copy()
@@ -447,10 +446,13 @@ class WaterForces:
 
     def _surface_speeds(self, pos: FloatArray, rot: FloatArray, level: float) -> FloatArray:
         """(B, K) eq (1) surface speed w at the current stations along each hull (the world
-        model's kernel; the current is (0, −w))."""
+        model's scalar form, with the C library's logarithm as the compiled pass takes it; the
+        current is (0, −w))."""
         centre_p = pos[:, 0] + (rot[:, 0:3] * self.center).sum(axis=1) if self._off_centre else pos[:, 0]
         p = centre_p[:, None] + self._station_m * rot[:, :1]  # rot[:, 0]: the hull x axis' p component
-        return world.surface_speed(self.river, world.river_depth(self.terrain, p, None, level))
+        depth = world.river_depth(self.terrain, p, None, level)
+        c1, c2 = self.river.c1_mps, self.river.c2
+        return np.array([[world.surface_speed_scalar(c1, c2, float(d)) for d in row] for row in depth])
 
     def _body_wrench(self, k: tuple[float, ...], rot: list[float], pos: list[float], qv: list[float],
                      com: list[float], level: float, loss: float, lead_s: float, w_cur: list[float],
