@@ -7,8 +7,8 @@ would give different episodes on different machines. These ufuncs evaluate the C
 functions (``math.log`` … as numba compiles them, element by element) on every CPU, and accept
 numpy's arguments (broadcasting, ``out=``): each is the plain numpy ufunc that numba compiles
 (``DUFunc.ufunc``, no Python wrapper around the call), with its one float64 loop. numpy's ``sin``,
-``cos`` and ``sqrt`` already equal the C library's on every CPU (``tests/test_fmath.py``), and its
-``hypot`` is not dispatched (the same bits with and without numpy's SIMD code).
+``cos``, ``sqrt`` and ``hypot`` already equal the C library's on every CPU
+(``tests/test_planner_kernels.py``).
 
 Only the simulation's and the planners' hot paths need them; plotting and reports keep numpy's.
 """
@@ -25,12 +25,8 @@ __all__ = ["arctan2", "exp", "log"]
 
 @vectorize(["float64(float64)"], cache=True)
 def _log(x: float) -> float:  # pragma: no cover - compiled
-    """Natural logarithm, ``ln x`` (``-inf`` at 0, NaN below)."""
-    if x > 0.0:
-        return math.log(x)
-    if x == 0.0:
-        return -math.inf
-    return math.nan
+    """Natural logarithm, ``ln x`` (``-inf`` at 0, NaN below: compiled, ``math.log`` follows C)."""
+    return math.log(x)
 
 
 @vectorize(["float64(float64)"], cache=True)
@@ -43,7 +39,6 @@ def _exp(x: float) -> float:  # pragma: no cover - compiled
 def _arctan2(y: float, x: float) -> float:  # pragma: no cover - compiled
     """The angle of (x, y) in (−π, π] (rad), as ``math.atan2(y, x)``."""
     return math.atan2(y, x)
-
 
 
 #: ``ln x``, the C library's, element by element (a numpy ufunc).

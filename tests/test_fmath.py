@@ -26,13 +26,6 @@ def test_log_exp_arctan2_are_the_c_library_functions_bit_for_bit() -> None:
     assert fmath.arctan2(Y, X).tolist() == [math.atan2(a, b) for a, b in zip(Y, X, strict=True)]
 
 
-def test_numpy_sin_cos_sqrt_already_are_the_c_library_functions() -> None:
-    # Why aavsim.fmath has no sin, cos or sqrt: numpy's are the C library's bit for bit.
-    assert np.sin(X).tolist() == [math.sin(v) for v in X]
-    assert np.cos(X).tolist() == [math.cos(v) for v in X]
-    assert np.sqrt(POS).tolist() == [math.sqrt(v) for v in POS]
-
-
 def test_edge_values_follow_numpy() -> None:
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         edges = np.array([0.0, -0.0, -1.0, np.inf, np.nan])

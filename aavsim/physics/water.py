@@ -7,13 +7,13 @@ for all bodies in one call, a world-frame force and a torque about the body's ce
 ``data.xfrc_applied``.
 
 **Implementation (speed).** One compiled pass over all bodies per update
-(:mod:`aavsim.physics._kernels`, numba): the stations' river depths and the C library's ``log`` of
-them (as :func:`aavsim.world.surface_speed` takes it through :mod:`aavsim.fmath`; numpy's own
-differs in the last bit on AVX-512 machines), the eq (1) speeds, then every body's wrench written straight into
-``data.xfrc_applied``: ≈ 7 µs per update for Scenario III's six bodies. The same formulas body by
-body in plain Python floats (:meth:`WaterForces.compute_scalar`, ≈ 45–60 µs) are kept as the
-reference the kernel is tested bit-identical against (``WaterForces.compiled = False`` selects
-them); :func:`submerged_box` keeps the vectorised closed form (tested equal).
+(:mod:`aavsim.physics._kernels`, numba): the stations' river depths and the C library's ``log``
+of them (as :func:`aavsim.world.surface_speed` takes it through :mod:`aavsim.fmath`; numpy's own
+differs in the last bit on AVX-512 machines), the eq (1) speeds, then every body's wrench
+written straight into ``data.xfrc_applied``: ≈ 7 µs per update for Scenario III's six bodies.
+The same formulas body by body in plain Python floats (:meth:`WaterForces.compute_scalar`,
+≈ 45–60 µs) are kept as the reference the kernel is tested bit-identical against
+(``WaterForces.compiled = False`` selects them); :func:`submerged_box` keeps the vectorised closed form (tested equal).
 
 **Submerged volume (exact, closed form).** In box coordinates shifted to ``y ∈ [0, 2h]`` and
 axes flipped so that the water-plane normal ``n`` (world +z expressed in the box frame) has
@@ -446,13 +446,10 @@ class WaterForces:
 
     def _surface_speeds(self, pos: FloatArray, rot: FloatArray, level: float) -> FloatArray:
         """(B, K) eq (1) surface speed w at the current stations along each hull (the world
-        model's scalar form, with the C library's logarithm as the compiled pass takes it; the
-        current is (0, −w))."""
+        model's kernel; the current is (0, −w))."""
         centre_p = pos[:, 0] + (rot[:, 0:3] * self.center).sum(axis=1) if self._off_centre else pos[:, 0]
         p = centre_p[:, None] + self._station_m * rot[:, :1]  # rot[:, 0]: the hull x axis' p component
-        depth = world.river_depth(self.terrain, p, None, level)
-        c1, c2 = self.river.c1_mps, self.river.c2
-        return np.array([[world.surface_speed_scalar(c1, c2, float(d)) for d in row] for row in depth])
+        return world.surface_speed(self.river, world.river_depth(self.terrain, p, None, level))
 
     def _body_wrench(self, k: tuple[float, ...], rot: list[float], pos: list[float], qv: list[float],
                      com: list[float], level: float, loss: float, lead_s: float, w_cur: list[float],
