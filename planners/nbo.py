@@ -31,7 +31,10 @@ the exact J_i, and the best-so-far is always kept, so each stage can only lower 
    in one rollout) with a line search whose step lengths are scored by the exact J_i.
 
 There is no tie-break: the plan is the argmin of (18) over what was searched. Receding horizon:
-only the first control of the chosen plan is applied; the next step re-plans.
+only the first control of the chosen plan is applied; the next step re-plans. The option
+``stall_escape`` (off by default here, on in ``nbo-primitives``) replaces a plan that ends stopped
+without closing on its victim by a pursuit-scored primitive (:meth:`NBOPlanner.escape_stalls`);
+with it the plan is no longer the argmin of (18).
 """
 
 from __future__ import annotations
@@ -94,6 +97,10 @@ class NBOConfig:
             not refined further.
         polish_iterations: projected-gradient + line-search steps after the CEM.
         brake_primitives: add the turn-then-full-brake primitives (see :func:`primitives`).
+        stall_escape: replace a vehicle's plan that stalls (ends slower than
+            :data:`STALL_SPEED_MPS` and closes on its target by less than :data:`STALL_CLOSING_M`
+            over the horizon, outside d_thresh) by the argmin of the indicator sum plus the
+            ``pursuit`` cost-to-go over the primitives (:meth:`NBOPlanner.escape_stalls`).
     """
 
     horizon: int = spec(6, lo=1, hi=100, why_hi="rollout memory")
@@ -111,6 +118,13 @@ class NBOConfig:
     prune_margin: float = spec(8.0, lo=0.0)
     polish_iterations: int = spec(1, lo=0, hi=1000, why_hi="planning time")
     brake_primitives: bool = True
+    stall_escape: bool = False
+
+
+#: A plan stalls when its vehicle ends the horizon slower than this (m/s) ...
+STALL_SPEED_MPS = 0.5
+#: ... having closed on its target by less than this over the horizon (m), outside d_thresh.
+STALL_CLOSING_M = 1.0
 
 
 def primitives(h: int, brake: bool = True) -> FloatArray:
@@ -171,6 +185,23 @@ class PairTable(NamedTuple):
     controls: FloatArray
     target_paths: FloatArray
     vehicle_paths: FloatArray
+
+
+class Escapes(NamedTuple):
+    """The plans applied after :meth:`NBOPlanner.escape_stalls` (N vehicles).
+
+    Attributes:
+        controls: (N, H, 2) normalised plans.
+        paths: (N, H+1, 2) their nominal positions ŝ_1 … ŝ_{H+1} (m).
+        costs: (N,) their pair objectives J_i (the planner's own cost-to-go).
+        stalled: indices of the vehicles whose plan stalled and was re-chosen by the pursuit
+            score (the re-chosen plan may be the same one).
+    """
+
+    controls: FloatArray
+    paths: FloatArray
+    costs: FloatArray
+    stalled: IntArray
 
 
 #: Scores (P, C) of candidates with their positions p, q (H+1, P, C).
@@ -360,6 +391,52 @@ class NBOPlanner:
         cand = np.clip(u[:, None] + _LINE_STEPS[None, :, None, None] * direction[:, None], -1.0, 1.0)
         return self._keep_better(u, best, cand, self.score(belief, pairs, cand))
 
+    def escape_stalls(self, belief: Belief, table: PairTable, g: IntArray) -> Escapes:
+        """The chosen plans with every stalled one replaced by its escape (``stall_escape``).
+
+        A vehicle i on target j = g(i) whose chosen plan ends at a nominal speed below
+        :data:`STALL_SPEED_MPS`, outside d_thresh of ξ̂^j_{H+1}, and with
+        ``‖ŝ_{H+1} − ξ̂^j_{H+1}‖ > ‖s_0 − ξ̂^j_0‖ − STALL_CLOSING_M`` is waiting for a victim that
+        does not come: eq (17)'s distance cost-to-go, blind to heading, ranks staying put above
+        any turn that first moves away (in water a vehicle turns at most ≈ 0.058 rad per step,
+        and only while it accelerates or brakes), so the vehicle would drift on, stopped, for as
+        long as the victim recedes. Its plan becomes the argmin, over the primitives and the
+        chosen plan, of the indicator sum (15) plus :func:`planners.objectives.pursuit_time`,
+        which charges a stopped, badly oriented end state the steps it needs to turn. The
+        assignment is kept; each vehicle's test and escape use only its own state and target.
+        """
+        n = belief.n_vehicles
+        rows = np.arange(n)
+        chosen = table.controls[rows, g].copy()
+        paths = table.vehicle_paths[rows, g].copy()
+        costs = table.costs[rows, g].copy()
+        none = np.zeros(0, dtype=np.int64)
+        if not self.config.stall_escape or n == 0:
+            return Escapes(chosen, paths, costs, none)
+        tp = table.target_paths[g]  # (N, H+2, 2)
+        _, _, _, v_end = candidate_paths(belief, belief.vehicles, chosen[:, None])
+        d0 = np.hypot(*(belief.vehicles[:, :2] - tp[:, 0]).T)
+        d_end = np.hypot(*(paths[:, -1] - tp[:, -1]).T)
+        stalled = np.flatnonzero((v_end[:, 0] < STALL_SPEED_MPS) & (d_end > belief.rescue_radius_m)
+                                 & (d_end > d0 - STALL_CLOSING_M))
+        if stalled.size == 0:
+            return Escapes(chosen, paths, costs, none)
+        k = stalled.size
+        cand = np.concatenate([np.broadcast_to(self._prims, (k, *self._prims.shape)), chosen[stalled, None]], axis=1)
+        P, Q, th, v = candidate_paths(belief, belief.vehicles[stalled], cand)
+        tx, ty = pair_targets(tp[stalled])
+        radius = self._radius(belief)
+        r = None if radius is None else radius[g[stalled]].T[:, :, None]
+        best = np.argmin(objectives.path_objective(belief, P, Q, th, tx, ty, "pursuit", v, r), axis=1)
+        pick = np.arange(k)
+        chosen[stalled] = cand[pick, best]
+        paths[stalled] = np.stack([P[:, pick, best].T, Q[:, pick, best].T], axis=-1)
+        own = objectives.path_objective(belief, P[:, pick, best][:, :, None], Q[:, pick, best][:, :, None],
+                                        th[pick, best][:, None], tx, ty, self.config.ectg,
+                                        v[pick, best][:, None], r)
+        costs[stalled] = own[:, 0]
+        return Escapes(chosen, paths, costs, stalled)
+
     def assign(self, belief: Belief, costs: FloatArray) -> IntArray:
         """The assignment on the pair table (the exact minimiser, spares by ``spare_vehicles``)."""
         return choose_assignment(costs, self.config.spare_vehicles)
@@ -384,11 +461,11 @@ class NBOPlanner:
             return idle_plan(belief, self.config.horizon)
         table = self.optimise_pairs(belief)
         g = self.assign(belief, table.costs)
+        esc = self.escape_stalls(belief, table, g)
+        table.controls[np.arange(n), g] = esc.controls
         self.remember(belief, table.controls)
-        rows = np.arange(n)
-        return make_plan(belief, table.controls[rows, g], g, table.target_paths,
-                         float(table.costs[rows, g].sum()), {"pair_costs": table.costs},
-                         table.vehicle_paths[rows, g])
+        return make_plan(belief, esc.controls, g, table.target_paths, float(esc.costs.sum()),
+                         {"pair_costs": table.costs, "stalled": esc.stalled}, esc.paths)
 
 
 def idle_plan(belief: Belief, horizon: int) -> Plan:

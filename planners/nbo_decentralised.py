@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from planners.base import Belief, Plan, register
-from planners.nbo import FloatArray, IntArray, NBOConfig, NBOPlanner, idle_plan, make_plan
+from planners.nbo import FloatArray, IntArray, NBOConfig, NBOPlanner, PairTable, idle_plan, make_plan
 
 
 def decentralised_choice(costs: FloatArray, announced: dict[int, tuple[int, float]],
@@ -93,9 +93,13 @@ class DecentralisedNBOPlanner(NBOPlanner):
         g = decentralised_choice(costs, self._announced, belief.target_ids)
         rows = np.arange(n)
         self._announced = {i: (int(belief.target_ids[g[i]]), float(costs[i, g[i]])) for i in range(n)}
-        return make_plan(belief, useq[rows, g], g, tpaths, float(costs[rows, g].sum()),
-                         {"pair_costs": costs, "vehicle_ms": vehicle_ms, "vehicle_cpu_ms": vehicle_cpu_ms},
-                         paths[rows, g])
+        esc = self.escape_stalls(belief, PairTable(costs, useq, tpaths, paths), g)
+        if esc.stalled.size:
+            useq[rows, g] = esc.controls
+            self.remember(belief, useq[esc.stalled], esc.stalled)
+        return make_plan(belief, esc.controls, g, tpaths, float(esc.costs.sum()),
+                         {"pair_costs": costs, "vehicle_ms": vehicle_ms, "vehicle_cpu_ms": vehicle_cpu_ms,
+                          "stalled": esc.stalled}, esc.paths)
 
 
 register("nbo-decentralised")(DecentralisedNBOPlanner)

@@ -3,17 +3,23 @@
 The same objective, nominal belief, pair decomposition and assignment as :mod:`planners.nbo`,
 but the controls are searched only over the first population of :class:`planners.nbo.NBOPlanner`
 (constant, turn-then-straight and turn-then-brake primitives plus each pair's previous plan
-shifted by one step), with no continuous refinement, and with an assignment tie-break that keeps
+shifted by one step), with no continuous refinement, with an assignment tie-break that keeps
 last step's assignment (matched by target id) while its table cost is within
-``assignment_tie_tol`` of the optimum.
+``assignment_tie_tol`` of the optimum, and with the stall escape on
+(:meth:`planners.nbo.NBOPlanner.escape_stalls`): a vehicle whose best plan ends stopped without
+closing on its victim takes the primitive that a pursuit cost-to-go ranks best instead.
 
 Why it exists. In water a vehicle turns at most ≈ 0.058 rad per step and the distance
 cost-to-go (17) ignores heading and closing speed, so the continuous minimum of (18) is often a
 badly oriented end state that the next (noisy) step undoes; full-rate turn-then-brake manoeuvres,
 and not flipping between near-equal assignments whose vehicles then each have to turn, rescued
 faster in this project's Monte Carlo (``benchmarks/planners.md`` gives the measured comparison
-with ``nbo``). It is therefore not the paper's method: the plan is the argmin of (18) over a
-fixed finite family, and the tie-break may depart from that argmin by up to the tolerance.
+with ``nbo``). The stall escape exists because that argmin has an absorbing state: a vehicle
+stopped in the water facing away from its victim, for which every turn first moves away, stays
+stopped while the current carries both downstream (``benchmarks/planners.md``, "Stalls"). It is
+therefore not the paper's method: the plan is the argmin of (18) over a fixed finite family, the
+tie-break may depart from that argmin by up to the tolerance, and a stalled vehicle's plan is
+not (18)'s argmin at all.
 """
 
 from __future__ import annotations
@@ -38,12 +44,15 @@ class NBOPrimitivesConfig(NBOConfig):
         assignment_tie_tol: keep last step's assignment (by target id) while its table cost is
             within this of the optimum (objective units: indicator steps or metres); 0 turns the
             tie-break off.
+        stall_escape: on by default here (off in ``nbo``): a vehicle whose plan stalls is
+            given the pursuit-scored escape of :meth:`planners.nbo.NBOPlanner.escape_stalls`.
     """
 
     samples: int = spec(128, lo=1, hi=10_000, why_hi="rollout memory")
     iterations: int = spec(0, lo=0, hi=1000, why_hi="planning time")
     polish_iterations: int = spec(0, lo=0, hi=1000, why_hi="planning time")
     assignment_tie_tol: float = spec(0.5, lo=0.0)
+    stall_escape: bool = True
 
 
 class NBOPrimitivesPlanner(NBOPlanner):
@@ -94,11 +103,12 @@ class NBOPrimitivesPlanner(NBOPlanner):
         table = self.optimise_pairs(belief)
         costs = table.costs
         g = self.keep_previous(belief, costs, self.assign(belief, costs), self._prev_assignment)
+        esc = self.escape_stalls(belief, table, g)
+        table.controls[np.arange(n), g] = esc.controls
         self.remember(belief, table.controls)
         self._prev_assignment = belief.target_ids[g].astype(np.int64)
-        rows = np.arange(n)
-        return make_plan(belief, table.controls[rows, g], g, table.target_paths,
-                         float(costs[rows, g].sum()), {"pair_costs": costs}, table.vehicle_paths[rows, g])
+        return make_plan(belief, esc.controls, g, table.target_paths, float(esc.costs.sum()),
+                         {"pair_costs": costs, "stalled": esc.stalled}, esc.paths)
 
 
 register("nbo-primitives")(NBOPrimitivesPlanner)

@@ -14,7 +14,7 @@ from planners import assignment, nbo
 from planners.assignment import assignment_regret, choose_assignment
 from planners.base import Belief, make_planner
 from planners.nbo import NBOPlanner
-from planners.objectives import pair_objective
+from planners.objectives import candidate_paths, pair_objective, pair_targets, path_objective
 from planners.rollout import rollout, scale_controls
 
 SCEN = load_scenario("III")
@@ -318,3 +318,74 @@ def test_confident_radius_shrinks_with_the_predicted_position_spread() -> None:
     np.testing.assert_allclose(r[1], 2.5)  # σ = 5 m: floored at d_thresh / 2
     plan = make_planner("nbo", radius="confident").plan(b)
     assert plan.assignment.shape == (1,)
+
+
+def _stalled_belief() -> Belief:
+    """Scenario II, a vehicle stopped in mid-river (v = 0.01 m/s, heading −1.81 rad: south by
+    south-west) with its victim 15 m west, both carried south by the current (a state recorded
+    from a MuJoCo episode, rounded): every turn first moves the vehicle away from the victim."""
+    s = load_scenario("II")
+    cov = np.array([[0.23, 0.07, 0.0, 0.0], [0.07, 0.055, 0.0, 0.0], [0.0, 0.0, 0.23, 0.07],
+                    [0.0, 0.0, 0.07, 0.055]])
+    return Belief(vehicles=np.array([[4.77, -44.9, 0.01, -1.81]]),
+                  target_means=np.array([[-10.4, 0.3, -42.9, -1.0]]), target_covs=cov[None],
+                  target_ids=np.array([1]), depth_ref_m=5.77, depth_ref_var_m2=0.01,
+                  model=WorldModel.planner_view(s), rescue_radius_m=5.0)
+
+
+@pytest.mark.parametrize("name", ["nbo", "nbo-primitives", "nbo-decentralised"])
+def test_stall_escape_drives_a_vehicle_that_would_wait_for_a_receding_victim(name: str) -> None:
+    b = _stalled_belief()
+    plans = {}
+    for on in (False, True):
+        pl = make_planner(name, stall_escape=on)
+        pl.reset(np.random.default_rng(0))
+        plans[on] = pl.plan(b)
+    off, on_ = plans[False], plans[True]
+    # Without the escape (18)'s argmin brakes for the whole horizon: the vehicle stays stopped
+    # while the gap to the victim does not close.
+    u_off = off.info["normalised_controls"][0]
+    np.testing.assert_array_equal(u_off[:, 0], -1.0)
+    assert off.info["stalled"].size == 0
+    gap = np.hypot(*(off.nominal_paths[0, -1] - off.target_paths[0, -1]))
+    assert gap > np.hypot(*(b.vehicles[0, :2] - b.target_means[0, [0, 2]])) - nbo.STALL_CLOSING_M
+    # With it the vehicle is flagged and its first control drives (turning) instead.
+    np.testing.assert_array_equal(on_.info["stalled"], [0])
+    u_on = on_.info["normalised_controls"][0]
+    assert u_on[0, 0] > 0.0 and u_on[0, 1] != 0.0
+    # The replacement is the pursuit-scored argmin, strictly better than the stalled plan there.
+    tx, ty = pair_targets(on_.target_paths)
+    score = []
+    for u in (u_off, u_on):
+        P, Q, th, v = candidate_paths(b, b.vehicles, u[None, None])
+        score.append(float(path_objective(b, P, Q, th, tx, ty, "pursuit", v)[0, 0]))
+    assert score[1] < score[0]
+    # The plan's objective is its own (18), and its nominal path the rollout of its controls.
+    want = pair_objective(b, np.array([0]), on_.target_paths, u_on[None, None])[0, 0]
+    assert on_.objective == pytest.approx(float(want), abs=1e-9)
+    seq = np.concatenate([u_on[None], np.zeros((1, 1, 2))], axis=1)
+    np.testing.assert_array_equal(on_.nominal_paths, rollout(b.model, b.vehicles, seq, b.depth_ref_m)[..., :2])
+
+
+def test_stall_escape_leaves_plans_that_close_on_their_victims_alone() -> None:
+    b = belief([[-60.0, 0.0, 0.0, 0.0], [-30.0, 40.0, 2.0, 0.5], [60.0, 0.0, 0.0, np.pi]],
+               [[-15.0, 0.0, 80.0, -1.4], [5.0, 0.0, 70.0, -1.5], [25.0, 0.0, 60.0, -1.3]])
+    for name in ("nbo", "nbo-primitives", "nbo-decentralised"):
+        got = []
+        for on in (False, True):
+            pl = make_planner(name, stall_escape=on)
+            pl.reset(np.random.default_rng(3))
+            got.append([pl.plan(b) for _ in range(3)])
+        for a, c in zip(*got, strict=True):
+            assert c.info["stalled"].size == 0
+            np.testing.assert_array_equal(a.controls, c.controls)
+            assert a.objective == c.objective
+
+
+def test_stall_escape_defaults_and_checks() -> None:
+    assert make_planner("nbo").config.stall_escape is False  # the paper's method
+    assert make_planner("nbo-decentralised").config.stall_escape is False
+    assert make_planner("nbo-primitives").config.stall_escape is True
+    with pytest.raises(ConfigError) as e:
+        make_planner("nbo-primitives", stall_escape="yes")
+    assert str(e.value) == "planner nbo-primitives: stall_escape: expected true or false, got 'yes'"
