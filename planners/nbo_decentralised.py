@@ -17,6 +17,9 @@ vehicle starts on its own cheapest target.
 The vehicles' rows are computed one after another here (one process), and timed separately:
 ``Plan.info["vehicle_ms"]`` (wall) and ``["vehicle_cpu_ms"]`` (CPU) are each vehicle's own
 planning time, what it would spend on board; the step's time on a real team is their maximum.
+With the option ``stall_escape`` (off by default, as in ``nbo``) a vehicle whose chosen plan
+stalls takes the escape of :meth:`planners.nbo.NBOPlanner.escape_stalls` (its own state and
+target only, so it is decentralised too); that step is not in the vehicles' times.
 """
 
 from __future__ import annotations

@@ -56,7 +56,7 @@ class NBOPrimitivesConfig(NBOConfig):
 
 
 class NBOPrimitivesPlanner(NBOPlanner):
-    """Primitive-search NBO with assignment hysteresis; see the module docstring."""
+    """Primitive-search NBO with assignment hysteresis and the stall escape; see the module docstring."""
 
     name = "nbo-primitives"
     config_class = NBOPrimitivesConfig
