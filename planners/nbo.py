@@ -100,7 +100,8 @@ class NBOConfig:
         stall_escape: replace a vehicle's plan that stalls (ends slower than
             :data:`STALL_SPEED_MPS` and closes on its target by less than :data:`STALL_CLOSING_M`
             over the horizon, outside d_thresh) by the argmin of the indicator sum plus the
-            ``pursuit`` cost-to-go over the primitives (:meth:`NBOPlanner.escape_stalls`).
+            ``pursuit`` cost-to-go over the primitives, until a pursuit reaches the target within
+            the horizon (:meth:`NBOPlanner.escape_stalls`).
     """
 
     horizon: int = spec(6, lo=1, hi=100, why_hi="rollout memory")
@@ -194,8 +195,8 @@ class Escapes(NamedTuple):
         controls: (N, H, 2) normalised plans.
         paths: (N, H+1, 2) their nominal positions ŝ_1 … ŝ_{H+1} (m).
         costs: (N,) their pair objectives J_i (the planner's own cost-to-go).
-        stalled: indices of the vehicles whose plan stalled and was re-chosen by the pursuit
-            score (the re-chosen plan may be the same one).
+        stalled: indices of the vehicles whose plan stalled, or whose escape holds, and was
+            re-chosen by the pursuit score (the re-chosen plan may be the same one).
     """
 
     controls: FloatArray
@@ -225,11 +226,13 @@ class NBOPlanner:
         self._fd_basis = np.vstack([np.zeros((1, 2 * h)), np.eye(2 * h)]).reshape(-1, h, 2)
         self._rng = np.random.default_rng(0)
         self._warm: dict[tuple[int, int], FloatArray] = {}
+        self._escaping: dict[int, int] = {}
 
     def reset(self, rng: np.random.Generator) -> None:
         """Start an episode: take the planner stream and forget the warm start."""
         self._rng = rng
         self._warm = {}
+        self._escaping = {}
 
     def target_paths(self, belief: Belief) -> FloatArray:
         """Nominal target positions ξ̂_0 … ξ̂_{H+1}, (M, H+2, 2), by ``target_motion``."""
@@ -402,8 +405,14 @@ class NBOPlanner:
         and only while it accelerates or brakes), so the vehicle would drift on, stopped, for as
         long as the victim recedes. Its plan becomes the argmin, over the primitives and the
         chosen plan, of the indicator sum (15) plus :func:`planners.objectives.pursuit_time`,
-        which charges a stopped, badly oriented end state the steps it needs to turn. The
-        assignment is kept; each vehicle's test and escape use only its own state and target.
+        which charges a stopped, badly oriented end state the steps it needs to turn.
+
+        The escape holds: at the next steps the vehicle's plan is chosen the same way while it
+        keeps the same target and a pursuit from its current state needs more than H steps
+        (``pursuit_time(s_0) > H``); then the horizon of (18) sees the rescue and the distance
+        plan takes over again. Without the hold the two scores alternate (accelerate, brake,
+        accelerate, …) and the vehicle chases its victim at half speed. The assignment is kept;
+        each vehicle's test and escape use only its own state and target.
         """
         n = belief.n_vehicles
         rows = np.arange(n)
@@ -414,11 +423,7 @@ class NBOPlanner:
         if not self.config.stall_escape or n == 0:
             return Escapes(chosen, paths, costs, none)
         tp = table.target_paths[g]  # (N, H+2, 2)
-        _, _, _, v_end = candidate_paths(belief, belief.vehicles, chosen[:, None])
-        d0 = np.hypot(*(belief.vehicles[:, :2] - tp[:, 0]).T)
-        d_end = np.hypot(*(paths[:, -1] - tp[:, -1]).T)
-        stalled = np.flatnonzero((v_end[:, 0] < STALL_SPEED_MPS) & (d_end > belief.rescue_radius_m)
-                                 & (d_end > d0 - STALL_CLOSING_M))
+        stalled = self._escapes_now(belief, chosen, paths, tp, belief.target_ids[g])
         if stalled.size == 0:
             return Escapes(chosen, paths, costs, none)
         k = stalled.size
@@ -436,6 +441,28 @@ class NBOPlanner:
                                         v[pick, best][:, None], r)
         costs[stalled] = own[:, 0]
         return Escapes(chosen, paths, costs, stalled)
+
+    def _escapes_now(self, belief: Belief, chosen: FloatArray, paths: FloatArray, tp: FloatArray,
+                     tids: IntArray) -> IntArray:
+        """The vehicles that escape this step (:meth:`escape_stalls`): those whose chosen plan
+        (N, H, 2), with positions (N, H+1, 2), stalls against its target's path tp (N, H+2, 2),
+        and those whose escape holds; remembers them with their target ids ``tids``."""
+        n = belief.n_vehicles
+        _, _, _, v_end = candidate_paths(belief, belief.vehicles, chosen[:, None])
+        d0 = np.hypot(*(belief.vehicles[:, :2] - tp[:, 0]).T)
+        d_end = np.hypot(*(paths[:, -1] - tp[:, -1]).T)
+        mask = (v_end[:, 0] < STALL_SPEED_MPS) & (d_end > belief.rescue_radius_m) & (d_end > d0 - STALL_CLOSING_M)
+        if self._escaping:
+            held = np.array([i for i in range(n) if not mask[i] and self._escaping.get(i) == int(tids[i])],
+                            dtype=np.int64)
+            if held.size:
+                s0, t = belief.vehicles[held], tp[held]
+                t_now = objectives.pursuit_time(belief, (s0[:, 0], s0[:, 1], s0[:, 2], s0[:, 3]),
+                                                (t[:, 0, 0], t[:, 0, 1]),
+                                                (t[:, 1, 0] - t[:, 0, 0], t[:, 1, 1] - t[:, 0, 1]))
+                mask[held[t_now > self.config.horizon]] = True
+        self._escaping = {int(i): int(tids[i]) for i in np.flatnonzero(mask)}
+        return np.flatnonzero(mask).astype(np.int64)
 
     def assign(self, belief: Belief, costs: FloatArray) -> IntArray:
         """The assignment on the pair table (the exact minimiser, spares by ``spare_vehicles``)."""

@@ -7,7 +7,8 @@ shifted by one step), with no continuous refinement, with an assignment tie-brea
 last step's assignment (matched by target id) while its table cost is within
 ``assignment_tie_tol`` of the optimum, and with the stall escape on
 (:meth:`planners.nbo.NBOPlanner.escape_stalls`): a vehicle whose best plan ends stopped without
-closing on its victim takes the primitive that a pursuit cost-to-go ranks best instead.
+closing on its victim takes the primitive that a pursuit cost-to-go ranks best instead, until a
+pursuit reaches the victim within the horizon.
 
 Why it exists. In water a vehicle turns at most ≈ 0.058 rad per step and the distance
 cost-to-go (17) ignores heading and closing speed, so the continuous minimum of (18) is often a

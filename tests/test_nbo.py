@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -389,3 +390,24 @@ def test_stall_escape_defaults_and_checks() -> None:
     with pytest.raises(ConfigError) as e:
         make_planner("nbo-primitives", stall_escape="yes")
     assert str(e.value) == "planner nbo-primitives: stall_escape: expected true or false, got 'yes'"
+
+
+def test_stall_escape_holds_until_a_pursuit_reaches_the_victim_within_the_horizon() -> None:
+    b = _stalled_belief()
+    # Moving at 1 m/s, heading west-south-west: its own plan does not stall, but a pursuit from
+    # here needs more than H steps (the current carries it south faster than the victim) ...
+    moving = dataclasses.replace(b, vehicles=np.array([[5.0, -45.0, 1.0, -2.6]]))
+    # ... and heading west at 2 m/s, a pursuit reaches the victim within H.
+    near = dataclasses.replace(b, vehicles=np.array([[5.0, -45.0, 2.0, 3.0]]))
+    fresh = make_planner("nbo-primitives")
+    fresh.reset(np.random.default_rng(0))
+    assert fresh.plan(moving).info["stalled"].size == 0
+    pl = make_planner("nbo-primitives")
+    pl.reset(np.random.default_rng(0))
+    np.testing.assert_array_equal(pl.plan(b).info["stalled"], [0])
+    np.testing.assert_array_equal(pl.plan(moving).info["stalled"], [0])  # the escape holds
+    assert pl.plan(near).info["stalled"].size == 0  # and ends
+    assert pl.plan(moving).info["stalled"].size == 0  # (not re-entered without a stall)
+    pl.plan(b)
+    pl.reset(np.random.default_rng(0))  # reset forgets it
+    assert pl.plan(moving).info["stalled"].size == 0
