@@ -294,8 +294,13 @@ def scaling(sizes: Sequence[int], steps: int = 4) -> list[str]:
     return out
 
 
-#: Planners timed on their compiled kernels against their numpy reference (``--numpy-reference``).
-COMPILED_PLANNERS = ("greedy", "nbo", "nbo-primitives", "nbo-decentralised")
+#: Planners (label, name, options) timed on their compiled kernels against their numpy reference
+#: (``--numpy-reference``).
+COMPILED_PLANNERS: tuple[tuple[str, str, dict[str, Any]], ...] = (
+    ("greedy", "greedy", {}), ("nbo", "nbo", {}), ("nbo-primitives", "nbo-primitives", {}),
+    ("nbo-decentralised", "nbo-decentralised", {}), ("nbo, ectg=pursuit", "nbo", {"ectg": "pursuit"}),
+    ("nbo-primitives, ectg=pursuit", "nbo-primitives", {"ectg": "pursuit"}),
+)
 
 
 def numpy_reference(sets: Sequence[str], fixtures: Path, repeats: int) -> list[str]:
@@ -310,20 +315,20 @@ def numpy_reference(sets: Sequence[str], fixtures: Path, repeats: int) -> list[s
            "| same objective on every state |", "| --- | --- | --- | --- | --- | --- |"]
     for name in sets:
         beliefs, episodes = load_states(fixtures / f"belief_states_{name}.npz")
-        for planner in COMPILED_PLANNERS:
+        for planner, registered, options in COMPILED_PLANNERS:
             cpu: dict[bool, list[np.ndarray]] = {True: [], False: []}
             obj: dict[bool, np.ndarray] = {}
             for _ in range(max(1, repeats)):
                 for compiled in (False, True):
                     objectives.COMPILED = compiled
                     try:
-                        _, c, obj[compiled] = run_solver(make_planner(planner), beliefs, episodes)
+                        _, c, obj[compiled] = run_solver(make_planner(registered, **options), beliefs, episodes)
                     finally:
                         objectives.COMPILED = True
                     cpu[compiled].append(c)
             fast, slow = (float(np.median(np.min(cpu[k], axis=0))) for k in (True, False))
             same = bool(np.array_equal(obj[True], obj[False]))
-            print(f"{name:5} {planner:20} compiled {fast:.3f} ms, numpy {slow:.3f} ms (x{slow / fast:.1f}), "
+            print(f"{name:5} {planner:28} compiled {fast:.3f} ms, numpy {slow:.3f} ms (x{slow / fast:.1f}), "
                   f"same objectives: {same}")
             out.append(f"| {name} | {planner} | {fast:.3f} | {slow:.3f} | ×{slow / fast:.1f} | {same} |")
     return out

@@ -13,8 +13,10 @@ reference that runs when ``planners.objectives.COMPILED`` is false, so plans are
   and the refinement grids (:func:`refine_candidates`);
 - NBO: the first population's choice, the CEM samples, the polish line search and the
   keep-better selection (``nbo.NBOPlanner``: :func:`first_select`, :func:`cem_candidates`,
-  :func:`line_candidates`, :func:`keep_better`), and the enumerated assignment tables
-  (``assignment``: :func:`table_totals`, :func:`regret_small`).
+  :func:`line_candidates`, :func:`keep_better`), the enumerated assignment tables
+  (``assignment``: :func:`table_totals`, :func:`regret_small`) and the pursuit cost-to-go of the
+  ``pursuit`` option and the stall escape (``objectives.pursuit_time``: :func:`pursuit_time`,
+  ``math.atan2`` and ``math.log`` inside: the C library's, as :mod:`aavsim.fmath`'s).
 
 What makes them the reference's floats:
 
@@ -665,4 +667,56 @@ def _libm_probe(x: FloatArray, y: FloatArray) -> FloatArray:  # pragma: no cover
         out[2, i] = math.sqrt(abs(x[i]))
         out[3, i] = np.hypot(x[i], y[i])
         out[4, i] = x[i] % (2.0 * np.pi)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def pursuit_time(kc: FloatArray, d_ref: float, radius: float, p0: FloatArray, q0: FloatArray, v0: FloatArray,
+                 th0: FloatArray, tx: FloatArray, ty: FloatArray, vx: FloatArray, vy: FloatArray, steps: int,
+                 gain: float, brake_rad: float, brake_speed: float, max_lead: float
+                 ) -> FloatArray:  # pragma: no cover - compiled
+    """``planners.objectives.pursuit_time`` on flat arrays (one pursuit per element, the same
+    operations in the same order; an element's pursuit ends at its first hit, as the reference's
+    does for the whole array once every element has hit)."""
+    T, gain_s2pm = kc[10], kc[11]
+    close_step = kc[9] * T
+    out = np.empty(p0.shape[0])
+    for e in range(p0.shape[0]):
+        p, q, v, th = p0[e], q0[e], v0[e], th0[e]
+        prev = math.hypot(p - tx[e], q - ty[e])
+        if prev <= radius:
+            out[e] = 0.0
+            continue
+        t = -1.0
+        for step in range(1, steps + 1):
+            lead = (step - 1) + np_min(prev / close_step, max_lead)
+            err = math.atan2(ty[e] + vy[e] * lead - q, tx[e] + vx[e] * lead - p) - th
+            err = (err + math.pi) % (2.0 * math.pi) - math.pi
+            steer = np_min(np_max(gain * err, -1.0), 1.0)
+            brake = abs(err) > brake_rad and v > brake_speed
+            uf = -1.0 if brake else 1.0
+            uphi = steer if brake else -steer
+            # aavsim.world.step_normalised_kernel, one vehicle
+            depth = _depth(kc, p, d_ref)
+            wet = depth > 0.0
+            w = np_max(kc[2] * (math.log(np_max(depth, 1e-300)) + kc[3]), 0.0) * (1.0 if wet else 0.0)
+            f = uf * (kc[5] if wet else kc[4])
+            phi = uphi * (kc[7] if wet else kc[6])
+            vT = v * T
+            p1 = p + vT * math.cos(th)
+            q1 = q + vT * math.sin(th)
+            q1 -= w * T
+            tcos = T * math.cos(phi)
+            raw = v + f * tcos
+            v1 = np_min(np_max(raw, 0.0), kc[9] if wet else kc[8])
+            f_applied = -v / tcos if raw < 0.0 else f
+            th = th - gain_s2pm * f_applied * math.sin(phi)
+            p, q, v = p1, q1, v1
+            d = math.hypot(p - (tx[e] + vx[e] * step), q - (ty[e] + vy[e] * step))
+            if d <= radius:
+                frac = np_min(np_max((prev - radius) / np_max(prev - d, 1e-9), 0.0), 1.0)
+                t = step - 1 + frac
+                break
+            prev = d
+        out[e] = t if t >= 0.0 else steps + (prev - radius) / close_step
     return out

@@ -266,12 +266,31 @@ def pursuit_time(belief: Belief, state: tuple[FloatArray, FloatArray, FloatArray
     distance at the water speed cap. Unlike eq (17) it charges a badly oriented or stopped end
     state the time it really needs to turn (0.058 rad per step in water).
 
+    Compiled (:func:`planners._compiled.pursuit_time`, one element at a time) unless
+    ``COMPILED`` is false; :func:`pursuit_time_numpy` is the reference it is tested bit-identical
+    against.
+
     Args:
         belief: the current belief (river estimate, world model, rescue radius).
         state: final (p, q, v, θ), broadcasting with each other and the target (m, m/s, rad).
         target: the target's nominal position (x, y) at the same time (m).
         velocity: the target's nominal velocity (m per step).
     """
+    if COMPILED:
+        shape = np.broadcast_shapes(*(np.shape(a) for a in (*state, *target, *velocity)))
+        flat = [np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), shape)).ravel()
+                for a in (*state, *target, *velocity)]
+        out: FloatArray = kernels().pursuit_time(
+            constants_array(belief.model.constants), float(belief.depth_ref_m), float(belief.rescue_radius_m),
+            *flat, PURSUIT_STEPS, PURSUIT_GAIN, PURSUIT_BRAKE_RAD, PURSUIT_BRAKE_SPEED_MPS, PURSUIT_MAX_LEAD)
+        return out.reshape(shape)
+    return pursuit_time_numpy(belief, state, target, velocity)
+
+
+def pursuit_time_numpy(belief: Belief, state: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+                       target: tuple[FloatArray, FloatArray], velocity: tuple[FloatArray, FloatArray]
+                       ) -> FloatArray:
+    """The numpy reference of :func:`pursuit_time` (all elements step by step together)."""
     k, d_ref, r = belief.model.constants, belief.depth_ref_m, belief.rescue_radius_m
     shape = np.broadcast_shapes(*(np.shape(a) for a in (*state, *target, *velocity)))
     p, q, v, th = (np.broadcast_to(a, shape).copy() for a in state)
@@ -298,8 +317,8 @@ def pursuit_time(belief: Belief, state: tuple[FloatArray, FloatArray, FloatArray
         prev = d
         if done.all():
             return t
-    out: FloatArray = np.where(done, t, PURSUIT_STEPS + (prev - r) / close_step)
-    return out
+    res: FloatArray = np.where(done, t, PURSUIT_STEPS + (prev - r) / close_step)
+    return res
 
 
 #: The indicator radius choices of :func:`indicator_radius`.

@@ -150,9 +150,29 @@ def test_compiled_descent_is_the_reference() -> None:
             assert got[1] == want[1]
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_pursuit_time_is_the_reference(seed: int, reference: pytest.MonkeyPatch) -> None:
+    """The compiled pursuit (one element at a time, stopping at its hit) against numpy's (all
+    elements together): land and river starts, every heading, targets near and far, moving."""
+    rng = np.random.default_rng(seed)
+    b = _belief(rng, 1, 1)
+    n = 3000
+    state = (rng.uniform(-80.0, 80.0, n), rng.uniform(-50.0, 50.0, n),
+             rng.choice([0.0, 0.3, 1.0, 2.5, 6.0], n), rng.uniform(-4.0, 4.0, n))
+    target = (rng.uniform(-40.0, 40.0, (1, n)), rng.uniform(-60.0, 60.0, (1, n)))
+    velocity = (rng.normal(0.0, 0.3, (1, n)), rng.uniform(-3.0, 0.5, (1, n)))
+    got = objectives.pursuit_time(b, state, target, velocity)
+    reference.setattr(objectives, "COMPILED", False)
+    want = objectives.pursuit_time(b, state, target, velocity)
+    assert got.shape == want.shape == (1, n)
+    np.testing.assert_array_equal(got, want)
+    assert (want == 0.0).any() and (want > objectives.PURSUIT_STEPS).any()  # hits at once and misses
+
+
 PLANNERS = [("greedy", {}), ("nbo", {}), ("nbo-primitives", {}), ("nbo-decentralised", {}),
             ("nbo", {"iterations": 3, "radius": "confident", "polish_iterations": 2}),
-            ("nbo", {"ectg": "intercept-time", "target_motion": "current"})]
+            ("nbo", {"ectg": "intercept-time", "target_motion": "current"}),
+            ("nbo", {"ectg": "pursuit"}), ("nbo-primitives", {"ectg": "pursuit"})]
 
 
 @pytest.mark.parametrize("planner,options", PLANNERS)
