@@ -24,10 +24,11 @@ def _default_headless_gl() -> None:
     MuJoCo reads ``MUJOCO_GL`` once, when it is first imported, and without a display its
     default (GLFW) fails with a "DISPLAY missing" warning. Every part of aavsim that imports
     mujoco imports this package first, so setting it here covers the Python API and the CLI
-    alike. A user's own ``MUJOCO_GL`` and a machine with a display are left alone.
+    alike. A user's own ``MUJOCO_GL`` and a machine with a display are left alone; an empty
+    ``MUJOCO_GL`` counts as unset (MuJoCo reads it as its default, GLFW, as it does an unset one).
     """
     headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    if "MUJOCO_GL" not in os.environ and sys.platform.startswith("linux") and headless:
+    if not os.environ.get("MUJOCO_GL", "").strip() and sys.platform.startswith("linux") and headless:
         os.environ["MUJOCO_GL"] = "egl"
 
 

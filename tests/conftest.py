@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 # Headless runs render offscreen with EGL, as the CLI does (before any test imports mujoco).
-if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+if not os.environ.get("MUJOCO_GL", "").strip() and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"
 
 

@@ -160,7 +160,8 @@ def test_fast_terrain_planes_lie_on_the_valley() -> None:
 
 
 @pytest.mark.parametrize(("env", "expected"), [
-    ({}, "egl"), ({"DISPLAY": ":0"}, ""), ({"MUJOCO_GL": "osmesa"}, "osmesa")])
+    ({}, "egl"), ({"DISPLAY": ":0"}, ""), ({"MUJOCO_GL": "osmesa"}, "osmesa"), ({"MUJOCO_GL": ""}, "egl"),
+    ({"MUJOCO_GL": " "}, "egl")])
 def test_importing_aavsim_defaults_headless_gl_once(env: dict[str, str], expected: str) -> None:
     """The Python API gets the same headless default as the CLI: importing aavsim sets it."""
     import os
