@@ -23,7 +23,6 @@ rescue time, the stalled vehicle-steps summed over the seeds and the episodes wi
 from __future__ import annotations
 
 import argparse
-import json
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
@@ -31,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from aavsim import world
-from aavsim.config import load_scenario
+from aavsim.config import load_scenario, parse_value
 from aavsim.sim.episode import Observer, StepRecord, run_episode
 
 #: A stalled vehicle moves slower than this through the water (m/s) ...
@@ -59,32 +58,24 @@ class _Stalls(Observer):
     def on_step(self, record: StepRecord, truth: Any) -> None:
         v, t = record.vehicles, record.targets
         ids = record.plan_target_ids
-        g = ids[record.plan.assignment] if ids.size else np.full(v.shape[0], -1)
+        if not ids.size:  # nothing left to rescue
+            self.run[:] = 0
+            return
+        g = ids[record.plan.assignment]
+        far = record.active[g] & (np.hypot(*(v[:, :2] - t[g][:, [0, 2]]).T) > STALL_DISTANCE_M)
         wet = world.in_river(self.s.terrain, v[:, 0], v[:, 1], record.depth_ref_true_m)
-        for i in range(v.shape[0]):
-            j = int(g[i]) if i < g.shape[0] else -1
-            far = j >= 0 and bool(record.active[j]) and float(np.hypot(*(v[i, :2] - t[j, [0, 2]]))) > STALL_DISTANCE_M
-            if bool(wet[i]) and abs(float(v[i, 2])) < STALL_SPEED_MPS and far:
-                self.run[i] += 1
-                if self.run[i] == STALL_STEPS:
-                    self.stalled += STALL_STEPS
-                elif self.run[i] > STALL_STEPS:
-                    self.stalled += 1
-            else:
-                self.run[i] = 0
+        self.run = np.where(wet & (np.abs(v[:, 2]) < STALL_SPEED_MPS) & far, self.run + 1, 0)
+        self.stalled += STALL_STEPS * int((self.run == STALL_STEPS).sum()) + int((self.run > STALL_STEPS).sum())
 
 
 def parse_planner(spec: str) -> tuple[str, dict[str, Any]]:
-    """``name`` or ``name:option=value`` (the value as JSON, else a string)."""
+    """``name`` or ``name:option=value`` (the value as on the command line,
+    :func:`aavsim.config.parse_value`)."""
     name, _, opt = spec.partition(":")
     if not opt:
         return name, {}
     key, _, raw = opt.partition("=")
-    try:
-        value = json.loads(raw)
-    except json.JSONDecodeError:
-        value = raw
-    return name, {key: value}
+    return name, {key: parse_value(raw)}
 
 
 def episode(job: tuple[str, str, str, int]) -> tuple[str, str, str, int, float, int]:

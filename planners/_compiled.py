@@ -176,7 +176,7 @@ def _rollout_vehicle(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: f
                      TH: FloatArray, V: FloatArray) -> None:  # pragma: no cover - compiled
     """:func:`rollout_planar` of vehicle a's candidates (``trig``: the first moves' cos φ, sin φ)."""
     nc, h = u.shape[1], u.shape[2]
-    T, gain = kc[10], kc[11]
+    T = kc[10]
     # the first move's position and depth are the same for every candidate of a vehicle
     p, v, th = state0[a, 0], state0[a, 2], state0[a, 3]
     d0 = _depth(kc, p, d_ref)
@@ -206,14 +206,29 @@ def _rollout_vehicle(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: f
                 cos_phi, sin_phi = math.cos(phi), math.sin(phi)
                 if k == 0 and c < period:
                     trig[0, c], trig[1, c] = cos_phi, sin_phi
-            tcos = T * cos_phi
-            raw = v + f * tcos
-            f_applied = -v / tcos if raw < 0.0 else f
-            th = th - gain * f_applied * sin_phi
-            v = np_min(np_max(raw, 0.0), kc[9] if wet else kc[8])
+            v, th = _speed_heading(kc, v, th, f, cos_phi, sin_phi, wet)
             p = P[k, a, c]
         TH[a, c] = th
         V[a, c] = v
+
+
+@njit(cache=True, nogil=True)
+def _speed_heading(kc: FloatArray, v: float, th: float, f: float, cos_phi: float, sin_phi: float,
+                   wet: bool) -> tuple[float, float]:  # pragma: no cover - compiled
+    """Eq (19)'s speed (kept in [0, v_max]) and heading after one move under f (m/s²) and steering
+    φ (``aavsim.world.applied_speed``: where the clip at 0 binds, the braking that stops the
+    vehicle turns it, not the commanded f)."""
+    T, gain = kc[10], kc[11]
+    tcos = T * cos_phi
+    raw = v + f * tcos
+    f_applied = -v / tcos if raw < 0.0 else f
+    return np_min(np_max(raw, 0.0), kc[9] if wet else kc[8]), th - gain * f_applied * sin_phi
+
+
+@njit(cache=True, nogil=True)
+def _surface_speed(c1: float, c2: float, log_d: float, depth: float) -> float:  # pragma: no cover - compiled
+    """Eq (1)'s ``w = max(0, C1 (ln d + C2))``, 0 where d ≤ 0, from ``log_d = ln max(d, 10⁻³⁰⁰)``."""
+    return np_max(c1 * (log_d + c2), 0.0) * (1.0 if depth > 0.0 else 0.0)
 
 
 @njit(cache=True, nogil=True)
@@ -235,7 +250,7 @@ def rollout_q(kc: FloatArray, state0: FloatArray, SQ: FloatArray, DEP: FloatArra
         for c in range(nc):
             q = state0[a, 1]
             for k in range(h1):
-                w = np_max(c1 * (LOG[k, a, c] + c2), 0.0) * (1.0 if DEP[k, a, c] > 0.0 else 0.0)
+                w = _surface_speed(c1, c2, LOG[k, a, c], DEP[k, a, c])
                 q = q + SQ[k, a, c]
                 q -= w * T
                 Q[k, a, c] = q
@@ -678,7 +693,7 @@ def pursuit_time(kc: FloatArray, d_ref: float, radius: float, p0: FloatArray, q0
     """``planners.objectives.pursuit_time`` on flat arrays (one pursuit per element, the same
     operations in the same order; an element's pursuit ends at its first hit, as the reference's
     does for the whole array once every element has hit)."""
-    T, gain_s2pm = kc[10], kc[11]
+    T = kc[10]
     close_step = kc[9] * T
     out = np.empty(p0.shape[0])
     for e in range(p0.shape[0]):
@@ -699,19 +714,15 @@ def pursuit_time(kc: FloatArray, d_ref: float, radius: float, p0: FloatArray, q0
             # aavsim.world.step_normalised_kernel, one vehicle
             depth = _depth(kc, p, d_ref)
             wet = depth > 0.0
-            w = np_max(kc[2] * (math.log(np_max(depth, 1e-300)) + kc[3]), 0.0) * (1.0 if wet else 0.0)
+            w = _surface_speed(kc[2], kc[3], math.log(np_max(depth, 1e-300)), depth)
             f = uf * (kc[5] if wet else kc[4])
             phi = uphi * (kc[7] if wet else kc[6])
             vT = v * T
             p1 = p + vT * math.cos(th)
             q1 = q + vT * math.sin(th)
             q1 -= w * T
-            tcos = T * math.cos(phi)
-            raw = v + f * tcos
-            v1 = np_min(np_max(raw, 0.0), kc[9] if wet else kc[8])
-            f_applied = -v / tcos if raw < 0.0 else f
-            th = th - gain_s2pm * f_applied * math.sin(phi)
-            p, q, v = p1, q1, v1
+            v, th = _speed_heading(kc, v, th, f, math.cos(phi), math.sin(phi), wet)
+            p, q = p1, q1
             d = math.hypot(p - (tx[e] + vx[e] * step), q - (ty[e] + vy[e] * step))
             if d <= radius:
                 frac = np_min(np_max((prev - radius) / np_max(prev - d, 1e-9), 0.0), 1.0)
