@@ -7,6 +7,7 @@ Usage::
     python benchmarks/physics.py episodes    [--seeds 0 1 2] [--planners greedy nbo] [--scenarios I II III]
     python benchmarks/physics.py sanity      [--seeds 0 … 9] [--planners greedy nbo] [--timesteps 0.004 0.01 0.02]
     python benchmarks/physics.py endtoend    [--seeds 0 1 2] [--planners greedy nbo] [--scenarios I II III]
+    python benchmarks/physics.py build       [--repeats 5] [--scenarios I II III]
 
 ``speed`` runs Scenario III (3 vehicles, 3 victims) physics alone — low-level control and water
 forces included, no planner — for several (timestep, control_substeps) settings and three
@@ -27,6 +28,11 @@ vehicles; from the same episodes it gives the
 timestep study: the mean average rescue time with its 95 % confidence interval per scenario ×
 planner × timestep (the default timestep should be the largest whose distributions agree with
 4 ms; the issue's study is 30 seeds: ``--seeds $(seq 0 29)``).
+
+``build`` times a scenario's model build (``aavsim.physics.arena._build``: compose, compile,
+heightfield samples, settled starts) with ``MjSpec`` (the build path) against the same build
+with the PyMJCF composition (``aavsim.physics.arena_mjcf.compose_mjcf``, compiled from its XML),
+alternating, the fastest and the median of ``--repeats``, and the ratio.
 
 Each mode appends its markdown section to ``--out`` when given (the results file is assembled
 from the three runs).
@@ -430,28 +436,113 @@ def _timed_episode(s: Any, planner: str, seed: int) -> dict[str, float]:
             "physics_s": step.total, "steps": r.steps, "ok": float(r.status == "ok")}
 
 
+class _PyMJCFComposition:
+    """Stands in for ``aavsim.physics.arena._compose``'s ``MjSpec``: the PyMJCF tree of the
+    same arena, compiled from its XML (the build before ``MjSpec``)."""
+
+    def __init__(self, scenario: Any, grid: Any, victims: bool = True, terrain_collision: str = "planes") -> None:
+        from aavsim.physics.arena_mjcf import compose_mjcf
+
+        self.root = compose_mjcf(scenario, victims=victims, terrain_collision=terrain_collision)
+
+    def compile(self) -> mujoco.MjModel:
+        return mujoco.MjModel.from_xml_string(self.root.to_xml_string())
+
+
+class _PyMJCFBuild:
+    """Context in which :mod:`aavsim.physics.arena` builds with PyMJCF (compiled arenas dropped
+    on entry and exit, so that every build is a build)."""
+
+    def __enter__(self) -> None:
+        from aavsim.physics import arena
+
+        self.saved = arena._compose
+        arena._compose = _PyMJCFComposition
+        arena._CACHE.clear()
+
+    def __exit__(self, *exc: object) -> None:
+        from aavsim.physics import arena
+
+        arena._compose = self.saved
+        arena._CACHE.clear()
+
+
+def build_times(scenarios: list[str], repeats: int) -> str:
+    """The model build per scenario, ``MjSpec`` and PyMJCF alternating (wall time, ms)."""
+    from aavsim.physics import arena
+
+    out = ["## Model build: MjSpec against PyMJCF", "",
+           f"``aavsim.physics.arena._build`` per scenario (compose, compile, heightfield, settled starts), "
+           f"wall time, {repeats} alternating repeats, fastest / median (ms); load average "
+           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores. The compiled models are the same "
+           "(``tests/test_arena_mjcf.py``).", "",
+           "| scenario | vehicles / victims | MjSpec (ms) | of it: compose / compile / settle (ms) "
+           "| PyMJCF (ms) | PyMJCF / MjSpec |",
+           "| --- | --- | --- | --- | --- | --- |"]
+    for sc in scenarios:
+        s = load_scenario(sc)
+        spec_t: list[float] = []
+        mjcf_t: list[float] = []
+        parts: list[tuple[float, float, float]] = []
+        for _ in range(repeats):
+            arena._CACHE.clear()
+            t = time.perf_counter()
+            arena._build(s)
+            spec_t.append(time.perf_counter() - t)
+            parts.append(_build_parts(s))
+            with _PyMJCFBuild():
+                t = time.perf_counter()
+                arena._build(s)
+                mjcf_t.append(time.perf_counter() - t)
+        best = parts[int(np.argmin([sum(p) for p in parts]))]
+        out.append(f"| {sc} | {s.n_vehicles} / {s.n_targets} | {1e3 * min(spec_t):.1f} / {1e3 * np.median(spec_t):.1f} "
+                   f"| {' / '.join(f'{1e3 * x:.1f}' for x in best)} "
+                   f"| {1e3 * min(mjcf_t):.1f} / {1e3 * np.median(mjcf_t):.1f} "
+                   f"| {min(mjcf_t) / min(spec_t):.1f}× / {np.median(mjcf_t) / np.median(spec_t):.1f}× |")
+        print(out[-1], flush=True)
+    return "\n".join(out) + "\n"
+
+
+def _build_parts(s: Any) -> tuple[float, float, float]:
+    """Wall time of the build's compose, compile and settling steps (s)."""
+    from aavsim.physics import arena
+
+    grid = arena.heightfield_grid(s)
+    t0 = time.perf_counter()
+    spec = arena._compose(s, grid)
+    t1 = time.perf_counter()
+    model = spec.compile()
+    t2 = time.perf_counter()
+    vehicles = tuple(arena._vehicle_handles(model, i) for i in range(s.n_vehicles))
+    victims = tuple(arena._victim_handles(model, j) for j in range(s.n_targets))
+    t3 = time.perf_counter()
+    arena._settle_starts(model, s, vehicles, victims, arena._starts_on_land(s))
+    return t1 - t0, t2 - t1, time.perf_counter() - t3
+
+
 def end_to_end(scenarios: list[str], planners: list[str], seeds: list[int], compare: bool = True) -> str:
     """``run_episode`` end to end (mujoco fidelity, all defaults) per planner × scenario: the
-    first seed right after the scenario's compiled model was dropped (its build included), the
-    others reusing it; with ``compare`` each is also run with the previous build's per-update
-    code (``MujocoTruth.compiled = False``). The process's one-off start (importing and loading
-    the compiled kernels) is measured first and given on its own."""
+    first seed right after the scenario's compiled model was dropped (its build included; once
+    more with the PyMJCF composition), the others reusing it; with ``compare`` each is also run
+    with the previous build's per-update code (``MujocoTruth.compiled = False``). The process's
+    one-off start (loading every planner's compiled kernels) is measured first, on its own."""
     from aavsim.physics import arena
 
     t0 = time.process_time()
-    _timed_episode(load_scenario("I"), "greedy", 0)  # loads the compiled kernels, builds I
+    for pl in planners:  # loads each planner's compiled kernels once, builds I
+        _timed_episode(load_scenario("I"), pl, 0)
     warm = time.process_time() - t0
     out = ["## End to end: `run_episode` at mujoco fidelity, all defaults", "",
            f"CPU time (``time.process_time``) per episode; load average {os.getloadavg()[0]:.1f} on "
-           f"{os.cpu_count()} cores. The process's first episode (the compiled kernels loaded from "
-           f"their cache, Scenario I built, one greedy episode; importing numba is not in it): "
+           f"{os.cpu_count()} cores. The process's first episodes (the compiled kernels loaded from "
+           f"their cache, Scenario I built, one episode per planner; importing numba is not in it): "
            f"{warm:.2f} s. Columns: the "
            "first seed with its model build, the real-time factor over the other seeds (model "
            "reused), the planner's and the physics' (``MujocoTruth.step``) shares of their CPU, "
            "and what the rest would give with an infinitely fast planner.", "",
-           "| planner | scenario | per-update code | first seed (build included) | other seeds: sim s / CPU s "
-           "| real-time factor | planner share | physics share | without the planner |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+           "| planner | scenario | per-update code | first seed (build included) | first seed, PyMJCF build "
+           "| other seeds: sim s / CPU s | real-time factor | planner share | physics share | without the planner |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     saved = MujocoTruth.compiled
     try:
         for pl in planners:
@@ -462,13 +553,16 @@ def end_to_end(scenarios: list[str], planners: list[str], seeds: list[int], comp
                     arena._CACHE.clear()
                     rows = [_timed_episode(s, pl, seed) for seed in seeds]
                     first, rest = rows[0], rows[1:] or rows
+                    with _PyMJCFBuild():
+                        old = _timed_episode(s, pl, seeds[0])
                     sim = sum(r["sim_s"] for r in rest)
                     cpu = sum(r["cpu_s"] for r in rest)
                     plan = sum(r["planner_s"] for r in rest)
                     phys = sum(r["physics_s"] for r in rest)
                     out.append(f"| {pl} | {sc} | {'compiled' if compiled else 'Python (before)'} "
                                f"| {first['sim_s'] / first['cpu_s']:.0f}× ({first['sim_s']:.0f} s, "
-                               f"{first['cpu_s']:.2f} s) | {sim:.0f} / {cpu:.2f} | {sim / cpu:.0f}× "
+                               f"{first['cpu_s']:.2f} s) | {old['sim_s'] / old['cpu_s']:.0f}× ({old['cpu_s']:.2f} s) "
+                               f"| {sim:.0f} / {cpu:.2f} | {sim / cpu:.0f}× "
                                f"| {100 * plan / cpu:.0f} % | {100 * phys / cpu:.0f} % "
                                f"| {sim / (cpu - plan):.0f}× |")
                     print(out[-1], flush=True)
@@ -587,7 +681,7 @@ def report(recs: list[dict[str, Any]]) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("mode", choices=["speed", "validate", "episodes", "sanity", "report", "endtoend"])
+    ap.add_argument("mode", choices=["speed", "validate", "episodes", "sanity", "report", "endtoend", "build"])
     ap.add_argument("--records", type=Path, nargs="+", default=None,
                     help="sanity: append one JSON line per episode to the first; report: read them all")
     ap.add_argument("--timesteps", type=float, nargs="+", default=[0.004, 0.01, 0.02])
@@ -605,6 +699,8 @@ def main() -> None:
         text = speed(a.periods, a.repeats, a.cases)
     elif a.mode == "validate":
         text = validate()
+    elif a.mode == "build":
+        text = build_times(a.scenarios, a.repeats)
     elif a.mode == "endtoend":
         text = end_to_end(a.scenarios, a.planners, a.seeds, not a.no_compare)
     elif a.mode == "sanity":

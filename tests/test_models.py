@@ -129,7 +129,7 @@ def test_model_names_are_snake_case(xml: Path) -> None:
 
 def test_arena_names_are_snake_case_under_their_prefix() -> None:
     model = build_arena(load_scenario("III")).model
-    # "aav_0/chassis"; PyMJCF names each attachment frame "<prefix>/" (empty last part).
+    # "aav_0/chassis"; each attachment frame is named "<prefix>/" (empty last part).
     bad = [n for n in _names(model)
            if not all(SNAKE.match(part) for part in n.removesuffix("/").split("/"))]
     assert not bad

@@ -231,7 +231,7 @@ def test_mujoco_parked_victims_are_cleared_never_logged_far_away(tmp_path: Path)
                          observers=[RerunRecorder(path)])
     assert result.rescue_points, "the episode must rescue someone for this test"
     chunks = _chunks(path)
-    # Each victim is a free body (``victim_<j>/``, from PyMJCF's attachment) with its model's body
+    # Each victim is a free body (``victim_<j>/``, its attachment frame) with its model's body
     # below it: both are cleared.
     victims = sorted(e for e in chunks if e.startswith("/world/physics/victim_") and e.count("/") == 3)
     assert len(victims) == 4, victims

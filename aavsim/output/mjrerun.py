@@ -8,7 +8,7 @@ Entity layout under a root path (``world/physics`` by default)::
                                 Mesh3D for meshes, heightfields and planes)
 
 Bodies are flattened (all direct children of the root) and carry *world* poses, so nesting in
-the kinematic tree never compounds transforms. PyMJCF names such as ``aav_0/chassis`` are
+the kinematic tree never compounds transforms. Prefixed names such as ``aav_0/chassis`` are
 escaped into one entity-path part. Bodies welded to the world (``body_weldid == 0``) get their
 pose once, as static; the others (mocap bodies included) on every :meth:`MujocoRerunBridge.log_bodies`
 call (or buffered with :meth:`~MujocoRerunBridge.buffer_bodies` and sent by :meth:`~MujocoRerunBridge.flush`).

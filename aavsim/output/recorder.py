@@ -566,7 +566,7 @@ class RerunRecorder(Observer):
             exclude.append(int(arena.terrain_geom))
             water_body = [b for b in range(model.nbody) if int(model.body_mocapid[b]) == arena.water_mocap]
             exclude += [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in water_body]
-        # A victim's whole subtree from its root body (PyMJCF's attachment frame carries the free
+        # A victim's whole subtree from its root body (its attachment frame ``victim_<j>/`` carries the free
         # joint) is cleared once the victim is out of the problem.
         self._victim_bodies = ([int(model.body_rootid[v.body_id]) for v in arena.victims]
                                if arena is not None else [])

@@ -2,8 +2,13 @@
 
 :func:`build_arena` composes ``models/aav/aav.xml`` (one copy per vehicle, name prefix
 ``aav_<i>/``) and ``models/victim/victim.xml`` (prefix ``victim_<j>/``) into one model with
-dm_control's PyMJCF, compiles it, and returns the compiled model with the MuJoCo ids the rest of
-the physics needs (:class:`Arena`).
+MuJoCo's ``MjSpec`` (``attach_body`` under a frame, with the name prefix), compiles it, and
+returns the compiled model with the MuJoCo ids the rest of the physics needs (:class:`Arena`).
+:func:`aavsim.physics.arena_mjcf.compose_mjcf` composes the same arena with dm_control's PyMJCF
+(the tree and MJCF text a dm_control user extends); compiled, the two are the same model
+(``tests/test_arena_mjcf.py``), and ``MjSpec`` builds it ≈ 8× faster (Scenario III: 14 against
+120 ms, ``benchmarks/physics.py build``), which is what lets a single episode with its build run
+faster than 300× real time.
 
 Heightfield convention (MuJoCo 4.0.1, checked with ``mj_ray``). An ``hfield`` asset of
 ``size = (r_x, r_y, h, b)`` with ``nrow × ncol`` samples, used by a geom at ``(x_0, y_0, z_0)``,
@@ -61,9 +66,10 @@ current as its wheels touch the far bank) raised single-step normal-force spikes
 wheel load.
 
 Composition detail: MuJoCo only allows a free joint on a child of the world body, so each model's
-own ``root`` free joint is removed and a free joint is added to its PyMJCF attachment frame. The
-chassis (or victim) body is welded to that frame at the identity pose, so the frame's free joint
-is the chassis' pose: ``qpos[qpos_adr:qpos_adr+7]`` is the chassis position and quaternion.
+own ``root`` free joint is removed and a free joint is added to a world body named after the
+prefix (``aav_<i>/``, as PyMJCF names its attachment frame), which the model's body is attached
+under. The chassis (or victim) body is welded to that body at the identity pose, so its free
+joint is the chassis' pose: ``qpos[qpos_adr:qpos_adr+7]`` is the chassis position and quaternion.
 """
 
 from __future__ import annotations
@@ -79,7 +85,6 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from dm_control import mjcf
 from numpy.typing import NDArray
 
 from aavsim.config import Scenario
@@ -136,10 +141,32 @@ FENDER_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
 #: timestep (s) and duration (s).
 SETTLE_TIMESTEP_S = 0.004
 SETTLE_DURATION_S = 0.4
+#: ... the friction of the fender pairs (sliding twice, torsional, rolling twice).
+FENDER_PAIR_FRICTION = (FENDER_FRICTION, FENDER_FRICTION, 0.005, 0.0001, 0.0001)
 #: Offscreen framebuffer size, enough for 1080p video.
 OFFSCREEN_SIZE = (1920, 1080)
+#: Shadow map size (texels), headlight, haze, the two directional lights and the water's colour.
+SHADOW_SIZE = 4096
+HEADLIGHT = {"ambient": (0.35, 0.35, 0.35), "diffuse": (0.5, 0.5, 0.5), "specular": (0.0, 0.0, 0.0)}
+HAZE_RGBA = (0.6, 0.7, 0.8, 1.0)
+LIGHTS = {
+    "sun": {"pos": (0.0, 0.0, 200.0), "dir": (0.3, 0.2, -1.0), "diffuse": (0.7, 0.7, 0.7), "castshadow": True},
+    "fill": {"pos": (0.0, 0.0, 200.0), "dir": (-0.3, -0.2, -1.0), "diffuse": (0.25, 0.25, 0.25),
+             "castshadow": False},
+}
+WATER_RGBA = (0.15, 0.4, 0.65, 0.55)
+#: The sky (a vertical gradient; a skybox's height is six faces) and the terrain's checker (two
+#: by two checks per texture, one texture per metre: 0.5 m checks). MuJoCo's compiler generates
+#: builtin textures texel by texel: 512 × 3072 + 512 × 512 texels took 17 ms of a 20 ms compile.
+#: A smooth gradient and two-colour checks look the same at these sizes (mipmapped; a 1080p top
+#: view has ≈ 8 pixels per metre).
+SKY_TEXTURE = {"rgb1": (0.45, 0.6, 0.8), "rgb2": (0.05, 0.1, 0.2), "width": 128, "height": 768}
+TERRAIN_TEXTURE = {"rgb1": (0.42, 0.36, 0.25), "rgb2": (0.38, 0.42, 0.26), "width": 64, "height": 64}
 
 _WHEELS = ("front_left", "front_right", "rear_left", "rear_right")
+#: The bodies :func:`_place_wheels` moves, in the order of :func:`_wheel_offsets`.
+_WHEEL_HOLDERS = ("front_left_knuckle", "front_right_knuckle", "rear_left_wheel", "rear_right_wheel")
+_CONES = {"elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC, "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL}
 
 
 @dataclass(frozen=True)
@@ -230,8 +257,6 @@ class Arena:
         terrain_collision_geoms: the geoms the vehicles and victims collide with as terrain
             (the two valley planes, or the heightfield).
         top_camera: the ``top`` camera id.
-        xml: the composed MJCF text (without the heightfield samples, which live in
-            ``model.hfield_data``).
         hfield_id: the terrain heightfield asset id.
     """
 
@@ -241,7 +266,6 @@ class Arena:
     water_mocap: int
     terrain_geom: int
     top_camera: int
-    xml: str
     hfield_id: int = 0
     terrain_collision_geoms: tuple[int, ...] = ()
 
@@ -501,133 +525,161 @@ def _victim_pose(scenario: Scenario, p: float, q: float) -> tuple[FloatArray, Fl
     return np.array([p, q, z]), quat
 
 
-def _scale_masses(model: mjcf.RootElement, factor: float) -> None:
-    """Scale every explicit body mass and inertia of ``model`` by ``factor`` (same geometry)."""
-    for body in model.find_all("body"):
-        inertial = body.inertial
-        if inertial is None:
-            continue
-        inertial.mass = float(inertial.mass) * factor
-        if inertial.diaginertia is not None:
-            inertial.diaginertia = np.asarray(inertial.diaginertia, dtype=float) * factor
-        if inertial.fullinertia is not None:
-            inertial.fullinertia = np.asarray(inertial.fullinertia, dtype=float) * factor
+def _mass_factor(scenario_mass_kg: float, model_mass_kg: float) -> float:
+    """Factor scaling a shipped model's masses and inertias to the scenario's mass."""
+    return scenario_mass_kg / model_mass_kg
 
 
-def _place_wheels(model: mjcf.RootElement, scenario: Scenario) -> None:
-    """Move the knuckles and rear wheels to the scenario's wheelbase and track, and set the
-    steering range (joint and actuator) to the larger of the land and water limits."""
-    off = _wheel_offsets(scenario)
-    names = ("front_left_knuckle", "front_right_knuckle", "rear_left_wheel", "rear_right_wheel")
-    for name, o in zip(names, off, strict=True):
-        model.find("body", name).pos = o
+def _scale_masses(spec: mujoco.MjSpec, factor: float) -> None:
+    """Scale every explicit body mass and inertia of ``spec`` by ``factor`` (same geometry)."""
+    for body in spec.bodies:
+        if body.explicitinertial:
+            body.mass = body.mass * factor
+            body.inertia = np.asarray(body.inertia) * factor
+            body.fullinertia = np.asarray(body.fullinertia) * factor  # NaN (unset) stays NaN
+
+
+def _steer_limit_rad(scenario: Scenario) -> float:
+    """The steering joint range and actuator ctrlrange, ±max(δ_land, δ_water) (rad)."""
     v = scenario.vehicle
-    delta = max(v.land.max_steer_rad, v.water.max_steer_rad)
-    steer = model.find("default", "steer")
-    steer.joint.range = (-delta, delta)
-    steer.position.ctrlrange = (-delta, delta)
+    return max(v.land.max_steer_rad, v.water.max_steer_rad)
 
 
-def _attach_free(root: mjcf.RootElement, child: mjcf.RootElement, body_name: str,
+def _place_wheels(spec: mujoco.MjSpec, scenario: Scenario) -> None:
+    """Move the knuckles and rear wheels to the scenario's wheelbase and track, and set the
+    steering range (joint and actuator) to :func:`_steer_limit_rad`."""
+    for name, o in zip(_WHEEL_HOLDERS, _wheel_offsets(scenario), strict=True):
+        spec.body(name).pos = o
+    delta = _steer_limit_rad(scenario)
+    # On the elements, not the ``steer`` default class: MjSpec applies a class when it parses.
+    for side in ("front_left_steer", "front_right_steer"):
+        spec.joint(side).range = (-delta, delta)
+        spec.actuator(side).ctrlrange = (-delta, delta)
+
+
+def _attach_free(spec: mujoco.MjSpec, child: mujoco.MjSpec, body_name: str, prefix: str,
                  pos: FloatArray, quat: FloatArray) -> None:
-    """Attach ``child`` with a free joint on its attachment frame at ``pos``/``quat``."""
-    body = child.find("body", body_name)
-    if body.freejoint is not None:
-        body.freejoint.remove()
-    body.pos = None
-    body.quat = None
-    frame = root.worldbody.attach(child)
-    frame.pos = pos
-    frame.quat = quat
-    frame.add("freejoint")
+    """Attach ``child``'s body ``body_name`` (its own free joint removed, at the identity pose)
+    under a new world body ``prefix`` at ``pos``/``quat`` that carries the free joint."""
+    body = child.body(body_name)
+    for joint in list(body.joints):
+        if joint.type == mujoco.mjtJoint.mjJNT_FREE:
+            child.delete(joint)
+    body.pos = (0.0, 0.0, 0.0)
+    body.quat = (1.0, 0.0, 0.0, 0.0)
+    holder = spec.worldbody.add_body(name=prefix, pos=pos, quat=quat)
+    holder.add_freejoint(name=prefix)
+    holder.add_frame().attach_body(body, prefix, "")
 
 
 def _compose(scenario: Scenario, grid: HeightfieldGrid, victims: bool = True,
-             terrain_collision: str = "planes") -> mjcf.RootElement:
-    """Build the PyMJCF tree of the arena (no heightfield samples yet)."""
-    root = mjcf.RootElement(model=f"aavsim_{scenario.name}")
-    root.compiler.autolimits = True
-    root.compiler.angle = "radian"
-    _add_visual_settings(root, scenario, grid)
-    _add_terrain_and_water(root, scenario, grid, terrain_collision)
-    _add_top_camera(root, scenario)
-    wheels, fenders = _add_vehicles(root, scenario)
-    _add_wheel_pairs(root, wheels, terrain_collision, scenario.physics.tyre_ground_mu)
-    _add_fender_pairs(root, fenders, scenario)
+             terrain_collision: str = "planes") -> mujoco.MjSpec:
+    """The arena as a :class:`mujoco.MjSpec` (heightfield samples zero; :func:`_build` writes
+    them into the compiled model)."""
+    spec = mujoco.MjSpec()
+    spec.modelname = f"aavsim_{scenario.name}"
+    spec.compiler.autolimits = True
+    spec.compiler.degree = False
+    # Before the attachments: a child whose options differ from the root's is an attach conflict.
+    spec.option.timestep = scenario.physics.timestep_s
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = _CONES[ARENA_CONE]
+    _add_visual_settings(spec, scenario, grid)
+    _add_terrain_and_water(spec, scenario, grid, terrain_collision)
+    _add_top_camera(spec, scenario)
+    wheels, fenders = _add_vehicles(spec, scenario)
+    _add_wheel_pairs(spec, wheels, terrain_collision, scenario.physics.tyre_ground_mu)
+    _add_fender_pairs(spec, fenders, scenario)
     if victims:
-        _add_victims(root, scenario)
-    # After the attachments: PyMJCF merges each child's <option> into the root.
-    root.option.timestep = scenario.physics.timestep_s
-    root.option.integrator = "implicitfast"
-    root.option.cone = ARENA_CONE
-    return root
+        _add_victims(spec, scenario)
+    return spec
 
 
-def _add_visual_settings(root: mjcf.RootElement, scenario: Scenario, grid: HeightfieldGrid) -> None:
-    """Statistic, headlight, clipping planes, shadows, offscreen size, haze, sky, materials."""
+def _view_extent_m(scenario: Scenario) -> float:
+    """Half the map's diagonal: the model's ``statistic.extent`` (m)."""
     (p0, p1), (q0, q1) = scenario.terrain.p_range_m, scenario.terrain.q_range_m
-    extent = 0.5 * math.hypot(p1 - p0, q1 - q0)
-    root.statistic.center = grid.center_m
-    root.statistic.extent = extent
-    root.visual.headlight.ambient = (0.35, 0.35, 0.35)
-    root.visual.headlight.diffuse = (0.5, 0.5, 0.5)
-    root.visual.headlight.specular = (0.0, 0.0, 0.0)
-    root.visual.map.znear = 0.1 / extent
-    root.visual.map.zfar = 4.0
-    root.visual.quality.shadowsize = 4096
-    root.visual.__getattr__("global").offwidth = OFFSCREEN_SIZE[0]
-    root.visual.__getattr__("global").offheight = OFFSCREEN_SIZE[1]
-    root.visual.rgba.haze = (0.6, 0.7, 0.8, 1.0)
-    root.asset.add("texture", name="sky", type="skybox", builtin="gradient",
-                   rgb1=(0.45, 0.6, 0.8), rgb2=(0.05, 0.1, 0.2), width=512, height=3072)
-    root.asset.add("texture", name="terrain", type="2d", builtin="checker",
-                   rgb1=(0.42, 0.36, 0.25), rgb2=(0.38, 0.42, 0.26), width=512, height=512)
-    root.asset.add("material", name="terrain", texture="terrain", texrepeat=(1, 1),
-                   texuniform=True, reflectance=0.0)
-    root.asset.add("material", name="water", rgba=(0.15, 0.4, 0.65, 0.55), reflectance=0.2)
-    wb = root.worldbody
-    wb.add("light", name="sun", directional=True, pos=(0, 0, 200), dir=(0.3, 0.2, -1.0),
-           diffuse=(0.7, 0.7, 0.7), castshadow=True)
-    wb.add("light", name="fill", directional=True, pos=(0, 0, 200), dir=(-0.3, -0.2, -1.0),
-           diffuse=(0.25, 0.25, 0.25), castshadow=False)
+    return 0.5 * math.hypot(p1 - p0, q1 - q0)
 
 
-def _add_terrain_and_water(root: mjcf.RootElement, scenario: Scenario, grid: HeightfieldGrid,
+def _add_visual_settings(spec: mujoco.MjSpec, scenario: Scenario, grid: HeightfieldGrid) -> None:
+    """Statistic, headlight, clipping planes, shadows, offscreen size, haze, sky, materials."""
+    extent = _view_extent_m(scenario)
+    spec.stat.center = grid.center_m
+    spec.stat.extent = extent
+    vis = spec.visual
+    vis.headlight.ambient = HEADLIGHT["ambient"]
+    vis.headlight.diffuse = HEADLIGHT["diffuse"]
+    vis.headlight.specular = HEADLIGHT["specular"]
+    vis.map.znear = 0.1 / extent
+    vis.map.zfar = 4.0
+    vis.quality.shadowsize = SHADOW_SIZE
+    vis.global_.offwidth, vis.global_.offheight = OFFSCREEN_SIZE
+    vis.rgba.haze = HAZE_RGBA
+    tex, builtin = mujoco.mjtTexture, mujoco.mjtBuiltin
+    spec.add_texture(name="sky", type=tex.mjTEXTURE_SKYBOX, builtin=builtin.mjBUILTIN_GRADIENT, **SKY_TEXTURE)
+    spec.add_texture(name="terrain", type=tex.mjTEXTURE_2D, builtin=builtin.mjBUILTIN_CHECKER,
+                     **TERRAIN_TEXTURE)
+    terrain = spec.add_material(name="terrain", texrepeat=(1, 1), texuniform=True, reflectance=0.0)
+    terrain.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "terrain"
+    spec.add_material(name="water", rgba=WATER_RGBA, reflectance=0.2)
+    for name, light in LIGHTS.items():
+        spec.worldbody.add_light(name=name, type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, **light)
+
+
+def _terrain_planes(scenario: Scenario) -> tuple[tuple[str, tuple[float, float, float]], ...]:
+    """The valley's two planes, name and normal: z = slope_west·(−p) and z = slope_east·p (the
+    V is the upper envelope of the two)."""
+    t = scenario.terrain
+    return (("terrain_west", (t.slope_west, 0.0, 1.0)), ("terrain_east", (-t.slope_east, 0.0, 1.0)))
+
+
+def _terrain_collision_names(terrain_collision: str) -> tuple[str, ...]:
+    """The geoms the vehicles and victims collide with as terrain."""
+    return ("terrain_west", "terrain_east") if terrain_collision == "planes" else ("terrain",)
+
+
+def _add_terrain_and_water(spec: mujoco.MjSpec, scenario: Scenario, grid: HeightfieldGrid,
                            terrain_collision: str) -> None:
     """The terrain heightfield geom (group 0; it collides unless ``terrain_collision`` is
     ``"planes"``, then two invisible plane geoms in group 3 do) and the water-plane mocap body
     (visual only)."""
-    root.asset.add("hfield", name="terrain", nrow=grid.z_m.shape[0], ncol=grid.z_m.shape[1],
-                   size=grid.size)
-    wb = root.worldbody
+    nrow, ncol = grid.z_m.shape
+    spec.add_hfield(name="terrain", nrow=nrow, ncol=ncol, size=grid.size, userdata=[0.0] * (nrow * ncol))
+    wb = spec.worldbody
     planes = terrain_collision == "planes"
     friction = (scenario.physics.tyre_ground_mu, *TERRAIN_FRICTION_TORSION_ROLL)
-    wb.add("geom", name="terrain", type="hfield", hfield="terrain", pos=grid.center_m,
-           material="terrain", group=0, contype=0, conaffinity=0 if planes else 1, condim=3,
-           friction=friction)
-    if planes:  # z = slope_west·(−p) and z = slope_east·p: the V is the upper envelope of the two
-        t = scenario.terrain
-        for name, normal in (("terrain_west", (t.slope_west, 0.0, 1.0)), ("terrain_east", (-t.slope_east, 0.0, 1.0))):
-            wb.add("geom", name=name, type="plane", size=(0.0, 0.0, 1.0), pos=(0.0, 0.0, 0.0),
-                   zaxis=normal, group=3, contype=0, conaffinity=1, condim=3,
-                   friction=friction, rgba=(0.0, 0.0, 0.0, 0.0))
-    water = wb.add("body", name="water", mocap=True,
-                   pos=(grid.center_m[0], grid.center_m[1], scenario.river.depth_ref_m))
-    water.add("geom", name="water_surface", type="plane",
-              size=(grid.size[0], grid.size[1], 5.0), material="water", group=1,
-              contype=0, conaffinity=0)
+    g = mujoco.mjtGeom
+    wb.add_geom(name="terrain", type=g.mjGEOM_HFIELD, hfieldname="terrain", pos=grid.center_m,
+                material="terrain", group=0, contype=0, conaffinity=0 if planes else 1, condim=3,
+                friction=friction)
+    if planes:
+        for name, normal in _terrain_planes(scenario):
+            plane = wb.add_geom(name=name, type=g.mjGEOM_PLANE, size=(0.0, 0.0, 1.0), group=3, contype=0,
+                                conaffinity=1, condim=3, friction=friction, rgba=(0.0, 0.0, 0.0, 0.0))
+            plane.alt.type = mujoco.mjtOrientation.mjORIENTATION_ZAXIS
+            plane.alt.zaxis = normal
+    water = wb.add_body(name="water", mocap=True,
+                        pos=(grid.center_m[0], grid.center_m[1], scenario.river.depth_ref_m))
+    water.add_geom(name="water_surface", type=g.mjGEOM_PLANE, size=(grid.size[0], grid.size[1], 5.0),
+                   material="water", group=1, contype=0, conaffinity=0)
 
 
-def _add_top_camera(root: mjcf.RootElement, scenario: Scenario) -> None:
+def _top_camera_pos_m(scenario: Scenario) -> tuple[float, float, float]:
     """Straight down, east to the right, north up; the map's width fills a 16:9 frame
-    (fovy 45°), centred on the scenario's vehicles and victims."""
+    (fovy 45°), centred on the scenario's vehicles and victims (m)."""
     (p0, p1) = scenario.terrain.p_range_m
     starts_q = [v.q_m for v in scenario.vehicles] + [t.q_m for t in scenario.targets]
     half_w = 0.55 * (p1 - p0)
     tan_h = (16.0 / 9.0) * math.tan(math.radians(22.5))
-    root.worldbody.add("camera", name="top", mode="fixed", fovy=45,
-                       pos=(0.5 * (p0 + p1), 0.5 * (min(starts_q) + max(starts_q)), half_w / tan_h),
-                       xyaxes=(1, 0, 0, 0, 1, 0))
+    return 0.5 * (p0 + p1), 0.5 * (min(starts_q) + max(starts_q)), half_w / tan_h
+
+
+def _add_top_camera(spec: mujoco.MjSpec, scenario: Scenario) -> None:
+    """The ``top`` camera at :func:`_top_camera_pos_m`."""
+    cam = spec.worldbody.add_camera(name="top", mode=mujoco.mjtCamLight.mjCAMLIGHT_FIXED, fovy=45.0,
+                                    pos=_top_camera_pos_m(scenario))
+    cam.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
+    cam.alt.xyaxes = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
 
 
 def fender_stiffness_npm() -> float:
@@ -654,7 +706,12 @@ def fender_solref(vehicle_mass_kg: float) -> tuple[float, float]:
     return 1.0 / (FENDER_DAMPING_RATIO * omega), FENDER_DAMPING_RATIO
 
 
-def _add_fender_pairs(root: mjcf.RootElement, fenders: list[mjcf.Element], scenario: Scenario) -> None:
+def _fender_pairs(n_vehicles: int) -> list[tuple[int, int]]:
+    """Every two vehicles, once: (a, b) with a < b."""
+    return [(a, b) for a in range(n_vehicles) for b in range(a + 1, n_vehicles)]
+
+
+def _add_fender_pairs(spec: mujoco.MjSpec, fenders: list[str], scenario: Scenario) -> None:
     """Every two vehicles touch through their fenders: an explicit contact pair of their
     ``fender`` capsules (the hull's plan outline, rounded: capsule–capsule distances are exact,
     where MuJoCo's box–box test with a margin misses some corner-to-side approaches until the
@@ -663,63 +720,63 @@ def _add_fender_pairs(root: mjcf.RootElement, fenders: list[mjcf.Element], scena
     :func:`fender_solref`; the chassis bodies' own contacts with each other (the rigid hull
     boxes) are excluded."""
     solref = fender_solref(scenario.physics.vehicle_mass_kg)
-    for a in range(len(fenders)):
-        for b in range(a + 1, len(fenders)):
-            root.contact.add("exclude", body1=fenders[a].parent, body2=fenders[b].parent)
-            root.contact.add("pair", geom1=fenders[a], geom2=fenders[b], condim=3,
-                             friction=(FENDER_FRICTION, FENDER_FRICTION, 0.005, 0.0001, 0.0001),
-                             margin=2.0 * FENDER_DIAMETER_M, solref=solref, solimp=FENDER_SOLIMP)
+    for a, b in _fender_pairs(len(fenders)):
+        spec.add_exclude(bodyname1=f"aav_{a}/chassis", bodyname2=f"aav_{b}/chassis")
+        spec.add_pair(geomname1=fenders[a], geomname2=fenders[b], condim=3, friction=FENDER_PAIR_FRICTION,
+                      margin=2.0 * FENDER_DIAMETER_M, solref=solref, solimp=FENDER_SOLIMP)
 
 
-def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> tuple[list[mjcf.Element], list[mjcf.Element]]:
-    """One ``aav_<i>`` copy per vehicle: masses scaled, wheels placed, resting on the terrain.
-    Returns the wheels' collision geoms (their terrain contacts are explicit pairs) and the
-    fenders (their contacts with each other too)."""
+def _add_vehicles(spec: mujoco.MjSpec, scenario: Scenario) -> tuple[list[str], list[str]]:
+    """One ``aav_<i>/`` copy per vehicle: masses scaled, wheels placed, resting on the terrain.
+    Returns the names of the wheels' collision geoms (their terrain contacts are explicit pairs)
+    and of the fenders (their contacts with each other too)."""
     aav = _aav_info()
-    factor = scenario.physics.vehicle_mass_kg / aav.total_mass_kg
+    factor = _mass_factor(scenario.physics.vehicle_mass_kg, aav.total_mass_kg)
     wheels, fenders = [], []
     for i, v in enumerate(scenario.vehicles):
-        child = mjcf.from_xml_string(aav.text)
-        child.model = f"aav_{i}"
+        child = mujoco.MjSpec.from_string(aav.text)
         if factor != 1.0:
             _scale_masses(child, factor)
         _place_wheels(child, scenario)
-        for w in _WHEELS:
-            geom = child.find("geom", f"{w}_wheel")
-            geom.contype, geom.conaffinity = 0, 0
-            wheels.append(geom)
-        fender = child.find("geom", "fender")
-        fender.contype, fender.conaffinity = 0, 0  # the explicit pairs only
-        fenders.append(fender)
+        for name in (*(f"{w}_wheel" for w in _WHEELS), "fender"):
+            geom = child.geom(name)
+            geom.contype, geom.conaffinity = 0, 0  # the explicit pairs only
+        prefix = f"aav_{i}/"
+        wheels += [f"{prefix}{w}_wheel" for w in _WHEELS]
+        fenders.append(f"{prefix}fender")
         pos, quat = _start_pose(scenario, v.p_m, v.q_m, v.heading_rad)
-        _attach_free(root, child, "chassis", pos, quat)
+        _attach_free(spec, child, "chassis", prefix, pos, quat)
     return wheels, fenders
 
 
-def _add_wheel_pairs(root: mjcf.RootElement, wheels: list[mjcf.Element], terrain_collision: str,
-                     mu: float) -> None:
+def _wheel_pair_friction(mu: float) -> tuple[float, float, float, float, float]:
+    """A wheel–terrain pair's friction: sliding ``mu`` in both tangent directions, then
+    :data:`TERRAIN_FRICTION_TORSION_ROLL` (torsional, rolling twice)."""
+    torsion, rolling = TERRAIN_FRICTION_TORSION_ROLL
+    return mu, mu, torsion, rolling, rolling
+
+
+def _add_wheel_pairs(spec: mujoco.MjSpec, wheels: list[str], terrain_collision: str, mu: float) -> None:
     """Wheel–terrain contacts as explicit pairs with a softer friction reference
     (``WHEEL_SOLREF_FRICTION``): a tyre's lateral force builds up over its relaxation length
     instead of stopping a sideways slip within one step."""
-    names = ("terrain_west", "terrain_east") if terrain_collision == "planes" else ("terrain",)
-    torsion, rolling = TERRAIN_FRICTION_TORSION_ROLL
-    for g in wheels:
-        for name in names:
-            root.contact.add("pair", geom1=g, geom2=name, condim=3, friction=(mu, mu, torsion, rolling, rolling),
-                             solref=WHEEL_SOLREF, solreffriction=WHEEL_SOLREF_FRICTION, solimp=WHEEL_SOLIMP)
+    friction = _wheel_pair_friction(mu)
+    for wheel in wheels:
+        for terrain in _terrain_collision_names(terrain_collision):
+            spec.add_pair(geomname1=wheel, geomname2=terrain, condim=3, friction=friction,
+                          solref=WHEEL_SOLREF, solreffriction=WHEEL_SOLREF_FRICTION, solimp=WHEEL_SOLIMP)
 
 
-def _add_victims(root: mjcf.RootElement, scenario: Scenario) -> None:
-    """One ``victim_<j>`` copy per target, floating at its draft."""
+def _add_victims(spec: mujoco.MjSpec, scenario: Scenario) -> None:
+    """One ``victim_<j>/`` copy per target, floating at its draft."""
     vic = _victim_info()
-    vfactor = scenario.physics.victim_mass_kg / vic.total_mass_kg
+    factor = _mass_factor(scenario.physics.victim_mass_kg, vic.total_mass_kg)
     for j, t in enumerate(scenario.targets):
-        child = mjcf.from_xml_string(vic.text)
-        child.model = f"victim_{j}"
-        if vfactor != 1.0:
-            _scale_masses(child, vfactor)
+        child = mujoco.MjSpec.from_string(vic.text)
+        if factor != 1.0:
+            _scale_masses(child, factor)
         pos, quat = _victim_pose(scenario, t.p_m, t.q_m)
-        _attach_free(root, child, "victim", pos, quat)
+        _attach_free(spec, child, "victim", f"victim_{j}/", pos, quat)
 
 
 def _free_joint_of(model: mujoco.MjModel, body_id: int) -> tuple[int, int]:
@@ -901,9 +958,7 @@ def _arena_key(s: Scenario) -> tuple[object, ...]:
 
 def _build(scenario: Scenario, victims: bool = True, terrain_collision: str = "planes") -> Arena:
     grid = heightfield_grid(scenario)
-    root = _compose(scenario, grid, victims, terrain_collision)
-    xml = root.to_xml_string()
-    model = mujoco.MjModel.from_xml_string(xml)
+    model = _compose(scenario, grid, victims, terrain_collision).compile()
     hid = _id(model, mujoco.mjtObj.mjOBJ_HFIELD, "terrain")
     adr = int(model.hfield_adr[hid])
     n = grid.z_m.size
@@ -917,9 +972,8 @@ def _build(scenario: Scenario, victims: bool = True, terrain_collision: str = "p
         victims=victim_handles,
         water_mocap=int(model.body_mocapid[_id(model, mujoco.mjtObj.mjOBJ_BODY, "water")]),
         terrain_geom=_id(model, mujoco.mjtObj.mjOBJ_GEOM, "terrain"),
-        terrain_collision_geoms=tuple(_id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in (
-            ("terrain_west", "terrain_east") if terrain_collision == "planes" else ("terrain",))),
+        terrain_collision_geoms=tuple(_id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
+                                      for n in _terrain_collision_names(terrain_collision)),
         top_camera=_id(model, mujoco.mjtObj.mjOBJ_CAMERA, "top"),
-        xml=xml,
         hfield_id=hid,
     )
