@@ -48,7 +48,7 @@ Vehicle placement: the chassis is tilted onto the least-squares plane through th
 its four wheels (heading kept about +z) and lowered until the lowest wheel touches the terrain,
 unless the river floats it level at its draft with every wheel clear of the bed; a vehicle on
 its wheels then starts at its settled height (:func:`_settle_starts`: the tyres' static
-sinkage, ≈ 0.35 mm), so that its first step is at rest, not a free fall onto undeflected tyres.
+sinkage, ≈ 0.7 mm), so that its first step is at rest, not a free fall onto undeflected tyres.
 
 Vehicle–vehicle contact: every vehicle carries a fender collar (``models/aav/README.md``,
 "Fenders"); two vehicles touch only fender to fender, an explicit contact pair of their
@@ -113,9 +113,10 @@ VICTIM_CLEARANCE_M = 0.005
 TERRAIN_FRICTION_TORSION_ROLL = (0.005, 0.0001)
 #: How the vehicles and victims collide with the terrain (see :func:`build_arena`).
 TERRAIN_COLLISIONS = ("planes", "heightfield")
-#: Wheel–terrain contact: normal reference (tyre compliance, see models/aav/README.md) and the
+#: Wheel–terrain contact: normal reference (the wheel's compliance, tyre and suspension at the
+#: ride frequency, 1/(2π · 1.0 Hz) ≈ 0.16 s, critically damped: models/aav/README.md) and the
 #: friction reference (tyre relaxation).
-WHEEL_SOLREF = (0.08, 1.0)
+WHEEL_SOLREF = (0.16, 1.0)
 WHEEL_SOLREF_FRICTION = (0.1, 1.0)
 #: ... and its impedance: stiff (d → 0.999), so that a braked vehicle does not creep on the slope.
 WHEEL_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
@@ -489,7 +490,7 @@ def _settle_starts(model: mujoco.MjModel, scenario: Scenario, vehicles: tuple[Ve
     on land become their initial heights (``model.qpos0``), at the placed (p, q) and attitude:
     the height is moved back along the terrain to the placed (p, q) (the tyres' friction lets a
     braked vehicle creep about a millimetre down the bank while it settles; the terrain is
-    planar under a vehicle, so this keeps the settled deflection, ≈ 0.35 mm), and the attitude
+    planar under a vehicle, so this keeps the settled deflection, ≈ 0.7 mm), and the attitude
     stays the terrain fit's (the settled one differs by < 10⁻⁵ rad); the vehicles afloat keep
     their poses."""
     if not any(on_land):

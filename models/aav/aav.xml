@@ -31,10 +31,11 @@
                 solref="1.0607 0.1" solimp="0.99 0.99 0.001"/>
         </default>
         <default class="wheel_collision">
-          <!-- Tyre compliance: a low-pressure flotation tyre, ~60 kN/m against a quarter of the
-               vehicle (375 kg): solref time constant 1/ω = sqrt(m / k) ≈ 0.08 s, a 6 cm static
-               deflection. -->
-          <geom type="sphere" size="0.4" solref="0.08 1"/>
+          <!-- Wheel compliance: the model has no suspension, so the wheel contact stands for
+               tyre and suspension in series, at the vehicle's ride frequency 1.0 Hz: solref
+               time constant 1/ω = 1/(2π · 1.0 Hz) ≈ 0.16 s (≈ 15 kN/m against a quarter of
+               the vehicle, 375 kg), critically damped. README.md, "Contact". -->
+          <geom type="sphere" size="0.4" solref="0.16 1"/>
         </default>
       </default>
       <default class="wheel_visual">
