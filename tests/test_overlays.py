@@ -75,3 +75,13 @@ def test_chase_camera_keeps_both_banks_across_the_frame() -> None:
     assert centre[0] - half_width_seen <= west and centre[0] + half_width_seen >= east
     _, near = chase_view(pos)  # without the banks the camera would sit close
     assert near < dist
+
+
+def test_a_rescue_point_is_labelled_once_no_vehicle_sits_on_it() -> None:
+    from aavsim.output.video import RESCUE_LABEL_CLEARANCE_M, rescue_labels
+
+    points = np.array([[0.0, 0.0], [np.nan, np.nan], [50.0, 0.0]])
+    near = RESCUE_LABEL_CLEARANCE_M - 0.5
+    assert rescue_labels(points, np.array([[near, 0.0]])) == ["", "", "V2 safe"]
+    assert rescue_labels(points, np.array([[0.0, RESCUE_LABEL_CLEARANCE_M + 0.5]])) == ["V0 safe", "", "V2 safe"]
+    assert rescue_labels(points, np.zeros((0, 2))) == ["V0 safe", "", "V2 safe"]

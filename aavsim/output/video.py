@@ -75,6 +75,9 @@ CURRENT_ARROW_PX = 60.0
 #: overlays above the water surface (m).
 CURRENT_SPACING_M = 25.0
 OVERLAY_LIFT_M = 0.3
+#: A rescue point's label (``V<j> safe``) is left off while a vehicle is closer to it than this
+#: (m, horizontal): the rescuing vehicle sits on it, and its own label would be drawn over it.
+RESCUE_LABEL_CLEARANCE_M = 10.0
 ELLIPSE_SEGMENTS = 24
 #: Vehicle colours (RGB), shared with the Rerun recorder.
 PALETTE_RGB = np.array([[230, 90, 40], [40, 120, 230], [250, 200, 30], [150, 70, 200],
@@ -221,6 +224,23 @@ def caption(frame: NDArray[np.uint8], text: str) -> NDArray[np.uint8]:
     draw.rectangle((0, 0, box[2] + 3 * pad, box[3] + 2 * pad), fill=(0, 0, 0, 150))
     draw.text((pad, pad), text, fill=(255, 255, 255, 255), font=font)
     return np.asarray(img)
+
+
+def rescue_labels(rescue_points_m: FloatArray, vehicles_pq_m: FloatArray) -> list[str]:
+    """The label of each rescue point: ``V<j> safe``, or empty for a target not rescued and for a
+    rescue point within :data:`RESCUE_LABEL_CLEARANCE_M` of a vehicle.
+
+    Args:
+        rescue_points_m: (M, 2) rescue points (p, q), NaN where the target was not rescued.
+        vehicles_pq_m: (N, 2) vehicle positions (p, q).
+    """
+    pts = np.asarray(rescue_points_m, dtype=float).reshape(-1, 2)
+    veh = np.asarray(vehicles_pq_m, dtype=float).reshape(-1, 2)
+    near = np.zeros(len(pts), dtype=bool)
+    if veh.size:
+        gap = np.linalg.norm(pts[:, None, :] - veh[None, :, :], axis=2)
+        near = np.any(gap < RESCUE_LABEL_CLEARANCE_M, axis=1)
+    return [f"V{j} safe" if np.all(np.isfinite(pts[j])) and not near[j] else "" for j in range(len(pts))]
 
 
 @dataclass(frozen=True)
@@ -382,9 +402,10 @@ class FrameRenderer:
             if j < victims.shape[0]:
                 draw.marker(victims[j] + np.array([0.0, 0.0, 0.6]), VICTIM_MARKER_PX / 2, _VICTIM_RGBA,
                             f"V{j}")
+        labels = rescue_labels(overlay.rescue_points, vpos[:, :2])
         for j in np.flatnonzero(np.all(np.isfinite(overlay.rescue_points), axis=1)):
             p, q = overlay.rescue_points[j]
-            draw.marker(np.array([p, q, z_w]), VICTIM_MARKER_PX / 3, _RESCUED_RGBA, f"V{j} safe")
+            draw.marker(np.array([p, q, z_w]), VICTIM_MARKER_PX / 3, _RESCUED_RGBA, labels[j])
         on = np.flatnonzero(overlay.active)
         if on.size:
             ell = ellipses_2sigma(overlay.track_means[on], overlay.track_covs[on], ELLIPSE_SEGMENTS)
