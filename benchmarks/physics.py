@@ -35,10 +35,10 @@ heightfield samples, settled starts) with ``MjSpec`` (the build path) against th
 with the PyMJCF composition (``aavsim.physics.arena_mjcf.compose_mjcf``, compiled from its XML),
 alternating, the fastest and the median of ``--repeats``, and the ratio.
 
-``collisions`` lists the vehicle–vehicle (fender) contact events of the given episodes: when
-each began, the two vehicles, their closing speed along the line between their chassis at first
-touch, and the event's peak total normal force (in vehicle weights), to tell a collision from a
-contact artefact.
+``collisions`` lists the vehicle–vehicle (fender) contact events of the given episodes, as the
+MuJoCo world counts them (``MujocoTruth.vehicle_contact_events``): when each began, the two
+vehicles, their closing speed along the line between their chassis at first touch, and the
+event's peak total normal force (in vehicle weights), to tell a collision from a contact artefact.
 
 Each mode appends its markdown section to ``--out`` when given (the results file is assembled
 from the three runs).
@@ -491,7 +491,6 @@ def build_times(scenarios: list[str], repeats: int) -> str:
         mjcf_t: list[float] = []
         parts: list[tuple[float, float, float]] = []
         for _ in range(repeats):
-            arena._CACHE.clear()
             t = time.perf_counter()
             arena._build(s)
             spec_t.append(time.perf_counter() - t)
@@ -577,51 +576,9 @@ def end_to_end(scenarios: list[str], planners: list[str], seeds: list[int], comp
     return "\n".join(out) + "\n"
 
 
-class _FenderEvents:
-    """Stands in for ``mujoco`` inside the truth module: after every ``mj_step`` notes the
-    fender–fender contacts, opening an event per vehicle pair at its first touch."""
-
-    def __init__(self) -> None:
-        self.truth: Any = None
-        self.events: list[dict[str, Any]] = []
-        self._open: dict[tuple[int, int], dict[str, Any]] = {}
-
-    def __getattr__(self, name: str) -> Any:
-        return self._step if name == "mj_step" else getattr(mujoco, name)
-
-    def _step(self, m: Any, d: Any, nstep: int = 1) -> None:
-        for _ in range(nstep):
-            mujoco.mj_step(m, d)
-            if self.truth is not None:
-                self._note(m, d)
-
-    def _note(self, m: Any, d: Any) -> None:
-        vehicles = self.truth.arena.vehicles
-        fender = {h.fender_geom: i for i, h in enumerate(vehicles)}
-        force: dict[tuple[int, int], float] = {}
-        f = np.zeros(6)
-        for k in range(d.ncon):
-            c = d.contact[k]
-            if c.geom1 in fender and c.geom2 in fender:
-                mujoco.mj_contactForce(m, d, k, f)
-                pair = (min(fender[c.geom1], fender[c.geom2]), max(fender[c.geom1], fender[c.geom2]))
-                force[pair] = force.get(pair, 0.0) + float(f[0])
-        for pair, total in force.items():
-            if pair not in self._open:
-                a, b = (vehicles[i] for i in pair)
-                gap = d.qpos[b.qpos_adr:b.qpos_adr + 3] - d.qpos[a.qpos_adr:a.qpos_adr + 3]
-                rel = d.qvel[a.dof_adr:a.dof_adr + 3] - d.qvel[b.dof_adr:b.dof_adr + 3]
-                self._open[pair] = {"t_s": float(d.time), "pair": pair, "peak_N": 0.0,
-                                    "closing_mps": float(rel @ gap / np.linalg.norm(gap))}
-                self.events.append(self._open[pair])
-            self._open[pair]["peak_N"] = max(self._open[pair]["peak_N"], total)
-        for pair in set(self._open) - set(force):
-            del self._open[pair]
-
-
 def collisions(scenarios: list[str], planners: list[str], seeds: list[int], timesteps: list[float]) -> str:
-    """The fender contact events of each episode (see the module docstring)."""
-    from aavsim.physics import mujoco_truth
+    """The vehicle–vehicle contact events of each episode
+    (:meth:`aavsim.physics.MujocoTruth.vehicle_contact_events`; see the module docstring)."""
     from aavsim.sim.episode import run_episode
 
     out = ["## Vehicle–vehicle contact events", "",
@@ -629,35 +586,20 @@ def collisions(scenarios: list[str], planners: list[str], seeds: list[int], time
            "| scenario | planner | timestep | seed | t (s) | vehicles | closing speed at first touch (m/s) "
            "| peak force / W |",
            "| --- | --- | --- | --- | --- | --- | --- | --- |"]
-    saved = mujoco_truth.mujoco
-    try:
-        for sc in scenarios:
-            s = load_scenario(sc)
-            weight = s.physics.vehicle_mass_kg * 9.81
-            for pl in planners:
-                for dt in timesteps:
-                    for seed in seeds:
-                        probe = _FenderEvents()
-                        mujoco_truth.mujoco = probe
-                        run_episode(s, pl, "mujoco", seed, fidelity_options={"timestep_s": dt},
-                                    observers=[_Feed(probe)])
-                        for e in (e for e in probe.events if e["peak_N"] >= 0.1 * weight):
-                            a, b = e["pair"]
-                            out.append(f"| {sc} | {pl} | {dt * 1e3:g} ms | {seed} | {e['t_s']:.2f} | {a}–{b} "
-                                       f"| {e['closing_mps']:.2f} | {e['peak_N'] / weight:.2f} |")
-    finally:
-        mujoco_truth.mujoco = saved
+    for sc in scenarios:
+        s = load_scenario(sc)
+        weight = s.physics.vehicle_mass_kg * 9.81
+        for pl in planners:
+            for dt in timesteps:
+                for seed in seeds:
+                    grab = _Grab()
+                    run_episode(s, pl, "mujoco", seed, fidelity_options={"timestep_s": dt}, observers=[grab])
+                    for e in grab.truth.vehicle_contact_events():
+                        if e.peak_force_n >= 0.1 * weight:
+                            a, b = e.vehicles
+                            out.append(f"| {sc} | {pl} | {dt * 1e3:g} ms | {seed} | {e.t_s:.2f} | {a}–{b} "
+                                       f"| {e.closing_speed_mps:.2f} | {e.peak_force_n / weight:.2f} |")
     return "\n".join(out) + "\n"
-
-
-class _Feed(Observer):
-    """Observer that hands the episode's true world to a :class:`_FenderEvents` probe."""
-
-    def __init__(self, probe: _FenderEvents) -> None:
-        self.probe = probe
-
-    def on_start(self, start: Any) -> None:
-        self.probe.truth = start.truth
 
 
 class _Grab(Observer):

@@ -369,6 +369,26 @@ def test_vehicle_contacts_are_counted_once_per_bump_with_their_peak_force(
     assert alone.diagnostics()["peak_vehicle_contact_force_N"] == 0.0
 
 
+def test_each_vehicle_contact_event_records_its_closing_speed_and_peak_force() -> None:
+    from aavsim.physics.arena import fender_stiffness_npm
+
+    s = scenario_from_dict({**TWO, "vehicles": [{"p_m": -30.0, "q_m": 0.0, "heading_rad": math.pi / 2},
+                                               {"p_m": -30.0, "q_m": 14.0, "heading_rad": -math.pi / 2}]},
+                           "<test>")
+    t = MujocoTruth(s, np.random.default_rng(0), timestep_s=0.01)
+    _step(t, (0.6, 0.0), 8)  # head on
+    events, diag = t.vehicle_contact_events(), t.diagnostics()
+    assert len(events) == diag["vehicle_contacts"] >= 1
+    first = events[0]
+    assert first.vehicles == (0, 1) and first.closing_speed_mps > 1.0
+    # Two rated fenders in series against the reduced mass M/2: F = v √(k M/2), within 15 %
+    # (their damping, the surge added mass).
+    spring = first.closing_speed_mps * math.sqrt(fender_stiffness_npm() * s.physics.vehicle_mass_kg / 2.0)
+    assert first.peak_force_n == pytest.approx(spring, rel=0.15)
+    assert max(e.peak_force_n for e in events) == diag["peak_vehicle_contact_force_N"]
+    assert MujocoTruth(_small(), np.random.default_rng(0)).vehicle_contact_events() == ()
+
+
 @pytest.mark.parametrize("timestep_s", TIMESTEPS)
 def test_vehicles_start_at_rest_on_their_tyres(timestep_s: float) -> None:
     # Settled once per build: no free fall in the first step (it read 1 g), and the planner's

@@ -6,8 +6,8 @@ MuJoCo's ``MjSpec`` (``attach_body`` under a frame, with the name prefix), compi
 returns the compiled model with the MuJoCo ids the rest of the physics needs (:class:`Arena`).
 :func:`aavsim.physics.arena_mjcf.compose_mjcf` composes the same arena with dm_control's PyMJCF
 (the tree and MJCF text a dm_control user extends); compiled, the two are the same model
-(``tests/test_arena_mjcf.py``), and ``MjSpec`` builds it ≈ 8× faster (Scenario III: 14 against
-120 ms, ``benchmarks/physics.py build``), which is what lets a single episode with its build run
+(``tests/test_arena_mjcf.py``), and ``MjSpec`` builds it ≈ 9× faster (Scenario III: 12 against
+110 ms, ``benchmarks/physics.py build``), which is what lets a single episode with its build run
 faster than 300× real time.
 
 Heightfield convention (MuJoCo 4.0.1, checked with ``mj_ray``). An ``hfield`` asset of
@@ -78,6 +78,7 @@ import copy
 import dataclasses
 import functools
 import importlib.resources
+import itertools
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -167,7 +168,6 @@ TERRAIN_TEXTURE = {"rgb1": (0.42, 0.36, 0.25), "rgb2": (0.38, 0.42, 0.26), "widt
 _WHEELS = ("front_left", "front_right", "rear_left", "rear_right")
 #: The bodies :func:`_place_wheels` moves, in the order of :func:`_wheel_offsets`.
 _WHEEL_HOLDERS = ("front_left_knuckle", "front_right_knuckle", "rear_left_wheel", "rear_right_wheel")
-_CONES = {"elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC, "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL}
 
 
 @dataclass(frozen=True)
@@ -526,11 +526,6 @@ def _victim_pose(scenario: Scenario, p: float, q: float) -> tuple[FloatArray, Fl
     return np.array([p, q, z]), quat
 
 
-def _mass_factor(scenario_mass_kg: float, model_mass_kg: float) -> float:
-    """Factor scaling a shipped model's masses and inertias to the scenario's mass."""
-    return scenario_mass_kg / model_mass_kg
-
-
 def _scale_masses(spec: mujoco.MjSpec, factor: float) -> None:
     """Scale every explicit body mass and inertia of ``spec`` by ``factor`` (same geometry)."""
     for body in spec.bodies:
@@ -558,16 +553,25 @@ def _place_wheels(spec: mujoco.MjSpec, scenario: Scenario) -> None:
         spec.actuator(side).ctrlrange = (-delta, delta)
 
 
-def _attach_free(spec: mujoco.MjSpec, child: mujoco.MjSpec, body_name: str, prefix: str,
-                 pos: FloatArray, quat: FloatArray) -> None:
-    """Attach ``child``'s body ``body_name`` (its own free joint removed, at the identity pose)
-    under a new world body ``prefix`` at ``pos``/``quat`` that carries the free joint."""
+def _free_child(text: str, body_name: str, factor: float) -> tuple[mujoco.MjSpec, mujoco.MjsBody]:
+    """A shipped model ready to be attached (as a copy, once per instance): its masses scaled by
+    ``factor``, and its body ``body_name`` without its own free joint, at the identity pose."""
+    child = mujoco.MjSpec.from_string(text)
+    if factor != 1.0:
+        _scale_masses(child, factor)
     body = child.body(body_name)
     for joint in list(body.joints):
         if joint.type == mujoco.mjtJoint.mjJNT_FREE:
             child.delete(joint)
     body.pos = (0.0, 0.0, 0.0)
     body.quat = (1.0, 0.0, 0.0, 0.0)
+    return child, body
+
+
+def _attach_free(spec: mujoco.MjSpec, body: mujoco.MjsBody, prefix: str, pos: FloatArray,
+                 quat: FloatArray) -> None:
+    """Attach a copy of ``body`` under a new world body ``prefix`` at ``pos``/``quat`` that
+    carries the free joint."""
     holder = spec.worldbody.add_body(name=prefix, pos=pos, quat=quat)
     holder.add_freejoint(name=prefix)
     holder.add_frame().attach_body(body, prefix, "")
@@ -578,13 +582,14 @@ def _compose(scenario: Scenario, grid: HeightfieldGrid, victims: bool = True,
     """The arena as a :class:`mujoco.MjSpec` (heightfield samples zero; :func:`_build` writes
     them into the compiled model)."""
     spec = mujoco.MjSpec()
+    spec.copy_during_attach = True  # one parsed vehicle (victim) attached once per instance
     spec.modelname = f"aavsim_{scenario.name}"
     spec.compiler.autolimits = True
     spec.compiler.degree = False
     # Before the attachments: a child whose options differ from the root's is an attach conflict.
     spec.option.timestep = scenario.physics.timestep_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    spec.option.cone = _CONES[ARENA_CONE]
+    spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{ARENA_CONE.upper()}")
     _add_visual_settings(spec, scenario, grid)
     _add_terrain_and_water(spec, scenario, grid, terrain_collision)
     _add_top_camera(spec, scenario)
@@ -707,11 +712,6 @@ def fender_solref(vehicle_mass_kg: float) -> tuple[float, float]:
     return 1.0 / (FENDER_DAMPING_RATIO * omega), FENDER_DAMPING_RATIO
 
 
-def _fender_pairs(n_vehicles: int) -> list[tuple[int, int]]:
-    """Every two vehicles, once: (a, b) with a < b."""
-    return [(a, b) for a in range(n_vehicles) for b in range(a + 1, n_vehicles)]
-
-
 def _add_fender_pairs(spec: mujoco.MjSpec, fenders: list[str], scenario: Scenario) -> None:
     """Every two vehicles touch through their fenders: an explicit contact pair of their
     ``fender`` capsules (the hull's plan outline, rounded: capsule–capsule distances are exact,
@@ -721,7 +721,7 @@ def _add_fender_pairs(spec: mujoco.MjSpec, fenders: list[str], scenario: Scenari
     :func:`fender_solref`; the chassis bodies' own contacts with each other (the rigid hull
     boxes) are excluded."""
     solref = fender_solref(scenario.physics.vehicle_mass_kg)
-    for a, b in _fender_pairs(len(fenders)):
+    for a, b in itertools.combinations(range(len(fenders)), 2):
         spec.add_exclude(bodyname1=f"aav_{a}/chassis", bodyname2=f"aav_{b}/chassis")
         spec.add_pair(geomname1=fenders[a], geomname2=fenders[b], condim=3, friction=FENDER_PAIR_FRICTION,
                       margin=2.0 * FENDER_DIAMETER_M, solref=solref, solimp=FENDER_SOLIMP)
@@ -732,21 +732,17 @@ def _add_vehicles(spec: mujoco.MjSpec, scenario: Scenario) -> tuple[list[str], l
     Returns the names of the wheels' collision geoms (their terrain contacts are explicit pairs)
     and of the fenders (their contacts with each other too)."""
     aav = _aav_info()
-    factor = _mass_factor(scenario.physics.vehicle_mass_kg, aav.total_mass_kg)
+    child, chassis = _free_child(aav.text, "chassis", scenario.physics.vehicle_mass_kg / aav.total_mass_kg)
+    _place_wheels(child, scenario)
+    for name in (*(f"{w}_wheel" for w in _WHEELS), "fender"):
+        geom = child.geom(name)
+        geom.contype, geom.conaffinity = 0, 0  # the explicit pairs only
     wheels, fenders = [], []
     for i, v in enumerate(scenario.vehicles):
-        child = mujoco.MjSpec.from_string(aav.text)
-        if factor != 1.0:
-            _scale_masses(child, factor)
-        _place_wheels(child, scenario)
-        for name in (*(f"{w}_wheel" for w in _WHEELS), "fender"):
-            geom = child.geom(name)
-            geom.contype, geom.conaffinity = 0, 0  # the explicit pairs only
         prefix = f"aav_{i}/"
         wheels += [f"{prefix}{w}_wheel" for w in _WHEELS]
         fenders.append(f"{prefix}fender")
-        pos, quat = _start_pose(scenario, v.p_m, v.q_m, v.heading_rad)
-        _attach_free(spec, child, "chassis", prefix, pos, quat)
+        _attach_free(spec, chassis, prefix, *_start_pose(scenario, v.p_m, v.q_m, v.heading_rad))
     return wheels, fenders
 
 
@@ -771,13 +767,9 @@ def _add_wheel_pairs(spec: mujoco.MjSpec, wheels: list[str], terrain_collision: 
 def _add_victims(spec: mujoco.MjSpec, scenario: Scenario) -> None:
     """One ``victim_<j>/`` copy per target, floating at its draft."""
     vic = _victim_info()
-    factor = _mass_factor(scenario.physics.victim_mass_kg, vic.total_mass_kg)
+    _, body = _free_child(vic.text, "victim", scenario.physics.victim_mass_kg / vic.total_mass_kg)
     for j, t in enumerate(scenario.targets):
-        child = mujoco.MjSpec.from_string(vic.text)
-        if factor != 1.0:
-            _scale_masses(child, factor)
-        pos, quat = _victim_pose(scenario, t.p_m, t.q_m)
-        _attach_free(spec, child, "victim", f"victim_{j}/", pos, quat)
+        _attach_free(spec, body, f"victim_{j}/", *_victim_pose(scenario, t.p_m, t.q_m))
 
 
 def _free_joint_of(model: mujoco.MjModel, body_id: int) -> tuple[int, int]:

@@ -9,7 +9,7 @@ array of the ``MjModel`` is equal, and every named element has the same name; on
 pairs and excludes differ (PyMJCF names them ``//unnamed_contact_<k>``, ``MjSpec`` leaves them
 unnamed), ``tests/test_arena_mjcf.py``. ``MjSpec`` is the build path because it is the faster:
 PyMJCF's Python element tree took 90 of a build's 120–230 ms for Scenario III (three vehicles,
-three victims), ``MjSpec`` 5 ms (``benchmarks/physics.py build``).
+three victims), ``MjSpec`` 4 ms (``benchmarks/physics.py build``).
 
 As in ``build_arena``, the heightfield samples are not in the tree (they are written into the
 compiled model's ``hfield_data``, :func:`heightfield_data`), and the vehicles that start on land
@@ -17,6 +17,8 @@ are not yet at their settled height (``build_arena`` settles them in the compile
 """
 
 from __future__ import annotations
+
+import itertools
 
 import numpy as np
 from dm_control import mjcf
@@ -59,7 +61,7 @@ def compose_mjcf(scenario: Scenario, *, victims: bool = True, terrain_collision:
             root.contact.add("pair", geom1=g, geom2=name, condim=3, friction=friction, solref=a.WHEEL_SOLREF,
                              solreffriction=a.WHEEL_SOLREF_FRICTION, solimp=a.WHEEL_SOLIMP)
     solref = a.fender_solref(scenario.physics.vehicle_mass_kg)
-    for i, j in a._fender_pairs(len(fenders)):
+    for i, j in itertools.combinations(range(len(fenders)), 2):
         root.contact.add("exclude", body1=fenders[i].parent, body2=fenders[j].parent)
         root.contact.add("pair", geom1=fenders[i], geom2=fenders[j], condim=3, friction=a.FENDER_PAIR_FRICTION,
                          margin=2.0 * a.FENDER_DIAMETER_M, solref=solref, solimp=a.FENDER_SOLIMP)
@@ -118,7 +120,7 @@ def _add_terrain_and_water(root: mjcf.RootElement, scenario: Scenario, grid: a.H
 
 def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> tuple[list[mjcf.Element], list[mjcf.Element]]:
     aav = a._aav_info()
-    factor = a._mass_factor(scenario.physics.vehicle_mass_kg, aav.total_mass_kg)
+    factor = scenario.physics.vehicle_mass_kg / aav.total_mass_kg
     delta = a._steer_limit_rad(scenario)
     wheels, fenders = [], []
     for i, v in enumerate(scenario.vehicles):
@@ -144,7 +146,7 @@ def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> tuple[list[mjcf
 
 def _add_victims(root: mjcf.RootElement, scenario: Scenario) -> None:
     vic = a._victim_info()
-    factor = a._mass_factor(scenario.physics.victim_mass_kg, vic.total_mass_kg)
+    factor = scenario.physics.victim_mass_kg / vic.total_mass_kg
     for j, t in enumerate(scenario.targets):
         child = mjcf.from_xml_string(vic.text)
         child.model = f"victim_{j}"

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -30,6 +31,24 @@ CONTACT_EVENT_GAP_S = 1.0
 #: Slack added to the vehicles' reach when deciding whether two of them may touch within the
 #: next control update (m).
 NEAR_SLACK_M = 1.0
+
+
+@dataclass(slots=True)
+class VehicleContactEvent:
+    """One vehicle–vehicle contact event (a bump, see :data:`CONTACT_EVENT_GAP_S`).
+
+    Attributes:
+        t_s: simulated time of its first touch (s).
+        vehicles: the two vehicles' indices (i, j), i < j.
+        closing_speed_mps: their chassis' relative velocity along the line between them at
+            the first touch, positive when approaching (m/s).
+        peak_force_n: the largest total normal force between the two during the event (N).
+    """
+
+    t_s: float
+    vehicles: tuple[int, int]
+    closing_speed_mps: float
+    peak_force_n: float
 
 
 class ContactMonitor:
@@ -95,6 +114,9 @@ class ContactMonitor:
         self.wheel_loads_n[:] = 0.0
         self.vehicle_contacts, self.peak_vehicle_force_n = 0, 0.0
         self._last_touch: dict[int, float] = {}
+        #: The episode's vehicle–vehicle contact events, in the order they began.
+        self.vehicle_events: list[VehicleContactEvent] = []
+        self._event_of: dict[int, VehicleContactEvent] = {}
         self._near = self._vv
         self.peak_window_accel_mps2 = 0.0
         self._vel_prev = self.data.qvel[self._lin_flat].tolist()
@@ -218,8 +240,9 @@ class ContactMonitor:
     def _sample_vehicle_contacts(self) -> None:
         """Vehicle–vehicle contacts of the last step: an event is counted when a pair of vehicles
         touches after at least ``CONTACT_EVENT_GAP_S`` apart (a bump, not every flicker of a
-        resting contact); the largest total normal force between two vehicles (the sum over the
-        pair's contact points) is kept."""
+        resting contact) and recorded (:attr:`vehicle_events`: its closing speed at the first
+        touch, its peak force); the largest total normal force between two vehicles (the sum
+        over the pair's contact points) is kept."""
         d = self.data
         ncon = int(d.ncon)
         if not ncon:
@@ -238,7 +261,19 @@ class ContactMonitor:
         for key in set(keys.tolist()):
             if t - self._last_touch.get(key, -math.inf) > CONTACT_EVENT_GAP_S:
                 self.vehicle_contacts += 1
+                self._event_of[key] = self._new_event(t, divmod(key, self._n_veh))
             self._last_touch[key] = t
+            event = self._event_of[key]
+            event.peak_force_n = max(event.peak_force_n, float(force[key]))
+
+    def _new_event(self, t: float, pair: tuple[int, int]) -> VehicleContactEvent:
+        """Open and record the event of ``pair`` touching at ``t``."""
+        i, j = pair
+        gap = self.data.xpos[self._bodies[j]] - self.data.xpos[self._bodies[i]]
+        rel = self.data.qvel[self._lin[i]] - self.data.qvel[self._lin[j]]
+        event = VehicleContactEvent(t, (i, j), float(rel @ gap / np.linalg.norm(gap)), 0.0)
+        self.vehicle_events.append(event)
+        return event
 
     def sample_compiled(self) -> None:
         """:meth:`sample` by one compiled call (:func:`aavsim.physics._kernels.contact_loads`,
@@ -300,4 +335,4 @@ class ContactMonitor:
                 "timestep_s": self.timestep_s}
 
 
-__all__ = ["ContactMonitor"]
+__all__ = ["ContactMonitor", "VehicleContactEvent"]

@@ -76,7 +76,7 @@ from aavsim.config import Scenario, build_options, spec
 from aavsim.drift import Turbulence
 from aavsim.errors import ConfigError, PhysicsError
 from aavsim.physics import _kernels
-from aavsim.physics.contacts import ContactMonitor
+from aavsim.physics.contacts import ContactMonitor, VehicleContactEvent
 from aavsim.physics.control import Controller, ControllerGains, WheelState, actuator_map, measured_speed
 from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
 
@@ -594,6 +594,12 @@ class MujocoTruth:
             last physics step of each hold) when it is false.
         """
         return self._contacts.diagnostics() if self._closed is None else dict(self._closed)
+
+    def vehicle_contact_events(self) -> tuple[VehicleContactEvent, ...]:
+        """The episode's vehicle–vehicle contact events so far (the ``vehicle_contacts`` of
+        :meth:`diagnostics`, one each): when each began, the two vehicles, their closing speed
+        at the first touch and the event's peak force, to tell a collision from an artefact."""
+        return tuple(self._contacts.vehicle_events)
 
     def line_of_sight(self, vehicle: int, targets: NDArray[np.int64]) -> BoolArray:
         """Line of sight from a vehicle's sensor site to the top of victim boxes: the terrain
