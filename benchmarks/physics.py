@@ -23,9 +23,11 @@ reports the average rescue time per scenario and planner.
 ``sanity`` runs every episode of the given scenarios × planners × seeds at each timestep and
 checks the physics diagnostics against the validation limits (every contact force ≤ 3× the
 vehicle's weight, chassis ≤ 2 g in any physics step, no MuJoCo warning), and reports beside them
-the chassis acceleration averaged over each control update (0.1 s), how many episodes had
-vehicle–vehicle (fender) contacts, how many such events, and the largest force between two
-vehicles; from the same episodes it gives the
+the chassis acceleration outside collisions (the steps in which that vehicle touches no other:
+its own dynamics, where a contact artefact would show) and averaged over each control update
+(0.1 s), how many episodes had vehicle–vehicle (fender) contacts, how many such events, the
+largest force between two vehicles, and per cell the collisions themselves (their count, fastest
+closing speed, largest acceleration and force); from the same episodes it gives the
 timestep study: the mean average rescue time with its 95 % confidence interval per scenario ×
 planner × timestep (the default timestep should be the largest whose distributions agree with
 4 ms; the issue's study is 30 seeds: ``--seeds $(seq 0 29)``).
@@ -611,14 +613,14 @@ class _Grab(Observer):
         self.truth = start.truth
 
 
-def _episode(sc: str, pl: str, seed: int, dt: float, max_steps: int | None) -> tuple[Any, dict[str, Any], float]:
+def _episode(sc: str, pl: str, seed: int, dt: float, max_steps: int | None) -> tuple[Any, MujocoTruth, float]:
     from aavsim.sim.episode import run_episode
 
     grab = _Grab()
     t = time.process_time()
     r = run_episode(load_scenario(sc), pl, "mujoco", seed, max_steps=max_steps,
                     fidelity_options={"timestep_s": dt, "diagnostics_every_step": True}, observers=[grab])
-    return r, grab.truth.diagnostics(), time.process_time() - t
+    return r, grab.truth, time.process_time() - t
 
 
 def sanity(scenarios: list[str], planners: list[str], seeds: list[int], timesteps: list[float],
@@ -633,14 +635,18 @@ def sanity(scenarios: list[str], planners: list[str], seeds: list[int], timestep
             weight = load_scenario(sc).physics.vehicle_mass_kg * 9.81
             for pl in planners:
                 for dt in timesteps:
-                    r, diag, c = _episode(sc, pl, seed, dt, max_steps)
+                    r, truth, c = _episode(sc, pl, seed, dt, max_steps)
+                    diag = truth.diagnostics()
                     rec = {"sc": sc, "pl": pl, "dt": dt, "seed": seed, "status": r.status,
                            "avg": r.avg_rescue_time, "steps": r.steps, "cpu": c,
                            "f_W": diag["peak_contact_force_N"] / weight, "body": diag["peak_contact_body"],
                            "a_g": diag["peak_accel_mps2"] / 9.81,
+                           "a_own_g": diag["peak_accel_no_collision_mps2"] / 9.81,
                            "a_win_g": diag["peak_accel_window_mps2"] / 9.81,
                            "vv": diag["vehicle_contacts"], "vv_W": diag["peak_vehicle_contact_force_N"] / weight,
-                           "warnings": diag["warnings"], "rescue_times": list(r.rescue_times)}
+                           "warnings": diag["warnings"], "rescue_times": list(r.rescue_times),
+                           "events": [[e.t_s, *e.vehicles, e.closing_speed_mps, e.peak_force_n / weight,
+                                       e.peak_accel_mps2 / 9.81] for e in truth.vehicle_contact_events()]}
                     recs.append(rec)
                     print(json.dumps(rec), flush=True)
                     if records is not None:
@@ -671,9 +677,10 @@ def _ci(vals: np.ndarray, signed: bool = False) -> str:
 
 def report(recs: list[dict[str, Any]]) -> str:
     """The sanity table (worst contact / weight, worst acceleration / g, warnings, episodes within
-    the limits) and the timestep study (mean average rescue time with its 95 % CI per scenario ×
-    planner × timestep, and the paired difference from the smallest timestep, seed by seed) over
-    the seeds every (scenario, planner, timestep) cell has."""
+    the limits), the collisions table (:func:`_collision_rows`) and the timestep study (mean
+    average rescue time with its 95 % CI per scenario × planner × timestep, and the paired
+    difference from the smallest timestep, seed by seed) over the seeds every (scenario, planner,
+    timestep) cell has."""
     cells: dict[tuple[str, str, float], dict[int, dict[str, Any]]] = {}
     for r in recs:
         cells.setdefault((r["sc"], r["pl"], r["dt"]), {})[r["seed"]] = r
@@ -682,23 +689,31 @@ def report(recs: list[dict[str, Any]]) -> str:
     pairs = sorted({k[:2] for k in cells}, key=lambda k: (len(k[0]), k))
     span = _runs(seeds)
     out = ["## Physics sanity over whole episodes (limits: contact ≤ 3 W, chassis ≤ 2 g, no warning)", "",
+           "A chassis acceleration read in a step in which that vehicle touches another goes to the "
+           "collision (the next table), every other step to the vehicle's own dynamics.", "",
            "| scenario | planner | timestep | seeds | worst contact / W (body) | worst accel / g (step) "
-           "| worst accel / g (0.1 s) | warnings | failed | episodes with vehicle contacts (events) "
-           "| worst vehicle–vehicle / W | episodes within limits | sim s per CPU s |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+           "| worst accel / g outside collisions | worst accel / g (0.1 s) | warnings | failed "
+           "| episodes with vehicle contacts (events) | worst vehicle–vehicle / W "
+           "| episodes within limits | … collisions apart | sim s per CPU s |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for sc, pl in pairs:
         for dt in dts:
             rs = [cells[(sc, pl, dt)][s] for s in seeds]
             worst = max(rs, key=lambda r: r["f_W"])
-            ok = sum(r["f_W"] <= 3.0 and r["a_g"] <= 2.0 and not r["warnings"] and r["status"] == "ok" for r in rs)
+            sane = [r["f_W"] <= 3.0 and not r["warnings"] and r["status"] == "ok" for r in rs]
+            ok = sum(s and r["a_g"] <= 2.0 for s, r in zip(sane, rs, strict=True))
+            own = [r.get("a_own_g", math.nan) for r in rs]
+            ok_own = sum(s and a <= 2.0 for s, a in zip(sane, own, strict=True))
             sim = sum(r["steps"] * load_scenario(sc).episode.step_s for r in rs)
             vv = [r.get("vv", 0) for r in rs]
             out.append(f"| {sc} | {pl} | {dt * 1e3:g} ms | {span} | {worst['f_W']:.2f} ({worst['body']}) "
-                       f"| {max(r['a_g'] for r in rs):.2f} | {max(r.get('a_win_g', math.nan) for r in rs):.2f} "
+                       f"| {max(r['a_g'] for r in rs):.2f} | {max(own):.2f} "
+                       f"| {max(r.get('a_win_g', math.nan) for r in rs):.2f} "
                        f"| {sum(sum(r['warnings'].values()) for r in rs)} "
                        f"| {sum(r['status'] != 'ok' for r in rs)} | {sum(v > 0 for v in vv)} ({sum(vv)}) "
-                       f"| {max(r.get('vv_W', math.nan) for r in rs):.2f} | {ok}/{len(rs)} "
+                       f"| {max(r.get('vv_W', math.nan) for r in rs):.2f} | {ok}/{len(rs)} | {ok_own}/{len(rs)} "
                        f"| {sim / sum(r['cpu'] for r in rs):.0f}× |")
+    out += _collision_rows(cells, pairs, dts, seeds)
     out += ["", "## Timestep study (the same episodes): mean average rescue time (steps), 95 % CI", "",
             "| scenario | planner | seeds | " + " | ".join(f"{dt * 1e3:g} ms" for dt in dts) + " | "
             + " | ".join(f"{dt * 1e3:g} − {dts[0] * 1e3:g} ms (paired)" for dt in dts[1:]) + " |",
@@ -708,6 +723,27 @@ def report(recs: list[dict[str, Any]]) -> str:
         out.append(f"| {sc} | {pl} | {span} | " + " | ".join(_ci(vals[dt]) for dt in dts) + " | "
                    + " | ".join(_ci(vals[dt] - vals[dts[0]], signed=True) for dt in dts[1:]) + " |")
     return "\n".join(out) + "\n"
+
+
+def _collision_rows(cells: dict[tuple[str, str, float], dict[int, dict[str, Any]]],
+                    pairs: list[tuple[str, str]], dts: list[float], seeds: list[int]) -> list[str]:
+    """Per cell, the vehicle–vehicle contact events (records with ``events``): how many, how many
+    closing at ≥ 0.5 m/s (bumps; the rest are vehicles pushing on each other), the fastest
+    closing speed, the largest chassis acceleration and force in a collision. The fender
+    contact itself is checked against its rating in the tests (a centred head-on impact gives
+    F = v √(k M/2)); in episodes the impacts are oblique, driven and sometimes three-way, so the
+    table reports them rather than comparing them with that formula."""
+    out = ["", "## Vehicle–vehicle collisions in the same episodes", "",
+           "| scenario | planner | timestep | events (≥ 0.5 m/s) | fastest closing (m/s) | worst accel / g "
+           "| worst force / W |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for sc, pl in pairs:
+        for dt in dts:
+            ev = [e for s in seeds for e in cells[(sc, pl, dt)][s].get("events", [])]
+            out.append(f"| {sc} | {pl} | {dt * 1e3:g} ms | {len(ev)} ({sum(e[3] >= 0.5 for e in ev)}) "
+                       f"| {max((e[3] for e in ev), default=0.0):.2f} "
+                       f"| {max((e[5] for e in ev), default=0.0):.2f} "
+                       f"| {max((e[4] for e in ev), default=0.0):.2f} |")
+    return out
 
 
 def main() -> None:

@@ -198,9 +198,9 @@ def test_diagnostics_report_peaks_warnings_and_the_timestep() -> None:
     t = MujocoTruth(_small(), np.random.default_rng(0))
     _run(t, [(1.0, 0.0)] * 2)
     diag = t.diagnostics()
-    assert set(diag) == {"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2", "peak_accel_window_mps2",
-                         "accel_window_s", "vehicle_contacts", "peak_vehicle_contact_force_N", "warnings",
-                         "timestep_s"}
+    assert set(diag) == {"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2",
+                         "peak_accel_no_collision_mps2", "peak_accel_window_mps2", "accel_window_s",
+                         "vehicle_contacts", "peak_vehicle_contact_force_N", "warnings", "timestep_s"}
     weight = t.scenario.physics.vehicle_mass_kg * 9.81
     assert 0.0 < diag["peak_contact_force_N"] < 3.0 * weight
     assert diag["peak_contact_body"].startswith("aav_0/") and diag["peak_accel_mps2"] > 0.0
@@ -260,6 +260,43 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
     diag = t.diagnostics()
     assert diag["peak_accel_mps2"] == pytest.approx(max(seen), rel=1e-12)
     assert max(forces) > 0.0 and diag["peak_contact_force_N"] == max(forces)
+    t.close()
+
+
+def test_a_collision_s_acceleration_is_kept_apart_from_the_vehicles_own(monkeypatch: pytest.MonkeyPatch) -> None:
+    import mujoco
+
+    from aavsim.physics import mujoco_truth
+
+    head_on = [{"p_m": -30.0, "q_m": 0.0, "heading_rad": np.pi / 2},
+               {"p_m": -30.0, "q_m": 14.0, "heading_rad": -np.pi / 2}]
+    t = MujocoTruth(_small(vehicles=head_on), np.random.default_rng(0), timestep_s=0.01)
+    lins = [v.dof_adr + np.arange(3) for v in t.arena.vehicles]
+    fenders = {v.fender_geom for v in t.arena.vehicles}
+    own: list[float] = []  # |a| of each vehicle in each step it touches no other vehicle
+    hit: list[float] = []  # ... and in each step it does
+
+    class Spy:
+        def __getattr__(self, name: str) -> object:
+            return getattr(mujoco, name)
+
+        @staticmethod
+        def mj_step(m: object, d: mujoco.MjData, nstep: int = 1) -> None:
+            for _ in range(nstep):
+                mujoco.mj_step(m, d)
+                touching = any(int(a) in fenders and int(b) in fenders for a, b in d.contact.geom[:d.ncon])
+                for lin in lins:
+                    (hit if touching else own).append(float(np.linalg.norm(d.qacc[lin])))
+
+    monkeypatch.setattr(mujoco_truth, "mujoco", Spy())
+    for _ in range(8):
+        t.step(np.array([(0.6, 0.0)] * 2), np.array([True]), np.array([False]))
+    diag, events = t.diagnostics(), t.vehicle_contact_events()
+    assert hit and len(events) == diag["vehicle_contacts"] >= 1
+    assert diag["peak_accel_no_collision_mps2"] == pytest.approx(max(own), rel=1e-12)
+    assert max(e.peak_accel_mps2 for e in events) == pytest.approx(max(hit), rel=1e-12)
+    assert diag["peak_accel_mps2"] == pytest.approx(max(own + hit), rel=1e-12)
+    assert max(own) < max(hit)
     t.close()
 
 

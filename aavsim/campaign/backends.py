@@ -60,8 +60,9 @@ WATCHDOG_PERIOD_S = 1.0
 RAY_CONNECT_TIMEOUT_S = 10.0
 
 #: ``results.csv`` columns from ``summary.json["physics"]`` (empty without physics).
-PHYSICS_COLUMNS = ("peak_contact_force_N", "peak_accel_mps2", "peak_accel_window_mps2", "vehicle_contacts",
-                   "peak_vehicle_contact_force_N", "physics_warnings")
+PHYSICS_COLUMNS = ("peak_contact_force_N", "peak_accel_mps2", "peak_accel_no_collision_mps2",
+                   "peak_accel_window_mps2", "vehicle_contacts", "peak_vehicle_contact_force_N",
+                   "physics_warnings")
 
 Row = dict[str, Any]
 OnRow = Callable[[Row], None]

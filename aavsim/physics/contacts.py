@@ -2,6 +2,15 @@
 drive) and the episode's physics diagnostics (peak contact force, peak chassis acceleration,
 MuJoCo warnings).
 
+A chassis acceleration is attributed to a collision when it is read in a physics step in which
+that vehicle's fender touches another vehicle's: the force that accelerates it is then the
+collision's. Such steps go to the event's ``peak_accel_mps2`` (:class:`VehicleContactEvent`);
+every other step to ``peak_accel_no_collision_mps2``, the vehicle's own dynamics (terrain, water,
+drive, brake), which is where a contact artefact would show. ``peak_accel_mps2`` is the larger of
+the two. The vehicle–vehicle contacts are read only while :meth:`ContactMonitor._vehicles_near`
+says two vehicles may touch, and the accelerations in Python only in the steps in which some do;
+every other step takes the compiled reads.
+
 The normal force of contact ``i`` comes from the constraint forces ``efc_force`` of its rows: with
 the pyramidal friction cone (MuJoCo's default) the normal force is the sum of the contact's
 ``2 (dim − 1)`` pyramid-edge forces; with the elliptic cone it is the first row. This is what
@@ -31,6 +40,7 @@ CONTACT_EVENT_GAP_S = 1.0
 #: Slack added to the vehicles' reach when deciding whether two of them may touch within the
 #: next control update (m).
 NEAR_SLACK_M = 1.0
+_NOBODY: frozenset[int] = frozenset()  # no vehicle touches another
 
 
 @dataclass(slots=True)
@@ -43,12 +53,15 @@ class VehicleContactEvent:
         closing_speed_mps: their chassis' relative velocity along the line between them at
             the first touch, positive when approaching (m/s).
         peak_force_n: the largest total normal force between the two during the event (N).
+        peak_accel_mps2: the largest chassis acceleration of either of the two in a step in which
+            they touch (m/s², gravity excluded, as ``peak_accel_mps2`` of the diagnostics).
     """
 
     t_s: float
     vehicles: tuple[int, int]
     closing_speed_mps: float
     peak_force_n: float
+    peak_accel_mps2: float = 0.0
 
 
 class ContactMonitor:
@@ -87,6 +100,7 @@ class ContactMonitor:
         #: mirrored in an array (force, |a|, |a|²) the kernels update, and views captured once.
         self._peaks = np.zeros(3)
         self._lin_c = np.ascontiguousarray(self._lin)
+        self._no_lin = np.zeros((0, 3), dtype=np.int64)  # the kernels' acceleration read skipped
         self._qacc = data.qacc
         self._loads_flat = self.wheel_loads_n.reshape(-1)  # a view
         self.reset()
@@ -110,7 +124,9 @@ class ContactMonitor:
 
     def reset(self) -> None:
         """Forget the peaks (a new episode)."""
+        #: ``peak_accel_mps2`` here is the peak outside collisions (see the module docstring).
         self.peak_force_n, self.peak_body, self.peak_accel_mps2, self._peak_a2 = 0.0, "", 0.0, 0.0
+        self.peak_collision_accel_mps2 = 0.0
         self.wheel_loads_n[:] = 0.0
         self.vehicle_contacts, self.peak_vehicle_force_n = 0, 0.0
         self._last_touch: dict[int, float] = {}
@@ -158,7 +174,10 @@ class ContactMonitor:
             if normal[k] > self.peak_force_n:
                 self.peak_force_n = float(normal[k])
                 self.peak_body = self._body_name(int(g1[k]), int(g2[k]))
-        if self._lin.size:
+        touching = self._sample_vehicle_contacts() if self._near else _NOBODY
+        if touching:
+            self._sample_touching(touching)
+        elif self._lin.size:
             acc = d.qacc[self._lin]
             a = float(np.sqrt((acc * acc).sum(axis=1)).max())
             if a > self.peak_accel_mps2:
@@ -182,7 +201,10 @@ class ContactMonitor:
                 k = int(normal.argmax())
                 self.peak_force_n = float(normal[k])
                 self.peak_body = self._body_name(int(con.geom1[k]), int(con.geom2[k]))
-        if self._lin_flat.size:
+        touching = self._sample_vehicle_contacts() if self._near else _NOBODY
+        if touching:
+            self._sample_touching(touching)
+        elif self._lin_flat.size:
             acc = self._acc_flat
             np.take(d.qacc, self._lin_flat, out=acc)
             # The sum over all vehicles bounds each one's |a|²: most steps stop here.
@@ -191,24 +213,37 @@ class ContactMonitor:
                 if a2 > self._peak_a2:
                     self._peak_a2 = a2
                     self.peak_accel_mps2 = math.sqrt(a2)
-        self.after_step()
 
     def after_update(self) -> None:
         """The reads made once per control update, after its last physics step (whichever
-        :meth:`sample` variant ran): the update-averaged chassis acceleration, the vehicle–vehicle
-        contacts, and whether two vehicles may touch within the next update."""
+        :meth:`sample` variant ran, which read the vehicle–vehicle contacts while two vehicles
+        may touch): the update-averaged chassis acceleration and whether two vehicles may touch
+        within the next update."""
         if self._lin_flat.size:
             self._sample_window()
         if self._vv:
-            if self._near:
-                self._sample_vehicle_contacts()
             self._near = self._vehicles_near()
 
-    def after_step(self) -> None:
-        """The read made after every other physics step (whichever :meth:`sample_peaks` variant
-        ran): the vehicle–vehicle contacts, only while two vehicles may touch."""
-        if self._near:
-            self._sample_vehicle_contacts()
+    def _sample_touching(self, touching: frozenset[int]) -> None:
+        """The acceleration read of a step in which vehicles touch (``touching``, read by
+        :meth:`_sample_vehicle_contacts` before it): each touching chassis' |a| to the events of
+        its pairs, the others' to the peak outside collisions (the module docstring)."""
+        if not self._lin_flat.size:
+            return
+        acc = self.data.qacc[self._lin]
+        a2 = (acc * acc).sum(axis=1)
+        now = self.data.time
+        for key, event in self._event_of.items():
+            if self._last_touch[key] == now:  # the pair touches in this step
+                i, j = event.vehicles
+                event.peak_accel_mps2 = max(event.peak_accel_mps2, math.sqrt(max(a2[i], a2[j])))
+        a2[list(touching)] = 0.0
+        self.peak_collision_accel_mps2 = max(e.peak_accel_mps2 for e in self.vehicle_events)
+        top = float(a2.max())
+        if top > self._peak_a2:
+            self._peak_a2 = top
+            self.peak_accel_mps2 = math.sqrt(top)
+            self._peaks[1], self._peaks[2] = self.peak_accel_mps2, top
 
     def _sample_window(self) -> None:
         """a_W = |v(t) − v(t − W)| / W of every chassis over the last control update
@@ -237,21 +272,25 @@ class ContactMonitor:
                 return True
         return False
 
-    def _sample_vehicle_contacts(self) -> None:
+    def _sample_vehicle_contacts(self) -> frozenset[int]:
         """Vehicle–vehicle contacts of the last step: an event is counted when a pair of vehicles
         touches after at least ``CONTACT_EVENT_GAP_S`` apart (a bump, not every flicker of a
         resting contact) and recorded (:attr:`vehicle_events`: its closing speed at the first
         touch, its peak force); the largest total normal force between two vehicles (the sum
-        over the pair's contact points) is kept."""
+        over the pair's contact points) is kept.
+
+        Returns:
+            The vehicles that touch another in this step.
+        """
         d = self.data
         ncon = int(d.ncon)
         if not ncon:
-            return
+            return _NOBODY
         con = d.contact
         hv = self._fender_of[con.geom[:ncon]]
         rows = np.flatnonzero(hv.min(axis=1) >= 0)
         if not rows.size:
-            return
+            return _NOBODY
         pair = np.sort(hv[rows], axis=1)
         keys = pair[:, 0] * self._n_veh + pair[:, 1]
         force = np.bincount(keys, d.efc_force[con.efc_address[rows]] if self._elliptic
@@ -265,13 +304,14 @@ class ContactMonitor:
             self._last_touch[key] = t
             event = self._event_of[key]
             event.peak_force_n = max(event.peak_force_n, float(force[key]))
+        return frozenset(pair.ravel().tolist())
 
     def _new_event(self, t: float, pair: tuple[int, int]) -> VehicleContactEvent:
         """Open and record the event of ``pair`` touching at ``t``."""
         i, j = pair
         gap = self.data.xpos[self._bodies[j]] - self.data.xpos[self._bodies[i]]
         rel = self.data.qvel[self._lin[i]] - self.data.qvel[self._lin[j]]
-        event = VehicleContactEvent(t, (i, j), float(rel @ gap / np.linalg.norm(gap)), 0.0)
+        event = VehicleContactEvent(t, (i, j), float(rel @ gap / np.linalg.norm(gap)), 0.0, 0.0)
         self.vehicle_events.append(event)
         return event
 
@@ -283,13 +323,17 @@ class ContactMonitor:
             return
         d = self.data
         con = d.contact
+        touching = self._sample_vehicle_contacts() if self._near else _NOBODY
         k, accel = _kernels.contact_loads(d.efc_force, con.efc_address, con.geom, d.ncon, self._slot,
-                                          self._loads_flat, self._qacc, self._lin_c, self._peaks)
+                                          self._loads_flat, self._qacc,
+                                          self._no_lin if touching else self._lin_c, self._peaks)
         if k >= 0:
             self.peak_force_n = float(self._peaks[0])
             self.peak_body = self._body_name(int(con.geom[k, 0]), int(con.geom[k, 1]))
         if accel:
             self.peak_accel_mps2, self._peak_a2 = float(self._peaks[1]), float(self._peaks[2])
+        if touching:
+            self._sample_touching(touching)
         self.after_update()
 
     def sample_peaks_compiled(self) -> None:
@@ -301,7 +345,9 @@ class ContactMonitor:
             self.sample_peaks()
             return
         d = self.data
-        flags = _kernels.step_peaks(d.efc_force, d.nefc, d.ncon, self._qacc, self._lin_c, self._peaks)
+        touching = self._sample_vehicle_contacts() if self._near else _NOBODY
+        flags = _kernels.step_peaks(d.efc_force, d.nefc, d.ncon, self._qacc,
+                                    self._no_lin if touching else self._lin_c, self._peaks)
         if flags & 1:
             self.peak_accel_mps2, self._peak_a2 = float(self._peaks[1]), float(self._peaks[2])
         if flags & 2:
@@ -312,7 +358,8 @@ class ContactMonitor:
                 self.peak_force_n = float(normal[k])
                 self._peaks[0] = self.peak_force_n
                 self.peak_body = self._body_name(int(con.geom1[k]), int(con.geom2[k]))
-        self.after_step()
+        if touching:
+            self._sample_touching(touching)
 
     def _body_name(self, g1: int, g2: int) -> str:
         """Name of the contact's body that is not the world (terrain) body."""
@@ -322,12 +369,14 @@ class ContactMonitor:
         return str(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or f"body {b}")
 
     def diagnostics(self) -> dict[str, Any]:
-        """``{"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2", "warnings",
-        "timestep_s"}`` (see :meth:`aavsim.physics.MujocoTruth.diagnostics`)."""
+        """``{"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2",
+        "peak_accel_no_collision_mps2", ..., "warnings", "timestep_s"}`` (see
+        :meth:`aavsim.physics.MujocoTruth.diagnostics`)."""
         warnings = {mujoco.mjtWarning(i).name: int(w.number)
                     for i, w in enumerate(self.data.warning) if w.number}
         return {"peak_contact_force_N": self.peak_force_n, "peak_contact_body": self.peak_body,
-                "peak_accel_mps2": self.peak_accel_mps2,
+                "peak_accel_mps2": max(self.peak_accel_mps2, self.peak_collision_accel_mps2),
+                "peak_accel_no_collision_mps2": self.peak_accel_mps2,
                 "peak_accel_window_mps2": self.peak_window_accel_mps2,
                 "accel_window_s": self.update_interval_s,
                 "vehicle_contacts": self.vehicle_contacts,

@@ -579,11 +579,14 @@ class MujocoTruth:
 
         Returns:
             ``{"peak_contact_force_N": float, "peak_contact_body": str, "peak_accel_mps2": float,
-            "peak_accel_window_mps2": float, "accel_window_s": float, "vehicle_contacts": int,
+            "peak_accel_no_collision_mps2": float, "peak_accel_window_mps2": float,
+            "accel_window_s": float, "vehicle_contacts": int,
             "peak_vehicle_contact_force_N": float, "warnings": {name: count},
             "timestep_s": float}``: the largest contact normal force (N) and the body that felt
             it (the non-terrain body of the contact); the largest chassis acceleration (m/s², of
-            the chassis origin, so gravity is excluded) in one physics step, |q̈|, and averaged
+            the chassis origin, so gravity is excluded) in one physics step, |q̈|, over all
+            steps and over the steps in which that vehicle touched no other (its own dynamics;
+            a collision's are in :meth:`vehicle_contact_events`), and averaged
             over each control update, |v(t_k) − v(t_{k−1})| / W with W = ``accel_window_s`` the
             update interval (0.1 s at every timestep by default): the sustained acceleration,
             not a single step's; the number of vehicle–vehicle (fender)
@@ -598,7 +601,8 @@ class MujocoTruth:
     def vehicle_contact_events(self) -> tuple[VehicleContactEvent, ...]:
         """The episode's vehicle–vehicle contact events so far (the ``vehicle_contacts`` of
         :meth:`diagnostics`, one each): when each began, the two vehicles, their closing speed
-        at the first touch and the event's peak force, to tell a collision from an artefact."""
+        at the first touch, the event's peak force and the largest chassis acceleration while the
+        two touch, to tell a collision from an artefact."""
         return tuple(self._contacts.vehicle_events)
 
     def line_of_sight(self, vehicle: int, targets: NDArray[np.int64]) -> BoolArray:
