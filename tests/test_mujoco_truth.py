@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -232,15 +235,11 @@ def test_a_closed_world_hands_its_model_and_data_to_the_next_episode_reset() -> 
     assert third.diagnostics() == diag
 
 
-def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: pytest.MonkeyPatch) -> None:
+def _after_every_physics_step(monkeypatch: pytest.MonkeyPatch, read: Callable[[Any], None]) -> None:
+    """Call ``read(data)`` after every ``mj_step`` the truth takes (its ``mujoco`` module spied)."""
     import mujoco
 
     from aavsim.physics import mujoco_truth
-
-    t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.01)
-    lin = t.arena.vehicles[0].dof_adr + np.arange(3)
-    seen: list[float] = []
-    forces: list[float] = []
 
     class Spy:
         def __getattr__(self, name: str) -> object:
@@ -250,11 +249,23 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
         def mj_step(m: object, d: mujoco.MjData, nstep: int = 1) -> None:
             for _ in range(nstep):
                 mujoco.mj_step(m, d)
-                seen.append(float(np.linalg.norm(d.qacc[lin])))
-                # Elliptic cone: a contact's normal force is its first constraint row.
-                forces.append(float(d.efc_force[d.contact.efc_address[:d.ncon]].max()) if d.ncon else 0.0)
+                read(d)
 
     monkeypatch.setattr(mujoco_truth, "mujoco", Spy())
+
+
+def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: pytest.MonkeyPatch) -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.01)
+    lin = t.arena.vehicles[0].dof_adr + np.arange(3)
+    seen: list[float] = []
+    forces: list[float] = []
+
+    def read(d: Any) -> None:
+        seen.append(float(np.linalg.norm(d.qacc[lin])))
+        # Elliptic cone: a contact's normal force is its first constraint row.
+        forces.append(float(d.efc_force[d.contact.efc_address[:d.ncon]].max()) if d.ncon else 0.0)
+
+    _after_every_physics_step(monkeypatch, read)
     _run(t, [(1.0, 0.0)] * 4)
     assert len(seen) == 400
     diag = t.diagnostics()
@@ -264,10 +275,6 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
 
 
 def test_a_collision_s_acceleration_is_kept_apart_from_the_vehicles_own(monkeypatch: pytest.MonkeyPatch) -> None:
-    import mujoco
-
-    from aavsim.physics import mujoco_truth
-
     head_on = [{"p_m": -30.0, "q_m": 0.0, "heading_rad": np.pi / 2},
                {"p_m": -30.0, "q_m": 14.0, "heading_rad": -np.pi / 2}]
     t = MujocoTruth(_small(vehicles=head_on), np.random.default_rng(0), timestep_s=0.01)
@@ -276,19 +283,12 @@ def test_a_collision_s_acceleration_is_kept_apart_from_the_vehicles_own(monkeypa
     own: list[float] = []  # |a| of each vehicle in each step it touches no other vehicle
     hit: list[float] = []  # ... and in each step it does
 
-    class Spy:
-        def __getattr__(self, name: str) -> object:
-            return getattr(mujoco, name)
+    def read(d: Any) -> None:
+        touching = any(int(a) in fenders and int(b) in fenders for a, b in d.contact.geom[:d.ncon])
+        for lin in lins:
+            (hit if touching else own).append(float(np.linalg.norm(d.qacc[lin])))
 
-        @staticmethod
-        def mj_step(m: object, d: mujoco.MjData, nstep: int = 1) -> None:
-            for _ in range(nstep):
-                mujoco.mj_step(m, d)
-                touching = any(int(a) in fenders and int(b) in fenders for a, b in d.contact.geom[:d.ncon])
-                for lin in lins:
-                    (hit if touching else own).append(float(np.linalg.norm(d.qacc[lin])))
-
-    monkeypatch.setattr(mujoco_truth, "mujoco", Spy())
+    _after_every_physics_step(monkeypatch, read)
     for _ in range(8):
         t.step(np.array([(0.6, 0.0)] * 2), np.array([True]), np.array([False]))
     diag, events = t.diagnostics(), t.vehicle_contact_events()
