@@ -376,3 +376,19 @@ def test_controller_grip_is_the_scenario_tyre_friction_unless_given() -> None:
     assert (t.controller.gains.traction_mu, t.controller.gains.brake_mu) == (1.0, 0.3)
     m = dry.physics.vehicle_mass_kg  # brake torque per wheel μ_b m g r / 4 (r = 0.4 m)
     assert t.controller._brake_nm[0] == pytest.approx(0.3 * m * 9.81 * 0.4 / 4.0, rel=1e-3)
+
+
+def test_compiled_and_python_reads_give_the_same_collision_events(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The compiled reads test for touching fenders before reading the pairs in Python
+    # (aavsim.physics._kernels.fenders_touch); the Python reference reads them every near step.
+    head_on = [{"p_m": -30.0, "q_m": 0.0, "heading_rad": np.pi / 2},
+               {"p_m": -30.0, "q_m": 14.0, "heading_rad": -np.pi / 2}]
+    runs = []
+    for compiled in (False, True):
+        monkeypatch.setattr(MujocoTruth, "compiled", compiled)
+        t = MujocoTruth(_small(vehicles=head_on), np.random.default_rng(0), timestep_s=0.01)
+        for _ in range(8):
+            t.step(np.array([(0.6, 0.0)] * 2), np.array([True]), np.array([False]))
+        runs.append((t.diagnostics(), t.vehicle_contact_events()))
+        t.close()
+    assert runs[0][1] and runs[0] == runs[1]

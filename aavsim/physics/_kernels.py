@@ -507,6 +507,17 @@ def contact_loads(efc_force: FloatArray, efc_address: NDArray[np.int32], geom: N
     return new, changed
 
 
+@njit("boolean(int32[:, :], int64, int64[::1])", cache=True, nogil=True)
+def fenders_touch(geom: NDArray[np.int32], ncon: int, fender_of: NDArray[np.int64]) -> bool:  # pragma: no cover
+    """Whether any of the first ``ncon`` contacts is between two vehicles' fenders
+    (``fender_of[g]`` ≥ 0: geom ``g`` is the fender of that vehicle): the test made after every
+    physics step while two vehicles may touch, before the Python read of the touching pairs."""
+    for i in range(ncon):
+        if fender_of[geom[i, 0]] >= 0 and fender_of[geom[i, 1]] >= 0:
+            return True
+    return False
+
+
 @njit(cache=True, nogil=True)
 def state_check(warn_number: NDArray[np.int32], warn_ids: NDArray[np.int64], qpos: FloatArray,
                 qvel: FloatArray) -> int:  # pragma: no cover - compiled

@@ -306,6 +306,15 @@ class ContactMonitor:
             event.peak_force_n = max(event.peak_force_n, float(force[key]))
         return frozenset(pair.ravel().tolist())
 
+    def _touching_compiled(self) -> frozenset[int]:
+        """:meth:`_sample_vehicle_contacts` after the compiled test
+        (:func:`aavsim.physics._kernels.fenders_touch`) says some fenders touch: most steps in
+        which two vehicles are near have no such contact, and stop at the test."""
+        d = self.data
+        if not _kernels.fenders_touch(d.contact.geom, d.ncon, self._fender_of):
+            return _NOBODY
+        return self._sample_vehicle_contacts()
+
     def _new_event(self, t: float, pair: tuple[int, int]) -> VehicleContactEvent:
         """Open and record the event of ``pair`` touching at ``t``."""
         i, j = pair
@@ -323,7 +332,7 @@ class ContactMonitor:
             return
         d = self.data
         con = d.contact
-        touching = self._sample_vehicle_contacts() if self._near else _NOBODY
+        touching = self._touching_compiled() if self._near else _NOBODY
         k, accel = _kernels.contact_loads(d.efc_force, con.efc_address, con.geom, d.ncon, self._slot,
                                           self._loads_flat, self._qacc,
                                           self._no_lin if touching else self._lin_c, self._peaks)
@@ -345,7 +354,7 @@ class ContactMonitor:
             self.sample_peaks()
             return
         d = self.data
-        touching = self._sample_vehicle_contacts() if self._near else _NOBODY
+        touching = self._touching_compiled() if self._near else _NOBODY
         flags = _kernels.step_peaks(d.efc_force, d.nefc, d.ncon, self._qacc,
                                     self._no_lin if touching else self._lin_c, self._peaks)
         if flags & 1:
