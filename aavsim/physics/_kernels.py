@@ -507,6 +507,36 @@ def contact_loads(efc_force: FloatArray, efc_address: NDArray[np.int32], geom: N
     return new, changed
 
 
+@njit(cache=True, nogil=True)
+def update_reads(qvel: FloatArray, lin_flat: NDArray[np.int64], vel_prev: FloatArray, window: FloatArray,
+                 interval_s: float, xpos: FloatArray, bodies: NDArray[np.int64], pairs: NDArray[np.int64],
+                 reach_m: float) -> bool:  # pragma: no cover - compiled
+    """``ContactMonitor.after_update`` (its ``_sample_window`` and ``_vehicles_near``, the same
+    operations): the largest a_W = |v(t) − v(t − W)| / W over the chassis into ``window[0]``
+    when larger (W = ``interval_s``), this update's chassis velocities into ``vel_prev``, and
+    whether two vehicles (``pairs``, rows i < j; none: False) are within ``reach_m`` less twice
+    their relative travel over an update in the horizontal plane."""
+    dv2 = 0.0
+    for k in range(0, lin_flat.shape[0], 3):
+        a = qvel[lin_flat[k]] - vel_prev[k]
+        b = qvel[lin_flat[k + 1]] - vel_prev[k + 1]
+        c = qvel[lin_flat[k + 2]] - vel_prev[k + 2]
+        dv2 = max(dv2, a * a + b * b + c * c)
+        vel_prev[k], vel_prev[k + 1], vel_prev[k + 2] = qvel[lin_flat[k]], qvel[lin_flat[k + 1]], qvel[lin_flat[k + 2]]
+    if lin_flat.shape[0]:
+        a_w = math.sqrt(dv2) / interval_s
+        if a_w > window[0]:
+            window[0] = a_w
+    travel = 2.0 * interval_s
+    for p in range(pairs.shape[0]):
+        i, j = pairs[p, 0], pairs[p, 1]
+        dvx, dvy = vel_prev[3 * i] - vel_prev[3 * j], vel_prev[3 * i + 1] - vel_prev[3 * j + 1]
+        gap = math.hypot(xpos[bodies[i], 0] - xpos[bodies[j], 0], xpos[bodies[i], 1] - xpos[bodies[j], 1])
+        if gap - travel * math.hypot(dvx, dvy) < reach_m:
+            return True
+    return False
+
+
 @njit("boolean(int32[:, :], int64, int64[::1])", cache=True, nogil=True)
 def fenders_touch(geom: NDArray[np.int32], ncon: int, fender_of: NDArray[np.int64]) -> bool:  # pragma: no cover
     """Whether any of the first ``ncon`` contacts is between two vehicles' fenders

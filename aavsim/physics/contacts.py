@@ -101,7 +101,10 @@ class ContactMonitor:
         self._peaks = np.zeros(3)
         self._lin_c = np.ascontiguousarray(self._lin)
         self._no_lin = np.zeros((0, 3), dtype=np.int64)  # the kernels' acceleration read skipped
-        self._qacc = data.qacc
+        self._qacc, self._qvel, self._xpos = data.qacc, data.qvel, data.xpos
+        self._vel_prev_a = np.zeros(3 * n)
+        self._window = np.zeros(1)  # peak_window_accel_mps2, for update_reads
+        self._pairs_a = np.array(self._pairs, dtype=np.int64).reshape(-1, 2)
         self._loads_flat = self.wheel_loads_n.reshape(-1)  # a view
         self.reset()
 
@@ -136,6 +139,8 @@ class ContactMonitor:
         self._near = self._vv
         self.peak_window_accel_mps2 = 0.0
         self._vel_prev = self.data.qvel[self._lin_flat].tolist()
+        self._vel_prev_a[:] = self._vel_prev
+        self._window[:] = 0.0
         self._peaks[:] = 0.0
 
     def normal_forces(self) -> FloatArray:
@@ -343,7 +348,17 @@ class ContactMonitor:
             self.peak_accel_mps2, self._peak_a2 = float(self._peaks[1]), float(self._peaks[2])
         if touching:
             self._sample_touching(touching)
-        self.after_update()
+        self._after_update_compiled()
+
+    def _after_update_compiled(self) -> None:
+        """:meth:`after_update` by one compiled call (:func:`aavsim.physics._kernels.update_reads`,
+        the same values)."""
+        near = _kernels.update_reads(self._qvel, self._lin_flat, self._vel_prev_a, self._window,
+                                     self.update_interval_s, self._xpos, self._bodies, self._pairs_a,
+                                     self._reach_m)
+        self.peak_window_accel_mps2 = float(self._window[0])
+        if self._vv:
+            self._near = near
 
     def sample_peaks_compiled(self) -> None:
         """:meth:`sample_peaks` by one compiled call (:func:`aavsim.physics._kernels.step_peaks`;
