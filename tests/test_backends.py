@@ -136,7 +136,8 @@ def test_sigterm_shuts_down_the_local_ray_the_campaign_started(tmp_path: Path) -
     proc, out = _start(tmp_path, "--backend", "ray", "--workers", "2")
     # Ray's own processes (GCS, raylet, dashboard agents) and its two workers.
     survivors, code = _kill_and_check(proc, out, signal.SIGTERM, 4)
-    assert code == 143
+    assert proc.stderr is not None
+    assert code == 143, proc.stderr.read().decode()[-3000:]
     assert survivors == set()
 
 

@@ -318,3 +318,26 @@ def test_bootstrap_interval_is_seeded_and_independent_of_finishing_order() -> No
     assert campaign_report.bootstrap_ci(values[::-1]) == (lo, hi)
     assert campaign_report.bootstrap_ci(values[6:] + values[:6]) == (lo, hi)
     assert 15.0 < lo < 42.0 < hi < 70.0
+
+
+def test_an_error_raised_while_stopping_on_sigterm_still_exits_143(monkeypatch: pytest.MonkeyPatch,
+                                                                    tmp_path: Path,
+                                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    def cut_short(config: object) -> None:
+        campaign._SIGTERM_SEEN.append(True)  # as _on_sigterm does
+        raise RuntimeError("a call cut short")
+
+    monkeypatch.setattr(campaign, "run_campaign", cut_short)
+    config = campaign.CampaignConfig(scenarios="I", planners="greedy", runs=1, out=tmp_path / "c", quiet=True)
+    assert campaign.main(config) == 143
+    assert capsys.readouterr().err.splitlines() == [
+        "aavsim campaign: while stopping on SIGTERM: RuntimeError: a call cut short",
+        f"aavsim campaign: interrupted; finished episodes are in {tmp_path / 'c' / 'results.csv'}; "
+        "re-run the same command to finish"]
+
+    def fails(config: object) -> None:
+        raise RuntimeError("not a stop")
+
+    monkeypatch.setattr(campaign, "run_campaign", fails)
+    with pytest.raises(RuntimeError, match="not a stop"):
+        campaign.main(config)

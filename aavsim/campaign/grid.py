@@ -522,13 +522,23 @@ def main(config: CampaignConfig) -> int:
     """
     t0 = time.perf_counter()
     in_main = threading.current_thread() is threading.main_thread()
+    _SIGTERM_SEEN.clear()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
+    interrupted = (f"aavsim campaign: interrupted; finished episodes are in {config.out / 'results.csv'}; "
+                   "re-run the same command to finish")
     try:
         counts = run_campaign(config)
     except KeyboardInterrupt as exc:
-        print(f"aavsim campaign: interrupted; finished episodes are in {config.out / 'results.csv'}; "
-              "re-run the same command to finish", file=sys.stderr)
+        print(interrupted, file=sys.stderr)
         return 143 if isinstance(exc, _Terminated) or _SIGTERM_SEEN else 130
+    except Exception as exc:
+        if not _SIGTERM_SEEN:
+            raise
+        # A library call cut short by the signal (e.g. inside Ray) may raise its own error on
+        # the way out: the campaign was still stopped by SIGTERM, and its rows are saved.
+        print(f"aavsim campaign: while stopping on SIGTERM: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(interrupted, file=sys.stderr)
+        return 143
     finally:
         if in_main:
             signal.signal(signal.SIGTERM, previous)
