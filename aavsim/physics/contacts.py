@@ -40,7 +40,7 @@ CONTACT_EVENT_GAP_S = 1.0
 #: Slack added to the vehicles' reach when deciding whether two of them may touch within the
 #: next control update (m).
 NEAR_SLACK_M = 1.0
-_NOBODY: frozenset[int] = frozenset()  # no vehicle touches another
+_NO_EVENTS: tuple[VehicleContactEvent, ...] = ()  # no pair of vehicles touches
 
 
 @dataclass(slots=True)
@@ -104,7 +104,6 @@ class ContactMonitor:
         self._qacc, self._qvel, self._xpos = data.qacc, data.qvel, data.xpos
         self._vel_prev_a = np.zeros(3 * n)
         self._window = np.zeros(1)  # peak_window_accel_mps2, for update_reads
-        self._pairs_a = np.array(self._pairs, dtype=np.int64).reshape(-1, 2)
         self._loads_flat = self.wheel_loads_n.reshape(-1)  # a view
         self.reset()
 
@@ -124,6 +123,7 @@ class ContactMonitor:
         half = max((math.hypot(*v.hull_half_extents_m[:2]) for v in vehicles), default=0.0)
         self._reach_m = 2.0 * half + (float(m.pair_margin.max()) if m.npair else 0.0) + NEAR_SLACK_M
         self._pairs = [(i, j) for i in range(self._n_veh) for j in range(i + 1, self._n_veh)]
+        self._pairs_a = np.array(self._pairs, dtype=np.int64).reshape(-1, 2)  # for update_reads
 
     def reset(self) -> None:
         """Forget the peaks (a new episode)."""
@@ -179,7 +179,7 @@ class ContactMonitor:
             if normal[k] > self.peak_force_n:
                 self.peak_force_n = float(normal[k])
                 self.peak_body = self._body_name(int(g1[k]), int(g2[k]))
-        touching = self._sample_vehicle_contacts() if self._near else _NOBODY
+        touching = self._sample_vehicle_contacts() if self._near else _NO_EVENTS
         if touching:
             self._sample_touching(touching)
         elif self._lin.size:
@@ -206,7 +206,7 @@ class ContactMonitor:
                 k = int(normal.argmax())
                 self.peak_force_n = float(normal[k])
                 self.peak_body = self._body_name(int(con.geom1[k]), int(con.geom2[k]))
-        touching = self._sample_vehicle_contacts() if self._near else _NOBODY
+        touching = self._sample_vehicle_contacts() if self._near else _NO_EVENTS
         if touching:
             self._sample_touching(touching)
         elif self._lin_flat.size:
@@ -229,21 +229,22 @@ class ContactMonitor:
         if self._vv:
             self._near = self._vehicles_near()
 
-    def _sample_touching(self, touching: frozenset[int]) -> None:
-        """The acceleration read of a step in which vehicles touch (``touching``, read by
-        :meth:`_sample_vehicle_contacts` before it): each touching chassis' |a| to the events of
-        its pairs, the others' to the peak outside collisions (the module docstring)."""
+    def _sample_touching(self, touching: tuple[VehicleContactEvent, ...]) -> None:
+        """The acceleration read of a step in which vehicles touch (``touching``: the events of
+        the touching pairs, from :meth:`_sample_vehicle_contacts` before it): each touching
+        chassis' |a| to the events of its pairs, the others' to the peak outside collisions (the
+        module docstring)."""
         if not self._lin_flat.size:
             return
         acc = self.data.qacc[self._lin]
         a2 = (acc * acc).sum(axis=1)
-        now = self.data.time
-        for key, event in self._event_of.items():
-            if self._last_touch[key] == now:  # the pair touches in this step
-                i, j = event.vehicles
-                event.peak_accel_mps2 = max(event.peak_accel_mps2, math.sqrt(max(a2[i], a2[j])))
-        a2[list(touching)] = 0.0
-        self.peak_collision_accel_mps2 = max(e.peak_accel_mps2 for e in self.vehicle_events)
+        for event in touching:
+            i, j = event.vehicles
+            a = math.sqrt(max(a2[i], a2[j]))
+            event.peak_accel_mps2 = max(event.peak_accel_mps2, a)
+            self.peak_collision_accel_mps2 = max(self.peak_collision_accel_mps2, a)
+        for event in touching:
+            a2[list(event.vehicles)] = 0.0
         top = float(a2.max())
         if top > self._peak_a2:
             self._peak_a2 = top
@@ -277,7 +278,7 @@ class ContactMonitor:
                 return True
         return False
 
-    def _sample_vehicle_contacts(self) -> frozenset[int]:
+    def _sample_vehicle_contacts(self) -> tuple[VehicleContactEvent, ...]:
         """Vehicle–vehicle contacts of the last step: an event is counted when a pair of vehicles
         touches after at least ``CONTACT_EVENT_GAP_S`` apart (a bump, not every flicker of a
         resting contact) and recorded (:attr:`vehicle_events`: its closing speed at the first
@@ -285,23 +286,24 @@ class ContactMonitor:
         over the pair's contact points) is kept.
 
         Returns:
-            The vehicles that touch another in this step.
+            The events of the pairs that touch in this step.
         """
         d = self.data
         ncon = int(d.ncon)
         if not ncon:
-            return _NOBODY
+            return _NO_EVENTS
         con = d.contact
         hv = self._fender_of[con.geom[:ncon]]
         rows = np.flatnonzero(hv.min(axis=1) >= 0)
         if not rows.size:
-            return _NOBODY
+            return _NO_EVENTS
         pair = np.sort(hv[rows], axis=1)
         keys = pair[:, 0] * self._n_veh + pair[:, 1]
         force = np.bincount(keys, d.efc_force[con.efc_address[rows]] if self._elliptic
                             else self.normal_forces()[rows])
         self.peak_vehicle_force_n = max(self.peak_vehicle_force_n, float(force.max()))
         t = float(d.time)
+        events = []
         for key in set(keys.tolist()):
             if t - self._last_touch.get(key, -math.inf) > CONTACT_EVENT_GAP_S:
                 self.vehicle_contacts += 1
@@ -309,15 +311,16 @@ class ContactMonitor:
             self._last_touch[key] = t
             event = self._event_of[key]
             event.peak_force_n = max(event.peak_force_n, float(force[key]))
-        return frozenset(pair.ravel().tolist())
+            events.append(event)
+        return tuple(events)
 
-    def _touching_compiled(self) -> frozenset[int]:
+    def _touching_compiled(self) -> tuple[VehicleContactEvent, ...]:
         """:meth:`_sample_vehicle_contacts` after the compiled test
         (:func:`aavsim.physics._kernels.fenders_touch`) says some fenders touch: most steps in
         which two vehicles are near have no such contact, and stop at the test."""
         d = self.data
         if not _kernels.fenders_touch(d.contact.geom, d.ncon, self._fender_of):
-            return _NOBODY
+            return _NO_EVENTS
         return self._sample_vehicle_contacts()
 
     def _new_event(self, t: float, pair: tuple[int, int]) -> VehicleContactEvent:
@@ -337,7 +340,7 @@ class ContactMonitor:
             return
         d = self.data
         con = d.contact
-        touching = self._touching_compiled() if self._near else _NOBODY
+        touching = self._touching_compiled() if self._near else _NO_EVENTS
         k, accel = _kernels.contact_loads(d.efc_force, con.efc_address, con.geom, d.ncon, self._slot,
                                           self._loads_flat, self._qacc,
                                           self._no_lin if touching else self._lin_c, self._peaks)
@@ -369,7 +372,7 @@ class ContactMonitor:
             self.sample_peaks()
             return
         d = self.data
-        touching = self._touching_compiled() if self._near else _NOBODY
+        touching = self._touching_compiled() if self._near else _NO_EVENTS
         flags = _kernels.step_peaks(d.efc_force, d.nefc, d.ncon, self._qacc,
                                     self._no_lin if touching else self._lin_c, self._peaks)
         if flags & 1:
