@@ -77,17 +77,6 @@ class _Timed:
         return out
 
 
-class _MujocoProxy:
-    """Stands in for the ``mujoco`` module inside :mod:`aavsim.physics.mujoco_truth` and times
-    ``mj_step`` (everything else is the real module)."""
-
-    def __init__(self) -> None:
-        self.step = _Timed(mujoco.mj_step)
-
-    def __getattr__(self, name: str) -> Any:
-        return self.step if name == "mj_step" else getattr(mujoco, name)
-
-
 class _Recorder:
     """Stands in for ``mujoco`` inside the truth module: records the inputs of every ``mj_step``
     call (controls, applied forces, water mocap) so that the baseline can replay them."""
@@ -106,11 +95,13 @@ class _Recorder:
 def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
                 terrain: str = "planes", every: bool = True, compiled: bool = True) -> dict[str, Any]:
     """Time ``periods`` periods of Scenario III physics (after ``warmup`` periods) ``repeats`` times
-    from the same start state, alternating with an ``mj_step``-only baseline that replays the same
-    controls and water forces from the same state (the same trajectory, nothing else); keeps the
-    fastest repeat of each (the least disturbed by other jobs on the shared machine).
+    from the same start state: each repeat one plain run (the real-time factor: nothing but the
+    world's own code), one instrumented run (the CPU shares: the water forces, the controller and
+    the physics steps, each wrapped in a timer) and an ``mj_step``-only baseline replaying the
+    same controls and water forces from the same state (the same trajectory, nothing else); keeps
+    the fastest of each (the least disturbed by other jobs on the shared machine).
     ``every``: diagnostics_every_step; ``compiled``: :attr:`MujocoTruth.compiled` (false: the
-    plain-Python per-update code, the previous build's)."""
+    plain-Python per-update code and step loop, the previous build's)."""
     mt: Any = __import__("sys").modules[MujocoTruth.__module__]
     s = load_scenario("III")
     saved = MujocoTruth.compiled
@@ -132,22 +123,25 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
              truth._rng.bit_generator.state)
     # The controller's share: the measurements, the controller and the added mass.
     parts = ("_update_compiled",) if compiled else ("_control_inputs", "_set_added_mass")
+    raw = truth._raw
 
-    def run(proxy: Any, timed: bool) -> tuple[float, float, float]:
+    def run(proxy: Any, timed: bool) -> tuple[float, float, float, float]:
         mujoco.mj_copyData(d, m, snap)
         truth.sim_time_s, truth._d_ref = start[0], start[1]
         c._integral, c._integral_a = list(start[2]), start[3].copy()
         truth._rng.bit_generator.state = start[4]
-        water, ctrl = _Timed(truth.water.apply), [_Timed(getattr(truth, n)) for n in parts]
+        water, steps = _Timed(truth.water.apply), _Timed(truth._steps)
+        ctrl = [_Timed(getattr(truth, n)) for n in parts]
         if not compiled:
             ctrl.append(_Timed(c.update))
         if timed:
-            truth.water.apply = water
+            truth.water.apply, truth._steps = water, steps
             for n, f in zip(parts, ctrl, strict=False):
                 setattr(truth, n, f)
             if not compiled:
                 c.update = ctrl[-1]
-        mt.mujoco = proxy
+        if proxy is not None:  # the recording run: every mj_step through Python
+            mt.mujoco, truth._raw = proxy, None
         sunk = np.zeros(3, dtype=bool)
         t0 = time.process_time()
         try:
@@ -157,32 +151,34 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
                     sunk = np.array([True, False, False])
         finally:
             wall = time.process_time() - t0
-            mt.mujoco = mujoco
+            mt.mujoco, truth._raw = mujoco, raw
             if timed:
-                del truth.water.apply
+                del truth.water.apply, truth._steps
                 for n in parts:
                     delattr(truth, n)
                 if not compiled:
                     del c.update
-        return wall, water.total, sum(f.total for f in ctrl)
+        return wall, water.total, sum(f.total for f in ctrl), steps.total
 
     recorder = _Recorder()
     run(recorder, timed=False)
     n_steps = round(periods * s.episode.step_s / dt)
     sim = periods * s.episode.step_s
-    best: dict[str, float] = {"wall_s": math.inf, "base_s": math.inf}
+    best: dict[str, float] = {"wall_s": math.inf, "timed_s": math.inf, "base_s": math.inf}
     walls: list[float] = []
     base_d = mujoco.MjData(m)
     for _ in range(repeats):
-        proxy = _MujocoProxy()
-        wall, water_s, ctrl_s = run(proxy, timed=True)
+        wall = run(None, timed=False)[0]
         walls.append(wall)
-        if wall < best["wall_s"]:
-            best.update(wall_s=wall, water=water_s, control=ctrl_s, mjstep=proxy.step.total)
+        best["wall_s"] = min(best["wall_s"], wall)
+        timed, water_s, ctrl_s, steps_s = run(None, timed=True)
+        if timed < best["timed_s"]:
+            best.update(timed_s=timed, water=water_s, control=ctrl_s, steps=steps_s)
         best["base_s"] = min(best["base_s"], _replay(m, base_d, snap, recorder.inputs))
     row = _speed_row(best, dt, hold, terrain, f"{warmup}–{warmup + periods} s", n_steps, sim)
     return {**row, "peaks": "every step" if every else "every update",
-            "code": "compiled" if compiled else "Python (before)", "rtf_slowest": sim / max(walls)}
+            "code": ("compiled" + (", C step loop" if raw is not None and every else "")) if compiled
+            else "Python (before)", "rtf_slowest": sim / max(walls)}
 
 
 def _replay(m: Any, d: Any, snap: Any, inputs: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]]) -> float:
@@ -197,15 +193,17 @@ def _replay(m: Any, d: Any, snap: Any, inputs: list[tuple[np.ndarray, np.ndarray
 
 def _speed_row(best: dict[str, float], dt: float, hold: int, terrain: str, window: str, n_steps: int,
                sim: float) -> dict[str, Any]:
-    wall, n_updates = best["wall_s"], n_steps // hold
+    """The shares and µs per update are of the instrumented run (``timed_s``), the real-time
+    factor of the plain one."""
+    wall, timed, n_updates = best["wall_s"], best["timed_s"], n_steps // hold
     return {
         "dt": dt, "hold": hold, "terrain": terrain, "window": window,
         "steps_per_s": n_steps / wall, "rtf": sim / wall,
-        "water_share": best["water"] / wall, "control_share": best["control"] / wall,
-        "mjstep_share": best["mjstep"] / wall, "baseline_rtf": sim / best["base_s"],
+        "water_share": best["water"] / timed, "control_share": best["control"] / timed,
+        "steps_share": best["steps"] / timed, "baseline_rtf": sim / best["base_s"],
         "water_us": best["water"] / n_updates * 1e6, "control_us": best["control"] / n_updates * 1e6,
-        "mjstep_us": best["mjstep"] / n_updates * 1e6,
-        "python_us": (wall - best["mjstep"]) / n_updates * 1e6,
+        "steps_us": best["steps"] / n_updates * 1e6,
+        "rest_us": (timed - best["steps"] - best["water"] - best["control"]) / n_updates * 1e6,
     }
 
 
@@ -233,29 +231,33 @@ def speed(periods: int, repeats: int = 5, cases: int = len(SPEED_CASES)) -> str:
              f"Load average during the run: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on "
              f"{os.cpu_count()} cores (shared machine). All times are CPU time of this process "
              f"(``time.process_time``), the fastest of {repeats} repeats from the same start state "
-             "(\"slowest\": the slowest repeat), each alternating with its `mj_step`-only baseline. "
-             "Windows: 0–5 s the vehicles drive on the "
+             "(\"slowest\": the slowest repeat). Each repeat is a plain run (the real-time factor), "
+             "an instrumented run (the shares and µs per update: the water forces, the controller "
+             "and the physics steps each wrapped in a timer, which adds its own cost to the rest) "
+             "and the `mj_step`-only baseline. Windows: 0–5 s the vehicles drive on the "
              "banks (12–16 wheel/terrain contacts), 8–18 s they float (no contacts), 3–13 s is the "
              "previous benchmark's mixed window.", "",
              "| timestep | substeps per update | peaks read | per-update code | simulated window "
              "| real-time factor | slowest repeat | mj_step-alone RTF "
-             "| water force share | controller share | mj_step share | water µs/update "
-             "| controller µs/update | mj_step µs/update | all Python µs/update |",
+             "| water force share | controller share | physics steps share | water µs/update "
+             "| controller µs/update | physics steps µs/update | rest µs/update |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         lines.append(f"| {r['dt'] * 1e3:g} ms | {r['hold']} | {r['peaks']} | {r['code']} | {r['window']} "
                      f"| {r['rtf']:.1f}× | {r['rtf_slowest']:.1f}× "
                      f"| {r['baseline_rtf']:.1f}× | {100 * r['water_share']:.1f} % "
-                     f"| {100 * r['control_share']:.1f} % | {100 * r['mjstep_share']:.1f} % "
-                     f"| {r['water_us']:.0f} | {r['control_us']:.0f} | {r['mjstep_us']:.0f} "
-                     f"| {r['python_us']:.0f} |")
-    lines += ["", "Shares are of the physics loop's CPU time; \"controller\" is the vehicle "
-              "measurements, the controller and the added mass; other Python (contact loads, "
-              "per-step peaks, checks, loop) = the rest; \"all Python\" is everything but `mj_step`. "
+                     f"| {100 * r['control_share']:.1f} % | {100 * r['steps_share']:.1f} % "
+                     f"| {r['water_us']:.0f} | {r['control_us']:.0f} | {r['steps_us']:.0f} "
+                     f"| {r['rest_us']:.0f} |")
+    lines += ["", "Shares are of the instrumented run's CPU time; \"controller\" is the vehicle "
+              "measurements, the controller and the added mass; \"physics steps\" are the "
+              "`mj_step` calls with the peak reads between them (one compiled call per update "
+              "with the C step loop, `aavsim.physics._rawstep`); the rest is the contact loads, "
+              "checks, the loop and the timers. "
               "The first row is the default (`physics.timestep_s` = 20 ms, water forces and control "
-              "updated every 100 ms, the peaks read every physics step, compiled per-update code); "
-              "\"Python (before)\" is the same with `MujocoTruth.compiled = False`, the previous "
-              "build's per-update code (bit-identical results). "
+              "updated every 100 ms, the peaks read every physics step, compiled per-update code "
+              "and step loop); \"Python (before)\" is the same with `MujocoTruth.compiled = False`, "
+              "the previous builds' per-update code and Python step loop (bit-identical results). "
               "`mj_step`-alone RTF: the same model stepped from the same start state with nothing else."]
     return "\n".join(lines) + "\n"
 

@@ -236,7 +236,8 @@ def test_a_closed_world_hands_its_model_and_data_to_the_next_episode_reset() -> 
 
 
 def _after_every_physics_step(monkeypatch: pytest.MonkeyPatch, read: Callable[[Any], None]) -> None:
-    """Call ``read(data)`` after every ``mj_step`` the truth takes (its ``mujoco`` module spied)."""
+    """Call ``read(data)`` after every ``mj_step`` the truths created afterwards take (their
+    ``mujoco`` module spied; the Python step loop, which the C loop equals: test_rawstep.py)."""
     import mujoco
 
     from aavsim.physics import mujoco_truth
@@ -252,11 +253,10 @@ def _after_every_physics_step(monkeypatch: pytest.MonkeyPatch, read: Callable[[A
                 read(d)
 
     monkeypatch.setattr(mujoco_truth, "mujoco", Spy())
+    monkeypatch.setattr(MujocoTruth, "raw_steps", False)
 
 
 def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: pytest.MonkeyPatch) -> None:
-    t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.01)
-    lin = t.arena.vehicles[0].dof_adr + np.arange(3)
     seen: list[float] = []
     forces: list[float] = []
 
@@ -266,6 +266,8 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
         forces.append(float(d.efc_force[d.contact.efc_address[:d.ncon]].max()) if d.ncon else 0.0)
 
     _after_every_physics_step(monkeypatch, read)
+    t = MujocoTruth(_small(), np.random.default_rng(0), timestep_s=0.01)
+    lin = t.arena.vehicles[0].dof_adr + np.arange(3)
     _run(t, [(1.0, 0.0)] * 4)
     assert len(seen) == 400
     diag = t.diagnostics()
@@ -277,9 +279,6 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
 def test_a_collision_s_acceleration_is_kept_apart_from_the_vehicles_own(monkeypatch: pytest.MonkeyPatch) -> None:
     head_on = [{"p_m": -30.0, "q_m": 0.0, "heading_rad": np.pi / 2},
                {"p_m": -30.0, "q_m": 14.0, "heading_rad": -np.pi / 2}]
-    t = MujocoTruth(_small(vehicles=head_on), np.random.default_rng(0), timestep_s=0.01)
-    lins = [v.dof_adr + np.arange(3) for v in t.arena.vehicles]
-    fenders = {v.fender_geom for v in t.arena.vehicles}
     own: list[float] = []  # |a| of each vehicle in each step it touches no other vehicle
     hit: list[float] = []  # ... and in each step it does
 
@@ -289,6 +288,9 @@ def test_a_collision_s_acceleration_is_kept_apart_from_the_vehicles_own(monkeypa
             (hit if touching else own).append(float(np.linalg.norm(d.qacc[lin])))
 
     _after_every_physics_step(monkeypatch, read)
+    t = MujocoTruth(_small(vehicles=head_on), np.random.default_rng(0), timestep_s=0.01)
+    lins = [v.dof_adr + np.arange(3) for v in t.arena.vehicles]
+    fenders = {v.fender_geom for v in t.arena.vehicles}
     for _ in range(8):
         t.step(np.array([(0.6, 0.0)] * 2), np.array([True]), np.array([False]))
     diag, events = t.diagnostics(), t.vehicle_contact_events()

@@ -347,6 +347,7 @@ def test_vehicle_contacts_are_counted_once_per_bump_with_their_peak_force(
     s = scenario_from_dict({**TWO, "vehicles": [{"p_m": -30.0, "q_m": 0.0, "heading_rad": math.pi / 2},
                                                {"p_m": -30.0, "q_m": 14.0, "heading_rad": -math.pi / 2}]},
                            "<test>")
+    monkeypatch.setattr(MujocoTruth, "raw_steps", False)  # every mj_step through the spied module
     t = MujocoTruth(s, np.random.default_rng(0), timestep_s=0.01)
     bodies = (t.arena.vehicles[0].body_id, t.arena.vehicles[1].body_id)
     seen: list[tuple[float, float]] = []

@@ -5,7 +5,9 @@ calls instead of Python over vehicles and bodies: the water forces of every floa
 (:func:`hull_depths`, :func:`surface_speeds`, :func:`water_wrenches`), the vehicles'
 measurements and low-level controller (:func:`control_update`), the added mass
 (:func:`added_mass_armature`), the contact loads and peaks (:func:`contact_loads`,
-:func:`step_peaks` after every physics step) and the state check (:func:`state_check`). Each is
+:func:`step_peaks` after every physics step, and :func:`steps_with_peaks`, the physics steps
+with their peak reads in one call: :mod:`aavsim.physics._rawstep`) and the state check
+(:func:`state_check`). Each is
 the plain-Python reference (``WaterForces.compute_scalar``, ``MujocoTruth._control_inputs``,
 ``Controller.update``, ``MujocoTruth._set_added_mass``, ``ContactMonitor.sample`` /
 ``sample_peaks``) operation for operation and in the same order, so the results are
@@ -24,12 +26,19 @@ episode.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import carray, njit, types
+from numba.extending import intrinsic as _intrinsic
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
+
+#: numba's ``intrinsic`` (LLVM IR inside compiled code; untyped for mypy: the decorated function's
+#: Python signature takes the typing context first, the compiled call does not).
+intrinsic: Any = _intrinsic
 
 #: Smallest normal component used by the closed-form volume (as :mod:`aavsim.physics.water`).
 N_EPS = 1e-4
@@ -466,6 +475,83 @@ def step_peaks(efc_force: FloatArray, nefc: int, ncon: int, qacc: FloatArray, li
         if efc_force[j] > top:
             top = efc_force[j]
     return flags | 2 if top > peaks[0] else flags
+
+
+@intrinsic
+def _f64_ptr(typingctx: object, addr: types.Integer) -> object:  # pragma: no cover - compiled
+    """``(double *) addr``."""
+    def codegen(context: Any, builder: ir.IRBuilder, sig: object, args: list[ir.Value]) -> ir.Value:
+        return builder.inttoptr(args[0], ir.DoubleType().as_pointer())
+    return types.CPointer(types.float64)(types.intp), codegen
+
+
+@intrinsic
+def _load_i32(typingctx: object, addr: types.Integer) -> object:  # pragma: no cover - compiled
+    """``*(int *) addr``."""
+    def codegen(context: Any, builder: ir.IRBuilder, sig: object, args: list[ir.Value]) -> ir.Value:
+        return builder.sext(builder.load(builder.inttoptr(args[0], ir.IntType(32).as_pointer())), ir.IntType(64))
+    return types.int64(types.intp), codegen
+
+
+@intrinsic
+def _load_ptr(typingctx: object, addr: types.Integer) -> object:  # pragma: no cover - compiled
+    """``*(intptr_t *) addr``."""
+    def codegen(context: Any, builder: ir.IRBuilder, sig: object, args: list[ir.Value]) -> ir.Value:
+        return builder.load(builder.inttoptr(args[0], ir.IntType(64).as_pointer()))
+    return types.int64(types.intp), codegen
+
+
+@intrinsic
+def _call_mj_step(typingctx: object, fn: types.Integer, m: types.Integer,
+                  d: types.Integer) -> object:  # pragma: no cover - compiled
+    """``((void (*)(const mjModel *, mjData *)) fn)(m, d)``: the C ``mj_step`` at address ``fn``."""
+    def codegen(context: Any, builder: ir.IRBuilder, sig: object, args: list[ir.Value]) -> ir.Value:
+        vp = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [vp, vp])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], vp), builder.inttoptr(args[2], vp)])
+        return context.get_dummy_value()
+    return types.none(types.intp, types.intp, types.intp), codegen
+
+
+@intrinsic
+def _i32_ptr(typingctx: object, addr: types.Integer) -> object:  # pragma: no cover - compiled
+    """``(int *) addr``."""
+    def codegen(context: Any, builder: ir.IRBuilder, sig: object, args: list[ir.Value]) -> ir.Value:
+        return builder.inttoptr(args[0], ir.IntType(32).as_pointer())
+    return types.CPointer(types.int32)(types.intp), codegen
+
+
+@njit(cache=True)
+def steps_with_peaks(addr: NDArray[np.int64], n: int, read_last: bool, qacc: FloatArray,
+                     lin: NDArray[np.int64], peaks: FloatArray, near: bool,
+                     fender_of: NDArray[np.int64]) -> tuple[int, int]:  # pragma: no cover - compiled
+    """Up to ``n`` physics steps by the C ``mj_step``, each followed by :func:`step_peaks` (but the
+    ``n``-th when not ``read_last``), as the MuJoCo world's Python loop does them
+    (:mod:`aavsim.physics._rawstep`: ``addr`` holds ``mj_step``, the model, the data and the
+    offsets it reads). Stops after the step whose largest constraint force passes the
+    contact-force peak (bit 1 of :func:`step_peaks`), for the caller's contact read, and, when
+    two vehicles are ``near``, after a step with touching fenders (:func:`fenders_touch`, bit 2;
+    its peaks not read: the caller reads that step as the Python loop does). Returns (steps
+    made, the flags or-ed over them)."""
+    fn, m, d = addr[0], addr[1], addr[2]
+    flags = 0
+    for k in range(n):
+        _call_mj_step(fn, m, d)
+        if k == n - 1 and not read_last:
+            return n, flags
+        ncon = _load_i32(d + addr[3])
+        if near and ncon:
+            geom = carray(_i32_ptr(_load_ptr(d + addr[6]) + addr[7]), (ncon, addr[8] // 4))
+            if fenders_touch(geom, ncon, fender_of):
+                return k + 1, flags | 4
+        nefc = _load_i32(d + addr[4])
+        efc = carray(_f64_ptr(_load_ptr(d + addr[5])), (nefc,))
+        f = step_peaks(efc, nefc, ncon, qacc, lin, peaks)
+        flags |= f
+        if f & 2:
+            return k + 1, flags
+    return n, flags
 
 
 #: The contact fields are strided views into MuJoCo's contact structs (layout "A"), except with

@@ -375,9 +375,19 @@ class ContactMonitor:
         touching = self._touching_compiled() if self._near else _NO_EVENTS
         flags = _kernels.step_peaks(d.efc_force, d.nefc, d.ncon, self._qacc,
                                     self._no_lin if touching else self._lin_c, self._peaks)
+        self.after_compiled_peaks(flags)
+        if touching:
+            self._sample_touching(touching)
+
+    def after_compiled_peaks(self, flags: int) -> None:
+        """After :func:`~aavsim.physics._kernels.step_peaks` (or the steps of
+        :func:`~aavsim.physics._kernels.steps_with_peaks`) returned ``flags``: the acceleration
+        peak taken from the kernels' array (bit 0), the contacts read when the largest constraint
+        force passed the contact-force peak (bit 1; the data is that of the step it did)."""
         if flags & 1:
             self.peak_accel_mps2, self._peak_a2 = float(self._peaks[1]), float(self._peaks[2])
         if flags & 2:
+            d = self.data
             con = d.contact
             normal = d.efc_force[con.efc_address[:d.ncon]]
             if normal.max() > self.peak_force_n:
@@ -385,8 +395,12 @@ class ContactMonitor:
                 self.peak_force_n = float(normal[k])
                 self._peaks[0] = self.peak_force_n
                 self.peak_body = self._body_name(int(con.geom1[k]), int(con.geom2[k]))
-        if touching:
-            self._sample_touching(touching)
+
+    @property
+    def vehicles_near(self) -> bool:
+        """Whether two vehicles may touch within this control update (then every physics step
+        reads the vehicle–vehicle contacts in Python)."""
+        return self._near
 
     def _body_name(self, g1: int, g2: int) -> str:
         """Name of the contact's body that is not the world (terrain) body."""

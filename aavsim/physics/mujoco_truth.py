@@ -75,7 +75,7 @@ from aavsim import fmath, world
 from aavsim.config import Scenario, build_options, spec
 from aavsim.drift import Turbulence
 from aavsim.errors import ConfigError, PhysicsError
-from aavsim.physics import _kernels
+from aavsim.physics import _kernels, _rawstep
 from aavsim.physics.contacts import ContactMonitor, VehicleContactEvent
 from aavsim.physics.control import Controller, ControllerGains, WheelState, actuator_map, measured_speed
 from aavsim.physics.water import FloatingBody, WaterForces, WaterParams
@@ -226,6 +226,11 @@ class MujocoTruth:
     #: plain-Python reference code: bit-identical results (``tests/test_mujoco_truth.py``); the
     #: switch is read when a world is created (the speed benchmark's "before").
     compiled: bool = True
+    #: With :attr:`compiled` and the peaks read every step: the physics steps of a control update
+    #: and their peak reads by one compiled call to the C ``mj_step``
+    #: (:mod:`aavsim.physics._rawstep`); false: the Python loop
+    #: (bit-identical results, ``tests/test_rawstep.py``). Read when a world is created.
+    raw_steps: bool = True
 
     @property
     def scene(self) -> MujocoTruth:
@@ -261,8 +266,13 @@ class MujocoTruth:
         self._init_indices()
         self._fast = bool(type(self).compiled)
         self.water.compiled = self._fast
+        #: The compiled step loop's addresses (:mod:`aavsim.physics._rawstep`; None: the Python
+        #: loop, e.g. with the plain-Python reference code or the pyramidal cone).
+        self._raw: NDArray[np.int64] | None = None
         if self._fast:
             self._init_kernel()
+            if int(self.model.opt.cone) == int(mujoco.mjtCone.mjCONE_ELLIPTIC) and type(self).raw_steps:
+                self._raw = _rawstep.addresses(self.model, self.data)
         self._init_state()
 
     def _init_water(self, params: WaterParams) -> None:
@@ -492,6 +502,17 @@ class MujocoTruth:
         ``last`` step, which :meth:`ContactMonitor.sample` reads after it)."""
         if not every:
             mujoco.mj_step(m, d, n)
+            return
+        c = self._contacts
+        if self._raw is not None:
+            done, raw, near = 0, self._raw, c.vehicles_near
+            while done < n:
+                k, flags = _kernels.steps_with_peaks(raw, n - done, not last, c._qacc, c._lin_c, c._peaks,
+                                                     near, c._fender_of)
+                done += k
+                c.after_compiled_peaks(flags)
+                if flags & 4:  # two fenders touch: this step's reads as the Python loop makes them
+                    c.sample_peaks_compiled()
             return
         step = mujoco.mj_step
         peaks = self._contacts.sample_peaks_compiled if self._fast else self._contacts.sample_peaks
