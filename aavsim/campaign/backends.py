@@ -487,13 +487,22 @@ def run_ray(specs: Sequence[EpisodeSpec], workers: int, on_row: OnRow, address: 
     """
     session = RaySession(workers, address)
     try:
-        run_ray_tasks(specs, on_row)
+        run_ray_tasks(specs, on_row, cancel=not session.started)
     finally:
         session.close()
 
 
-def run_ray_tasks(specs: Sequence[EpisodeSpec], on_row: OnRow) -> None:
-    """Run specs as tasks of the Ray initialised in this process (see :class:`RaySession`)."""
+def run_ray_tasks(specs: Sequence[EpisodeSpec], on_row: OnRow, *, cancel: bool = True) -> None:
+    """Run specs as tasks of the Ray initialised in this process (see :class:`RaySession`).
+
+    When this is interrupted (Ctrl-C, the campaign's SIGTERM) with ``cancel``, the unfinished
+    tasks are cancelled (not forced: a running episode gets ``KeyboardInterrupt``), so that a
+    joined cluster does not go on running them. A local Ray the campaign started is not
+    cancelled into (``cancel=False``): its shutdown stops every worker. Force-cancelling
+    there raced with tasks finishing: Ray's core worker (2.x) then failed a check ("Tried to
+    complete task that was not pending") and ended the campaign with exit code 1 instead of
+    143, 1 in 6 SIGTERMs on this 2-core machine.
+    """
     import ray
     from ray.exceptions import RayError
 
@@ -511,6 +520,7 @@ def run_ray_tasks(specs: Sequence[EpisodeSpec], on_row: OnRow) -> None:
                                           f"{str(exc).splitlines()[0] if str(exc) else ''}")
                 on_row(row)
     except BaseException:
-        for ref in refs:
-            ray.cancel(ref, force=True)
+        if cancel:
+            for ref in refs:
+                ray.cancel(ref, force=False)
         raise

@@ -427,7 +427,7 @@ def _dispatch(config: CampaignConfig, todo: Sequence[EpisodeSpec], workers: int,
     if not todo:
         return
     if ray is not None:
-        backends.run_ray_tasks(todo, on_row)
+        backends.run_ray_tasks(todo, on_row, cancel=not ray.started)
     elif workers == 1:
         backends.run_serial(todo, on_row)
     else:
