@@ -522,7 +522,7 @@ def _i32_ptr(typingctx: object, addr: types.Integer) -> object:  # pragma: no co
     return types.CPointer(types.int32)(types.intp), codegen
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # as the bindings' mj_step: other threads run meanwhile
 def steps_with_peaks(addr: NDArray[np.int64], n: int, read_last: bool, qacc: FloatArray,
                      lin: NDArray[np.int64], peaks: FloatArray, near: bool,
                      fender_of: NDArray[np.int64]) -> tuple[int, int]:  # pragma: no cover - compiled

@@ -21,8 +21,9 @@ pointers and a contact's geoms) on a probe model with a contact, and the MuJoCo 
 loop only when they agree. On another MuJoCo build whose layout differs, the check fails
 and the Python loop runs (the same results, slower).
 
-What the bindings add around ``mj_step`` is not on this path: releasing the GIL, and turning a
-MuJoCo *error* (``mju_error``, e.g. an arena overflow) into a Python exception. MuJoCo warnings
+The loop releases the GIL while it runs (``nogil``), as the bindings do around ``mj_step``. What
+the bindings add that is not on this path: turning a MuJoCo *error* (``mju_error``, e.g. an
+arena overflow) into a Python exception. MuJoCo warnings
 (``mju_warning``: unstable state, contact or constraint buffer full) are unaffected: they are
 counted in ``mjData.warning`` and logged as before, and the MuJoCo world's check after every
 update ends the episode on them. An error would end the process instead of raising: the arena's
