@@ -394,3 +394,26 @@ def test_compiled_and_python_reads_give_the_same_collision_events(monkeypatch: p
         runs.append((t.diagnostics(), t.vehicle_contact_events()))
         t.close()
     assert runs[0][1] and runs[0] == runs[1]
+
+
+def test_the_compiled_update_average_acceleration_equals_the_python_reads_bit_for_bit() -> None:
+    # a_W = |v(t) − v(t − W)| / W: the kernel multiplies; the Python reads did ``** 2``, which
+    # differs from x·x in the last bit for ~0.07 % of values (1 of 180 sanity episodes read
+    # 1 ulp apart).
+    from aavsim.config import load_scenario
+    from aavsim.physics import _kernels
+
+    t = MujocoTruth(load_scenario("III"), np.random.default_rng(0))
+    c, d = t._contacts, t.data
+    rng = np.random.default_rng(3)
+    lin = c._lin_flat
+    for _ in range(20000):
+        now, prev = rng.normal(0.0, 2.0, lin.size), rng.normal(0.0, 2.0, lin.size)
+        d.qvel[lin] = now
+        c._vel_prev, c.peak_window_accel_mps2 = prev.tolist(), 0.0
+        c._sample_window()
+        window = np.zeros(1)
+        _kernels.update_reads(d.qvel, lin, prev.copy(), window, c.update_interval_s, d.xpos, c._bodies,
+                              np.zeros((0, 2), dtype=np.int64), c._reach_m)
+        assert c.peak_window_accel_mps2 == window[0]
+    t.close()

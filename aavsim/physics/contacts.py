@@ -257,7 +257,10 @@ class ContactMonitor:
         Plain floats (a few vehicles)."""
         now = self.data.qvel[self._lin_flat].tolist()
         prev, self._vel_prev = self._vel_prev, now
-        dv2 = max((now[k] - prev[k]) ** 2 + (now[k + 1] - prev[k + 1]) ** 2 + (now[k + 2] - prev[k + 2]) ** 2
+        # Products, not ``** 2``: CPython's float power differs from x·x in the last bit for
+        # ~0.07 % of values, and the compiled read (``update_reads``) multiplies.
+        diffs = [now[k] - prev[k] for k in range(len(now))]
+        dv2 = max(diffs[k] * diffs[k] + diffs[k + 1] * diffs[k + 1] + diffs[k + 2] * diffs[k + 2]
                   for k in range(0, len(now), 3))
         a = math.sqrt(dv2) / self.update_interval_s
         if a > self.peak_window_accel_mps2:
