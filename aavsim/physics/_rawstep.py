@@ -41,7 +41,6 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from mujoco.introspect import structs
 from numpy.typing import NDArray
 
 #: Index of each value in the address array the compiled loop takes: the function, the model,
@@ -65,8 +64,15 @@ def _mj_step_address() -> int:
 def _offsets(data: Any) -> tuple[int, int, int, int] | None:
     """Byte offsets of ``ncon``, ``nefc`` and the ``efc_force`` and ``contact`` pointers in
     ``mjData`` (None: the introspected layout is not the one expected)."""
-    fields = [f.name for f in structs.STRUCTS["mjData"].fields]
-    types = [str(f.type) for f in structs.STRUCTS["mjData"].fields]
+    try:
+        from mujoco.introspect import structs
+    except ImportError:  # a build without the introspection tables: the Python loop
+        return None
+    try:
+        fields = [f.name for f in structs.STRUCTS["mjData"].fields]
+        types = [str(f.type) for f in structs.STRUCTS["mjData"].fields]
+    except (AttributeError, KeyError):  # tables of another shape
+        return None
     try:
         i_ncon, i_nefc = fields.index("ncon"), fields.index("nefc")
         i_buf, i_efc, i_con = fields.index("buffer"), fields.index("efc_force"), fields.index("contact")
