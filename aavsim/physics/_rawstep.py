@@ -64,20 +64,15 @@ def _mj_step_address() -> int:
 def _offsets(data: Any) -> tuple[int, int, int, int] | None:
     """Byte offsets of ``ncon``, ``nefc`` and the ``efc_force`` and ``contact`` pointers in
     ``mjData`` (None: the introspected layout is not the one expected)."""
-    try:
+    try:  # a build without the introspection tables, or with tables of another shape: None
         from mujoco.introspect import structs
-    except ImportError:  # a build without the introspection tables: the Python loop
-        return None
-    try:
+
         fields = [f.name for f in structs.STRUCTS["mjData"].fields]
         types = [str(f.type) for f in structs.STRUCTS["mjData"].fields]
-    except (AttributeError, KeyError):  # tables of another shape
-        return None
-    try:
         i_ncon, i_nefc = fields.index("ncon"), fields.index("nefc")
         i_buf, i_efc, i_con = fields.index("buffer"), fields.index("efc_force"), fields.index("contact")
         i_timer, i_energy = fields.index("timer"), fields.index("energy")
-    except ValueError:
+    except (ImportError, AttributeError, KeyError, ValueError):
         return None
     # The counters follow the timers, all int; the pointers follow the energy, all pointers.
     if (i_ncon != i_timer + 1 or any(t != "int" for t in types[i_ncon:i_nefc + 1])

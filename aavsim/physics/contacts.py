@@ -374,15 +374,35 @@ class ContactMonitor:
         if not self._elliptic:
             self.sample_peaks()
             return
+        self._step_peaks_with(self._touching_compiled() if self._near else _NO_EVENTS)
+
+    def steps_compiled(self, addresses: NDArray[np.int64], n: int, read_last: bool) -> None:
+        """``n`` physics steps and the reads of :meth:`sample_peaks_compiled` after each (but the
+        ``n``-th when not ``read_last``) by the compiled loop over the C ``mj_step``
+        (:func:`aavsim.physics._kernels.steps_with_peaks`, ``addresses`` from
+        :func:`aavsim.physics._rawstep.addresses`): the same reads, bit for bit. The loop returns
+        here for a step whose contacts must be read in Python (a new contact-force peak, or
+        fenders touching while two vehicles are near) and resumes after it."""
+        done = 0
+        while done < n:
+            k, flags = _kernels.steps_with_peaks(addresses, n - done, read_last, self._qacc, self._lin_c,
+                                                 self._peaks, self._near, self._fender_of)
+            done += k
+            self._after_compiled_peaks(flags)
+            if flags & 4:  # fenders touch (the loop tested it): this step's reads
+                self._step_peaks_with(self._sample_vehicle_contacts())
+
+    def _step_peaks_with(self, touching: tuple[VehicleContactEvent, ...]) -> None:
+        """The compiled per-step peak read given the events of the pairs touching in this step:
+        their chassis' accelerations go to :meth:`_sample_touching`, not to the kernel's peak."""
         d = self.data
-        touching = self._touching_compiled() if self._near else _NO_EVENTS
         flags = _kernels.step_peaks(d.efc_force, d.nefc, d.ncon, self._qacc,
                                     self._no_lin if touching else self._lin_c, self._peaks)
-        self.after_compiled_peaks(flags)
+        self._after_compiled_peaks(flags)
         if touching:
             self._sample_touching(touching)
 
-    def after_compiled_peaks(self, flags: int) -> None:
+    def _after_compiled_peaks(self, flags: int) -> None:
         """After :func:`~aavsim.physics._kernels.step_peaks` (or the steps of
         :func:`~aavsim.physics._kernels.steps_with_peaks`) returned ``flags``: the acceleration
         peak taken from the kernels' array (bit 0), the contacts read when the largest constraint
@@ -398,12 +418,6 @@ class ContactMonitor:
                 self.peak_force_n = float(normal[k])
                 self._peaks[0] = self.peak_force_n
                 self.peak_body = self._body_name(int(con.geom1[k]), int(con.geom2[k]))
-
-    @property
-    def vehicles_near(self) -> bool:
-        """Whether two vehicles may touch within this control update (then every physics step
-        reads the vehicle–vehicle contacts in Python)."""
-        return self._near
 
     def _body_name(self, g1: int, g2: int) -> str:
         """Name of the contact's body that is not the world (terrain) body."""

@@ -503,16 +503,8 @@ class MujocoTruth:
         if not every:
             mujoco.mj_step(m, d, n)
             return
-        c = self._contacts
         if self._raw is not None:
-            done, raw, near = 0, self._raw, c.vehicles_near
-            while done < n:
-                k, flags = _kernels.steps_with_peaks(raw, n - done, not last, c._qacc, c._lin_c, c._peaks,
-                                                     near, c._fender_of)
-                done += k
-                c.after_compiled_peaks(flags)
-                if flags & 4:  # two fenders touch: this step's reads as the Python loop makes them
-                    c.sample_peaks_compiled()
+            self._contacts.steps_compiled(self._raw, n, not last)
             return
         step = mujoco.mj_step
         peaks = self._contacts.sample_peaks_compiled if self._fast else self._contacts.sample_peaks
