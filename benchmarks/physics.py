@@ -135,11 +135,11 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
         if not compiled:
             ctrl.append(_Timed(c.update))
         if timed:
-            truth.water.apply, truth._steps = water, steps
+            truth.water.apply, truth._steps = water, steps  # type: ignore[method-assign]
             for n, f in zip(parts, ctrl, strict=False):
                 setattr(truth, n, f)
             if not compiled:
-                c.update = ctrl[-1]
+                c.update = ctrl[-1]  # type: ignore[method-assign]
         if proxy is not None:  # the recording run: every mj_step through Python
             mt.mujoco, truth._raw = proxy, None
         sunk = np.zeros(3, dtype=bool)
@@ -424,26 +424,33 @@ def episodes(scenarios: list[str], planners: list[str], seeds: list[int], max_st
 
 def _timed_episode(s: Any, planner: str, seed: int) -> dict[str, float]:
     """One ``run_episode`` at mujoco fidelity with all defaults: CPU time of the whole episode,
-    of the planner's ``plan`` calls and of ``MujocoTruth.step`` (``time.process_time``)."""
+    of the planner's ``plan`` calls, of ``MujocoTruth.step`` and of its physics steps
+    (``MujocoTruth._steps``: ``mj_step`` with the per-step peak reads; ``time.process_time``)."""
     from aavsim.sim.episode import run_episode
     from planners.base import make_planner
 
     pl = make_planner(planner)
-    plan, step = _Timed(pl.plan), _Timed(MujocoTruth.step)
+    plan, step, steps = _Timed(pl.plan), _Timed(MujocoTruth.step), _Timed(MujocoTruth._steps)
     pl.plan = plan  # type: ignore[method-assign]
 
     def timed_step(self: MujocoTruth, *a: Any, **k: Any) -> None:
         step(self, *a, **k)
 
+    def timed_steps(self: MujocoTruth, *a: Any, **k: Any) -> None:
+        steps(self, *a, **k)
+
     MujocoTruth.step = timed_step  # type: ignore[method-assign]
+    MujocoTruth._steps = timed_steps  # type: ignore[method-assign]
     try:
         t0 = time.process_time()
         r = run_episode(s, pl, "mujoco", seed)
         cpu = time.process_time() - t0
     finally:
         MujocoTruth.step = step.fn  # type: ignore[method-assign]
+        MujocoTruth._steps = steps.fn  # type: ignore[method-assign]
     return {"sim_s": r.steps * s.episode.step_s, "cpu_s": cpu, "planner_s": plan.total,
-            "physics_s": step.total, "steps": r.steps, "ok": float(r.status == "ok")}
+            "physics_s": step.total, "steps_s": steps.total, "steps": r.steps,
+            "ok": float(r.status == "ok")}
 
 
 class _PyMJCFComposition:
@@ -548,10 +555,15 @@ def end_to_end(scenarios: list[str], planners: list[str], seeds: list[int], comp
            f"{warm:.2f} s. Columns: the "
            "first seed with its model build, the real-time factor over the other seeds (model "
            "reused), the planner's and the physics' (``MujocoTruth.step``) shares of their CPU, "
-           "and what the rest would give with an infinitely fast planner.", "",
+           "what the rest would give with an infinitely fast planner, and the physics steps "
+           "(``mj_step`` with the per-step peak reads): their share, their own real-time factor, and "
+           "the episode's CPU per CPU second of physics steps. That last ratio is measured within "
+           "each episode, so it depends far less on how fast the shared host runs than the factors "
+           "do.", "",
            "| planner | scenario | per-update code | first seed (build included) | first seed, PyMJCF build "
-           "| other seeds: sim s / CPU s | real-time factor | planner share | physics share | without the planner |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+           "| other seeds: sim s / CPU s | real-time factor | planner share | physics share | without the planner "
+           "| physics steps share | physics steps alone | episode CPU / steps CPU |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     saved = MujocoTruth.compiled
     try:
         for pl in planners:
@@ -568,12 +580,14 @@ def end_to_end(scenarios: list[str], planners: list[str], seeds: list[int], comp
                     cpu = sum(r["cpu_s"] for r in rest)
                     plan = sum(r["planner_s"] for r in rest)
                     phys = sum(r["physics_s"] for r in rest)
+                    steps = sum(r["steps_s"] for r in rest)
                     out.append(f"| {pl} | {sc} | {'compiled' if compiled else 'Python (before)'} "
                                f"| {first['sim_s'] / first['cpu_s']:.0f}× ({first['sim_s']:.0f} s, "
                                f"{first['cpu_s']:.2f} s) | {old['sim_s'] / old['cpu_s']:.0f}× ({old['cpu_s']:.2f} s) "
                                f"| {sim:.0f} / {cpu:.2f} | {sim / cpu:.0f}× "
                                f"| {100 * plan / cpu:.0f} % | {100 * phys / cpu:.0f} % "
-                               f"| {sim / (cpu - plan):.0f}× |")
+                               f"| {sim / (cpu - plan):.0f}× | {100 * steps / cpu:.0f} % | {sim / steps:.0f}× "
+                               f"| {cpu / steps:.2f} |")
                     print(out[-1], flush=True)
     finally:
         MujocoTruth.compiled = saved

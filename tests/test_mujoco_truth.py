@@ -85,6 +85,20 @@ def test_same_seed_gives_identical_trajectories() -> None:
     assert a.depth_ref() == b.depth_ref()
 
 
+def test_reading_the_vehicle_states_between_periods_does_not_change_the_trajectory() -> None:
+    # vehicle_states() after a period is reused by the next period's start; removing a victim
+    # runs mj_forward in between (xpos catches up with qpos), so the reuse must end there.
+    controls = [(1.0, 0.2)] * 3 + [(0.5, -0.3)] * 3
+    read, blind = (MujocoTruth(_small(), np.random.default_rng(5)) for _ in range(2))
+    for k, c in enumerate(controls):
+        active = np.array([k < 2])  # the victim is removed at the start of the third period
+        for t in (read, blind):
+            t.step(np.array([c]), active, np.array([False]))
+        read.vehicle_states()
+    np.testing.assert_array_equal(read.data.qpos, blind.data.qpos)
+    np.testing.assert_array_equal(read.data.qvel, blind.data.qvel)
+
+
 def test_world_stream_draws_the_victim_turbulence_then_the_river_walk() -> None:
     s = _small()
     m = MujocoTruth(s, np.random.default_rng(3))

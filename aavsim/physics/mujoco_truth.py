@@ -351,6 +351,8 @@ class MujocoTruth:
         self._active = np.ones(len(self._vic), dtype=bool)
         self._parked = np.zeros(0, dtype=np.int64)
         self._park_wrench = np.zeros((0, 6))
+        self._planar_key: tuple[float, float] | None = None
+        self._planar_val: tuple[FloatArray, FloatArray, FloatArray, BoolArray]
         mujoco.mj_kinematics(m, d)
         if len(self._vic):
             pos = d.xpos[self._vic_body]
@@ -368,8 +370,15 @@ class MujocoTruth:
         """Per vehicle: chassis position (N, 3), heading (its +x projected on the ground), speed
         along the heading (over ground on land, through the water when wet:
         :func:`~aavsim.physics.control.measured_speed` of the current (0, −w) at the chassis,
-        the depth taken once) and whether it is wet."""
+        the depth taken once) and whether it is wet. Computed once per state: the arrays are
+        shared between callers, which must not write to them."""
         s, d = self.scenario, self.data
+        # The state only changes by a physics step (which advances data.time), a new level or
+        # an mj_forward (:meth:`_park`; after mj_step xpos lags qpos by the step); the episode
+        # reads it after a period and the next period starts from the same state.
+        key = (float(d.time), self._d_ref)
+        if key == self._planar_key:
+            return self._planar_val
         pos = d.xpos[self._veh_body]
         mat = d.xmat[self._veh_body]
         heading = fmath.arctan2(mat[:, 3], mat[:, 0])
@@ -377,7 +386,9 @@ class MujocoTruth:
         wet = depth > 0.0
         w = world.surface_speed(s.river, depth)
         current = np.stack([np.zeros_like(w), -w], axis=-1)
-        return pos, heading, measured_speed(d.qvel[self._veh_lin], heading, current, wet), wet
+        self._planar_key = key
+        self._planar_val = (pos, heading, measured_speed(d.qvel[self._veh_lin], heading, current, wet), wet)
+        return self._planar_val
 
     def vehicle_states(self) -> FloatArray:
         pos, heading, v, _ = self._planar()
@@ -419,7 +430,8 @@ class MujocoTruth:
         g = -float(m.opt.gravity[2])
         self._park_wrench = np.zeros((self._parked.size, 6))
         self._park_wrench[:, 2] = g * m.body_subtreemass[self._parked]
-        mujoco.mj_forward(m, d)
+        mujoco.mj_forward(m, d)  # xpos of every body now that of qpos (a step leaves it one behind)
+        self._planar_key = None
 
     def _check(self, update: int) -> None:
         """Raise :class:`PhysicsError` after a fatal MuJoCo warning or a non-finite state."""
@@ -449,6 +461,9 @@ class MujocoTruth:
         d_end = world.depth_ref_walk(d_start, s.river.depth_walk_var_m2, self._rng)
         rate_before, rate = self.water.level_rate_mps, (d_end - d_start) / period
         d = self.data
+        if len(self._vic):  # the turbulent perturbation at the middle of each hold
+            mids = (np.arange(self._n_updates) + 0.5) / self._n_updates
+            turb = self._u0 + self._du * mids[:, None, None]
         for u in range(self._n_updates):
             # The water rises with its surface; its vertical speed changes over the first hold.
             self.water.level_rate_mps = 0.5 * (rate_before + rate) if u == 0 else rate
@@ -457,9 +472,9 @@ class MujocoTruth:
             # (sensing, rendering) ends the hold at its end value.
             level = d_start + (d_end - d_start) * (u + 0.5) / self._n_updates
             d.mocap_pos[self._water_mocap, 2] = d_start + (d_end - d_start) * (u + 1) / self._n_updates
-            if len(self._vic):  # the turbulent perturbation at the middle of this hold
-                self.water.water_velocity_mps[self._nv:] = self._u0 + self._du * ((u + 0.5) / self._n_updates)
-            self.water.apply(d, level, self._lead_s)
+            if len(self._vic):
+                self.water.water_velocity_mps[self._nv:] = turb[u]
+            self.water.apply(d, level, self._lead_s, wrench=False)
             if self._fast:
                 self._update_compiled(level, u * dt_update, dt_update)
             else:
@@ -535,8 +550,9 @@ class MujocoTruth:
                 self._du = self.turbulence.step(self._u0, period, self._rng) - self._u0
             self.water.water_accel_mps2[self._nv:] = self._du / period
         pos, heading, v, wet = self._planar()
+        wet = wet.copy()  # the controller keeps it: not the array :meth:`_planar` reuses
         self._wet_l = wet.tolist()
-        self._wet_a = np.ascontiguousarray(wet, dtype=bool)
+        self._wet_a = wet
         self.controller.set_command(controls, np.column_stack([pos[:, 0], pos[:, 1], v, heading]),
                                     self._d_ref, wet)
 

@@ -506,17 +506,19 @@ class WaterForces:
         (:func:`aavsim.world.surface_speed`; the current is (0, −w))."""
         return world.surface_speed(self.river, world.river_depth(self.terrain, p, None, depth_ref_m))
 
-    def apply(self, data: object, depth_ref_m: float, lead_s: float = 0.0) -> FloatArray:
+    def apply(self, data: object, depth_ref_m: float, lead_s: float = 0.0,
+              wrench: bool = True) -> FloatArray | None:
         """Compute the water forces from ``data`` (an ``mujoco.MjData``) and write them into
-        ``data.xfrc_applied`` for the floating bodies; returns the (B, 6) wrench.
+        ``data.xfrc_applied`` for the floating bodies; returns the (B, 6) wrench (a copy), or
+        ``None`` without ``wrench`` (the stepping loop, which only needs them written).
         ``lead_s``: see :meth:`compute`."""
         d: Any = data
         if not self.compiled:
-            wrench = self.compute_scalar(d.xpos, d.xmat, d.xipos, d.qvel, depth_ref_m, lead_s)
-            d.xfrc_applied[self.body_ids] = wrench
-            return wrench
+            out = self.compute_scalar(d.xpos, d.xmat, d.xipos, d.qvel, depth_ref_m, lead_s)
+            d.xfrc_applied[self.body_ids] = out
+            return out if wrench else None
         self._run(d.xpos, d.xmat, d.xipos, d.qvel, depth_ref_m, lead_s, d.xfrc_applied)
-        return np.asarray(d.xfrc_applied[self.body_ids])
+        return np.asarray(d.xfrc_applied[self.body_ids]) if wrench else None
 
 
 __all__ = ["FloatingBody", "WaterForces", "WaterParams", "submerged_box"]
