@@ -474,7 +474,7 @@ class MujocoTruth:
             d.mocap_pos[self._water_mocap, 2] = d_start + (d_end - d_start) * (u + 1) / self._n_updates
             if len(self._vic):
                 self.water.water_velocity_mps[self._nv:] = turb[u]
-            self.water.apply(d, level, self._lead_s, wrench=False)
+            self.water.apply(d, level, self._lead_s)
             if self._fast:
                 self._update_compiled(level, u * dt_update, dt_update)
             else:

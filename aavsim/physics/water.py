@@ -506,19 +506,15 @@ class WaterForces:
         (:func:`aavsim.world.surface_speed`; the current is (0, −w))."""
         return world.surface_speed(self.river, world.river_depth(self.terrain, p, None, depth_ref_m))
 
-    def apply(self, data: object, depth_ref_m: float, lead_s: float = 0.0,
-              wrench: bool = True) -> FloatArray | None:
+    def apply(self, data: object, depth_ref_m: float, lead_s: float = 0.0) -> None:
         """Compute the water forces from ``data`` (an ``mujoco.MjData``) and write them into
-        ``data.xfrc_applied`` for the floating bodies; returns the (B, 6) wrench (a copy), or
-        ``None`` without ``wrench`` (the stepping loop, which only needs them written).
+        ``data.xfrc_applied`` for the floating bodies (:meth:`compute` returns them instead).
         ``lead_s``: see :meth:`compute`."""
         d: Any = data
         if not self.compiled:
-            out = self.compute_scalar(d.xpos, d.xmat, d.xipos, d.qvel, depth_ref_m, lead_s)
-            d.xfrc_applied[self.body_ids] = out
-            return out if wrench else None
+            d.xfrc_applied[self.body_ids] = self.compute_scalar(d.xpos, d.xmat, d.xipos, d.qvel, depth_ref_m, lead_s)
+            return
         self._run(d.xpos, d.xmat, d.xipos, d.qvel, depth_ref_m, lead_s, d.xfrc_applied)
-        return np.asarray(d.xfrc_applied[self.body_ids]) if wrench else None
 
 
 __all__ = ["FloatingBody", "WaterForces", "WaterParams", "submerged_box"]
