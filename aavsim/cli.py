@@ -1,4 +1,4 @@
-"""The ``aavsim`` command line: ``run``, ``scenarios``, ``planners``, ``view``, ``campaign``.
+"""The ``aavsim`` command line: ``run``, ``scenarios``, ``planners``, ``view``, ``terrain``, ``campaign``.
 
 Every :class:`~aavsim.errors.AavsimError`, every command-line mistake (unknown option, bad
 number, unknown command) and every refusal of the operating system (:class:`OSError`: a full
@@ -90,7 +90,7 @@ CAMPAIGN_FILES = ("campaign.json", "results.csv", "campaign.lock")
 def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("episode")
     g.add_argument("--scenario", default="I",
-                   help="built-in scenario name (I, II, III) or a path to a scenario .toml "
+                   help="built-in scenario name (see `aavsim scenarios`) or a path to a scenario .toml "
                         "(default: I)")
     g.add_argument("--planner", default="nbo", help="planner name, see `aavsim planners` "
                                                     "(default: nbo)")
@@ -186,6 +186,18 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
                       help="address the viewer listens on (default: 127.0.0.1, this machine only; "
                            "0.0.0.0 for every interface)")
     view.set_defaults(func=cmd_view)
+
+    ter = sub.add_parser("terrain", help="write a scenario's terrain as a GeoTIFF and its river as GeoJSON",
+                         description="Write the scenario's terrain grid (sampled every physics."
+                                     "heightfield_cell_m) as a float64 GeoTIFF, north up, pixel centres "
+                                     "on the grid's nodes, in the scenario's (p, q) metres, and the river's "
+                                     "centreline as GeoJSON beside it (same name, .geojson). A scenario "
+                                     "with [terrain] kind = \"heightmap\", file = the GeoTIFF and [river] "
+                                     "centreline_file = the GeoJSON reads back the same world.")
+    ter.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or a scenario .toml")
+    ter.add_argument("--out", type=Path, required=True, metavar="FILE.tif", help="the GeoTIFF to write")
+    ter.add_argument("--overwrite", action="store_true", help="replace FILE.tif and its .geojson")
+    ter.set_defaults(func=cmd_terrain)
 
     camp = sub.add_parser("campaign", help="many episodes: Monte Carlo and robustness sweeps",
                           description="Run a grid of scenarios x planners x seeds (x sweeps).")
@@ -420,9 +432,9 @@ def _human_summary(summary: dict[str, Any], result: Any, files: list[Path]) -> s
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
     """``aavsim scenarios``: the built-in scenarios with their sizes."""
-    from aavsim.config import builtin_scenario_names, load_scenario
+    from aavsim.config import builtin_scenario_header, builtin_scenario_names
 
-    rows = [load_scenario(n) for n in builtin_scenario_names()]
+    rows = [builtin_scenario_header(n) for n in builtin_scenario_names()]
     width = max(len(s.name) for s in rows)
     for s in rows:
         print(f"{s.name:<{width}}  {s.n_vehicles} vehicles, {s.n_targets} targets  "
@@ -451,6 +463,31 @@ def cmd_planners(args: argparse.Namespace) -> int:
             opts = ", ".join(f"{f.name}={getattr(config, f.name)!r}"
                              for f in dataclasses.fields(config))
             print(f"{'':<8}  options (defaults): {opts}")
+    return 0
+
+
+def cmd_terrain(args: argparse.Namespace) -> int:
+    """``aavsim terrain SCENARIO --out dem.tif``: the scenario's terrain and river, as files."""
+    from aavsim.config import load_scenario
+    from aavsim.worldgrid import terrain_grid
+
+    out: Path = args.out
+    if out.suffix.lower() not in (".tif", ".tiff"):
+        raise ConfigError("--out", str(out), "expected a GeoTIFF path ending in .tif or .tiff")
+    line = out.with_suffix(".geojson")
+    for path in (out, line):
+        if path.exists() and not args.overwrite:
+            raise ConfigError("--out", str(path), "exists; give --overwrite to replace it")
+    if not out.parent.is_dir():
+        raise ConfigError("--out", str(out), f"no such folder {str(out.parent)!r}")
+    grid = terrain_grid(load_scenario(args.scenario))
+    from aavsim import terrain_io
+
+    terrain_io.write_geotiff(out, grid.p_nodes, grid.q_nodes, grid.z)
+    terrain_io.write_centreline_geojson(line, grid.centreline_m)
+    ny, nx = grid.shape
+    print(f"wrote {out} ({nx} x {ny} nodes every {grid.cell_m:g} m, p {grid.p_nodes[0]:g}..{grid.p_nodes[-1]:g} m, "
+          f"q {grid.q_nodes[0]:g}..{grid.q_nodes[-1]:g} m) and {line} ({len(grid.centreline_m)} stations)")
     return 0
 
 

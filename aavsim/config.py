@@ -22,8 +22,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
-from aavsim import world
+from aavsim import worldgrid
 from aavsim.errors import ConfigError, UnknownNameError
+from aavsim.terrain import TerrainGrid
 
 C = TypeVar("C")
 
@@ -62,8 +63,9 @@ MAX_STEPS = 100_000
 #: Largest |coordinate| of the map (m): a flood-rescue area, and float64 positions keep
 #: sub-millimetre resolution at this range.
 MAX_MAP_M = 100_000.0
-#: Most samples of the MuJoCo terrain heightfield (float32 in the model, float64 while built).
-MAX_HFIELD_SAMPLES = 4_000_000
+#: Most samples of the MuJoCo terrain heightfield (float32 in the model, float64 while built), the
+#: terrain grid's limit.
+MAX_HFIELD_SAMPLES = worldgrid.MAX_GRID_SAMPLES
 #: Fastest surface current eq (1) may give at the river's deepest point (m/s); the fastest
 #: measured river currents are below 10 m/s.
 MAX_CURRENT_MPS = 20.0
@@ -79,14 +81,72 @@ class EpisodeConfig:
     rescue_radius_m: float = _f(5.0, lo=0.0, hi=MAX_MAP_M, lo_open=True)
 
 
+#: The terrain kinds (``[terrain] kind``): the paper's two planes, a raster, a procedural valley.
+TERRAIN_KINDS = ("valley", "heightmap", "procedural")
+#: The map of the paper's V when a scenario names none (m).
+V_P_RANGE_M = (-100.0, 100.0)
+V_Q_RANGE_M = (-400.0, 150.0)
+#: Placeholder of a range the scenario leaves to its terrain (a raster's extent, the V's map).
+UNSET_RANGE = (math.nan, math.nan)
+
+
+@dataclass(frozen=True)
+class ProceduralConfig:
+    """A seeded river valley (``kind = "procedural"``, :mod:`aavsim.procedural`).
+
+    The channel meanders as Langbein & Leopold's sine-generated curve (arc wavelength, maximum
+    deflection angle); a floodplain, valley walls, bluffs on the inside of each bend and a
+    low-amplitude opensimplex roughness complete it. The same seed gives the same grid.
+    """
+
+    seed: int = _f(0, lo=0, hi=2**31 - 1)
+    centre_p_m: float = _f(0.0, lo=-MAX_MAP_M, hi=MAX_MAP_M, doc="east position of the channel's upstream end")
+    valley_gradient: float = _f(0.002, lo=0.0, hi=0.1, doc="down-valley slope (m/m)", why_hi="a torrent")
+    wavelength_m: float = _f(300.0, lo=10.0, hi=MAX_MAP_M, doc="the meanders' arc wavelength")
+    max_deflection_rad: float = _f(1.0, lo=0.0, hi=2.0, doc="the channel's largest angle to the valley axis",
+                                   why_hi="past 2 rad the sine-generated curve crosses itself")
+    channel_width_m: float = _f(30.0, lo=2.0, hi=1000.0)
+    channel_depth_m: float = _f(4.0, lo=0.1, hi=100.0, doc="bed below the floodplain at the channel's middle")
+    floodplain_width_m: float = _f(40.0, lo=0.0, hi=MAX_MAP_M, doc="beyond each channel bank")
+    floodplain_cross_slope: float = _f(0.02, lo=0.0, hi=1.0, doc="rise per metre away from the channel (m/m)")
+    wall_slope: float = _f(0.3, lo=0.0, hi=10.0, doc="the valley walls' slope (m/m)", why_hi="84 degrees")
+    wall_height_m: float = _f(15.0, lo=0.0, hi=1000.0, doc="wall top above the floodplain's edge")
+    bluff_height_m: float = _f(6.0, lo=0.0, hi=200.0, doc="bluff peak above the floodplain (inside of bends)")
+    bluff_radius_m: float = _f(15.0, lo=1.0, hi=1000.0)
+    roughness_amplitude_m: float = _f(0.3, lo=0.0, hi=10.0, doc="opensimplex noise amplitude")
+    roughness_wavelength_m: float = _f(40.0, lo=1.0, hi=MAX_MAP_M, doc="the noise's feature size")
+
+
 @dataclass(frozen=True)
 class TerrainConfig:
-    """V-valley terrain: ``z = slope_west·(−p)`` for p < 0, ``slope_east·p`` for p ≥ 0."""
+    """The terrain: the paper's V-valley by default, a raster, or a procedural river valley.
+
+    ``valley``: ``z = slope_west·(−p)`` for p < 0, ``slope_east·p`` for p ≥ 0 (exact planes).
+    ``heightmap``: a raster read with rasterio (``file``, relative to the scenario file;
+    ``origin_m`` the raster coordinates of p = q = 0); the map is the whole raster unless
+    ``p_range_m``/``q_range_m`` crop it. ``procedural``: :class:`ProceduralConfig`'s valley over
+    the map. Grids are sampled every ``physics.heightfield_cell_m`` (bilinear).
+
+    ``grid`` is the resolved :class:`~aavsim.terrain.TerrainGrid` of a non-valley kind (built when
+    the scenario is loaded, with the river's centreline; ``None`` for the V), compared through
+    ``grid_digest``.
+    """
 
     slope_west: float = _f(0.1, lo=0.0, hi=10.0, lo_open=True, why_hi="10 is an 84 degree bank")
     slope_east: float = _f(0.1, lo=0.0, hi=10.0, lo_open=True, why_hi="10 is an 84 degree bank")
-    p_range_m: tuple[float, float] = (-100.0, 100.0)
-    q_range_m: tuple[float, float] = (-400.0, 150.0)
+    p_range_m: tuple[float, float] = V_P_RANGE_M
+    q_range_m: tuple[float, float] = V_Q_RANGE_M
+    kind: str = _f("valley", choices=TERRAIN_KINDS)
+    file: Path | None = None
+    origin_m: tuple[float, float] = (0.0, 0.0)
+    procedural: ProceduralConfig = ProceduralConfig()
+    grid: TerrainGrid | None = field(default=None, compare=False, repr=False)
+    grid_digest: str = ""
+
+    @property
+    def analytic(self) -> bool:
+        """Whether this is the paper's V (analytic kernels), not a grid."""
+        return self.grid is None
 
 
 @dataclass(frozen=True)
@@ -99,6 +159,11 @@ class RiverConfig:
     c2: float = _f(1.0, lo=-100.0, hi=100.0, doc="see the cross-field rule on the current")
     depth_walk_var_m2: float = _f(0.01, lo=0.0, hi=100.0, doc="U_riv, per step",
                                   why_hi="a 10 m standard deviation per step")
+    centreline_m: tuple[tuple[float, float], ...] | None = _f(
+        None, doc="the channel's centreline [[p, q], ...], upstream first; default: the V's floor, the "
+        "procedural valley's own channel, or traced from a raster by flow routing")
+    #: a GeoJSON LineString of the centreline (relative to the scenario file), e.g. `aavsim terrain`'s
+    centreline_file: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -128,6 +193,8 @@ class SensorConfig:
     depth_var_m2: float = _f(0.05, lo=0.0, hi=1e6, lo_open=True, why_hi="a 1 km standard deviation")
     sink_prob: float = _f(0.1, lo=0.0, hi=1.0)
     sink_steps: tuple[int, int] = (1, 3)
+    mast_height_m: float = _f(2.0, lo=0.0, hi=100.0, doc="sensor height above the chassis (ray sensing)",
+                              why_hi="a mast, not a tower")
 
 
 @dataclass(frozen=True)
@@ -234,7 +301,7 @@ class Scenario:
 
 
 _LIST_ITEM_TYPES: dict[str, type] = {"vehicles": VehicleStart, "targets": TargetStart}
-_NOT_KEYS = {"source"}
+_NOT_KEYS = {"source", "grid", "grid_digest"}
 
 
 def _type_name(t: Any) -> str:
@@ -289,6 +356,10 @@ def _convert_tuple(typ: Any, value: Any, where: str, fld: str, name: str) -> tup
         if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
             raise ConfigError(where, fld, f"expected a list of strings, got {value!r}")
         return tuple(value)
+    if len(args) == 2 and args[1] is Ellipsis and typing.get_origin(args[0]) is tuple:
+        if not isinstance(value, list):
+            raise ConfigError(where, fld, f"expected an array of [p, q] points, got {value!r}")
+        return tuple(_convert_tuple(args[0], v, where, f"{fld}[{i}]", name) for i, v in enumerate(value))
     if len(args) == 2 and args[1] is Ellipsis:
         item_cls = _LIST_ITEM_TYPES[name]
         if not isinstance(value, list):
@@ -336,15 +407,17 @@ def _convert(typ: Any, value: Any, base: Any, meta: Mapping[str, Any], where: st
 
 
 def _check_map(s: Scenario) -> None:
-    """The map's ranges: bounded, the valley floor (p = 0) inside, south below north."""
+    """The map's ranges: bounded, south below north, and for the V its floor (p = 0) inside."""
     where = s.source
     (p0, p1), (q0, q1) = s.terrain.p_range_m, s.terrain.q_range_m
     for name, rng in (("terrain.p_range_m", (p0, p1)), ("terrain.q_range_m", (q0, q1))):
         if max(abs(v) for v in rng) > MAX_MAP_M:
             raise ConfigError(where, name, f"expected [min, max] within ±{MAX_MAP_M:g} m (a flood-rescue "
                               f"area), got {list(rng)}")
-    if not p0 < 0.0 < p1:
+    if s.terrain.kind == "valley" and not p0 < 0.0 < p1:
         raise ConfigError(where, "terrain.p_range_m", f"expected [min, max] with min < 0 < max, got {[p0, p1]}")
+    if not p0 < p1:
+        raise ConfigError(where, "terrain.p_range_m", f"expected [min, max] with min < max, got {[p0, p1]}")
     if not q0 < q1:
         raise ConfigError(where, "terrain.q_range_m", f"expected [min, max] with min < max, got {[q0, q1]}")
 
@@ -373,17 +446,28 @@ def _check_starts(s: Scenario) -> None:
                                   f"expected a position inside the map [{q0:g}, {q1:g}] m, got {it.q_m:g}")
 
 
-def _check_consistency(s: Scenario) -> None:
-    """Cross-field rules that a single field's range cannot express."""
+def _check_consistency(s: Scenario) -> Scenario:
+    """Cross-field rules that a single field's range cannot express; resolves the terrain (the
+    map's default extent and, for a grid kind, its :class:`~aavsim.terrain.TerrainGrid`)."""
+    s = worldgrid.resolve(s)
     _check_map(s)
     lo, hi = s.sensor.sink_steps
     if not 1 <= lo <= hi:
         raise ConfigError(s.source, "sensor.sink_steps", f"expected [min, max] with 1 <= min <= max, got {[lo, hi]}")
     _check_starts(s)
-    d_ref = s.river.depth_ref_m
     _check_current(s)
+    _check_victims_on_the_v(s)
+    worldgrid.check_starts(s)
+    return s
+
+
+def _check_victims_on_the_v(s: Scenario) -> None:
+    """On the paper's V: every victim starts in the river (terrain below d_ref)."""
+    if s.terrain.grid is not None:
+        return
+    d_ref = s.river.depth_ref_m
     for i, t in enumerate(s.targets):
-        z = float(world.elevation(s.terrain, t.p_m))
+        z = -s.terrain.slope_west * t.p_m if t.p_m < 0.0 else s.terrain.slope_east * t.p_m
         if z >= d_ref:
             raise ConfigError(s.source, f"targets[{i}].p_m",
                               f"expected a victim in the river (terrain below depth_ref_m = {d_ref:g} m), "
@@ -432,15 +516,23 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<dict>",
                        base: Scenario | None = None) -> Scenario:
     """Validate a parsed TOML mapping into a :class:`Scenario` on top of ``base`` (defaults)."""
     s = _build(Scenario, data, base or Scenario(), source, "")
-    s = dataclasses.replace(s, source=source)
-    _check_consistency(s)
-    return s
+    s = dataclasses.replace(s, source=source, terrain=_unresolved(s.terrain, data, fresh=base is None))
+    return _check_consistency(s)
 
 
 def builtin_scenario_names() -> list[str]:
     """Names of the scenarios that ship with the package (I, II, III)."""
     files = importlib.resources.files("aavsim.scenarios")
     return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
+
+
+def builtin_scenario_header(name: str) -> Scenario:
+    """A built-in scenario's fields as written, checked field by field but not resolved (no
+    terrain grid built: listing the scenarios stays fast)."""
+    res = importlib.resources.files("aavsim.scenarios") / f"{name}.toml"
+    data = tomllib.loads(res.read_text(encoding="utf-8"))
+    out: Scenario = _build(Scenario, data, Scenario(), f"{name}.toml", "")
+    return out
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -495,15 +587,30 @@ def with_overrides(s: Scenario, overrides: Mapping[str, Any], source: str = "--s
                 raise ConfigError(source, dotted, "conflicts with another override")
         node[parts[-1]] = value
     out = _build(Scenario, data, s, source, "")
-    out = dataclasses.replace(out, source=source)
-    _check_consistency(out)
+    out = dataclasses.replace(out, source=source, terrain=_unresolved(out.terrain, data, fresh=False))
+    out = _check_consistency(out)
     return dataclasses.replace(out, source=s.source)
 
 
+def _unresolved(t: TerrainConfig, data: Mapping[str, Any], fresh: bool) -> TerrainConfig:
+    """``t`` without its grid, and for a grid kind with the map ranges that ``data`` does not
+    name marked unset (the terrain's own extent fills them), when the map is built anew: from
+    the defaults (``fresh``) or after an override of ``terrain.kind`` or ``terrain.file``."""
+    given = data.get("terrain", {})
+    given = given if isinstance(given, Mapping) else {}
+    anew = t.kind != "valley" and (fresh or "file" in given or "kind" in given)
+    p_rng = UNSET_RANGE if anew and "p_range_m" not in given else t.p_range_m
+    q_rng = UNSET_RANGE if anew and "q_range_m" not in given else t.q_range_m
+    return dataclasses.replace(t, grid=None, grid_digest="", p_range_m=p_rng, q_range_m=q_rng)
+
+
 def scenario_to_dict(s: Scenario) -> dict[str, Any]:
-    """Plain-data view of a scenario (for summaries and logs)."""
-    d = dataclasses.asdict(s)
+    """Plain-data view of a scenario (for summaries and logs); a grid appears as its digest."""
+    d = dataclasses.asdict(dataclasses.replace(s, terrain=dataclasses.replace(s.terrain, grid=None)))
     d.pop("source", None)
+    d["terrain"].pop("grid", None)
+    if s.terrain.file is not None:
+        d["terrain"]["file"] = str(s.terrain.file)
     return d
 
 

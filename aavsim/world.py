@@ -15,6 +15,12 @@ River depth and surface speed, eq (1), flowing toward −q::
     w(p, q) = max(0, C1 · (ln d + C2))     (0 where d = 0)
     current = (w^x, w^y) = (0, −w)
 
+Every other terrain (a raster, a procedural valley, the V with a river along another channel) is a
+grid, ``terrain.grid`` (:mod:`aavsim.terrain`): the depth is the level at the nearest channel
+station minus the ground, where the water reaches, and the current runs along the channel's
+tangent there at eq (1)'s speed. Each function below takes either; ``grid`` arguments of the
+kernels are ``None`` for the V.
+
 Reference-depth random walk, eq (4): ``d_ref[k+1] = d_ref[k] + o,  o ~ N(0, U_riv)``.
 
 Vehicle state ``s = (p, q, v, θ)``, control ``a = (f, φ)``, eqs (19)–(21)::
@@ -51,15 +57,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from functools import cached_property, lru_cache
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from aavsim import fmath
-
-if TYPE_CHECKING:  # config imports this module at run time; the dataclasses are only annotations
-    from aavsim.config import RiverConfig, Scenario, TerrainConfig, VehicleConfig
+from aavsim.config import RiverConfig, Scenario, TerrainConfig, VehicleConfig
+from aavsim.terrain import TerrainGrid
 
 FloatArray = NDArray[np.float64]
 
@@ -99,6 +104,11 @@ class WorldModel:
             c2=s.river.c2 * s.planner_model.river_c2_factor,
         )
         return cls(s.terrain, r, s.vehicle, s.episode.step_s)
+
+    @property
+    def grid(self) -> TerrainGrid | None:
+        """The terrain grid (None on the paper's V, whose analytic kernels run)."""
+        return self.terrain.grid
 
     @cached_property
     def constants(self) -> KinematicConstants:
@@ -194,15 +204,36 @@ def surface_speed_kernel(c1_mps: float, c2: float, depth_m: FloatArray) -> Float
 
 
 def elevation(terrain: TerrainConfig, p: ArrayLike, q: ArrayLike | None = None) -> FloatArray:
-    """Terrain height z (m) at east position ``p`` (m); the valley does not vary with ``q``."""
+    """Terrain height z (m) at (p, q); the V does not vary with ``q`` (which may then be None)."""
+    if terrain.grid is not None:
+        return terrain.grid.elevation(p, _q_of(p, q))
     p = np.asarray(p, dtype=float)
     return np.where(p < 0.0, -terrain.slope_west * p, terrain.slope_east * p)
 
 
+def _q_of(p: ArrayLike, q: ArrayLike | None) -> ArrayLike:
+    if q is None:
+        raise ValueError("a grid terrain varies with q: pass the north positions")
+    return q
+
+
 def river_depth(terrain: TerrainConfig, p: ArrayLike, q: ArrayLike | None,
                 d_ref: ArrayLike) -> FloatArray:
-    """Water depth d = max(0, d_ref − z) in metres (broadcasts ``p`` with ``d_ref``)."""
+    """Water depth in metres (broadcasts ``p``, ``q`` with ``d_ref``): on the V
+    d = max(0, d_ref − z); on a grid the level at the nearest station minus z where it floods."""
+    if terrain.grid is not None:
+        return terrain.grid.depth(p, _q_of(p, q), d_ref)
     return np.maximum(0.0, np.asarray(d_ref, dtype=float) - elevation(terrain, p, q))
+
+
+def height_above_bed(terrain: TerrainConfig, p: ArrayLike, q: ArrayLike | None) -> FloatArray:
+    """Ground height above the local channel bed (m): the depth is ``d_ref`` minus it where the
+    water reaches; z on the V (its bed is 0)."""
+    if terrain.grid is not None:
+        from aavsim import terrain as grids
+
+        return grids.sample(terrain.grid, grids.E, p, _q_of(p, q))
+    return elevation(terrain, p, q)
 
 
 def in_river(terrain: TerrainConfig, p: ArrayLike, q: ArrayLike | None, d_ref: ArrayLike) -> NDArray[np.bool_]:
@@ -217,8 +248,12 @@ def surface_speed(river: RiverConfig, depth: ArrayLike) -> FloatArray:
 
 def current_velocity(terrain: TerrainConfig, river: RiverConfig, p: ArrayLike, q: ArrayLike | None,
                      d_ref: ArrayLike) -> FloatArray:
-    """Surface current (w^x, w^y) = (0, −w) in m/s, stacked on a last axis of size 2."""
+    """Surface current (w^x, w^y) in m/s, stacked on a last axis of size 2: (0, −w) on the V,
+    w along the channel's downstream tangent on a grid."""
     w = surface_speed(river, river_depth(terrain, p, q, d_ref))
+    if terrain.grid is not None:
+        tan = terrain.grid.tangent(*np.broadcast_arrays(np.asarray(p, dtype=float), np.asarray(_q_of(p, q))))
+        return tan * w[..., None]
     return np.stack([np.zeros_like(w), -w], axis=-1)
 
 
@@ -249,29 +284,52 @@ def clip_controls(control: ArrayLike, bounds: ArrayLike) -> FloatArray:
 
 def medium_kernel(k: KinematicConstants, p: FloatArray, d_ref: FloatArray | float
                   ) -> tuple[NDArray[np.bool_], FloatArray]:
-    """Whether each position is in the river and the surface speed w there (eq 1), m/s."""
+    """Whether each position is in the river and the surface speed w there (eq 1), m/s (the V)."""
     sw, se = k.slope_west, k.slope_east
     z = np.abs(p) * sw if sw == se else np.where(p < 0.0, -sw * p, se * p)
     depth = d_ref - z
     return depth > 0.0, surface_speed_kernel(k.c1_mps, k.c2, depth)
 
 
+def medium_grid(k: KinematicConstants, grid: TerrainGrid, p: FloatArray, q: FloatArray, d_ref: FloatArray | float
+                ) -> tuple[NDArray[np.bool_], FloatArray, FloatArray]:
+    """On a grid terrain: whether each position is in the river and the current (w^x, w^y) (m/s)."""
+    depth = grid.depth(p, q, d_ref)
+    w = surface_speed_kernel(k.c1_mps, k.c2, depth)
+    tan = grid.tangent(p, q)
+    return depth > 0.0, w * tan[..., 0], w * tan[..., 1]
+
+
+def medium_any(k: KinematicConstants, grid: TerrainGrid | None, p: FloatArray, q: FloatArray,
+               d_ref: FloatArray | float) -> tuple[NDArray[np.bool_], FloatArray, FloatArray]:
+    """:func:`medium_kernel` (the V, current (0, −w)) or :func:`medium_grid`: wet, w^x, w^y."""
+    if grid is None:
+        wet, w = medium_kernel(k, p, d_ref)
+        return wet, np.zeros_like(w), -w
+    return medium_grid(k, grid, p, q, d_ref)
+
+
 def step_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArray, th: FloatArray,
-                f: FloatArray | float, phi: FloatArray | float, wet: NDArray[np.bool_], w: FloatArray
-                ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+                f: FloatArray | float, phi: FloatArray | float, wet: NDArray[np.bool_], w: FloatArray,
+                wx: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Eqs (19)/(21) on arrays: the next ``(p, q, v, θ)`` under controls inside the box.
 
     Args:
         k: the step's constants.
         p, q: positions (m); v: speed (m/s); th: heading (rad); any common shape.
         f, phi: acceleration (m/s²) and steering (rad), already inside the medium's box.
-        wet: whether each vehicle is in the river; w: the surface speed there (m/s).
+        wet: whether each vehicle is in the river; w: the surface speed there (m/s), flowing
+            toward −q (the V), or with ``wx`` given the current's (w^x, w^y) = (wx, w).
     """
     T = k.step_s
     vT = v * T
     p1 = p + vT * np.cos(th)
     q1 = q + vT * np.sin(th)
-    q1 -= w * T
+    if wx is None:
+        q1 -= w * T
+    else:
+        p1 += wx * T
+        q1 += w * T
     v1, f_applied = applied_speed(v, f, phi, np.where(wet, k.speed_water_mps, k.speed_land_mps), T)
     th1 = th - k.turn_gain_s2pm * f_applied * np.sin(phi)
     return p1, q1, v1, th1
@@ -312,16 +370,20 @@ def heading_change(v: FloatArray, f: FloatArray | float, phi: FloatArray | float
 
 
 def step_normalised_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArray,
-                           th: FloatArray, uf: ArrayLike, uphi: ArrayLike, d_ref: FloatArray | float
-                           ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+                           th: FloatArray, uf: ArrayLike, uphi: ArrayLike, d_ref: FloatArray | float,
+                           grid: TerrainGrid | None = None) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """:func:`step_kernel` under normalised controls ``u ∈ [−1, 1]²`` scaled to the medium's box.
 
     ``f = u_f · f_max(medium)``, ``φ = u_φ · φ_max(medium)``: every control is feasible.
     """
-    wet, w = medium_kernel(k, p, d_ref)
+    if grid is None:
+        wet, w = medium_kernel(k, p, d_ref)
+        wx = None
+    else:
+        wet, wx, w = medium_grid(k, grid, p, q, d_ref)
     f = np.multiply(uf, np.where(wet, k.accel_water_mps2, k.accel_land_mps2))
     phi = np.multiply(uphi, np.where(wet, k.steer_water_rad, k.steer_land_rad))
-    return step_kernel(k, p, q, v, th, f, phi, wet, w)
+    return step_kernel(k, p, q, v, th, f, phi, wet, w, wx)
 
 
 def vehicle_step(state: ArrayLike, control: ArrayLike, d_ref: ArrayLike, terrain: TerrainConfig,
@@ -340,8 +402,12 @@ def vehicle_step(state: ArrayLike, control: ArrayLike, d_ref: ArrayLike, terrain
         return np.broadcast_to(np.asarray(x, dtype=float), shape).reshape(-1)
 
     p, q, v, th = (flat(s[..., i]) for i in range(4))
-    wet, w = medium_kernel(k, p, flat(d_ref))
-    nxt = step_kernel(k, p, q, v, th, flat(c[..., 0]), flat(c[..., 1]), wet, w)
+    if terrain.grid is None:
+        wet, w = medium_kernel(k, p, flat(d_ref))
+        wx = None
+    else:
+        wet, wx, w = medium_grid(k, terrain.grid, p, q, flat(d_ref))
+    nxt = step_kernel(k, p, q, v, th, flat(c[..., 0]), flat(c[..., 1]), wet, w, wx)
     return np.stack(nxt, axis=-1).reshape(*shape, 4)
 
 

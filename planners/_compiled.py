@@ -6,7 +6,8 @@ reference that runs when ``planners.objectives.COMPILED`` is false, so plans are
 (``tests/test_planner_kernels.py`` checks every kernel and whole planning steps):
 
 - rollouts of eqs (19)/(21) (``objectives.candidate_paths``: :func:`rollout_planar`,
-  :func:`rollout_q`) and eq (18)'s indicator count + distance cost-to-go
+  :func:`rollout_q` on the paper's V, :func:`rollout_grid` on a grid terrain, whose bilinear
+  lookups are :mod:`aavsim._terrain_kernels`') and eq (18)'s indicator count + distance cost-to-go
   (``objectives.path_objective``: :func:`distance_objective`);
 - greedy, eq (22): the target distances, the tie-break keys and the coordinate descent
   (``greedy._candidates``, ``_coordinate_descent``: :func:`greedy_targets`, :func:`greedy_descent`)
@@ -46,6 +47,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+
+from aavsim._terrain_kernels import bilinear, depth_at
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -731,3 +734,48 @@ def pursuit_time(kc: FloatArray, d_ref: float, radius: float, p0: FloatArray, q0
             prev = d
         out[e] = t if t >= 0.0 else steps + (prev - radius) / close_step
     return out
+
+
+@njit(cache=True, nogil=True)
+def _grid_medium(kc: FloatArray, layers: FloatArray, geom: FloatArray, p: float, q: float, d_ref: float
+                 ) -> tuple[bool, float, float]:  # pragma: no cover - compiled
+    """``aavsim.world.medium_grid`` at one point: wet, and the current (w^x, w^y) (m/s)."""
+    depth = depth_at(layers, geom, p, q, d_ref)
+    w = np_max(kc[2] * (math.log(np_max(depth, 1e-300)) + kc[3]), 0.0) * (1.0 if depth > 0.0 else 0.0)
+    tp = bilinear(layers[3], geom, p, q)
+    tq = bilinear(layers[4], geom, p, q)
+    n = np.hypot(tp, tq)
+    n = n if n > 0.0 else 1.0
+    return depth > 0.0, w * (tp / n), w * (tq / n)
+
+
+@njit(cache=True, nogil=True)
+def rollout_grid(kc: FloatArray, layers: FloatArray, geom: FloatArray, state0: FloatArray, u: FloatArray,
+                 d_ref: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:  # pragma: no cover
+    """``planners.objectives.candidate_paths_numpy`` on a grid terrain: H steps of
+    ``aavsim.world.step_normalised_kernel`` (the current along the channel's tangent) under u,
+    then a zero-control move; returns p, q (H+1, V, C), the final θ and v (V, C)."""
+    nv, nc, h = u.shape[0], u.shape[1], u.shape[2]
+    P = np.empty((h + 1, nv, nc))
+    Q = np.empty((h + 1, nv, nc))
+    TH = np.empty((nv, nc))
+    V = np.empty((nv, nc))
+    T = kc[10]
+    for a in range(nv):
+        for c in range(nc):
+            p, q, v, th = state0[a, 0], state0[a, 1], state0[a, 2], state0[a, 3]
+            for k in range(h + 1):
+                wet, wx, wy = _grid_medium(kc, layers, geom, p, q, d_ref)
+                vT = v * T
+                p1 = p + vT * math.cos(th)
+                q1 = q + vT * math.sin(th)
+                p1 += wx * T
+                q1 += wy * T
+                if k < h:
+                    f = u[a, c, k, 0] * (kc[5] if wet else kc[4])
+                    phi = u[a, c, k, 1] * (kc[7] if wet else kc[6])
+                    v, th = _speed_heading(kc, v, th, f, math.cos(phi), math.sin(phi), wet)
+                p, q = p1, q1
+                P[k, a, c], Q[k, a, c] = p, q
+            TH[a, c], V[a, c] = th, v
+    return P, Q, TH, V

@@ -207,10 +207,16 @@ class GreedyPlanner:
         kern = kernels()
         kc = objectives.constants_array(belief.model.constants)
         s0 = np.ascontiguousarray(belief.vehicles, dtype=float)
-        P, SQ, DEP, LOG, th1, _ = kern.rollout_planar(kc, s0, u.reshape(u.shape[0], u.shape[1], 1, 2),
-                                                      float(belief.depth_ref_m), period)
-        fmath.log(LOG, out=LOG)
-        Q, D, dy, dx = kern.greedy_targets(kc, s0, SQ, DEP, LOG, P, tgt)
+        u1 = u.reshape(u.shape[0], u.shape[1], 1, 2)
+        grid = belief.model.grid
+        if grid is None:
+            P, SQ, DEP, LOG, th1, _ = kern.rollout_planar(kc, s0, u1, float(belief.depth_ref_m), period)
+            fmath.log(LOG, out=LOG)
+            Q, D, dy, dx = kern.greedy_targets(kc, s0, SQ, DEP, LOG, P, tgt)
+        else:  # a grid terrain: the current moves p too, so one kernel rolls out (p, q)
+            P, Q, th1, _ = kern.rollout_grid(kc, grid.layers, grid.geometry, s0, np.ascontiguousarray(u1),
+                                             float(belief.depth_ref_m))
+            D, dy, dx = kern.nearest_targets(P[1], Q[1], tgt)
         idx, val, found = kern.greedy_descent(D, fmath.arctan2(dy, dx), th1, u, self.config.sweeps, centre)
         assert found
         return idx, val, P, Q

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from aavsim import fmath
-from aavsim.world import KinematicConstants, medium_kernel, step_normalised_kernel
+from aavsim.world import KinematicConstants, medium_any, medium_kernel, step_normalised_kernel
 from planners.base import Belief
 
 FloatArray = NDArray[np.float64]
@@ -51,6 +51,13 @@ PURSUIT_MAX_LEAD = 0.0
 COMPILED = True
 
 _KERNELS: list[ModuleType] = []
+
+
+def compiled_rollout(belief: Belief) -> bool:
+    """Whether the rollouts of ``belief`` run the compiled kernels: :data:`COMPILED`, on the
+    paper's V (their analytic terrain); a grid terrain runs the world's kernels (its lookups
+    compiled in :mod:`aavsim.terrain`)."""
+    return COMPILED and belief.model.grid is None
 
 
 def kernels() -> ModuleType:
@@ -84,8 +91,14 @@ def candidate_paths(belief: Belief, state0: FloatArray, u: FloatArray
         one contiguous block; the (V, C) final heading θ_{H+1} (rad) and speed v_{H+1} (m/s;
         the last move is under zero control, so θ and v do not change in it).
     """
-    if COMPILED:
+    if compiled_rollout(belief):
         return _compiled_paths(belief, state0, u)
+    grid = belief.model.grid
+    if COMPILED and grid is not None:
+        out: tuple[FloatArray, FloatArray, FloatArray, FloatArray] = kernels().rollout_grid(
+            constants_array(belief.model.constants), grid.layers, grid.geometry,
+            np.ascontiguousarray(state0, dtype=float), np.ascontiguousarray(u, dtype=float), float(belief.depth_ref_m))
+        return out
     return candidate_paths_numpy(belief, state0, u)
 
 
@@ -114,19 +127,25 @@ def candidate_paths_numpy(belief: Belief, state0: FloatArray, u: FloatArray
                           ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """The numpy reference of :func:`candidate_paths` (the world's kernels, step by step)."""
     h = u.shape[2]
-    consts, d_ref = belief.model.constants, belief.depth_ref_m
+    consts, d_ref, grid = belief.model.constants, belief.depth_ref_m, belief.model.grid
     P = np.empty((h + 1, *u.shape[:2]))
     Q = np.empty_like(P)
     p, q, v, th = (state0[:, None, c] for c in range(4))
+    if grid is not None:
+        p, q, v, th = (np.broadcast_to(a, u.shape[:2]) for a in (p, q, v, th))
     for k in range(h):
-        p, q, v, th = step_normalised_kernel(consts, p, q, v, th, u[:, :, k, 0], u[:, :, k, 1], d_ref)
+        p, q, v, th = step_normalised_kernel(consts, p, q, v, th, u[:, :, k, 0], u[:, :, k, 1], d_ref, grid)
         P[k], Q[k] = p, q
     # the last move, under zero control: only the position changes (eqs 19/21 with f = 0)
-    _, w = medium_kernel(consts, p, d_ref)
     vT = v * consts.step_s
-    p = p + vT * np.cos(th)
-    q = q + vT * np.sin(th)
-    q -= w * consts.step_s
+    if grid is None:
+        _, w = medium_kernel(consts, p, d_ref)
+        p = p + vT * np.cos(th)
+        q = q + vT * np.sin(th)
+        q -= w * consts.step_s
+    else:
+        _, wx, wy = medium_any(consts, grid, p, q, d_ref)
+        p, q = p + vT * np.cos(th) + wx * consts.step_s, q + vT * np.sin(th) + wy * consts.step_s
     P[h], Q[h] = p, q
     return P, Q, th, v
 
@@ -189,7 +208,7 @@ def paths_and_distance(belief: Belief, state0: FloatArray, u: FloatArray, tx: Fl
                        radius: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
     """:func:`candidate_paths` then :func:`distance_objective`: the (V, T, C) objectives and the
     positions p, q (H+1, V, C) (compiled: two kernels with ``fmath.log`` between them)."""
-    if not COMPILED:
+    if not compiled_rollout(belief):
         P, Q, _, _ = candidate_paths(belief, state0, u)
         return distance_objective(belief, P, Q, tx, ty, radius), P, Q
     kern, kc, s0, P, SQ, DEP, LOG, _, _ = _planar_rollout(belief, state0, u)
@@ -276,7 +295,7 @@ def pursuit_time(belief: Belief, state: tuple[FloatArray, FloatArray, FloatArray
         target: the target's nominal position (x, y) at the same time (m).
         velocity: the target's nominal velocity (m per step).
     """
-    if COMPILED:
+    if compiled_rollout(belief):
         shape = np.broadcast_shapes(*(np.shape(a) for a in (*state, *target, *velocity)))
         flat = [np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), shape)).ravel()
                 for a in (*state, *target, *velocity)]
@@ -308,7 +327,7 @@ def pursuit_time_numpy(belief: Belief, state: tuple[FloatArray, FloatArray, Floa
         # facing away and moving: brake while steering (eq 19 turns the other way under braking)
         brake = (np.abs(err) > PURSUIT_BRAKE_RAD) & (v > PURSUIT_BRAKE_SPEED_MPS)
         p, q, v, th = step_normalised_kernel(k, p, q, v, th, np.where(brake, -1.0, 1.0),
-                                             np.where(brake, steer, -steer), d_ref)
+                                             np.where(brake, steer, -steer), d_ref, belief.model.grid)
         d = np.hypot(p - (tx + vx * step), q - (ty + vy * step))
         hit = ~done & (d <= r)
         frac = np.clip((prev - r) / np.maximum(prev - d, 1e-9), 0.0, 1.0)

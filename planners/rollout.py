@@ -19,7 +19,14 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from aavsim.world import KinematicConstants, WorldModel, medium_kernel, step_normalised_kernel, target_transition
+from aavsim.world import (
+    KinematicConstants,
+    WorldModel,
+    medium_any,
+    medium_kernel,
+    step_normalised_kernel,
+    target_transition,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -41,7 +48,7 @@ def step_normalised(model: WorldModel, p: FloatArray, q: FloatArray, v: FloatArr
     Returns:
         The next ``(p, q, v, θ)``.
     """
-    return step_normalised_kernel(model.constants, p, q, v, th, uf, uphi, d_ref)
+    return step_normalised_kernel(model.constants, p, q, v, th, uf, uphi, d_ref, model.grid)
 
 
 #: :func:`step_normalised` with the model's :class:`~aavsim.world.KinematicConstants` given.
@@ -75,7 +82,7 @@ def rollout(model: WorldModel, state0: ArrayLike, u: ArrayLike, d_ref: float) ->
     out[..., 0, 0], out[..., 0, 1], out[..., 0, 2], out[..., 0, 3] = p, q, v, th
     consts = model.constants
     for k in range(h):
-        p, q, v, th = step_normalised_kernel(consts, p, q, v, th, uu[..., k, 0], uu[..., k, 1], d_ref)
+        p, q, v, th = step_normalised_kernel(consts, p, q, v, th, uu[..., k, 0], uu[..., k, 1], d_ref, model.grid)
         out[..., k + 1, 0], out[..., k + 1, 1], out[..., k + 1, 2], out[..., k + 1, 3] = p, q, v, th
     return out
 
@@ -110,8 +117,13 @@ def nominal_targets(model: WorldModel, means: ArrayLike, steps: int, motion: str
         k = model.constants
         pos = out[:, 0].copy()
         for s in range(steps):
-            _, w = medium_kernel(k, pos[:, 0], d_ref)
-            pos[:, 1] -= w * k.step_s
+            if model.grid is None:
+                _, w = medium_kernel(k, pos[:, 0], d_ref)
+                pos[:, 1] -= w * k.step_s
+            else:
+                _, wx, wy = medium_any(k, model.grid, pos[:, 0], pos[:, 1], d_ref)
+                pos[:, 0] += wx * k.step_s
+                pos[:, 1] += wy * k.step_s
             out[:, s + 1] = pos
         return out
     Ft = _transition_t(model.step_s)

@@ -41,7 +41,7 @@ def assert_one_line_error(proc: subprocess.CompletedProcess[str], message: str) 
     (("run", "--planner", "foo"), "unknown planner 'foo'; allowed: greedy, nbo, nbo-decentralised, nbo-primitives"),
     (("run", "--fidelity", "fast"), "unknown fidelity 'fast'; allowed: kinematic, mujoco"),
     (("run", "--scenario", "IV"),
-     "unknown scenario 'IV'; allowed: I, II, III, <path to a .toml file>"),
+     "unknown scenario 'IV'; allowed: I, II, III, floodplain, heightmap, meander, <path to a .toml file>"),
     (("run", "--scenario", "missing.toml"), "missing.toml: <file>: no such file"),
     (("run", "--seed", "abc"), "argument --seed: expected an integer >= 0, got 'abc'"),
     (("run", "--seed", "-1"), "argument --seed: expected an integer >= 0, got '-1'"),
@@ -51,7 +51,7 @@ def assert_one_line_error(proc: subprocess.CompletedProcess[str], message: str) 
                                  "renderer's framebuffer limit), got 'wide'"),
     (("run", "--bogus"), "unrecognized arguments: --bogus"),
     (("frobnicate",), "argument COMMAND: invalid choice: 'frobnicate' (choose from 'run', "
-                      "'scenarios', 'planners', 'view', 'campaign')"),
+                      "'scenarios', 'planners', 'view', 'terrain', 'campaign')"),
     ((), "the following arguments are required: COMMAND"),
     (("run", *FAST, "--horizon", "3"),
      "planner greedy: horizon: unknown option; allowed: grid_accel, grid_steer, refine_levels, "
@@ -71,7 +71,7 @@ def test_campaign_options_and_errors_go_through_the_same_error_path(tmp_path: Pa
     assert proc.stderr.startswith("aavsim: error: argument --runs: ")
     proc = aavsim("campaign", "--scenarios", "IV", "--out", str(tmp_path / "c"), cwd=tmp_path)
     assert_one_line_error(
-        proc, "unknown scenario 'IV'; allowed: I, II, III, <path to a .toml file>")
+        proc, "unknown scenario 'IV'; allowed: I, II, III, floodplain, heightmap, meander, <path to a .toml file>")
 
 
 def test_scenario_file_error_names_file_field_and_allowed(tmp_path: Path) -> None:

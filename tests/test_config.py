@@ -31,7 +31,7 @@ p_m = 60.0
 
 
 def test_builtin_scenarios_match_the_design_table() -> None:
-    assert builtin_scenario_names() == ["I", "II", "III"]
+    assert builtin_scenario_names() == ["I", "II", "III", "floodplain", "heightmap", "meander"]
     s3 = load_scenario("III")
     assert [(v.p_m, v.q_m, v.heading_rad) for v in s3.vehicles] == [
         (-60.0, 0.0, 0.0), (-60.0, -10.0, 0.0), (60.0, 0.0, math.pi)]
@@ -77,7 +77,8 @@ def test_integer_written_for_a_float_field_is_accepted(write_toml: WriteToml) ->
 
 @pytest.mark.parametrize(("body", "message"), [
     ("[river]\nspeed = 1.0\n",
-     "river.speed: unknown key; allowed keys: depth_ref_m, c1_mps, c2, depth_walk_var_m2"),
+     "river.speed: unknown key; allowed keys: depth_ref_m, c1_mps, c2, depth_walk_var_m2, centreline_m, "
+     "centreline_file"),
     ("wind = 1\n",
      "wind: unknown key; allowed keys: name, description, episode, terrain, river, vehicle, "
      "sensor, target_motion, planner_model, physics, vehicles, targets"),
@@ -152,7 +153,7 @@ def test_missing_file_and_unknown_name(tmp_path: Path) -> None:
     assert str(err.value) == f"{missing}: <file>: no such file"
     with pytest.raises(UnknownNameError) as unk:
         load_scenario("IV")
-    assert str(unk.value) == "unknown scenario 'IV'; allowed: I, II, III, <path to a .toml file>"
+    assert str(unk.value) == "unknown scenario 'IV'; allowed: I, II, III, floodplain, heightmap, meander, <path to a .toml file>"
 
 
 def test_undecodable_file_is_a_config_error(write_toml: WriteToml) -> None:
@@ -176,7 +177,8 @@ def test_with_overrides_replaces_validated_fields_and_keeps_the_source() -> None
 @pytest.mark.parametrize(("overrides", "message"), [
     ({"river.c1_mps": -1.0}, "--sweep: river.c1_mps: expected a number >= 0 and <= 20, got -1.0"),
     ({"river.nope": 1.0},
-     "--sweep: river.nope: unknown key; allowed keys: depth_ref_m, c1_mps, c2, depth_walk_var_m2"),
+     "--sweep: river.nope: unknown key; allowed keys: depth_ref_m, c1_mps, c2, depth_walk_var_m2, "
+     "centreline_m, centreline_file"),
     ({"river.c1_mps": "fast"}, "--sweep: river.c1_mps: expected a number, got 'fast'"),
     ({"river": 1, "river.c1_mps": 0.3}, "--sweep: river.c1_mps: conflicts with another override"),
     ({"episode.rescue_radius_m": 0}, "--sweep: episode.rescue_radius_m: expected a number > 0 and <= 100000, got 0"),

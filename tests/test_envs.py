@@ -121,7 +121,7 @@ def test_factor_names_pass_through_to_the_true_world(fidelity: str, factors: dic
     assert all(got[k] == expected[k] == v for k, v in factors.items())
     assert _plain(got) == _plain(expected)
     with pytest.raises(ConfigError):
-        RescueEnv("I", "kinematic", sensing="ray")  # ray sensing needs a MuJoCo scene
+        RescueEnv("I", "kinematic", victims="mujoco")  # MuJoCo victims need a MuJoCo scene
 
 
 def test_rgb_array_frames_at_mujoco_fidelity() -> None:

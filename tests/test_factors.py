@@ -51,10 +51,6 @@ def test_presets_and_overrides() -> None:
      "--victims: mujoco: needs a MuJoCo scene; with vehicles kinematic allowed: paper, current"),
     (["--fidelity", "mujoco", "--vehicles", "kinematic"],
      "--victims: mujoco: needs a MuJoCo scene; with vehicles kinematic allowed: paper, current"),
-    (["--fidelity", "kinematic", "--sensing", "ray"],
-     "--sensing: ray: casts rays in a MuJoCo scene; with vehicles kinematic allowed: paper"),
-    (["--fidelity", "mujoco", "--vehicles", "kinematic", "--victims", "current"],
-     "--sensing: ray: casts rays in a MuJoCo scene; with vehicles kinematic allowed: paper"),
     (["--victims", "river"], "unknown victims 'river'; allowed: paper, current, mujoco"),
 ])
 def test_a_refused_combination_exits_2_with_one_line(argv: list[str], message: str, tmp_path,

@@ -197,12 +197,13 @@ CASES: tuple[Case, ...] = (
     # -- mistakes that were already handled ---------------------------------------------------
     Case("unknown-planner", ("run", "--planner", "foo"), "unknown planner 'foo'; allowed: …"),
     Case("unknown-scenario", ("run", "--scenario", "IV"),
-         "unknown scenario 'IV'; allowed: I, II, III, <path to a .toml file>"),
+         "unknown scenario 'IV'; allowed: I, II, III, floodplain, heightmap, meander, <path to a .toml file>"),
     Case("missing-scenario-file", ("run", "--scenario", "missing.toml"), "missing.toml: <file>: no such file"),
     Case("negative-seed", ("run", "--seed", "-1"), "argument --seed: expected an integer >= 0, got '-1'"),
     Case("unknown-option", ("run", "--bogus"), "unrecognized arguments: --bogus"),
     Case("scenario-unknown-key", (*RUN, "--scenario", "s.toml"),
-         "s.toml: river.c1_mpz: unknown key; allowed keys: depth_ref_m, c1_mps, c2, depth_walk_var_m2",
+         "s.toml: river.c1_mpz: unknown key; allowed keys: depth_ref_m, c1_mps, c2, depth_walk_var_m2, "
+         "centreline_m, centreline_file",
          _toml("[river]\nc1_mpz = 0.3\n")),
     Case("scenario-wrong-type", (*RUN, "--scenario", "s.toml"),
          "s.toml: river.c1_mps: expected a number, got 'fast'", _toml('[river]\nc1_mps = "fast"\n')),

@@ -119,14 +119,22 @@ ALLOWED = {
     "aavsim.errors": (),
     # The C library's log, exp and atan2 as numpy ufuncs (the same bits on every CPU).
     "aavsim.fmath": (),
-    # The scenario check that a victim starts in the river asks the world model for the terrain;
-    # the world model names the config's dataclasses only for typing (no cycle).
-    "aavsim.config": ("aavsim.errors", "aavsim.world"),
-    "aavsim.world": ("aavsim.config", "aavsim.errors", "aavsim.fmath"),
+    # The terrain and river model on a grid (numpy, its compiled lookups), under the config.
+    "aavsim.terrain": ("aavsim._terrain_kernels",),
+    "aavsim._terrain_kernels": (),
+    "aavsim.procedural": ("aavsim.fmath",),
+    "aavsim.terrain_io": ("aavsim.errors",),
+    # A scenario's terrain resolved into its grid (raster, generator, flow routing), for the config.
+    "aavsim.worldgrid": ("aavsim.errors", "aavsim.terrain", "aavsim.procedural", "aavsim.terrain_io"),
+    # The config validates a scenario's terrain through the grid; it no longer imports the world model.
+    "aavsim.config": ("aavsim.errors", "aavsim.terrain", "aavsim.worldgrid"),
+    "aavsim.world": ("aavsim.config", "aavsim.errors", "aavsim.fmath", "aavsim.terrain"),
     "aavsim.drift": ("aavsim.config", "aavsim.errors"),
-    "planners": ("planners", "aavsim.config", "aavsim.world", "aavsim.errors", "aavsim.fmath"),
+    # The planners' known map: the world model and, on a grid terrain, its compiled lookups.
+    "planners": ("planners", "aavsim.config", "aavsim.world", "aavsim.errors", "aavsim.fmath",
+                 "aavsim._terrain_kernels"),
     "aavsim.physics": ("aavsim.physics", "aavsim.config", "aavsim.world", "aavsim.errors", "aavsim.drift",
-                       "aavsim.models", "aavsim.fmath"),
+                       "aavsim.models", "aavsim.fmath", "aavsim.terrain", "aavsim._terrain_kernels"),
 }
 
 

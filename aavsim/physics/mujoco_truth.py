@@ -115,6 +115,9 @@ FATAL_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_
                   "mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL")
 #: Where option errors come from in messages (``aavsim: error: fidelity options: <field>: ...``).
 OPTIONS_SOURCE = "fidelity options"
+#: Why ``terrain_collision = "planes"`` is refused on a grid terrain.
+PLANES_NEED_THE_V = ("expected \"heightfield\" on a grid terrain (the two planes exist only for the paper's "
+                     "V-valley), got \"planes\"")
 
 
 @dataclass(frozen=True)
@@ -130,7 +133,8 @@ class MujocoOptions:
             the caller carries the victims (:class:`MujocoTruth`).
         terrain_collision: ``"planes"`` (the V-valley's two planes) or ``"heightfield"``
             (:func:`aavsim.physics.arena.build_arena`); also selects the analytic or the ray-cast
-            line of sight.
+            line of sight. Unset (None), ``"planes"`` on the V and ``"heightfield"`` on a grid
+            terrain, where ``"planes"`` is refused.
         diagnostics_every_step: read the peaks of :meth:`MujocoTruth.diagnostics` (largest
             contact force, chassis acceleration) after every physics step, so a single-step peak
             is never missed (default; one ``mj_step`` call and one compiled read per step, ≈ 2 µs:
@@ -170,7 +174,12 @@ def _options(scenario: Scenario, options: Mapping[str, Any]
         rest["timestep_s"] = scenario.physics.timestep_s
     if rest.get("control_substeps") is None:
         rest.pop("control_substeps", None)
+    grid = scenario.terrain.grid is not None
+    if rest.get("terrain_collision") is None:
+        rest["terrain_collision"] = "heightfield" if grid else "planes"
     opts = build_options(MujocoOptions, rest, OPTIONS_SOURCE)
+    if grid and opts.terrain_collision == "planes":
+        raise ConfigError(OPTIONS_SOURCE, "terrain_collision", PLANES_NEED_THE_V)
     water = options.get("water")
     if water is None:
         water = WaterParams(density_kgpm3=scenario.physics.water_density_kgpm3)
@@ -337,9 +346,9 @@ class MujocoTruth:
         k, c, w = _kernels, self.controller, self.water
         xmat, qvel, site_xpos, ctrl, frictionloss, armature = self._views
         k.control_update(xmat, qvel, site_xpos, ctrl, frictionloss, self._kidx, self._wet_a,
-                         w.centre_speed_mps, w.fraction, self._contacts.wheel_loads_n, self._kvconst,
+                         w.centre_current_mps, w.fraction, self._contacts.wheel_loads_n, self._kvconst,
                          c._period_a, c._integral_a, self._kgains, self._kctrl_ids, self._kbounds,
-                         self._kwidths, self._kbrakes, level, t_s, dt_s)
+                         self._kwidths, self._kbrakes, w.body_level_m, t_s, dt_s)
         k.added_mass_armature(xmat, w.body_ids, w.added_scale, self._am, self._arm_base, self._arm_dofs4,
                               armature)
 
@@ -384,8 +393,11 @@ class MujocoTruth:
         heading = fmath.arctan2(mat[:, 3], mat[:, 0])
         depth = world.river_depth(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
         wet = depth > 0.0
-        w = world.surface_speed(s.river, depth)
-        current = np.stack([np.zeros_like(w), -w], axis=-1)
+        if s.terrain.grid is None:
+            w = world.surface_speed(s.river, depth)
+            current = np.stack([np.zeros_like(w), -w], axis=-1)
+        else:
+            current = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
         self._planar_key = key
         self._planar_val = (pos, heading, measured_speed(d.qvel[self._veh_lin], heading, current, wet), wet)
         return self._planar_val
@@ -478,7 +490,7 @@ class MujocoTruth:
             if self._fast:
                 self._update_compiled(level, u * dt_update, dt_update)
             else:
-                speeds, headings, yaws, resists, wheels = self._control_inputs(level)
+                speeds, headings, yaws, resists, wheels = self._control_inputs()
                 self.controller.update(d.ctrl, u * dt_update, dt_update, speeds, headings, yaws, resists,
                                        wheels)
                 self._set_added_mass()
@@ -571,16 +583,17 @@ class MujocoTruth:
                     base[2] + sc * mh, base[3] + sc * my]
         self.model.dof_armature[self._arm_dofs] = out
 
-    def _control_inputs(self, level: float) -> tuple[list[float], list[float], list[float], list[float],
-                                                     list[WheelState]]:
+    def _control_inputs(self) -> tuple[list[float], list[float], list[float], list[float], list[WheelState]]:
         """Per vehicle, in plain floats (a few vehicles: faster than numpy calls): speed along
-        the heading (through the water when wet, current (0, −w) of eq 1), heading, yaw rate,
+        the heading (through the water when wet, the current of eq 1 at the hull centre from the
+        last water update: (0, −w) on the V, along the channel on a grid), heading, yaw rate,
         the known resistance along the heading (slope gravity, R[2,0] = sin pitch with the nose
         up > 0, and the water model's hull drag at this speed), and the front wheels' loads and
         spin and the jets' submersion (:class:`WheelState`)."""
         d = self.data
         mats, qv = d.xmat[self._veh_body].tolist(), d.qvel[self._veh_dof6].tolist()
-        w_cur = self.water.centre_speed_mps[:self._nv].tolist()  # eq (1) at the hull centres, this update
+        w_cur = self.water.centre_current_mps[:self._nv].tolist()  # eq (1) at the hull centres, this update
+        levels = self.water.body_level_m[:self._nv].tolist()  # the water level at each vehicle
         jet_z = d.site_xpos[self._jet_sites, 2].tolist()
         k_jet = 0.5 / JET_RADIUS_M
         loads = self._contacts.wheel_loads_n[:, :2].tolist()
@@ -591,14 +604,15 @@ class MujocoTruth:
         for i in range(self._nv):
             r, (vx, vy, _, w0, w1, w2) = mats[i], qv[i]
             th = math.atan2(r[3], r[0])  # chassis +x projected on the ground
-            if self._wet_l[i]:
-                vy += w_cur[i]
+            if self._wet_l[i]:  # (0, −w) on the V: bit for bit vy + w
+                vx -= w_cur[i][0]
+                vy -= w_cur[i][1]
             v = vx * math.cos(th) + vy * math.sin(th)
             headings.append(th)
             speeds.append(v)
             yaws.append(r[6] * w0 + r[7] * w1 + r[8] * w2)  # world z of the body-frame ω
             resists.append(weight[i] * r[6] + frac[i] * (lin_drag[i] + quad_drag[i] * abs(v)) * v)
-            jl, jr = ((level - z) * k_jet + 0.5 for z in jet_z[i])
+            jl, jr = ((levels[i] - z) * k_jet + 0.5 for z in jet_z[i])
             wheels.append(WheelState(loads[i][0], loads[i][1], spins[i][0], spins[i][1],
                                      min(max(jl, 0.0), 1.0), min(max(jr, 0.0), 1.0)))
         return speeds, headings, yaws, resists, wheels
@@ -638,24 +652,42 @@ class MujocoTruth:
         """Line of sight from a vehicle's sensor site to the top of victim boxes: the terrain
         does not block it and the victim is at the surface (its top at most
         ``SURFACE_TOLERANCE_M`` under the water)."""
+        ends, surfaced = self._victim_tops(targets)
+        if not len(ends):
+            return np.zeros(0, dtype=bool)
+        return self.line_of_sight_points(vehicle, ends) & surfaced
+
+    def _victim_tops(self, targets: NDArray[np.int64]) -> tuple[FloatArray, BoolArray]:
+        """(K, 3) the top of each victim box (m) and whether it is at the surface."""
         d = self.data
         idx = np.asarray(targets, dtype=np.int64)
         if not idx.size:
-            return np.zeros(0, dtype=bool)
+            return np.zeros((0, 3)), np.zeros(0, dtype=bool)
         bodies = self._vic_body[idx]
         half_z = np.array([self._vic[int(j)].half_extents_m[2] for j in idx])
         ends = d.xpos[bodies] + d.xmat[bodies][:, [2, 5, 8]] * half_z[:, None]  # body z axis
-        level = float(d.mocap_pos[self._water_mocap, 2])
-        return self.line_of_sight_points(vehicle, ends) & (ends[:, 2] >= level - SURFACE_TOLERANCE_M)
+        level: float | FloatArray = float(d.mocap_pos[self._water_mocap, 2])
+        t = self.scenario.terrain
+        if t.grid is not None:  # the local surface (the ground where dry) over each victim
+            p, q = d.xpos[bodies, 0], d.xpos[bodies, 1]
+            level = world.elevation(t, p, q) + world.river_depth(t, p, q, level)
+        return ends, ends[:, 2] >= level - SURFACE_TOLERANCE_M
+
+    def sight_split(self, targets: NDArray[np.int64]) -> tuple[BoolArray, BoolArray]:
+        """The two parts of :meth:`line_of_sight_all`: (N, K) whether the terrain leaves each
+        vehicle's line to each victim's top clear, and (K,) whether each victim is at the surface."""
+        ends, surfaced = self._victim_tops(targets)
+        if self.options.terrain_collision == "planes" or not len(ends):
+            clear = np.tile(self.line_of_sight_points(0, ends), (self._nv, 1)).reshape(self._nv, len(ends))
+        else:
+            clear = np.array([self.line_of_sight_points(i, ends) for i in range(self._nv)], dtype=bool)
+        return clear, surfaced
 
     def line_of_sight_all(self, targets: NDArray[np.int64]) -> BoolArray:
         """(N, K) :meth:`line_of_sight` from every vehicle at once: with the planes terrain the
         analytic answer does not depend on the vehicle and is computed once."""
-        idx = np.asarray(targets, dtype=np.int64)
-        if self.options.terrain_collision != "planes" or not idx.size:
-            return np.array([self.line_of_sight(i, idx) for i in range(self._nv)], dtype=bool
-                            ).reshape(self._nv, idx.size)
-        return np.tile(self.line_of_sight(0, idx), (self._nv, 1))
+        clear, surfaced = self.sight_split(targets)
+        return clear & surfaced[None, :]
 
     def line_of_sight_points(self, vehicle: int, points_m: FloatArray) -> BoolArray:
         """Terrain line of sight from a vehicle's sensor site to world points (K, 3) in m (for

@@ -80,6 +80,8 @@ class StepRecord:
     plan_target_ids: NDArray[np.int64]
     planner_ms: float
     events: tuple[str, ...] = ()
+    #: (M,) surfaced victims the terrain hid from every vehicle this step (``ray`` sensing)
+    hidden: BoolArray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 @dataclass(frozen=True)
@@ -348,7 +350,8 @@ class EpisodeStepper:
             sunk=self.last_sunk, observed=np.asarray(self.last_visible.any(axis=0), dtype=bool),
             fixes=self.last_fixes, track_means=tr.means(), track_covs=tr.covs(),
             depth_ref_true_m=t.depth_ref(), depth_ref_est_m=tr.river.mean, depth_ref_var_m2=tr.river.var,
-            plan=plan, plan_target_ids=plan_target_ids, planner_ms=planner_ms, events=outcome.events)
+            plan=plan, plan_target_ids=plan_target_ids, planner_ms=planner_ms, events=outcome.events,
+            hidden=self.sensors.hidden.copy())
 
     def result(self) -> EpisodeResult:
         """The episode's result so far (its :meth:`~EpisodeResult.summary` is ``summary.json``)."""
@@ -359,7 +362,15 @@ class EpisodeStepper:
             n_targets=self.scenario.n_targets, rescue_times=list(task.rescue_times), max_steps=self.limit,
             wall_s=time.perf_counter() - self._t_wall, rescue_points=list(task.rescue_points),
             lost=list(task.lost), factors=self.factors, physics=self.truth.diagnostics(),
+            extra=self._sight_counts(),
             **self.history.arrays())
+
+    def _sight_counts(self) -> dict[str, int]:
+        """With ``ray`` sensing, the victim-steps (and vehicle–victim pair-steps) the terrain hid."""
+        if self.factors.sensing != "ray":
+            return {}
+        return {"hidden_by_terrain": self.sensors.hidden_steps,
+                "pairs_hidden_by_terrain": self.sensors.hidden_pair_steps}
 
     @property
     def rescued_by(self) -> NDArray[np.int64]:

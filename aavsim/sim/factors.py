@@ -5,13 +5,15 @@
 - ``victims``: ``paper`` (eq 5's constant-velocity random walk), ``current`` (carried by the true
   river current plus the turbulent perturbation of :mod:`aavsim.drift`, in numpy) or
   ``mujoco`` (floating bodies in the physics scene);
-- ``sensing``: ``paper`` (only sinking hides a victim) or ``ray`` (plus the MuJoCo world's line
-  of sight, :meth:`aavsim.sim.truth.Truth.line_of_sight`: the terrain must not block the
-  segment from the vehicle's sensor and, for ``mujoco`` victims, the victim's top must be at
-  the surface).
+- ``sensing``: ``paper`` (only sinking hides a victim) or ``ray`` (plus the line of sight,
+  :meth:`aavsim.sim.truth.Truth.line_of_sight`: the terrain must not block the segment from the
+  vehicle's mast to the victim's top and, for ``mujoco`` victims, the victim's top must be at
+  the surface). With kinematic vehicles the line is marched through the known terrain grid
+  (:func:`aavsim.terrain.line_of_sight`; on the V's two planes nothing above them is hidden);
+  in the MuJoCo world it is ``mj_ray`` against the heightfield, which agrees with the march.
 
-``mujoco`` victims and ``ray`` sensing live in a MuJoCo scene, so they need ``mujoco`` vehicles
-(with numpy victims the ray goes to each victim's point at the surface). Presets:
+``mujoco`` victims live in a MuJoCo scene, so they need ``mujoco`` vehicles (with numpy victims
+the ray goes to each victim's point at the surface). Presets:
 ``kinematic`` = kinematic/paper/paper, ``mujoco`` = mujoco/mujoco/ray; any other combination
 is recorded as fidelity ``custom``. The planner's model is not a factor of the true world: it is
 the scenario's ``[planner_model]``, and the planner's belief depends on these factors only
@@ -71,7 +73,7 @@ def allowed(name: str, vehicles: str) -> tuple[str, ...]:
     """The values factor ``name`` (``victims`` or ``sensing``) may take with ``vehicles``."""
     if name == "victims":
         return VICTIMS if vehicles == "mujoco" else ("paper", "current")
-    return SENSING if vehicles == "mujoco" else ("paper",)
+    return SENSING
 
 
 def check(factors: Factors, source: str = "") -> Factors:

@@ -9,9 +9,14 @@ Targets, eq (3): a noisy position ``(p, q) + N(0, σ² I)`` when there is line o
 
 Line of sight: each target independently "sinks" with probability ``sink_prob`` per step and then
 stays down for a uniformly drawn 1–3 steps (``sink_steps``); a sunk target gives no measurement.
-With the ``ray`` sensing factor the ray from the vehicle's sensor to the victim must also miss
-the terrain (:meth:`aavsim.sim.truth.Truth.line_of_sight`); with ``paper`` sensing only sinking
-hides a victim.
+With the ``ray`` sensing factor the ray from the vehicle's mast (``sensor.mast_height_m`` above
+the chassis) to the victim must also miss the terrain (:meth:`aavsim.sim.truth.Truth.line_of_sight`);
+with ``paper`` sensing only sinking hides a victim. A surfaced victim that no vehicle sees for
+the terrain alone is counted as hidden by terrain (``summary.json``'s ``hidden_by_terrain``, in
+victim-steps; ``pairs_hidden_by_terrain`` counts the vehicle–victim pairs the terrain blocked).
+
+On a grid terrain the depth reading becomes d_ref through the height above the local channel
+bed, ``d_ref = reading + z − bed`` (:func:`aavsim.world.height_above_bed`), the V's ``z``.
 """
 
 from __future__ import annotations
@@ -82,7 +87,7 @@ def observe_depth(vehicles: FloatArray, d_ref_true: float, terrain: TerrainConfi
     depth = world.river_depth(terrain, p, q, d_ref_true)
     noise = rng.normal(0.0, np.sqrt(config.depth_var_m2), size=vehicles.shape[0])
     reading = depth + noise
-    d_ref_obs = reading + world.elevation(terrain, p, q)
+    d_ref_obs = reading + world.height_above_bed(terrain, p, q)
     return np.where(depth > 0.0, d_ref_obs, np.nan)
 
 
@@ -105,6 +110,12 @@ class Sensors:
         self._rng = rng
         self._ray = ray
         self._sink = SinkProcess(scenario.n_targets, scenario.sensor, rng)
+        #: (M,) victims the terrain hid from every vehicle in the last :meth:`visibility`
+        #: (surfaced, in the problem, and no clear line from any mast), and the episode's count.
+        self.hidden = np.zeros(scenario.n_targets, dtype=bool)
+        self.hidden_steps = 0
+        #: vehicle–victim pairs the terrain blocked, summed over the episode's steps
+        self.hidden_pair_steps = 0
 
     def first_fixes(self, targets: FloatArray) -> FloatArray:
         """(M, 2) one fix of every target at k = 0 (the trackers' initial means)."""
@@ -119,9 +130,23 @@ class Sensors:
         """(N, M) line of sight from each vehicle to each remaining, surfaced target."""
         n, m = self._s.n_vehicles, sunk.shape[0]
         visible = np.zeros((n, m), dtype=bool)
+        self.hidden = np.zeros(m, dtype=bool)
         ids = np.flatnonzero(active & ~sunk).astype(np.int64)
-        if ids.size:
-            visible[:, ids] = truth.line_of_sight_all(ids) if self._ray else True
+        if not ids.size:
+            return visible
+        if not self._ray:
+            visible[:, ids] = True
+            return visible
+        split = getattr(truth, "sight_split", None)
+        if split is not None:  # the terrain's part and the surface rule apart (MuJoCo victims)
+            clear, surfaced = split(ids)
+            visible[:, ids] = clear & surfaced[None, :]
+        else:
+            clear = truth.line_of_sight_all(ids)
+            visible[:, ids] = clear
+        self.hidden[ids] = ~clear.any(axis=0)
+        self.hidden_steps += int(self.hidden.sum())
+        self.hidden_pair_steps += int((~clear).sum())
         return visible
 
     def observe(self, truth: Truth, sunk: BoolArray, active: BoolArray, vehicles: FloatArray | None = None,

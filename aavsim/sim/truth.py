@@ -23,11 +23,12 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from aavsim import world
-from aavsim.config import Scenario
+from aavsim import terrain, world
+from aavsim.config import Scenario, TerrainConfig
 from aavsim.errors import UnknownNameError
 from aavsim.sim.factors import PRESETS, Factors, check
 from aavsim.sim.victims import NumpyVictims, make_victims, strand_on_land
+from aavsim.terrain import TerrainGrid
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -154,8 +155,11 @@ class KinematicTruth:
 
     def vehicle_poses(self) -> FloatArray:
         v = self._vehicles
-        z = self.model.elevation(v[:, world.P])
-        z = np.maximum(z, self._d_ref)  # floating on the surface in the river
+        if self.scenario.terrain.grid is None:
+            z = self.model.elevation(v[:, world.P], v[:, world.Q])
+            z = np.maximum(z, self._d_ref)  # floating on the surface in the river
+        else:
+            z = surface_points(self.scenario.terrain, v[:, world.P], v[:, world.Q], self._d_ref)[:, 2]
         half = 0.5 * v[:, world.THETA]
         return np.column_stack([v[:, world.P], v[:, world.Q], z, np.cos(half),
                                 np.zeros_like(half), np.zeros_like(half), np.sin(half)])
@@ -177,10 +181,35 @@ class KinematicTruth:
             on_substep(self.sim_time_s)
 
     def line_of_sight(self, vehicle: int, targets: NDArray[np.int64]) -> BoolArray:
-        return np.ones(len(targets), dtype=bool)
+        return self.line_of_sight_all(targets)[vehicle]
 
     def line_of_sight_all(self, targets: NDArray[np.int64]) -> BoolArray:
-        return np.ones((self.scenario.n_vehicles, len(targets)), dtype=bool)
+        """(N, K) terrain line of sight from each vehicle's mast to each victim's top at the
+        surface (:func:`aavsim.terrain.line_of_sight` through the known grid; on the V's two
+        planes the space above the terrain is convex and every line is clear)."""
+        n = self.scenario.n_vehicles
+        idx = np.asarray(targets, dtype=np.int64)
+        grid = self.scenario.terrain.grid
+        if grid is None or not idx.size:
+            return np.ones((n, idx.size), dtype=bool)
+        x = self.victims.states()[idx]
+        return self._sight(grid, surface_points(self.scenario.terrain, x[:, world.TP], x[:, world.TQ], self._d_ref))
+
+    def line_of_sight_points(self, vehicle: int, points_m: FloatArray) -> BoolArray:
+        """(K,) terrain line of sight from vehicle ``vehicle``'s mast to points (K, 3) (m)."""
+        pts = np.asarray(points_m, dtype=float).reshape(-1, 3)
+        grid = self.scenario.terrain.grid
+        if grid is None:
+            return np.asarray(pts[:, 2] >= self.model.elevation(pts[:, 0], pts[:, 1]), dtype=bool)
+        return self._sight(grid, pts)[vehicle]
+
+    def _sight(self, grid: TerrainGrid, pts: FloatArray) -> BoolArray:
+        """(N, K) the terrain march from every vehicle's mast to points (K, 3)."""
+        n, k = self.scenario.n_vehicles, len(pts)
+        mast = self.vehicle_poses()[:, :3] + np.array([0.0, 0.0, self.scenario.sensor.mast_height_m])
+        a = np.repeat(mast, k, axis=0)
+        b = np.tile(pts, (n, 1))
+        return terrain.line_of_sight(grid, a, b).reshape(n, k)
 
     def diagnostics(self) -> dict[str, Any] | None:
         return None
@@ -250,17 +279,23 @@ class CompositeTruth:
                         dtype=bool).reshape(self._n, len(pts))
 
     def _surface_points(self, targets: NDArray[np.int64]) -> FloatArray:
-        """(K, 3) each victim's point at the surface: (p, q, max(z_terrain(p, q), d_ref))."""
+        """(K, 3) each victim's point at the surface (:func:`surface_points`)."""
         x = self.victims.states()[np.asarray(targets, dtype=np.int64)]
-        p, q = x[:, world.TP], x[:, world.TQ]
-        z = np.maximum(world.elevation(self._terrain, p, q), self.depth_ref())
-        return np.column_stack([p, q, z])
+        return surface_points(self._terrain, x[:, world.TP], x[:, world.TQ], self.depth_ref())
 
     def diagnostics(self) -> dict[str, Any] | None:
         return self.vehicles.diagnostics()
 
     def close(self) -> None:
         self.vehicles.close()
+
+
+def surface_points(terrain_cfg: TerrainConfig, p: FloatArray, q: FloatArray, d_ref: float) -> FloatArray:
+    """(K, 3) the water surface (or the ground, where dry) over points (p, q): on the V the
+    level d_ref, on a grid the level at the nearest channel station (ground + depth)."""
+    z = world.elevation(terrain_cfg, p, q)
+    top = z + world.river_depth(terrain_cfg, p, q, d_ref) if terrain_cfg.grid is not None else np.maximum(z, d_ref)
+    return np.column_stack([p, q, top])
 
 
 def make_truth(factors: Factors | str, scenario: Scenario, rng: np.random.Generator,
