@@ -16,34 +16,49 @@ Only the simulation's and the planners' hot paths need them; plotting and report
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
-from numba import vectorize
 
 __all__ = ["arctan2", "exp", "log"]
 
-
-@vectorize(["float64(float64)"], cache=True)
-def _log(x: float) -> float:  # pragma: no cover - compiled
-    """Natural logarithm, ``ln x`` (``-inf`` at 0, NaN below: compiled, ``math.log`` follows C)."""
-    return math.log(x)
+#: The ufuncs once built (numba compiles or loads them on first use: ``aavsim --help`` and
+#: ``aavsim planners`` never import numba).
+_UFUNCS: dict[str, np.ufunc] = {}
 
 
-@vectorize(["float64(float64)"], cache=True)
-def _exp(x: float) -> float:  # pragma: no cover - compiled
-    """``e^x``."""
-    return math.exp(x)
+def _build() -> None:
+    from numba import vectorize
+
+    @vectorize(["float64(float64)"], cache=True)
+    def _log(x: float) -> float:  # pragma: no cover - compiled
+        """Natural logarithm, ``ln x`` (``-inf`` at 0, NaN below: compiled, ``math.log`` follows C)."""
+        return math.log(x)
+
+    @vectorize(["float64(float64)"], cache=True)
+    def _exp(x: float) -> float:  # pragma: no cover - compiled
+        """``e^x``."""
+        return math.exp(x)
+
+    @vectorize(["float64(float64, float64)"], cache=True)
+    def _arctan2(y: float, x: float) -> float:  # pragma: no cover - compiled
+        """The angle of (x, y) in (−π, π] (rad), as ``math.atan2(y, x)``."""
+        return math.atan2(y, x)
+
+    _UFUNCS.update(log=_log.ufunc, exp=_exp.ufunc, arctan2=_arctan2.ufunc)
+    globals().update(_UFUNCS)  # later look-ups are plain module attributes
 
 
-@vectorize(["float64(float64, float64)"], cache=True)
-def _arctan2(y: float, x: float) -> float:  # pragma: no cover - compiled
-    """The angle of (x, y) in (−π, π] (rad), as ``math.atan2(y, x)``."""
-    return math.atan2(y, x)
+def __getattr__(name: str) -> Any:
+    """``log`` (``ln x``), ``exp`` (``e^x``) and ``arctan2`` (``atan2(y, x)``): the C library's,
+    element by element, as numpy ufuncs (built on first access)."""
+    if name in __all__:
+        if not _UFUNCS:
+            _build()
+        return _UFUNCS[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-#: ``ln x``, the C library's, element by element (a numpy ufunc).
-log: np.ufunc = _log.ufunc
-#: ``e^x``, the C library's, element by element (a numpy ufunc).
-exp: np.ufunc = _exp.ufunc
-#: ``atan2(y, x)``, the C library's, element by element (a numpy ufunc).
-arctan2: np.ufunc = _arctan2.ufunc
+log: np.ufunc
+exp: np.ufunc
+arctan2: np.ufunc

@@ -18,7 +18,6 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import linear_sum_assignment
 
 from aavsim.errors import PlannerError
 from planners import objectives
@@ -84,6 +83,8 @@ def choose_assignment(costs: FloatArray, spare: str = "cheapest") -> IntArray:
         totals = costs[np.arange(n), maps].sum(axis=1)
         return maps[int(np.argmin(totals))].copy()
     if n <= m:
+        from scipy.optimize import linear_sum_assignment  # scipy loads only when a table is large
+
         rows, cols = linear_sum_assignment(costs)
         g = np.empty(n, dtype=np.int64)
         g[rows] = cols
@@ -98,6 +99,8 @@ def _covering(costs: FloatArray) -> IntArray:
     """N > M: the exact covering assignment with spares free (−1 for the spare vehicles)."""
     n, m = costs.shape
     free = np.repeat(costs.min(axis=1, keepdims=True), n - m, axis=1)
+    from scipy.optimize import linear_sum_assignment
+
     rows, cols = linear_sum_assignment(np.concatenate([costs, free], axis=1))
     g = np.empty(n, dtype=np.int64)
     g[rows] = cols

@@ -217,7 +217,7 @@ def test_dead_worker_process_does_not_stop_the_campaign(tmp_path: Path, plugin: 
 
 @pytest.mark.parametrize(("sweep", "message"), [
     ("river.c1_mpz=0.3", "--sweep: river.c1_mpz: unknown key; allowed keys: depth_ref_m, c1_mps, "
-                         "c2, depth_walk_var_m2"),
+                         "c2, depth_walk_var_m2, centreline_m, centreline_file"),
     ("river.c1_mps=0.3,fast", "--sweep: river.c1_mps: expected a number, got 'fast'"),
     ("river.c1_mps", "--sweep: river.c1_mps: expected FIELD=V1,V2,... (e.g. river.c1_mps=0.3,0.6)"),
 ])

@@ -153,7 +153,8 @@ def test_missing_file_and_unknown_name(tmp_path: Path) -> None:
     assert str(err.value) == f"{missing}: <file>: no such file"
     with pytest.raises(UnknownNameError) as unk:
         load_scenario("IV")
-    assert str(unk.value) == "unknown scenario 'IV'; allowed: I, II, III, floodplain, heightmap, meander, <path to a .toml file>"
+    assert str(unk.value) == ("unknown scenario 'IV'; allowed: I, II, III, floodplain, heightmap, meander, "
+                              "<path to a .toml file>")
 
 
 def test_undecodable_file_is_a_config_error(write_toml: WriteToml) -> None:

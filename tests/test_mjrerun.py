@@ -136,3 +136,25 @@ def test_hidden_bodies_are_cleared_and_their_poses_stop(tmp_path: Path) -> None:
     assert not [c for c in chunks[hull] if c.is_static]  # on the timeline, so the clear hides it
     assert steps_with(hull, "Clear:is_recursive") == [2]
     assert [c.is_static for c in chunks["/world/physics/post/pole"]] == [True]  # others stay static
+
+
+def test_a_large_heightfield_is_decimated_and_keeps_its_edges(tmp_path: Path) -> None:
+    xml = """<mujoco><asset><hfield name="big" nrow="301" ncol="201" size="100 150 4 1"/></asset>
+             <worldbody><geom name="ground" type="hfield" hfield="big"/></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    rows, cols = np.meshgrid(np.arange(301), np.arange(201), indexing="ij")
+    model.hfield_data[:] = ((rows + 2 * cols) / (300 + 2 * 200)).ravel()  # a tilted plane, 0..1
+    path = tmp_path / "big.rrd"
+    rec = rr.RecordingStream("test_mjrerun_big")
+    rec.save(path)
+    MujocoRerunBridge(rec, model, hfield_max_vertices=5000).log_static()
+    rec.flush()
+    rec.disconnect()
+    batch = _chunks(path)["/world/physics/world/ground"][0].to_record_batch()
+    verts = np.array(batch.column("Mesh3D:vertex_positions").to_pylist()[0])
+    tris = np.array(batch.column("Mesh3D:triangle_indices").to_pylist()[0])
+    assert 1000 < len(verts) <= 5000 and tris.max() == len(verts) - 1
+    assert np.allclose([verts[:, 0].min(), verts[:, 0].max(), verts[:, 1].min(), verts[:, 1].max()],
+                       [-100, 100, -150, 150])  # the last row and column are kept
+    # On the plane: z = 4 (row + 2 col) / 700 with x = -100 + col, y = -150 + row.
+    assert np.allclose(verts[:, 2], 4.0 * ((verts[:, 1] + 150) + 2 * (verts[:, 0] + 100)) / 700.0, atol=1e-4)

@@ -59,6 +59,9 @@ WATCHDOG_PERIOD_S = 1.0
 #: Seconds to wait for a Ray cluster address to accept a connection.
 RAY_CONNECT_TIMEOUT_S = 10.0
 
+#: ``results.csv`` columns of the ``ray`` sensing factor: victim-steps and vehicle–victim
+#: pair-steps the terrain hid (empty with ``paper`` sensing).
+SIGHT_COLUMNS = ("hidden_by_terrain", "pairs_hidden_by_terrain")
 #: ``results.csv`` columns from ``summary.json["physics"]`` (empty without physics).
 PHYSICS_COLUMNS = ("peak_contact_force_N", "peak_accel_mps2", "peak_accel_no_collision_mps2",
                    "peak_accel_window_mps2", "vehicle_contacts", "peak_vehicle_contact_force_N",
@@ -172,7 +175,8 @@ def run_spec(spec: EpisodeSpec) -> Row:
     row = base_row(spec)
     row.update(avg_rescue_time=s["avg_rescue_time"], rescued=s["rescued"], n_targets=s["n_targets"],
                steps=s["steps"], planner_ms_median=s["planner_ms"]["median"], wall_s=s["wall_s"],
-               status=s["status"], reason=s["reason"], **physics_columns(s.get("physics")))
+               status=s["status"], reason=s["reason"], **physics_columns(s.get("physics")),
+               **{c: s.get(c) for c in SIGHT_COLUMNS})
     return row
 
 

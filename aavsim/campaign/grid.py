@@ -115,8 +115,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override the preset's victims: paper, current or mujoco")
     parser.add_argument("--sensing", default=None, metavar="KIND",
                         help="override the preset's sensing: paper or ray")
-    parser.add_argument("--runs", type=int, default=50,
+    parser.add_argument("--runs", type=int, default=None,
                         help="seeds 0..RUNS-1, the same for every planner (default: 50)")
+    parser.add_argument("--seeds", default=None, metavar="SEEDS",
+                        help="these seeds instead of --runs: ranges and lists, e.g. 100-149 (held-out "
+                             "seeds) or 0,3,7 or 0-9,20")
     parser.add_argument("--out", type=Path, default=Path("campaign"),
                         help="output directory; re-running on it resumes (default: ./campaign)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
@@ -163,7 +166,8 @@ class CampaignConfig:
         planners: comma-separated planner names.
         fidelity: ``kinematic``, ``mujoco`` or ``both`` (presets of the three factors).
         vehicles, victims, sensing: override the presets' factor (``None``: the preset's).
-        runs: seeds ``0..runs−1``.
+        runs: seeds ``0..runs−1`` (``None``: 50, or the seeds of ``seeds``).
+        seeds: the seeds as ranges and lists (``"100-149"``, ``"0,3,7"``), exclusive with ``runs``.
         out: output directory (re-running on it resumes).
         workers: parallel episodes.
         backend: ``local`` or ``ray``.
@@ -182,7 +186,8 @@ class CampaignConfig:
     vehicles: str | None = None
     victims: str | None = None
     sensing: str | None = None
-    runs: int = spec(50, lo=1)
+    runs: int | None = spec(None, lo=1)
+    seeds: str | None = None
     out: Path = Path("campaign")
     workers: int = spec(1, lo=1)
     backend: str = spec("local", choices=BACKENDS)
@@ -193,6 +198,12 @@ class CampaignConfig:
     planner_opt: tuple[str, ...] = ()
     plugin: tuple[str, ...] = ()
     quiet: bool = False
+
+    def seed_list(self) -> list[int]:
+        """The campaign's seeds, ascending (``0..runs−1``, or ``seeds`` parsed: :func:`parse_seeds`)."""
+        if self.seeds is not None:
+            return parse_seeds(self.seeds)
+        return list(range(DEFAULT_RUNS if self.runs is None else self.runs))
 
     def validated(self) -> CampaignConfig:
         """This configuration checked field by field like every option dataclass
@@ -211,6 +222,35 @@ class CampaignConfig:
         for name in ("sweep", "planner_opt", "plugin"):
             values[name] = tuple(values[name])
         return cls(**values)
+
+
+#: Seeds 0..DEFAULT_RUNS−1 when neither ``--runs`` nor ``--seeds`` is given.
+DEFAULT_RUNS = 50
+#: Largest seed ``--seeds`` accepts (numpy's SeedSequence takes any non-negative integer; this
+#: keeps a typo from asking for a range of billions).
+MAX_SEED = 2**31 - 1
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"100-149"``, ``"0,3,7"`` or ``"0-9,20"`` -> the seeds, ascending and without repeats.
+
+    Raises:
+        ConfigError: ``"--seeds: <text>: expected ..."`` for anything else (a negative or
+            reversed range, a non-integer, an empty list, more than ``MAX_EPISODES`` seeds).
+    """
+    allowed = ("expected seeds as N, A-B (A <= B) or a comma-separated list of them, integers in "
+               f"[0, {MAX_SEED}] (e.g. 100-149 or 0,3,7)")
+    seeds: set[int] = set()
+    for part in (t.strip() for t in str(text).split(",")):
+        lo, dash, hi = part.partition("-")
+        try:
+            a, b = int(lo), int(hi) if dash else int(lo)
+        except ValueError:
+            raise ConfigError("--seeds", str(text), allowed) from None
+        if not 0 <= a <= b <= MAX_SEED or b - a >= MAX_EPISODES or len(seeds) + b - a >= MAX_EPISODES:
+            raise ConfigError("--seeds", str(text), allowed)
+        seeds.update(range(a, b + 1))
+    return sorted(seeds)
 
 
 def _split_list(text: str) -> list[str]:
@@ -307,11 +347,12 @@ def scenario_hash(scenario: Scenario) -> str:
 
 
 def _check_size(config: CampaignConfig, n_points: int, n_scen: int, n_planners: int) -> None:
-    n = n_points * n_scen * n_planners * config.runs
+    n_seeds = len(config.seed_list())
+    n = n_points * n_scen * n_planners * n_seeds
     if n > MAX_EPISODES:
         raise ConfigError("aavsim campaign", "grid",
                           f"{n} episodes ({n_points} sweep points x {n_scen} scenarios x "
-                          f"{n_planners} planners x {config.runs} runs); at most {MAX_EPISODES} fit "
+                          f"{n_planners} planners x {n_seeds} runs); at most {MAX_EPISODES} fit "
                           "in one campaign (each is a row held in memory): lower --runs or split it")
 
 
@@ -319,6 +360,9 @@ def _check_options(config: CampaignConfig) -> None:
     """Rules across options (each option's own range is checked by :meth:`CampaignConfig.validated`)."""
     if config.ray_address is not None and config.backend != "ray":
         raise ConfigError("--ray-address", config.ray_address, "only with --backend ray")
+    if config.seeds is not None and config.runs is not None:
+        raise ConfigError("--seeds", config.seeds, "cannot be combined with --runs (--runs N is the seeds 0..N-1)")
+    config.seed_list()  # a bad --seeds is one line before anything else
     if config.backend == "ray":
         backends.require_ray()
 
@@ -395,7 +439,7 @@ def build_campaign(config: CampaignConfig) -> Campaign:
     specs = []
     for w in worlds:
         for pt, label, planner, seed in itertools.product(points_by_kind[w.vehicles], scen_labels,
-                                                          planners, range(config.runs)):
+                                                          planners, config.seed_list()):
             values = dict(pt)
             key = (*(csv_value(values.get(f)) for f in sweep_fields), label, planner, w.fidelity,
                    w.vehicles, w.victims, w.sensing, str(seed))
@@ -406,6 +450,7 @@ def build_campaign(config: CampaignConfig) -> Campaign:
     sweep = {f: list(dict.fromkeys(json.dumps(v) for pts in points_by_kind.values() for pt in pts
                                    for g, v in pt if g == f)) for f in sweep_fields}
     manifest = {"max_steps": config.max_steps, "planner_options": {p: popts[p] for p in planners},
+                "seeds": config.seed_list(),
                 "scenarios": {label: scenario_hash(scen) for label, scen in scenarios.items()},
                 "sweep": {f: [json.loads(v) for v in vals] for f, vals in sweep.items()},
                 "factors": {w.label(): w.as_dict() for w in worlds}}

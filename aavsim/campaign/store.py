@@ -39,13 +39,13 @@ from pathlib import Path
 from typing import IO, Any
 
 from aavsim.campaign import report
-from aavsim.campaign.backends import PHYSICS_COLUMNS
+from aavsim.campaign.backends import PHYSICS_COLUMNS, SIGHT_COLUMNS
 from aavsim.errors import ConfigError
 from aavsim.sim.factors import FACTOR_NAMES
 
 KEY_COLUMNS = ("scenario", "planner", "fidelity", *FACTOR_NAMES, "seed")
 RESULT_COLUMNS = ("avg_rescue_time", "rescued", "n_targets", "steps", "planner_ms_median",
-                  "wall_s", "status", "reason", *PHYSICS_COLUMNS)
+                  "wall_s", "status", "reason", *PHYSICS_COLUMNS, *SIGHT_COLUMNS)
 #: Columns that differ between identical runs.
 TIMING_COLUMNS = ("planner_ms_median", "wall_s")
 STATUSES = ("ok", "failed", "error")
@@ -349,7 +349,8 @@ def _changed(out: Path, what: str, was: Any, now: Any) -> ConfigError:
 def merge_manifest(out: Path, old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> dict[str, Any]:
     """The manifest after this run, or a refusal naming what changed.
 
-    Rules per entry: ``sweep`` (field -> values) must sweep the same fields, values are added;
+    Rules per entry: ``seeds`` grow (the union); ``sweep`` (field -> values) must sweep the same
+    fields, values are added;
     any other mapping (``scenarios``: label -> content hash, ``planner_options``: planner ->
     options, further axes) keeps every name it has, names present in both must be equal and new
     names are added; anything else (``max_steps``) must be equal. An entry the old manifest
@@ -367,7 +368,9 @@ def merge_manifest(out: Path, old: Mapping[str, Any] | None, new: Mapping[str, A
             merged[key] = now
             continue
         was = old[key]
-        if key == "sweep" and isinstance(was, dict) and isinstance(now, dict):
+        if key == "seeds" and isinstance(was, list) and isinstance(now, list):
+            merged[key] = sorted({*was, *now})  # resuming with other seeds grows the campaign
+        elif key == "sweep" and isinstance(was, dict) and isinstance(now, dict):
             if sorted(was) != sorted(now):
                 raise _changed(out, "the swept fields", sorted(was), sorted(now))
             merged[key] = {f: [*was[f], *(v for v in now[f] if v not in was[f])] for f in was}

@@ -22,7 +22,8 @@ Shapes follow MuJoCo's ``geom_size`` conventions (metres): box half-sizes; spher
 capsule/cylinder radius and half-length along the geom's z axis (Rerun's capsule runs from
 0 to ``length`` along +z, so it is shifted by −half-length); ellipsoid semi-axes; plane half
 extents (0 = infinite, drawn as ``plane_extent_m``); heightfield ``(rx, ry, elev_z, base_z)``
-with ``z = data · elev_z`` over ``[−rx, rx] × [−ry, ry]``. Colours: ``geom_rgba`` unless the
+with ``z = data · elev_z`` over ``[−rx, rx] × [−ry, ry]``, every ``s``-th sample when it has more than
+``hfield_max_vertices`` (:func:`aavsim.output.terrainview.stride_for`). Colours: ``geom_rgba`` unless the
 geom has a material and keeps MuJoCo's default rgba, then the material's rgba.
 """
 
@@ -34,6 +35,8 @@ import mujoco
 import numpy as np
 import rerun as rr
 from numpy.typing import NDArray
+
+from aavsim.output.terrainview import MESH_MAX_VERTICES, grid_mesh, node_indices, stride_for
 
 FloatArray = NDArray[np.float64]
 
@@ -51,18 +54,6 @@ def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, idx: int, prefix: str) -> s
     return str(rr.escape_entity_path_part(raw.replace("/", ".")))
 
 
-def _grid_mesh(x: FloatArray, y: FloatArray, z: FloatArray) -> tuple[FloatArray, NDArray[np.uint32]]:
-    """Vertices (nx·ny, 3) and triangles of a grid ``z[iy, ix]`` over ``x`` (nx,), ``y`` (ny,)."""
-    nx, ny = x.size, y.size
-    xx, yy = np.meshgrid(x, y)
-    verts = np.column_stack([xx.ravel(), yy.ravel(), z.ravel()])
-    i = np.arange(ny - 1)[:, None] * nx + np.arange(nx - 1)[None, :]
-    a, b, c, d = i, i + 1, i + nx, i + nx + 1
-    tris = np.concatenate([np.stack([a, b, d], -1).reshape(-1, 3),
-                           np.stack([a, d, c], -1).reshape(-1, 3)]).astype(np.uint32)
-    return verts, tris
-
-
 class MujocoRerunBridge:
     """Log a MuJoCo model's geoms to a Rerun recording once, and its body poses per step.
 
@@ -75,16 +66,20 @@ class MujocoRerunBridge:
         plane_extent_m: half extent used for infinite planes (size 0).
         exclude_geoms: geom ids not to log (e.g. surfaces the caller draws itself).
         clearable_bodies: body ids whose geoms are logged on the timelines (see :meth:`hide`).
+        hfield_max_vertices: a larger heightfield is drawn from every ``s``-th sample (the last row
+            and column kept) to stay under it.
     """
 
     def __init__(self, rec: rr.RecordingStream, model: mujoco.MjModel, *, root: str = "world/physics",
                  groups: Sequence[int] = (0, 1, 2), plane_extent_m: float = 50.0,
-                 exclude_geoms: Sequence[int] = (), clearable_bodies: Sequence[int] = ()) -> None:
+                 exclude_geoms: Sequence[int] = (), clearable_bodies: Sequence[int] = (),
+                 hfield_max_vertices: int = MESH_MAX_VERTICES) -> None:
         self.rec = rec
         self.model = model
         self.root = root.rstrip("/")
         self.groups = tuple(groups)
         self.plane_extent_m = plane_extent_m
+        self.hfield_max_vertices = hfield_max_vertices
         self.exclude_geoms = {int(g) for g in exclude_geoms}
         m = model
         self.body_paths = [f"{self.root}/{_name(m, mujoco.mjtObj.mjOBJ_BODY, b, 'body')}"
@@ -142,12 +137,7 @@ class MujocoRerunBridge:
             return rr.Mesh3D(vertex_positions=verts, triangle_indices=[[0, 1, 2], [0, 2, 3]],
                              albedo_factor=rgba)
         if kind == t.mjGEOM_HFIELD:
-            h = int(m.geom_dataid[g])
-            nrow, ncol = int(m.hfield_nrow[h]), int(m.hfield_ncol[h])
-            rx, ry, ez, _ = (float(v) for v in m.hfield_size[h])
-            adr = int(m.hfield_adr[h])
-            z = np.asarray(m.hfield_data[adr:adr + nrow * ncol], dtype=float).reshape(nrow, ncol) * ez
-            verts, tris = _grid_mesh(np.linspace(-rx, rx, ncol), np.linspace(-ry, ry, nrow), z)
+            verts, tris = self._hfield_mesh(int(m.geom_dataid[g]))
             return rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, albedo_factor=rgba)
         if kind == t.mjGEOM_MESH:
             k = int(m.geom_dataid[g])
@@ -157,6 +147,17 @@ class MujocoRerunBridge:
                              triangle_indices=np.asarray(m.mesh_face[fa:fa + fn], dtype=np.uint32),
                              albedo_factor=rgba)
         return None  # lines, arrows, SDF plugins: nothing sensible to draw
+
+    def _hfield_mesh(self, h: int) -> tuple[FloatArray, NDArray[np.uint32]]:
+        """Heightfield ``h`` as a grid mesh in its geom's frame, decimated to ``hfield_max_vertices``."""
+        m = self.model
+        nrow, ncol = int(m.hfield_nrow[h]), int(m.hfield_ncol[h])
+        rx, ry, ez, _ = (float(v) for v in m.hfield_size[h])
+        adr = int(m.hfield_adr[h])
+        z = np.asarray(m.hfield_data[adr:adr + nrow * ncol], dtype=float).reshape(nrow, ncol) * ez
+        s = stride_for((nrow, ncol), self.hfield_max_vertices)
+        rows, cols = node_indices(nrow, s), node_indices(ncol, s)
+        return grid_mesh(np.linspace(-rx, rx, ncol)[cols], np.linspace(-ry, ry, nrow)[rows], z[np.ix_(rows, cols)])
 
     def log_static(self, data: mujoco.MjData | None = None) -> list[str]:
         """Log every geom of the selected groups as static, and world-welded bodies' poses.

@@ -8,6 +8,10 @@ Trajectory view (plan view, p east, q north, metres):
 - the valley shaded by terrain elevation ``z(p)`` (docs/DESIGN.md's V-valley);
 - the river extent at the final true ``d_ref``: the band where ``z(p) < d_ref``, i.e.
   ``−d_ref/slope_west < p < d_ref/slope_east``;
+- on a grid terrain (:mod:`aavsim.terrain`) instead: the grid's elevation z(p, q), hill-shaded
+  (bluffs and walls stand out), the river's wet area at the *initial* true d_ref filled (the
+  nodes the water reaches, ``d_ref > t``, bounded by the contour ``t = d_ref``), its edge at the
+  final d_ref dashed, and the channel centreline dotted;
 - each vehicle's true path, with its L × W rectangle oriented by the heading θ every few steps
   (faint) and at the end (solid), as the paper draws AAVs;
 - each target's true path while it is in the problem, and its rescue point (a star) or the
@@ -33,6 +37,7 @@ from numpy.typing import NDArray
 
 from aavsim import world
 from aavsim.config import Scenario
+from aavsim.terrain import TerrainGrid
 
 FloatArray = NDArray[np.float64]
 
@@ -41,6 +46,8 @@ _FIGSIZE_IN = (7.0, 8.0)
 _DPI = 120
 #: Draw a faint vehicle rectangle along the path every this many steps.
 _RECT_EVERY_STEPS = 10
+#: Most grid nodes along each side of a grid terrain's image (the grid is decimated above it).
+_GRID_MAX_PX = 800
 
 
 def _vehicle_corners(p_m: float, q_m: float, heading_rad: float, length_m: float,
@@ -70,7 +77,19 @@ def _view_box(result: Any, scenario: Scenario, margin_m: float = 25.0) -> tuple[
 
 def _draw_valley(fig: Figure, ax: Any, result: Any, scenario: Scenario,
                  box: tuple[float, ...]) -> None:
-    """Terrain shading, the river band at the final true d_ref, the crease and the map edge."""
+    """Terrain shading, the river (the V's band at the final true d_ref, or a grid's wet area),
+    the V's crease or a grid's centreline, and the map edge."""
+    if scenario.terrain.grid is not None:
+        _draw_grid_valley(fig, ax, result, scenario, box)
+    else:
+        _draw_v_valley(fig, ax, result, scenario, box)
+    (mp0, mp1), (mq0, mq1) = scenario.terrain.p_range_m, scenario.terrain.q_range_m
+    ax.add_patch(Rectangle((mp0, mq0), mp1 - mp0, mq1 - mq0, fill=False, ec="dimgray", lw=1.0,
+                           ls="--", zorder=2, label="map edge"))
+
+
+def _draw_v_valley(fig: Figure, ax: Any, result: Any, scenario: Scenario, box: tuple[float, ...]) -> None:
+    """The V: shading by z(p), the river band at the final true d_ref and the crease."""
     p0, p1, q0, q1 = box
     # Valley shading: elevation only depends on p, so one row stretched over q.
     pp = np.linspace(p0, p1, 400)
@@ -85,9 +104,52 @@ def _draw_valley(fig: Figure, ax: Any, result: Any, scenario: Scenario,
     ax.axvspan(max(west, p0), min(east, p1), color="tab:blue", alpha=0.25, lw=0, zorder=1,
                label=f"river at final d_ref = {d_ref:.2f} m")
     ax.axvline(0.0, color="tab:blue", lw=0.6, ls=":", zorder=1)
-    (mp0, mp1), (mq0, mq1) = scenario.terrain.p_range_m, scenario.terrain.q_range_m
-    ax.add_patch(Rectangle((mp0, mq0), mp1 - mp0, mq1 - mq0, fill=False, ec="dimgray", lw=1.0,
-                           ls="--", zorder=2, label="map edge"))
+
+
+def _grid_window(grid: TerrainGrid, box: tuple[float, ...]) -> tuple[FloatArray, FloatArray, Any]:
+    """Node coordinates (p, q) and the index window of the grid's nodes inside ``box`` (one node
+    beyond each side, every ``s``-th so that the image has at most ``_GRID_MAX_PX`` per side)."""
+    p0, p1, q0, q1 = box
+    pn, qn = grid.p_nodes, grid.q_nodes
+    i0, i1 = (int(np.clip(np.searchsorted(pn, v) + d, 0, pn.size - 1)) for v, d in ((p0, -1), (p1, 1)))
+    j0, j1 = (int(np.clip(np.searchsorted(qn, v) + d, 0, qn.size - 1)) for v, d in ((q0, -1), (q1, 1)))
+    s = max(1, -(-max(i1 - i0, j1 - j0) // _GRID_MAX_PX))
+    ii, jj = np.arange(i0, i1 + 1, s), np.arange(j0, j1 + 1, s)
+    return pn[ii], qn[jj], np.ix_(jj, ii)
+
+
+def _draw_grid_valley(fig: Figure, ax: Any, result: Any, scenario: Scenario, box: tuple[float, ...]) -> None:
+    """A grid terrain: hill-shaded z(p, q), the wet area at the initial true d_ref (filled), its
+    edge at the final one (dashed) and the channel centreline (dotted)."""
+    from matplotlib.colors import LightSource
+
+    from aavsim import terrain as grids
+
+    g = scenario.terrain.grid
+    assert g is not None
+    p, q, win = _grid_window(g, box)
+    z = g.z[win]
+    half = 0.5 * (p[1] - p[0] if p.size > 1 else g.cell_m)
+    extent = (p[0] - half, p[-1] + half, q[0] - half, q[-1] + half)
+    im = ax.imshow(z, extent=extent, origin="lower", aspect="auto", cmap="YlOrBr", alpha=0.8, zorder=0)
+    fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="terrain elevation z (m)")
+    shade = LightSource(azdeg=315.0, altdeg=40.0).hillshade(z, vert_exag=2.0, dx=2 * half, dy=2 * half)
+    ax.imshow(shade, extent=extent, origin="lower", aspect="auto", cmap="gray", alpha=0.25, zorder=0.5)
+    t = g.layers[grids.T][win]
+    t = np.where(np.isfinite(t), t, 1.0e6)
+    d = np.asarray(result.depth_ref_true, dtype=float)
+    d0, d1 = (float(d[0]), float(d[-1])) if d.size else (scenario.river.depth_ref_m,) * 2
+    if t.min() < d0:
+        ax.contourf(p, q, t, levels=[float(t.min()) - 1.0, d0], colors=["tab:blue"], alpha=0.3,
+                    zorder=1).set_gid("river-initial")
+        ax.fill([], [], color="tab:blue", alpha=0.3, lw=0, label=f"river at initial d_ref = {d0:.2f} m")
+    if t.min() < d1 < t.max():
+        ax.contour(p, q, t, levels=[d1], colors=["tab:blue"], linewidths=0.9, linestyles="--",
+                   zorder=1).set_gid("river-final")
+        ax.plot([], [], color="tab:blue", lw=0.9, ls="--", label=f"river edge at final d_ref = {d1:.2f} m")
+    cl = g.centreline_m
+    ax.plot(cl[:, 0], cl[:, 1], color="navy", lw=0.8, ls=":", zorder=1, label="channel centreline",
+            gid="centreline")
 
 
 def _draw_vehicles(ax: Any, result: Any, scenario: Scenario) -> None:
@@ -144,6 +206,12 @@ def plot_trajectories(result: Any, scenario: Scenario, path: str | Path) -> Path
         ``path`` as a :class:`~pathlib.Path`.
     """
     path = Path(path)
+    trajectory_figure(result, scenario).savefig(path, dpi=_DPI)
+    return path
+
+
+def trajectory_figure(result: Any, scenario: Scenario) -> Figure:
+    """The figure :func:`plot_trajectories` writes (on its own Agg canvas; one axes)."""
     box = _view_box(result, scenario)
     p0, p1, q0, q1 = box
     # Equal axes: size the figure to the view's shape (room for the title and the colour bar).
@@ -166,8 +234,7 @@ def plot_trajectories(result: Any, scenario: Scenario, path: str | Path) -> Path
                  f"steps, {result.rescued}/{result.n_targets} rescued", fontsize=10)
     ax.legend(loc="best", fontsize=7, framealpha=0.85)
     fig.tight_layout()
-    fig.savefig(path, dpi=_DPI)
-    return path
+    return fig
 
 
 def plot_cdf(values_by_planner: Mapping[str, Sequence[float]], path: str | Path, title: str,

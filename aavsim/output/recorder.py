@@ -12,6 +12,7 @@ World frame: x = p (east), y = q (north), z up (m), ``RIGHT_HAND_Z_UP``. Timelin
     world/terrain                 static Mesh3D of z(p, q), vertices coloured by height
     world/river/extent            static LineStrips3D: river banks at d_ref(0)
     world/river/surface           Mesh3D: water plane at z = d_ref(k), between the banks
+    world/river/centreline        grid terrain: static LineStrips3D, the channel at its d_ref(0) level
     world/aav/<i>                 Boxes3D: vehicle i, L × W × VEHICLE_HEIGHT_M, oriented by the
                                   pose quaternion (heading; roll and pitch too at mujoco)
     world/aav/<i>/path            LineStrips3D: the vehicle's true path so far
@@ -20,6 +21,10 @@ World frame: x = p (east), y = q (north), z up (m), ``RIGHT_HAND_Z_UP``. Timelin
     world/target/<j>/track        Points3D: the Kalman estimate (cleared once out of the problem)
     world/target/<j>/track/ellipse  LineStrips3D: 2-sigma ellipse of the position covariance
     world/target/<j>/track/no_fix   Points3D: a marker on steps without an observation
+    world/target/<j>/hidden       Points3D: amber, above the victim on steps the terrain hid it from
+                                  every vehicle (``ray`` sensing), labelled "hidden by terrain"
+    world/target/<j>/sunk         Points3D: blue, above the victim on steps it was under water
+                                  (the sinking model), labelled "under water"
     world/plan/<i>/nominal        LineStrips3D: the planner's nominal path over the horizon
     world/plan/<i>/assignment     LineStrips3D: vehicle → its assigned target's estimate
     world/physics/...             mujoco fidelity: the model's geoms and body poses
@@ -31,7 +36,7 @@ World frame: x = p (east), y = q (north), z up (m), ``RIGHT_HAND_Z_UP``. Timelin
     world/focus                   Points3D: the centre of the action (vehicles and remaining
                                   victims), tracked by the default blueprint's 3D eye
     map/...                       the same in 2D for the top-down view (aav, aav_path, target,
-                                  track, ellipse, plan, river)
+                                  track, ellipse, plan, river, hidden, sunk)
     metrics/distance/<i>          Scalars: vehicle i to its assigned target's true position (m)
     metrics/planner_ms            Scalars: planner time of the step (ms)
     metrics/rescued               Scalars: victims rescued so far
@@ -42,6 +47,21 @@ World frame: x = p (east), y = q (north), z up (m), ``RIGHT_HAND_Z_UP``. Timelin
 
 The 2-sigma ellipse of a 2×2 position covariance ``Σ = V diag(λ) Vᵀ`` is
 ``μ + 2 V diag(√λ) (cos t, sin t)``, t ∈ [0, 2π).
+
+A grid terrain (:mod:`aavsim.terrain`, :mod:`aavsim.output.terrainview`) is drawn from its grid:
+
+- ``world/terrain``: the grid's nodes (decimated to ≲ ``MESH_MAX_VERTICES``, every 2 m on a
+  301 × 601 grid), static.
+- ``world/river/extent``, ``map/river/extent``: the wet area's edge at d_ref(0), static.
+- ``world/river/surface``: a mesh over the wet cells at the water level (each node's bed +
+  d_ref; the terrain hides it where the ground is higher, so the shoreline is where the two
+  cross). The level moves with d_ref everywhere at once, so the mesh is logged at a depth d_m
+  covering what is wet up to d_m + ``WATER_RELOG_M``, and a Transform3D lifts it by d_ref(k) − d_m
+  every step; a new mesh is logged when d_ref(k) leaves d_m ± ``WATER_RELOG_M``.
+- ``map/river``: LineStrips2D, the wet area's edge, logged again on every ``OUTLINE_RELOG_M``
+  change of d_ref.
+- Victims, tracks, ellipses and the marks above sit on the local water surface (the ground where
+  dry), not at z = d_ref.
 """
 
 from __future__ import annotations
@@ -60,9 +80,11 @@ from numpy.typing import NDArray
 from aavsim import world
 from aavsim.config import Scenario
 from aavsim.errors import ConfigError, RenderError
-from aavsim.output.video import PALETTE_RGB, ellipses_2sigma, river_banks, river_banks_array
+from aavsim.output import terrainview as tv
+from aavsim.output.video import PALETTE_RGB, ellipses_2sigma, river_banks, river_banks_array, river_span
 from aavsim.sim.episode import EpisodeResult, EpisodeStart, Observer, StepRecord
 from aavsim.sim.truth import Truth
+from aavsim.terrain import TerrainGrid
 
 FloatArray = NDArray[np.float64]
 
@@ -73,6 +95,15 @@ _WATER = np.array([40, 110, 220, 110], dtype=np.uint8)
 _VICTIM = np.array([220, 30, 30], dtype=np.uint8)
 _RESCUED = np.array([40, 200, 60], dtype=np.uint8)
 _TRACK = np.array([255, 255, 255], dtype=np.uint8)
+_HIDDEN = np.array([255, 160, 0], dtype=np.uint8)
+_EXTENT = np.array([140, 180, 230], dtype=np.uint8)  # a grid's wet edge at d_ref(0) on the map
+_SUNK = np.array([40, 70, 200], dtype=np.uint8)
+#: On a grid terrain: the water mesh is logged again when d_ref moves this far from the depth it
+#: was logged at (and lifted in between), the map's wet outline on this change (m).
+WATER_RELOG_M = 0.25
+OUTLINE_RELOG_M = 0.05
+#: Height of the hidden / under-water marks above the victim (m).
+MARK_LIFT_M = 3.0
 
 
 def _colour(i: int) -> NDArray[np.uint8]:
@@ -88,9 +119,12 @@ def terrain_mesh(scenario: Scenario, n_p: int = 41, n_q: int = 23) -> tuple[Floa
                                                                             NDArray[np.uint8]]:
     """The valley as a triangle mesh: vertices (V, 3) m, triangles (T, 3), colours (V, 3).
 
-    The valley floor p = 0 is always a vertex so the V crease is exact.
+    The valley floor p = 0 is always a vertex so the V crease is exact. A grid terrain is its
+    grid's nodes, decimated (:func:`aavsim.output.terrainview.terrain_mesh`; ``n_p``, ``n_q`` unused).
     """
     t = scenario.terrain
+    if t.grid is not None:
+        return tv.terrain_mesh(t.grid)
     p = np.unique(np.concatenate([np.linspace(t.p_range_m[0], 0.0, n_p // 2 + 1),
                                   np.linspace(0.0, t.p_range_m[1], n_p // 2 + 1)]))
     q = np.linspace(t.q_range_m[0], t.q_range_m[1], n_q)
@@ -118,6 +152,10 @@ def describe(start: EpisodeStart) -> str:
              f"C2 = {s.river.c2:g}, U_riv = {s.river.depth_walk_var_m2:g} m²",
              "", "| vehicle | p (m) | q (m) | heading (rad) |", "| --- | --- | --- | --- |"]
     lines += [f"| {i} | {v.p_m:g} | {v.q_m:g} | {v.heading_rad:.3f} |" for i, v in enumerate(s.vehicles)]
+    g = s.terrain.grid
+    if g is not None:
+        lines[7:7] = [f"- terrain: {s.terrain.kind}, a {g.shape[1]} × {g.shape[0]} grid every {g.cell_m:g} m; "
+                      f"the river follows its {len(g.centreline_m)}-station centreline"]
     lines += ["", "| victim | p (m) | q (m) |", "| --- | --- | --- |"]
     lines += [f"| {j} | {t.p_m:g} | {t.q_m:g} |" for j, t in enumerate(s.targets)]
     return "\n".join(lines)
@@ -150,17 +188,19 @@ class Framing:
     def of(cls, start: EpisodeStart) -> Framing:
         s = start.scenario
         d0 = float(start.depth_ref_true_m)
-        west, east = river_banks(s, d0)
         xy = np.concatenate([np.asarray(start.vehicles)[:, [world.P, world.Q]],
                              world.target_positions(np.asarray(start.targets))])
+        banks = river_span(s, d0, float(xy[:, 1].min()), float(xy[:, 1].max()))
+        west, east = banks if banks is not None else (np.inf, -np.inf)
         lo = np.minimum(xy.min(axis=0), [west, np.inf]) - FRAME_MARGIN_M
         hi = np.maximum(xy.max(axis=0), [east, -np.inf]) + FRAME_MARGIN_M
         centre = xy.mean(axis=0)
+        zc = float(tv.surface_z(s.terrain, centre[0], centre[1], d0))
         half = 0.5 * float(np.max(hi - lo))
         dist = 1.3 * half
         elev = math.radians(35.0)
-        eye = (float(centre[0]), float(centre[1] - dist * math.cos(elev)), d0 + dist * math.sin(elev))
-        return cls((float(centre[0]), float(centre[1]), d0), eye, (float(lo[0]), float(hi[0])),
+        eye = (float(centre[0]), float(centre[1] - dist * math.cos(elev)), zc + dist * math.sin(elev))
+        return cls((float(centre[0]), float(centre[1]), zc), eye, (float(lo[0]), float(hi[0])),
                    (float(lo[1]), float(hi[1])))
 
 
@@ -264,6 +304,9 @@ class RerunRecorder(Observer):
         self._lift = 0.0 if start.fidelity == "mujoco" else float(self._half[2])
         self._bridge = None
         self._victim_bodies: list[int] = []
+        # Grid terrain: the depths the water mesh and the map's wet outline were last logged at.
+        self._water_d: float | None = None
+        self._outline_d: float | None = None
         # State rows (step 0 and every step): (step, t, poses, targets, rescued_by, d_ref true,
         # active after the step).
         self._states: list[tuple[int, float, FloatArray, FloatArray, NDArray[np.int64], float,
@@ -390,7 +433,8 @@ class RerunRecorder(Observer):
         focus = np.array([np.concatenate([poses[r, :, :2], pos[r][active[r]]]).mean(axis=0)
                           for r in range(steps.size)])
         self._send(FOCUS_ENTITY, steps, times, rr.Points3D.columns(
-            positions=np.column_stack([focus, d_true])).partition(np.ones(steps.size, dtype=np.int64)))
+            positions=np.column_stack([focus, self._water_z(focus, d_true)])).partition(
+            np.ones(steps.size, dtype=np.int64)))
         self._send("metrics/depth_ref/true", steps, times, rr.Scalars.columns(scalars=d_true))
         self._send("metrics/rescued", steps, times,
                    rr.Scalars.columns(scalars=rescued.sum(axis=1).astype(float)))
@@ -422,8 +466,12 @@ class RerunRecorder(Observer):
                      [hist[: start + r + 1, i, :2] for r in range(k) for i in range(n)], n_rows)
 
     def _flush_river(self, steps: NDArray[np.int64], times: FloatArray, d_true: FloatArray) -> None:
-        """The water plane between the banks of each step's depth (3D and map)."""
+        """The water plane between the banks of each step's depth (3D and map); on a grid terrain
+        the water mesh, its lift and the wet outline (:meth:`_flush_grid_river`)."""
         k, s = steps.size, self._scenario
+        if s.terrain.grid is not None:
+            self._flush_grid_river(s.terrain.grid, steps, times, d_true)
+            return
         q0, q1 = s.terrain.q_range_m
         west, east = river_banks_array(s, d_true)
         quad = np.stack([np.column_stack([west, np.full(k, q0), d_true]),
@@ -436,15 +484,47 @@ class RerunRecorder(Observer):
             centers=np.column_stack([0.5 * (west + east), np.full(k, 0.5 * (q0 + q1))]),
             half_sizes=np.column_stack([0.5 * (east - west), np.full(k, 0.5 * (q1 - q0))])))
 
+    def _flush_grid_river(self, grid: TerrainGrid, steps: NDArray[np.int64], times: FloatArray,
+                          d_true: FloatArray) -> None:
+        """A grid's water: the mesh at d_m when d_ref leaves d_m ± ``WATER_RELOG_M``, lifted by
+        d_ref − d_m every row; the map's wet outline on every ``OUTLINE_RELOG_M`` change."""
+        mesh_rows, meshes, lift = [], [], np.zeros(steps.size)
+        line_rows, outlines = [], []
+        for r, d in enumerate(d_true.tolist()):
+            if self._water_d is None or abs(d - self._water_d) > WATER_RELOG_M:
+                self._water_d = d
+                mesh_rows.append(r)
+                meshes.append(tv.water_mesh(grid, d, band_m=WATER_RELOG_M))
+            lift[r] = d - self._water_d
+            if self._outline_d is None or abs(d - self._outline_d) >= OUTLINE_RELOG_M:
+                self._outline_d = d
+                line_rows.append(r)
+                outlines.append(tv.wet_outline(grid, d, stride=tv.stride_for(grid.shape)))
+        if mesh_rows:
+            rows = np.array(mesh_rows)
+            verts = np.concatenate([v for v, _ in meshes])
+            tris = np.concatenate([t for _, t in meshes])
+            cols = [*rr.Mesh3D.columns(vertex_positions=verts).partition([len(v) for v, _ in meshes]),
+                    *rr.Mesh3D.columns(triangle_indices=tris).partition([len(t) for _, t in meshes])]
+            self._send("world/river/surface", steps[rows], times[rows], cols)
+        self._send("world/river/surface", steps, times, rr.Transform3D.columns(
+            translation=np.column_stack([np.zeros((steps.size, 2)), lift])))
+        if line_rows:
+            rows = np.array(line_rows)
+            self._strips("map/river", rr.LineStrips2D, steps[rows], times[rows],
+                         [line for lines in outlines for line in lines],
+                         np.array([len(lines) for lines in outlines], dtype=np.int64))
+
     def _flush_targets(self, steps: NDArray[np.int64], times: FloatArray, targets: FloatArray,
                        rescued: NDArray[np.bool_], shown: NDArray[np.bool_], d_true: FloatArray) -> None:
         """Victims' true positions on the water surface (red, green once rescued) while shown;
         ``rr.Clear`` from the step after they left the problem."""
         pos = targets[:, :, [world.TP, world.TQ]]
         cols = np.where(rescued[..., None], _RESCUED, _VICTIM).astype(np.uint8)  # (K, M, 3)
+        z = self._water_z(pos, d_true)  # (K, M)
         for j in range(self._m):
             on = shown[:, j]
-            p3 = np.column_stack([pos[:, j], d_true])[on]
+            p3 = np.column_stack([pos[:, j], z[:, j]])[on]
             self._points(f"world/target/{j}/truth", rr.Points3D, steps[on], times[on], p3,
                          np.ones(int(on.sum()), dtype=np.int64), colors=cols[on, j])
             gone = np.flatnonzero(~on)
@@ -463,7 +543,30 @@ class RerunRecorder(Observer):
         means = np.stack([r.track_means for r in recs])[:, :, [world.TP, world.TQ]]  # (K, M, 2)
         self._flush_tracks(recs, steps, times, means)
         self._flush_plans(recs, steps, times, means)
+        self._flush_marks(recs, steps, times)
         self._flush_scalars(recs, steps, times)
+
+    def _water_z(self, pq: FloatArray, d: FloatArray) -> FloatArray:
+        """Heights (K, ...) of the water surface under points ``pq`` (K, ..., 2) at each row's
+        depth ``d`` (K,): d itself on the V, the local surface (the ground where dry) on a grid."""
+        d_rows = np.asarray(d, dtype=float).reshape(-1, *([1] * (pq.ndim - 2)))
+        return tv.surface_z(self._scenario.terrain, pq[..., 0], pq[..., 1], d_rows)
+
+    def _flush_marks(self, recs: list[StepRecord], steps: NDArray[np.int64], times: FloatArray) -> None:
+        """Above each victim still in the problem: amber on steps the terrain hid it from every
+        vehicle, blue on steps it was under water (3D and map)."""
+        m = self._m
+        active = np.stack([r.active for r in recs])  # (K, M)
+        hidden = np.stack([r.hidden if r.hidden.shape == (m,) else np.zeros(m, dtype=bool) for r in recs]) & active
+        sunk = np.stack([r.sunk for r in recs]) & active
+        pos = np.stack([r.targets for r in recs])[:, :, [world.TP, world.TQ]]
+        z = self._water_z(pos, np.array([r.depth_ref_true_m for r in recs], dtype=float)) + MARK_LIFT_M
+        p3 = np.concatenate([pos, z[..., None]], axis=-1)
+        for name, mask in (("hidden", hidden), ("sunk", sunk)):
+            for j in range(m):
+                self._points(f"world/target/{j}/{name}", rr.Points3D, steps, times, p3[mask[:, j], j],
+                             mask[:, j].astype(np.int64))
+            self._points(f"map/{name}", rr.Points2D, steps, times, pos[mask], mask.sum(axis=1))
 
     def _flush_tracks(self, recs: list[StepRecord], steps: NDArray[np.int64], times: FloatArray,
                       means: FloatArray) -> None:
@@ -474,13 +577,13 @@ class RerunRecorder(Observer):
         observed = np.stack([r.observed for r in recs])
         covs = np.stack([r.track_covs for r in recs])[:, :, [world.TP, world.TQ]][..., [world.TP, world.TQ]]
         ell = ellipses_2sigma(means.reshape(-1, 2), covs.reshape(-1, 2, 2)).reshape(k, m, -1, 2)
-        n_pts = ell.shape[2]
+        zm, zell = self._water_z(means, z), self._water_z(ell, z)  # (K, M), (K, M, P)
         for j in range(m):
             on = active[:, j]
             base = f"world/target/{j}/track"
-            mean3 = np.column_stack([means[:, j], z])
+            mean3 = np.column_stack([means[:, j], zm[:, j]])
             self._points(base, rr.Points3D, steps, times, mean3[on], on.astype(np.int64))
-            strips = [np.column_stack([ell[r, j], np.full(n_pts, z[r])]) for r in np.flatnonzero(on)]
+            strips = [np.column_stack([ell[r, j], zell[r, j]]) for r in np.flatnonzero(on)]
             self._strips(f"{base}/ellipse", rr.LineStrips3D, steps, times, strips, on.astype(np.int64))
             lost = on & ~observed[:, j]
             marker = mean3[lost] + np.array([0.0, 0.0, 2.0])
@@ -513,16 +616,17 @@ class RerunRecorder(Observer):
         assigned, nominal = self._plan_rows(recs, n)
         has_nom = np.array([x is not None for x in nominal])
         rows = np.arange(k)
+        zm = self._water_z(means, z)  # (K, M)
         zi = poses[:, :, 2] + self._lift  # (K, N)
         for i in range(n):
-            strips = [np.column_stack([nom[i], np.full(nom.shape[1], zi[r, i])])
+            strips = [np.column_stack([nom[i], self._plan_z(nom[i], zi[r, i], z[r])])
                       for r, nom in enumerate(nominal) if nom is not None]
             self._strips(f"world/plan/{i}/nominal", rr.LineStrips3D, steps, times, strips,
                          has_nom.astype(np.int64))
             got = assigned[:, i] >= 0
             tgt = np.where(got, assigned[:, i], 0)
             links = np.stack([np.column_stack([poses[:, i, 0], poses[:, i, 1], zi[:, i]]),
-                              np.column_stack([means[rows, tgt], z])], axis=1)  # (K, 2, 3)
+                              np.column_stack([means[rows, tgt], zm[rows, tgt]])], axis=1)  # (K, 2, 3)
             self._strips(f"world/plan/{i}/assignment", rr.LineStrips3D, steps, times, list(links[got]),
                          got.astype(np.int64))
             dist = np.hypot(*(truth_pos[rows, tgt] - poses[:, i, :2]).T)
@@ -535,6 +639,13 @@ class RerunRecorder(Observer):
                    for r in range(k) for i in range(n) if assigned[r, i] >= 0]
         self._strips("map/assignment", rr.LineStrips2D, steps, times, links2d,
                      (assigned >= 0).sum(axis=1).astype(np.int64))
+
+    def _plan_z(self, path: FloatArray, z_vehicle: float, d: float) -> FloatArray:
+        """Heights of a nominal path (K, 2): the vehicle's on the V; on a grid half a vehicle
+        above the water surface or the ground under each point (over a bluff, not through it)."""
+        if self._scenario.terrain.grid is None:
+            return np.full(path.shape[0], z_vehicle)
+        return tv.surface_z(self._scenario.terrain, path[:, 0], path[:, 1], d) + self._half[2]
 
     def _flush_scalars(self, recs: list[StepRecord], steps: NDArray[np.int64], times: FloatArray) -> None:
         """Planner time, objective and the d_ref estimate with its ±2σ band."""
@@ -586,6 +697,15 @@ class RerunRecorder(Observer):
         verts, tris, cols = terrain_mesh(s)
         rec.log("world/terrain", rr.Mesh3D(vertex_positions=verts, triangle_indices=tris,
                                            vertex_colors=cols), static=True)
+        if s.terrain.grid is None:
+            self._log_static_banks(s)
+        else:
+            self._log_static_grid_river(s.terrain.grid, s.river.depth_ref_m)
+        self._log_static_styles()
+
+    def _log_static_banks(self, s: Scenario) -> None:
+        """The V: its two banks at d_ref(0) and the water plane's (fixed) triangles."""
+        rec = self._rec()
         d0 = s.river.depth_ref_m
         west, east = river_banks(s, d0)
         q0, q1 = s.terrain.q_range_m
@@ -596,6 +716,25 @@ class RerunRecorder(Observer):
         self._static("world/river/surface", rr.Mesh3D, triangle_indices=[[0, 1, 2], [0, 2, 3]],
                      albedo_factor=_WATER)
         self._static("map/river", rr.Boxes2D, colors=[_WATER], draw_order=0.0)
+
+    def _log_static_grid_river(self, grid: TerrainGrid, d0: float) -> None:
+        """A grid: the wet area's edge at d_ref(0) (on the ground), the centreline at its level,
+        and the water's colour (its mesh is on the timelines, :meth:`_flush_grid_river`)."""
+        rec = self._rec()
+        edge = tv.wet_outline(grid, d0)
+        edge3 = [np.column_stack([e, grid.elevation(e[:, 0], e[:, 1]) + 0.1]) for e in edge]
+        rec.log("world/river/extent", rr.LineStrips3D(edge3, colors=[_WATER[:3]], radii=0.3), static=True)
+        rec.log("map/river/extent", rr.LineStrips2D(edge, colors=[_EXTENT], radii=0.25, draw_order=0.4), static=True)
+        line = tv.centreline_z(grid, d0, lift_m=0.1)
+        rec.log("world/river/centreline", rr.LineStrips3D([line], colors=[[20, 40, 140]], radii=0.2), static=True)
+        rec.log("map/river/centreline", rr.LineStrips2D([line[:, :2]], colors=[[20, 40, 140]], radii=0.3,
+                                                        draw_order=1.0), static=True)
+        self._static("world/river/surface", rr.Mesh3D, albedo_factor=_WATER)
+        self._static("map/river", rr.LineStrips2D, colors=[_WATER[:3]], radii=[0.6], draw_order=0.5)
+
+    def _log_static_styles(self) -> None:
+        """Colours, sizes and labels of the per-step entities (vehicles, victims, plans, map)."""
+        rec = self._rec()
         cols_n = np.array([_colour(i) for i in range(self._n)])
         # Short labels on vehicles and victims only (tracks, ellipses, banks and no-fix markers go
         # without), so that they do not pile up where the action is.
@@ -614,6 +753,11 @@ class RerunRecorder(Observer):
             self._static(f"{base}/track", rr.Points3D, radii=[0.5], colors=[_TRACK])
             self._static(f"{base}/track/ellipse", rr.LineStrips3D, radii=[0.15], colors=[_TRACK])
             self._static(f"{base}/track/no_fix", rr.Points3D, radii=[1.2], colors=[[160, 160, 160]])
+            self._static(f"{base}/hidden", rr.Points3D, radii=[1.2], colors=[_HIDDEN],
+                         labels=["hidden by terrain"])
+            self._static(f"{base}/sunk", rr.Points3D, radii=[1.2], colors=[_SUNK], labels=["under water"])
+        self._static("map/hidden", rr.Points2D, radii=[3.0], colors=[_HIDDEN], draw_order=38.0)
+        self._static("map/sunk", rr.Points2D, radii=[3.0], colors=[_SUNK], draw_order=37.0)
         self._static("map/aav", rr.LineStrips2D, colors=cols_n, radii=[0.4], labels=labels_n,
                      draw_order=30.0)
         self._static("map/aav_path", rr.LineStrips2D, colors=cols_n, radii=[0.2], draw_order=20.0)

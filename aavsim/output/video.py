@@ -11,13 +11,21 @@ Cameras:
   and the victims still in the problem; its distance grows with their spread,
   ``D = max(D_min, 1.6 · max_k |x_k − c| + D_min / 2, D_banks)``, where ``D_banks`` keeps both
   river banks across the frame (:func:`chase_view`), so the action and the banks stay in view.
+  The banks are the V's two at d_ref, or on a grid terrain the wet area's east extent within
+  ``CHASE_BANK_WINDOW_M`` of c along q (:func:`river_span`).
 - ``top``: the arena's fixed top-down camera.
 - any other name: a camera of the model (e.g. ``aav_0/chase``).
 
 Overlays (:class:`FrameRenderer`, :class:`Overlay`): user geoms appended to the ``mjvScene``
 after ``mjv_updateScene`` — victim markers and IDs sized in pixels, rescue points, vehicle IDs,
 the tracks' 2σ ellipses, the nominal plans, the assignment lines, and current arrows whose
-length follows eq (1)'s surface speed.
+length follows eq (1)'s surface speed. A victim the terrain hides from every vehicle this step
+is marked amber (``V<j> hidden``), one under water (the sinking model) blue (``V<j> under water``).
+
+On a grid terrain (:mod:`aavsim.terrain`) the overlays sit on the local water surface, or the
+ground where it is dry (:func:`aavsim.output.terrainview.surface_z`), instead of the V's level
+d_ref; the current arrows sample ``world.current_velocity`` (along the channel's tangent) every
+``CURRENT_SPACING_M / 2`` both ways over the map and are drawn where the water is.
 
 Without a display, importing :mod:`aavsim` sets ``MUJOCO_GL=egl`` before MuJoCo is first
 imported (unless ``MUJOCO_GL`` is set already). When no GL context can be made, :class:`~aavsim.errors.RenderError` says
@@ -29,7 +37,10 @@ Quality: ``full`` draws the physics scene as it is, with MuJoCo's shadows and re
 z = slope_west·(−p) for p < 0, slope_east·p for p ≥ 0 is two inclined planes, each a thin box of half-length
 |p_edge|·√(1 + slope²)/2 tilted by atan(slope) about the q axis; the heightfield itself is hidden
 (geom group 0, where the arena keeps only the terrain). ``auto`` (default) picks ``fast`` when the
-GL renderer is a software one (llvmpipe, softpipe, SwiftShader) and ``full`` otherwise.
+GL renderer is a software one (llvmpipe, softpipe, SwiftShader) and ``full`` otherwise. A grid
+terrain has no exact planes: ``fast`` keeps its heightfield, and its shadows (a
+``FAST_GRID_SHADOW_PX`` map): without them the heightfield renders as one flat colour, and the
+bluffs that hide victims cannot be seen (on llvmpipe, 1280 × 720: ≈ 0.18 s a frame against 0.1 s).
 
 Encoding: H.264 (libx264), pixel format yuv420p (plays in common players); width and height
 must be even. A caption (sim time, rescued count) is burned into each frame with PIL.
@@ -53,6 +64,7 @@ from numpy.typing import NDArray
 from aavsim import world
 from aavsim.config import Scenario
 from aavsim.errors import ConfigError, RenderError, UnknownNameError
+from aavsim.output.terrainview import surface_z, wet_span_m
 from aavsim.sim.episode import EpisodeResult, EpisodeStart, Observer, StepRecord
 from aavsim.sim.truth import PhysicsScene, Truth
 
@@ -65,8 +77,14 @@ CHASE_MIN_DISTANCE_M = 25.0
 #: Chase camera elevation (deg, negative looks down) and azimuth (deg, 90 looks north).
 CHASE_ELEVATION_DEG = -30.0
 CHASE_AZIMUTH_DEG = 90.0
+#: ``fast`` quality on a grid terrain keeps MuJoCo's shadows (without them the heightfield renders
+#: flat: no bluff or wall is seen) with a shadow map of at most this many pixels a side.
+FAST_GRID_SHADOW_PX = 1024
 #: Margin kept beyond each river bank by the chase camera (m).
 BANK_MARGIN_M = 8.0
+#: On a grid terrain, the chase camera keeps the river's banks within this distance along q of
+#: the action's centre in view (m).
+CHASE_BANK_WINDOW_M = 25.0
 #: Overlay sizes in pixels (scaled by camera distance): victim marker diameter, current arrow
 #: length at the fastest current.
 VICTIM_MARKER_PX = 16.0
@@ -254,6 +272,8 @@ class Overlay:
         rescue_points: (M, 2) where each target was rescued, NaN where it was not.
         nominal_paths: (N, K, 2) the plan's predicted vehicle positions, or None.
         assigned: (N,) each vehicle's assigned target (scenario index), −1 for none.
+        hidden: (M,) surfaced victims the terrain hid from every vehicle this step, or None.
+        sunk: (M,) victims under water this step (the sinking model), or None.
     """
 
     track_means: FloatArray
@@ -262,6 +282,8 @@ class Overlay:
     rescue_points: FloatArray
     nominal_paths: FloatArray | None
     assigned: NDArray[np.int64]
+    hidden: BoolArray | None = None
+    sunk: BoolArray | None = None
 
     @classmethod
     def from_tracks(cls, means: FloatArray, covs: FloatArray, active: BoolArray,
@@ -283,8 +305,20 @@ class Overlay:
         if ids.size and a.size:
             assigned[: min(n, a.size)] = ids[a[:n]]
         nom = np.asarray(record.plan.nominal_paths, dtype=float)
+        m = base.active.shape[0]
+        hidden = np.asarray(record.hidden, dtype=bool)
         return dataclasses.replace(base, nominal_paths=nom if nom.ndim == 3 and nom.shape[0] == n else None,
-                                   assigned=assigned)
+                                   assigned=assigned, hidden=hidden.copy() if hidden.shape == (m,) else None,
+                                   sunk=np.asarray(record.sunk, dtype=bool).copy())
+
+    def victim_mark(self, j: int) -> tuple[str, NDArray[np.float32]]:
+        """Victim ``j``'s marker label and colour: hidden by terrain (amber) before under water
+        (blue), else plain red."""
+        if self.hidden is not None and j < self.hidden.size and self.hidden[j]:
+            return f"V{j} hidden", _HIDDEN_RGBA
+        if self.sunk is not None and j < self.sunk.size and self.sunk[j]:
+            return f"V{j} under water", _SUNK_RGBA
+        return f"V{j}", _VICTIM_RGBA
 
 
 class FrameRenderer:
@@ -333,22 +367,28 @@ class FrameRenderer:
         self._renderer = make_renderer(model, width, height)
         self.gl_renderer = gl_renderer_name()
         self.fast = quality == "fast" or (quality == "auto" and is_software_gl(self.gl_renderer))
-        if self.fast and int(model.vis.quality.offsamples) != 0:
+        grid = scenario.terrain.grid is not None
+        vq = model.vis.quality
+        if self.fast and (int(vq.offsamples) != 0 or (grid and int(vq.shadowsize) > FAST_GRID_SHADOW_PX)):
             # Multisampling is a software rasteriser's largest cost after the heightfield (4x
             # MSAA: 115 ms a 1280x720 frame on llvmpipe, none: 51 ms). It is a visual setting
-            # only (the physics never reads model.vis), so the episode is unchanged.
+            # only (the physics never reads model.vis), so the episode is unchanged; so is the
+            # shadow map's size.
             self._renderer.close()
-            model.vis.quality.offsamples = 0
+            vq.offsamples = 0
+            if grid:
+                vq.shadowsize = min(int(vq.shadowsize), FAST_GRID_SHADOW_PX)
             self._renderer = make_renderer(model, width, height)
         flags = mujoco.mjtRndFlag
-        self._flags_off = [flags.mjRND_SHADOW, flags.mjRND_REFLECTION] if self.fast else []
+        self._flags_off = ([] if not self.fast else [flags.mjRND_REFLECTION] if grid
+                           else [flags.mjRND_SHADOW, flags.mjRND_REFLECTION])
         self.option = mujoco.MjvOption()
         self._proxies = self._terrain_proxies(arena) if self.fast else []
         self._arrow_grid = current_grid(scenario)
 
     def _terrain_proxies(self, arena: Any) -> list[tuple[NDArray[np.float64], ...]]:
         terrain_geom = getattr(arena, "terrain_geom", -1) if arena is not None else -1
-        if terrain_geom < 0:
+        if terrain_geom < 0 or self.scenario.terrain.grid is not None:  # a grid has no exact planes
             return []
         m = self.model
         self.option.geomgroup[int(m.geom_group[terrain_geom])] = 0
@@ -373,9 +413,10 @@ class FrameRenderer:
         if self.camera == "chase":
             active = overlay.active if overlay is not None else np.ones(len(self._victim_bodies), bool)
             victims = np.asarray(self.data.xpos[self._victim_bodies], dtype=float)[active]
-            centre, dist = chase_view(np.concatenate([self.vehicle_positions(), victims]),
-                                      banks_m=river_banks(self.scenario, d_ref), fovy_deg=self._fovy,
-                                      aspect=self.width / self.height)
+            pos = np.concatenate([self.vehicle_positions(), victims])
+            qc = float(pos[:, 1].mean()) if pos.size else 0.0
+            banks = river_span(self.scenario, d_ref, qc - CHASE_BANK_WINDOW_M, qc + CHASE_BANK_WINDOW_M)
+            centre, dist = chase_view(pos, banks_m=banks, fovy_deg=self._fovy, aspect=self.width / self.height)
             self.cam.lookat[:] = centre
             self.cam.distance = dist
         self._renderer.update_scene(self.data, camera=self.cam, scene_option=self.option)
@@ -389,8 +430,13 @@ class FrameRenderer:
         frame = self._renderer.render()
         return caption(frame, text) if text else frame
 
+    def lifted(self, pq: FloatArray, d_ref: float) -> FloatArray:
+        """Points (K, 2) → (K, 3) at ``OVERLAY_LIFT_M`` above the water surface under them: the
+        level d_ref on the V, the local surface (the ground where dry) on a grid."""
+        pq = np.asarray(pq, dtype=float).reshape(-1, 2)
+        return np.column_stack([pq, surface_z(self.scenario.terrain, pq[:, 0], pq[:, 1], d_ref) + OVERLAY_LIFT_M])
+
     def _draw_overlay(self, draw: _SceneDraw, overlay: Overlay | None, d_ref: float) -> None:
-        z_w = d_ref + OVERLAY_LIFT_M
         self._draw_current(draw, d_ref)
         vpos = self.vehicle_positions()
         for i, x in enumerate(vpos):
@@ -400,25 +446,30 @@ class FrameRenderer:
         victims = np.asarray(self.data.xpos[self._victim_bodies], dtype=float)
         for j in np.flatnonzero(overlay.active):
             if j < victims.shape[0]:
-                draw.marker(victims[j] + np.array([0.0, 0.0, 0.6]), VICTIM_MARKER_PX / 2, _VICTIM_RGBA,
-                            f"V{j}")
+                label, rgba = overlay.victim_mark(int(j))
+                draw.marker(victims[j] + np.array([0.0, 0.0, 0.6]), VICTIM_MARKER_PX / 2, rgba, label)
         labels = rescue_labels(overlay.rescue_points, vpos[:, :2])
         for j in np.flatnonzero(np.all(np.isfinite(overlay.rescue_points), axis=1)):
-            p, q = overlay.rescue_points[j]
-            draw.marker(np.array([p, q, z_w]), VICTIM_MARKER_PX / 3, _RESCUED_RGBA, labels[j])
+            draw.marker(self.lifted(overlay.rescue_points[j], d_ref)[0], VICTIM_MARKER_PX / 3, _RESCUED_RGBA,
+                        labels[j])
         on = np.flatnonzero(overlay.active)
         if on.size:
             ell = ellipses_2sigma(overlay.track_means[on], overlay.track_covs[on], ELLIPSE_SEGMENTS)
             for strip in ell:
-                draw.polyline(np.column_stack([strip, np.full(strip.shape[0], z_w)]), 2.0, _TRACK_RGBA)
+                draw.polyline(self.lifted(strip, d_ref), 2.0, _TRACK_RGBA)
         if overlay.nominal_paths is not None:
             for i, path in enumerate(overlay.nominal_paths):
-                z = np.maximum(world.elevation(self.scenario.terrain, path[:, 0]), d_ref) + OVERLAY_LIFT_M
-                draw.polyline(np.column_stack([path, z]), 3.0, _rgba(i))
+                draw.polyline(self._path_points(path, d_ref), 3.0, _rgba(i))
         for i, j in enumerate(overlay.assigned):
             if 0 <= j < overlay.track_means.shape[0] and overlay.active[j] and i < vpos.shape[0]:
-                to = np.array([*overlay.track_means[j], z_w])
-                draw.line(vpos[i], to, 1.5, _rgba(i, 0.7))
+                draw.line(vpos[i], self.lifted(overlay.track_means[j], d_ref)[0], 1.5, _rgba(i, 0.7))
+
+    def _path_points(self, path: FloatArray, d_ref: float) -> FloatArray:
+        """A nominal path (K, 2) lifted above the ground or the water, whichever is higher."""
+        if self.scenario.terrain.grid is not None:
+            return self.lifted(path, d_ref)
+        z = np.maximum(world.elevation(self.scenario.terrain, path[:, 0]), d_ref) + OVERLAY_LIFT_M
+        return np.column_stack([path, z])
 
     def _draw_current(self, draw: _SceneDraw, d_ref: float) -> None:
         """Arrows along the surface current of eq (1), length ∝ local speed, drawn as lines (a
@@ -431,8 +482,9 @@ class FrameRenderer:
         if top <= 0.0:
             return
         keep = world.in_river(self.scenario.terrain, p, q, d_ref) & (speed > 0.05 * top)
-        keep &= draw.in_view(np.column_stack([p, q, np.full(p.shape, d_ref)]), self.width / self.height)
-        start = np.column_stack([p[keep], q[keep], np.full(int(keep.sum()), d_ref + 0.5 * OVERLAY_LIFT_M)])
+        z = surface_z(self.scenario.terrain, p, q, d_ref)
+        keep &= draw.in_view(np.column_stack([p, q, z]), self.width / self.height)
+        start = np.column_stack([p[keep], q[keep], z[keep] + 0.5 * OVERLAY_LIFT_M])
         mpp = np.linalg.norm(start - draw.cam_pos, axis=1) * draw.px_scale
         length = CURRENT_ARROW_PX * mpp * speed[keep] / top  # (A,) m
         u = np.column_stack([w_[keep] / speed[keep, None], np.zeros(start.shape[0])])  # unit along flow
@@ -453,9 +505,16 @@ class FrameRenderer:
 
 
 def current_grid(scenario: Scenario, spacing_m: float = CURRENT_SPACING_M) -> tuple[FloatArray, FloatArray]:
-    """Points (p, q) of the current arrows: a grid over the map at ``spacing_m``, offset by half a
-    cell from the valley floor so that no arrow sits on the crease."""
+    """Points (p, q) of the current arrows: on the V a grid over the map at ``spacing_m`` along q
+    and half that across, offset by half a cell from the valley floor so that no arrow sits on the
+    crease; on a grid terrain every ``spacing_m / 2`` both ways (a meandering channel runs any
+    way), offset by a quarter of it. The renderer draws the points that are in the water."""
     t = scenario.terrain
+    if t.grid is not None:
+        h = spacing_m / 2.0
+        pp, qq = np.meshgrid(np.arange(t.p_range_m[0] + 0.5 * h, t.p_range_m[1], h),
+                             np.arange(t.q_range_m[0] + 0.5 * h, t.q_range_m[1], h))
+        return pp.ravel(), qq.ravel()
     p = np.arange(t.p_range_m[0] + 0.5 * spacing_m, t.p_range_m[1], spacing_m / 2.0)
     q = np.arange(t.q_range_m[0] + 0.5 * spacing_m, t.q_range_m[1], spacing_m)
     pp, qq = np.meshgrid(p, q)
@@ -475,6 +534,16 @@ def river_banks(scenario: Scenario, d_ref_m: float) -> tuple[float, float]:
     """East positions (m) of the west and east banks at one depth d_ref (m)."""
     west, east = river_banks_array(scenario, np.array([d_ref_m]))
     return float(west[0]), float(east[0])
+
+
+def river_span(scenario: Scenario, d_ref_m: float, q_lo_m: float, q_hi_m: float) -> tuple[float, float] | None:
+    """The banks (west, east) in p (m) to keep in view across ``q_lo ≤ q ≤ q_hi``: the V's two
+    banks at d_ref (:func:`river_banks`), or a grid terrain's wet extent in that stretch (None
+    where it is dry)."""
+    g = scenario.terrain.grid
+    if g is not None:
+        return wet_span_m(g, d_ref_m, q_lo_m, q_hi_m)
+    return river_banks(scenario, d_ref_m)
 
 
 def ellipses_2sigma(means: FloatArray, covs: FloatArray, n_points: int = 48) -> FloatArray:
@@ -577,6 +646,8 @@ _VICTIM_RGBA = np.array([0.95, 0.15, 0.1, 1.0], dtype=np.float32)
 _RESCUED_RGBA = np.array([0.2, 0.85, 0.3, 1.0], dtype=np.float32)
 _TRACK_RGBA = np.array([1.0, 1.0, 1.0, 0.9], dtype=np.float32)
 _CURRENT_RGBA = np.array([0.75, 0.92, 1.0, 0.85], dtype=np.float32)
+_HIDDEN_RGBA = np.array([1.0, 0.62, 0.0, 1.0], dtype=np.float32)
+_SUNK_RGBA = np.array([0.15, 0.25, 0.75, 1.0], dtype=np.float32)
 
 
 class VideoRecorder(Observer):
