@@ -105,14 +105,17 @@ class ProceduralConfig:
     wavelength_m: float = _f(300.0, lo=10.0, hi=MAX_MAP_M, doc="the meanders' arc wavelength")
     max_deflection_rad: float = _f(1.0, lo=0.0, hi=2.0, doc="the channel's largest angle to the valley axis",
                                    why_hi="past 2 rad the sine-generated curve crosses itself")
-    channel_width_m: float = _f(30.0, lo=2.0, hi=1000.0)
-    channel_depth_m: float = _f(4.0, lo=0.1, hi=100.0, doc="bed below the floodplain at the channel's middle")
+    channel_width_m: float = _f(40.0, lo=2.0, hi=1000.0)
+    channel_depth_m: float = _f(3.0, lo=0.1, hi=100.0, doc="bed below the floodplain at the channel's middle")
+    bank_width_m: float = _f(15.0, lo=0.1, hi=500.0, doc="each bank's width (at most half the channel's); "
+                             "the banks' steepest slope is 1.5 · channel_depth_m / bank_width_m")
     floodplain_width_m: float = _f(40.0, lo=0.0, hi=MAX_MAP_M, doc="beyond each channel bank")
     floodplain_cross_slope: float = _f(0.02, lo=0.0, hi=1.0, doc="rise per metre away from the channel (m/m)")
     wall_slope: float = _f(0.3, lo=0.0, hi=10.0, doc="the valley walls' slope (m/m)", why_hi="84 degrees")
     wall_height_m: float = _f(15.0, lo=0.0, hi=1000.0, doc="wall top above the floodplain's edge")
-    bluff_height_m: float = _f(6.0, lo=0.0, hi=200.0, doc="bluff peak above the floodplain (inside of bends)")
-    bluff_radius_m: float = _f(15.0, lo=1.0, hi=1000.0)
+    bluff_height_m: float = _f(5.0, lo=0.0, hi=200.0, doc="bluff peak above the floodplain (inside of bends)")
+    bluff_radius_m: float = _f(25.0, lo=1.0, hi=1000.0, doc="the steepest slope of a bluff is "
+                               "π/2 · bluff_height_m / bluff_radius_m")
     roughness_amplitude_m: float = _f(0.3, lo=0.0, hi=10.0, doc="opensimplex noise amplitude")
     roughness_wavelength_m: float = _f(40.0, lo=1.0, hi=MAX_MAP_M, doc="the noise's feature size")
 
@@ -612,6 +615,72 @@ def scenario_to_dict(s: Scenario) -> dict[str, Any]:
     if s.terrain.file is not None:
         d["terrain"]["file"] = str(s.terrain.file)
     return d
+
+
+#: Units by key suffix (keys carry their unit in their name).
+UNIT_SUFFIXES = (("_mps2", "m/s²"), ("_m2ps3", "m²/s³"), ("_mps", "m/s"), ("_m2", "m²"), ("_kgpm3", "kg/m³"),
+                 ("_kg", "kg"), ("_rad", "rad"), ("_m", "m"), ("_s", "s"), ("_N", "N"))
+
+
+@dataclass(frozen=True)
+class KeyDoc:
+    """One scenario-file key, documented from its dataclass field (:func:`key_reference`)."""
+
+    key: str
+    type: str
+    default: str
+    unit: str
+    allowed: str
+    doc: str
+
+
+def key_reference(cls: type = Scenario, prefix: str = "", base: Any = None) -> list[KeyDoc]:
+    """Every key a scenario file may set, with its type, default, unit and limits, read from the
+    config dataclasses themselves (the documentation site's scenario-file page is this table)."""
+    out: list[KeyDoc] = []
+    hints = typing.get_type_hints(cls)
+    base = cls() if base is None else base
+    for f in dataclasses.fields(cls):
+        if f.name in _NOT_KEYS:
+            continue
+        typ, key, default = hints[f.name], f"{prefix}{f.name}", getattr(base, f.name)
+        if f.name in _LIST_ITEM_TYPES:
+            item = _LIST_ITEM_TYPES[f.name]
+            out.extend(dataclasses.replace(k, key=f"[[{f.name}]] {k.key}") for k in key_reference(item))
+        elif isinstance(typ, type) and dataclasses.is_dataclass(typ):
+            out.extend(key_reference(typ, f"{key}.", default))
+        else:
+            out.append(KeyDoc(key, _type_label(typ), _default_label(default), _unit(f.name),
+                              _allowed_label(f.metadata), str(f.metadata.get("doc", ""))))
+    return out
+
+
+def _unit(name: str) -> str:
+    return next((u for suffix, u in UNIT_SUFFIXES if name.endswith(suffix)), "")
+
+
+def _type_label(typ: Any) -> str:
+    text = typ.__name__ if isinstance(typ, type) else str(typ)
+    return text.replace("typing.", "").replace("pathlib.", "").replace("NoneType", "None")
+
+
+def _default_label(value: Any) -> str:
+    if isinstance(value, tuple) and any(isinstance(v, float) and math.isnan(v) for v in value):
+        return "the terrain's extent"
+    if isinstance(value, tuple):
+        return str(list(value))
+    return "none" if value is None else repr(value) if isinstance(value, str) else str(value)
+
+
+def _allowed_label(meta: Mapping[str, Any]) -> str:
+    lo, hi, choices = meta.get("lo"), meta.get("hi"), meta.get("choices")
+    if choices:
+        return "one of " + ", ".join(choices)
+    if lo is None and hi is None:
+        return ""
+    left = "(−∞" if lo is None else (f"({lo:.10g}" if meta.get("lo_open") else f"[{lo:.10g}")
+    right = "∞)" if hi is None else f"{hi:.10g}]"
+    return f"{left}, {right}"
 
 
 def build_options(cls: type[C], options: Mapping[str, Any], source: str) -> C:

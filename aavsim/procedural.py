@@ -28,20 +28,24 @@ of the bend is east for even k and west for odd k. Only apices inside the map ar
 
 **Cross-section** — with d the distance of a node from the centreline (nearest vertex from a
 k-d tree, refined on the two segments beside it), s* the arc length of that nearest point,
-w the channel width, D its depth, F the floodplain width beyond each bank, σ_f its cross slope,
-σ_w the wall slope and H the wall height::
+w the channel width, D its depth, b each bank's width (w/4 unless given), F the floodplain width
+beyond each bank, σ_f its cross slope, σ_w the wall slope and H the wall height::
 
-    f(d) = −D·(1 − t²),  t = clip((d − w/4)/(w/4), 0, 1)        d < w/2  (flat bed, parabolic banks)
-    f(d) = σ_f·min(d − w/2, F) + min(σ_w·max(d − w/2 − F, 0), H)  d ≥ w/2  (floodplain, walls)
+    f(d) = −D·(1 − S(t)),  t = (d − (w/2 − b))/b                  d < w/2  (flat bed, smooth banks)
+    f(d) = σ_f·min(d − w/2, F) + H·S((d − w/2 − F)/(1.5·H/σ_w))  d ≥ w/2  (floodplain, walls)
 
 The valley falls down-valley as b(q) = g·(q − q_S) (g the valley gradient). The channel's bed
 follows B(s) = g·(min_{s' ≤ s} q(s') − q_S), which never rises downstream and equals b(q(s)) when
 ω ≤ π/2; a node's datum blends the two, all B on the flat bed and all b from the bank top out::
 
     z = (1 − β(d))·b(q) + β(d)·B(s*) + f(d) + bluffs + a·γ(d)·N(p/λ, q/λ)
-    β(d) = 1 − S((d − w/4)/(w/4)),   γ(d) = S((d − w/2)/(w/2)),   S(x) = 3x² − 2x³ on clip(x, 0, 1)
+    β(d) = 1 − S((d − (w/2 − b))/b),   γ(d) = S((d − w/2)/(w/2)),   S(x) = 3x² − 2x³ on clip(x, 0, 1)
 
-so the nodes nearest the centreline (within w/4 of it: c < w/(2√2)) are exactly B(s*) − D and the
+The banks are level at their foot and their top (no crease a vehicle's hull could strike) and at
+most 1.5·D/b steep in between: a vehicle that drives into the channel at speed meets a slope
+its tyres and break-over angle take when 1.5·D/b is below about 0.4 (22°).
+
+so the nodes nearest the centreline (within w/2 − b of it: c < (w/2 − b)·√2) are exactly B(s*) − D and the
 bed is smooth and runs downhill (unless the arms of a tight gooseneck come within w of each other:
 the channels then merge and the bed may step up by g times the q the loop fell between them, e.g.
 0.1 m for ω = 1.9, M = 300 m, w = 30 m). N is opensimplex noise (|N| < 0.87) of feature size λ and
@@ -80,14 +84,15 @@ DEFAULTS: dict[str, float] = {
     "valley_gradient": 0.002,
     "wavelength_m": 300.0,
     "max_deflection_rad": 1.0,
-    "channel_width_m": 30.0,
-    "channel_depth_m": 4.0,
+    "channel_width_m": 40.0,
+    "channel_depth_m": 3.0,
+    "bank_width_m": 15.0,
     "floodplain_width_m": 40.0,
     "floodplain_cross_slope": 0.02,
     "wall_slope": 0.3,
     "wall_height_m": 15.0,
-    "bluff_height_m": 6.0,
-    "bluff_radius_m": 15.0,
+    "bluff_height_m": 5.0,
+    "bluff_radius_m": 25.0,
     "roughness_amplitude_m": 0.3,
     "roughness_wavelength_m": 40.0,
 }
@@ -249,7 +254,7 @@ def _smoothstep(x: FloatArray) -> FloatArray:
     return c * c * (3.0 - 2.0 * c)
 
 
-def _cross_section(d: FloatArray, width: float, depth: float, fp_width: float, fp_slope: float,
+def _cross_section(d: FloatArray, width: float, depth: float, bank: float, fp_width: float, fp_slope: float,
                    wall_slope: float, wall_height: float) -> FloatArray:
     """The cross-section f(d) (m) relative to the datum at distance ``d`` (m) from the centreline.
 
@@ -257,17 +262,26 @@ def _cross_section(d: FloatArray, width: float, depth: float, fp_width: float, f
         d: distances from the centreline (m).
         width: channel width w (m).
         depth: channel depth D (m).
+        bank: each bank's width b ≤ w/2 (m): the bed is flat to w/2 − b, then rises as a
+            smoothstep to the bank top at w/2 (steepest 1.5·D/b, level at both ends).
         fp_width: floodplain width F beyond each bank (m).
         fp_slope: floodplain cross slope σ_f (m/m).
         wall_slope: valley wall slope σ_w (m/m).
         wall_height: wall height H above the floodplain's edge (m).
     """
     half = 0.5 * width
-    t = np.clip((d - 0.5 * half) / (0.5 * half), 0.0, 1.0)
-    channel = -depth * (1.0 - t * t)
+    channel = -depth * (1.0 - _smoothstep((d - (half - bank)) / bank))
     out = np.maximum(d - half, 0.0)
-    dry = fp_slope * np.minimum(out, fp_width) + np.minimum(wall_slope * np.maximum(out - fp_width, 0.0), wall_height)
+    dry = fp_slope * np.minimum(out, fp_width) + wall_profile(out - fp_width, wall_slope, wall_height)
     return np.where(d < half, channel, dry)
+
+
+def wall_profile(x: FloatArray, slope: float, height: float) -> FloatArray:
+    """A valley wall ``x`` metres beyond the floodplain's edge (m): ``H·S(x / (1.5·H/σ_w))``, rising
+    from level ground to level ground at most σ_w steep (no crease at its foot or top); 0 for x ≤ 0."""
+    if slope <= 0.0 or height <= 0.0:
+        return np.zeros_like(x)
+    return height * _smoothstep(x / (1.5 * height / slope))
 
 
 def _apices(curve: _Curve, span: slice, p_nodes: FloatArray, q_nodes: FloatArray, omega: float,
@@ -360,7 +374,7 @@ def generate_valley(p_nodes: NDArray[np.float64], q_nodes: NDArray[np.float64], 
                     channel_width_m: float, channel_depth_m: float, floodplain_width_m: float,
                     floodplain_cross_slope: float, wall_slope: float, wall_height_m: float,
                     bluff_height_m: float, bluff_radius_m: float, roughness_amplitude_m: float,
-                    roughness_wavelength_m: float) -> ProceduralValley:
+                    roughness_wavelength_m: float, bank_width_m: float | None = None) -> ProceduralValley:
     """Generate a seeded river valley on a node-registered grid (see the module docstring).
 
     Args:
@@ -381,6 +395,8 @@ def generate_valley(p_nodes: NDArray[np.float64], q_nodes: NDArray[np.float64], 
         bluff_radius_m: each bluff's radius (m).
         roughness_amplitude_m: the noise's amplitude (m).
         roughness_wavelength_m: the noise's feature size (m).
+        bank_width_m: each bank's width b (m), at most w/2 (``None``: w/4); the banks' steepest
+            slope is 1.5·D/b.
 
     Returns:
         The grid ``z`` (ny, nx), the centreline, the bluffs and the bend apices.
@@ -394,20 +410,23 @@ def generate_valley(p_nodes: NDArray[np.float64], q_nodes: NDArray[np.float64], 
     cell = min(_spacing(p_nodes, "p_nodes"), _spacing(q_nodes, "q_nodes"))
     phase, noise_seed = _draws(seed)
     half = 0.5 * channel_width_m
-    flat_beyond = half + floodplain_width_m + (wall_height_m / wall_slope if wall_slope > 0.0 else 0.0)
+    bank = 0.5 * half if bank_width_m is None else float(bank_width_m)
+    if not 0.0 < bank <= half:
+        raise ValueError(f"bank_width_m must be in (0, channel_width_m / 2 = {half:g}] m, got {bank:g}")
+    flat_beyond = half + floodplain_width_m + (1.5 * wall_height_m / wall_slope if wall_slope > 0.0 else 0.0)
     curve = _curve(float(q_nodes[0]), float(q_nodes[-1]), _margin(p_nodes, cell, centre_p_m, wavelength_m, flat_beyond),
                    cell, centre_p_m, omega=max_deflection_rad, wavelength=wavelength_m, phase=phase)
     span = _in_map_span(curve, float(q_nodes[0]), float(q_nodes[-1]))
     pp, qq = np.meshgrid(p_nodes, q_nodes)
     d, s_star = (a.reshape(pp.shape) for a in _nearest_on_curve(curve, np.stack([pp.ravel(), qq.ravel()], axis=1)))
-    f = _cross_section(d, channel_width_m, channel_depth_m, floodplain_width_m, floodplain_cross_slope,
+    f = _cross_section(d, channel_width_m, channel_depth_m, bank, floodplain_width_m, floodplain_cross_slope,
                        wall_slope, wall_height_m)
     apices, inside = _apices(curve, span, p_nodes, q_nodes, max_deflection_rad, wavelength_m)
     bluffs = _add_bluffs(f, d, p_nodes, q_nodes, apices, inside, width=channel_width_m, fp_width=floodplain_width_m,
                          fp_slope=floodplain_cross_slope, height=bluff_height_m, radius=bluff_radius_m)
     # The datum: B(s*) on the flat bed, b(q) from the bank top out (see the module docstring).
     bed_datum = valley_gradient * (np.interp(s_star, curve.s, np.minimum.accumulate(curve.pq[:, 1])) - q_nodes[0])
-    beta = 1.0 - _smoothstep((d - 0.5 * half) / (0.5 * half))
+    beta = 1.0 - _smoothstep((d - (half - bank)) / bank)
     z = (1.0 - beta) * (valley_gradient * (qq - q_nodes[0])) + beta * bed_datum + f
     if roughness_amplitude_m > 0.0:
         noise = opensimplex.OpenSimplex(noise_seed).noise2array(p_nodes / roughness_wavelength_m,

@@ -81,6 +81,10 @@ def resolve(s: Scenario) -> Scenario:
     cell = s.physics.heightfield_cell_m
     p_rng, q_rng = t.p_range_m, t.q_range_m
     if t.kind == "procedural":
+        half = 0.5 * t.procedural.channel_width_m
+        if t.procedural.bank_width_m > half:
+            raise ConfigError(s.source, "terrain.procedural.bank_width_m",
+                              f"expected at most channel_width_m / 2 = {half:g} m, got {t.procedural.bank_width_m:g}")
         p_rng = PROCEDURAL_P_RANGE_M if math.isnan(p_rng[0]) else p_rng
         q_rng = PROCEDURAL_Q_RANGE_M if math.isnan(q_rng[0]) else q_rng
     if t.kind != "heightmap":

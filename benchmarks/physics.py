@@ -9,6 +9,11 @@ Usage::
     python benchmarks/physics.py endtoend    [--seeds 0 1 2] [--planners greedy nbo] [--scenarios I II III]
     python benchmarks/physics.py build       [--repeats 5] [--scenarios I II III]
     python benchmarks/physics.py collisions  --scenarios III --planners greedy --seeds 6 --timesteps 0.004
+    python benchmarks/physics.py terrain     --scenarios I --grids meander floodplain --planners greedy nbo
+                                             --seeds 0 --repeats 3
+
+Scenarios are built-in names, TOML paths, or the names of ``benchmarks/scenarios/*.toml``
+(``spare``), e.g. ``sanity --scenarios meander floodplain --timesteps 0.02 --planners greedy nbo``.
 
 ``speed`` runs Scenario III (3 vehicles, 3 victims) physics alone — low-level control and water
 forces included, no planner — for several (timestep, control_substeps) settings and three
@@ -42,6 +47,12 @@ MuJoCo world counts them (``MujocoTruth.vehicle_contact_events``): when each beg
 vehicles, their closing speed along the line between their chassis at first touch, and the
 event's peak total normal force (in vehicle weights), to tell a collision from a contact artefact.
 
+``terrain`` times the same episode on a V (the first of ``--scenarios``) with its two planes,
+with the heightfield, and sampled onto a grid with the grid world's wheel planes and with the
+heightfield, alternated ``--repeats`` times in one process, then whole episodes on the grid
+scenarios ``--grids``: the real-time factors of the physics, of its steps and of the episode, the
+planner's ms per step, and the episodes' worst contact force and chassis acceleration.
+
 Each mode appends its markdown section to ``--out`` when given (the results file is assembled
 from the three runs).
 """
@@ -68,12 +79,13 @@ class _Timed:
     """Wraps a callable and accumulates its CPU time."""
 
     def __init__(self, fn: Any) -> None:
-        self.fn, self.total = fn, 0.0
+        self.fn, self.total, self.calls = fn, 0.0, 0
 
     def __call__(self, *a: Any, **k: Any) -> Any:
         t = time.process_time()
         out = self.fn(*a, **k)
         self.total += time.process_time() - t
+        self.calls += 1
         return out
 
 
@@ -402,7 +414,7 @@ def episodes(scenarios: list[str], planners: list[str], seeds: list[int], max_st
            "| scenario | planner | seeds | mean avg rescue time | per seed | rescued | status | "
            "kinematic mean (same seeds) | CPU s/episode |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for sc in scenarios:
-        s = load_scenario(sc)
+        s = _scenario(sc)
         for pl in planners:
             vals, kin, resc, stat, walls = [], [], [], [], []
             for seed in seeds:
@@ -422,10 +434,12 @@ def episodes(scenarios: list[str], planners: list[str], seeds: list[int], max_st
     return "\n".join(out) + "\n"
 
 
-def _timed_episode(s: Any, planner: str, seed: int) -> dict[str, float]:
-    """One ``run_episode`` at mujoco fidelity with all defaults: CPU time of the whole episode,
-    of the planner's ``plan`` calls, of ``MujocoTruth.step`` and of its physics steps
-    (``MujocoTruth._steps``: ``mj_step`` with the per-step peak reads; ``time.process_time``)."""
+def _timed_episode(s: Any, planner: str, seed: int, fidelity_options: dict[str, Any] | None = None,
+                   max_steps: int | None = None) -> dict[str, float]:
+    """One ``run_episode`` at mujoco fidelity (all defaults but ``fidelity_options``): CPU time of
+    the whole episode, of the planner's ``plan`` calls, of ``MujocoTruth.step`` and of its
+    physics steps (``MujocoTruth._steps``: ``mj_step`` with the per-step peak reads;
+    ``time.process_time``)."""
     from aavsim.sim.episode import run_episode
     from planners.base import make_planner
 
@@ -443,14 +457,18 @@ def _timed_episode(s: Any, planner: str, seed: int) -> dict[str, float]:
     MujocoTruth._steps = timed_steps  # type: ignore[method-assign]
     try:
         t0 = time.process_time()
-        r = run_episode(s, pl, "mujoco", seed)
+        r = run_episode(s, pl, "mujoco", seed, fidelity_options=fidelity_options, max_steps=max_steps)
         cpu = time.process_time() - t0
     finally:
         MujocoTruth.step = step.fn  # type: ignore[method-assign]
         MujocoTruth._steps = steps.fn  # type: ignore[method-assign]
+    phys = r.physics or {}
+    weight = s.physics.vehicle_mass_kg * 9.81
     return {"sim_s": r.steps * s.episode.step_s, "cpu_s": cpu, "planner_s": plan.total,
             "physics_s": step.total, "steps_s": steps.total, "steps": r.steps,
-            "ok": float(r.status == "ok")}
+            "ok": float(r.status == "ok"), "plan_calls": plan.calls,
+            "f_W": phys.get("peak_contact_force_N", math.nan) / weight,
+            "a_g": phys.get("peak_accel_no_collision_mps2", math.nan) / 9.81}
 
 
 class _PyMJCFComposition:
@@ -497,7 +515,7 @@ def build_times(scenarios: list[str], repeats: int) -> str:
            "| PyMJCF (ms) | PyMJCF / MjSpec |",
            "| --- | --- | --- | --- | --- | --- |"]
     for sc in scenarios:
-        s = load_scenario(sc)
+        s = _scenario(sc)
         spec_t: list[float] = []
         mjcf_t: list[float] = []
         parts: list[tuple[float, float, float]] = []
@@ -568,7 +586,7 @@ def end_to_end(scenarios: list[str], planners: list[str], seeds: list[int], comp
     try:
         for pl in planners:
             for sc in scenarios:
-                s = load_scenario(sc)
+                s = _scenario(sc)
                 for compiled in (True, False) if compare else (True,):
                     MujocoTruth.compiled = compiled
                     arena._CACHE.clear()
@@ -605,7 +623,7 @@ def collisions(scenarios: list[str], planners: list[str], seeds: list[int], time
            "| peak force / W |",
            "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for sc in scenarios:
-        s = load_scenario(sc)
+        s = _scenario(sc)
         weight = s.physics.vehicle_mass_kg * 9.81
         for pl in planners:
             for dt in timesteps:
@@ -617,6 +635,76 @@ def collisions(scenarios: list[str], planners: list[str], seeds: list[int], time
                             a, b = e.vehicles
                             out.append(f"| {sc} | {pl} | {dt * 1e3:g} ms | {seed} | {e.t_s:.2f} | {a}–{b} "
                                        f"| {e.closing_speed_mps:.2f} | {e.peak_force_n / weight:.2f} |")
+    return "\n".join(out) + "\n"
+
+
+#: Scenarios of the benchmarks beside the shipped ones (``--scenarios NAME`` finds
+#: ``benchmarks/scenarios/NAME.toml`` when NAME is not a built-in).
+BENCH_SCENARIOS = Path(__file__).resolve().parent / "scenarios"
+
+
+def _scenario(name: str) -> Any:
+    """A built-in scenario by name, a TOML file by path, or ``benchmarks/scenarios/<name>.toml``."""
+    from aavsim.config import builtin_scenario_names
+
+    local = BENCH_SCENARIOS / f"{name}.toml"
+    if name not in builtin_scenario_names() and not Path(name).exists() and local.is_file():
+        return load_scenario(local)
+    return load_scenario(name)
+
+
+def _v_grid(s: Any) -> Any:
+    """Scenario ``s`` (a V) with its river along the valley floor given as a centreline: the same
+    two planes sampled onto a terrain grid (the grid world's code paths on the V's geometry)."""
+    from aavsim.config import with_overrides
+
+    q0, q1 = s.terrain.q_range_m
+    return with_overrides(s, {"river.centreline_m": [[0.0, q1], [0.0, q0]]})
+
+
+#: The terrain-collision cases of :func:`terrain_speed` on a V: label, grid (the V sampled onto a
+#: grid), terrain_collision.
+TERRAIN_CASES = (("V, planes", False, "planes"), ("V, heightfield", False, "heightfield"),
+                 ("V as a grid, wheel planes", True, "wheel_planes"), ("V as a grid, heightfield", True, "heightfield"))
+
+
+def terrain_speed(v_scenario: str, grids: list[str], planners: list[str], seeds: list[int], repeats: int,
+                  max_steps: int | None) -> str:
+    """The cost of terrain collision: the same episode (scenario, planner, seed) on the V with each
+    of :data:`TERRAIN_CASES`, alternated ``repeats`` times in one process (the fastest kept), and
+    whole episodes on the grid scenarios ``grids`` (their default collision, the wheel planes):
+    real-time factors of the physics (``MujocoTruth.step``), of its physics steps and of the
+    whole episode, the planner's ms per step and the episodes' worst contact and acceleration."""
+    out = ["## Terrain collision: physics cost and peaks", "",
+           f"CPU time (``time.process_time``), the fastest of {repeats} alternating repeats; load average "
+           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores. Physics: ``MujocoTruth.step`` (control, "
+           "water forces, physics steps); steps: its ``mj_step`` calls with the per-step reads. W: the "
+           "vehicle's weight; accel: the chassis outside vehicle–vehicle contacts.", "",
+           "| scenario | collision | planner | seed | sim s | physics: sim s / CPU s | steps: sim s / CPU s "
+           "| episode: sim s / CPU s | planner ms / step | worst contact / W | worst accel / g |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    base = _scenario(v_scenario)
+    cases = [(f"{v_scenario}{' as a grid' if grid else ''}: {tc}", _v_grid(base) if grid else base, tc)
+             for _, grid, tc in TERRAIN_CASES]
+    cases += [(g, _scenario(g), None) for g in grids]
+    for pl in planners:
+        for seed in seeds:
+            best: dict[str, dict[str, float]] = {}
+            for _ in range(repeats):
+                for label, sc, tc in cases:
+                    opts = {"terrain_collision": tc} if tc else None
+                    row = _timed_episode(sc, pl, seed, opts, max_steps)
+                    keep = best.get(label)
+                    if keep is None or row["cpu_s"] < keep["cpu_s"]:
+                        best[label] = row
+            for label, _, tc in cases:
+                r = best[label]
+                rtf = (r["sim_s"] / r["physics_s"], r["sim_s"] / r["steps_s"], r["sim_s"] / r["cpu_s"])
+                ms = 1e3 * r["planner_s"] / max(r["plan_calls"], 1)
+                out.append(f"| {label.split(':')[0]} | {tc or 'default (wheel planes)'} | {pl} | {seed} "
+                           f"| {r['sim_s']:.0f} | {rtf[0]:.0f}× | {rtf[1]:.0f}× | {rtf[2]:.0f}× "
+                           f"| {ms:.2f} | {r['f_W']:.2f} | {r['a_g']:.2f} |")
+                print(out[-1], flush=True)
     return "\n".join(out) + "\n"
 
 
@@ -634,7 +722,7 @@ def _episode(sc: str, pl: str, seed: int, dt: float, max_steps: int | None) -> t
 
     grab = _Grab()
     t = time.process_time()
-    r = run_episode(load_scenario(sc), pl, "mujoco", seed, max_steps=max_steps,
+    r = run_episode(_scenario(sc), pl, "mujoco", seed, max_steps=max_steps,
                     fidelity_options={"timestep_s": dt, "diagnostics_every_step": True}, observers=[grab])
     return r, grab.truth, time.process_time() - t
 
@@ -648,7 +736,7 @@ def sanity(scenarios: list[str], planners: list[str], seeds: list[int], timestep
     recs: list[dict[str, Any]] = []
     for seed in seeds:
         for sc in scenarios:
-            weight = load_scenario(sc).physics.vehicle_mass_kg * 9.81
+            weight = _scenario(sc).physics.vehicle_mass_kg * 9.81
             for pl in planners:
                 for dt in timesteps:
                     r, truth, c = _episode(sc, pl, seed, dt, max_steps)
@@ -720,7 +808,7 @@ def report(recs: list[dict[str, Any]]) -> str:
             ok = sum(s and r["a_g"] <= 2.0 for s, r in zip(sane, rs, strict=True))
             own = [r.get("a_own_g", math.nan) for r in rs]
             ok_own = sum(s and a <= 2.0 for s, a in zip(sane, own, strict=True))
-            sim = sum(r["steps"] * load_scenario(sc).episode.step_s for r in rs)
+            sim = sum(r["steps"] * _scenario(sc).episode.step_s for r in rs)
             vv = [r.get("vv", 0) for r in rs]
             out.append(f"| {sc} | {pl} | {dt * 1e3:g} ms | {span} | {worst['f_W']:.2f} ({worst['body']}) "
                        f"| {max(r['a_g'] for r in rs):.2f} | {max(own):.2f} "
@@ -765,7 +853,9 @@ def _collision_rows(cells: dict[tuple[str, str, float], dict[int, dict[str, Any]
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("mode", choices=["speed", "validate", "episodes", "sanity", "report", "endtoend", "build",
-                                     "collisions"])
+                                     "collisions", "terrain"])
+    ap.add_argument("--grids", nargs="+", default=["meander", "floodplain"],
+                    help="terrain: grid scenarios timed whole (names, paths, or benchmarks/scenarios/NAME.toml)")
     ap.add_argument("--records", type=Path, nargs="+", default=None,
                     help="sanity: append one JSON line per episode to the first; report: read them all")
     ap.add_argument("--timesteps", type=float, nargs="+", default=[0.004, 0.01, 0.02])
@@ -787,6 +877,8 @@ def main() -> None:
         text = collisions(a.scenarios, a.planners, a.seeds, a.timesteps)
     elif a.mode == "build":
         text = build_times(a.scenarios, a.repeats)
+    elif a.mode == "terrain":
+        text = terrain_speed(a.scenarios[0], a.grids, a.planners, a.seeds, a.repeats, a.max_steps)
     elif a.mode == "endtoend":
         text = end_to_end(a.scenarios, a.planners, a.seeds, not a.no_compare)
     elif a.mode == "sanity":

@@ -89,5 +89,22 @@ def test_heightfield_data_is_what_build_arena_writes() -> None:
 
 
 def test_compose_mjcf_rejects_an_unknown_terrain_collision() -> None:
-    with pytest.raises(ValueError, match=r"^terrain_collision: expected one of planes, heightfield$"):
+    with pytest.raises(ValueError, match=r"^terrain_collision: expected one of planes, heightfield, wheel_planes$"):
         compose_mjcf(load_scenario("I"), terrain_collision="mesh")
+
+
+@pytest.mark.parametrize("terrain_collision", ["wheel_planes", "heightfield"])
+def test_the_same_model_on_a_grid_terrain(terrain_collision: str) -> None:
+    """A procedural valley: the 2-D heightfield, the water heightfield, the wheels' planes."""
+    reference, built = _both(load_scenario("meander"), True, terrain_collision)
+    assert _numeric_differences(reference, built) == []
+    assert _names(reference) == _names(built)
+    assert reference.npair == built.npair and built.nhfield == 2
+    assert built.nmocap == (9 if terrain_collision == "wheel_planes" else 1)
+
+
+def test_heightfield_data_on_a_grid_terrain_is_what_build_arena_writes() -> None:
+    s = load_scenario("meander")
+    a = build_arena(s)
+    data = heightfield_data(s)  # the terrain's samples, then the water surface's
+    assert np.array_equal(a.model.hfield_data[:data.size], data.astype(np.float32))

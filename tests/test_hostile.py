@@ -26,8 +26,9 @@ import pytest
 Setup = Callable[[Path], Any]
 HEADER = ("scenario,planner,fidelity,vehicles,victims,sensing,seed,avg_rescue_time,rescued,n_targets,"
           "steps,planner_ms_median,wall_s,status,reason,peak_contact_force_N,peak_accel_mps2,"
-          "peak_accel_no_collision_mps2,peak_accel_window_mps2,vehicle_contacts,peak_vehicle_contact_force_N,physics_warnings\n")
-ROW = "I,greedy,kinematic,kinematic,paper,paper,0,12.5,2,2,13,1.0,0.5,ok,,,,,,,,\n"
+          "peak_accel_no_collision_mps2,peak_accel_window_mps2,vehicle_contacts,peak_vehicle_contact_force_N,physics_warnings,"
+          "hidden_by_terrain,pairs_hidden_by_terrain\n")
+ROW = "I,greedy,kinematic,kinematic,paper,paper,0,12.5,2,2,13,1.0,0.5,ok,,,,,,,,,,\n"
 CAMP = ("campaign", "--scenarios", "I", "--planners", "greedy", "--runs", "1", "--max-steps", "5",
         "--workers", "1", "--quiet", "--out", "{tmp}/c")
 RUN = ("run", "--fidelity", "kinematic", "--planner", "greedy", "--max-steps", "3", "--no-rerun")
@@ -112,7 +113,7 @@ CASES: tuple[Case, ...] = (
          f"--out {{tmp}}/c: results.csv: line 2: status: expected one of ok, failed, error, got 'done'; {RR}",
          _files({"c/results.csv": (HEADER + ROW.replace(",ok,", ",done,")).encode()})),
     Case("results-short-line-mid-file", CAMP,
-         f"--out {{tmp}}/c: results.csv: line 2 has 3 cells, expected 22; {RR}",
+         f"--out {{tmp}}/c: results.csv: line 2 has 3 cells, expected 24; {RR}",
          _files({"c/results.csv": (HEADER + "I,greedy,kinematic\n" + ROW).encode()})),
     Case("results-is-a-directory", CAMP, f"--out {{tmp}}/c: results.csv: is not a regular file; {RR}",
          _files({"c/results.csv": None})),

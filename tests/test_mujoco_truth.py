@@ -335,13 +335,14 @@ def test_a_floating_victim_rides_the_walking_river_level_and_stays_in_sight() ->
     assert np.mean(seen) >= 0.9
 
 
-@pytest.mark.parametrize("name", ["I", "III"])
+@pytest.mark.parametrize("name", ["I", "III", "meander"])
 def test_compiled_updates_are_bit_identical_to_the_python_reference(name: str,
                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
     """The compiled per-update kernels (water, measurements, controller, added mass) and the
     plain-Python reference give the same physics bit for bit: random commands on land and
     afloat, sinking victims, victims removed, 40 periods (state, controls, brakes, armature,
-    diagnostics)."""
+    diagnostics); on the V and on a grid terrain (local surface, current along the channel,
+    wheel planes)."""
     from aavsim.config import load_scenario
 
     scenario = load_scenario(name)

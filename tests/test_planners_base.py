@@ -64,8 +64,10 @@ def test_installed_entry_point_adds_a_planner(tmp_path: Path) -> None:
     assert out.stdout.strip() == "ok"
 
 
-def test_world_does_not_import_config_at_run_time() -> None:
-    code = "import sys, aavsim.world; print('aavsim.config' in sys.modules)"
+def test_config_does_not_import_the_world_model() -> None:
+    """The config resolves a scenario's terrain through aavsim.terrain; the world model builds on
+    the config (no circle between them)."""
+    code = "import sys, aavsim.config; print('aavsim.world' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 

@@ -147,11 +147,12 @@ def test_the_cross_section_follows_the_distance_from_the_channel() -> None:
     mid = (qq > Q[0] + 110.0) & (qq < Q[-1] - 110.0)
     half, fp, wall = W / 2, DEFAULTS["floodplain_width_m"], DEFAULTS["wall_height_m"]
     out = np.maximum(d - half, 0.0)
-    dry = DEFAULTS["floodplain_cross_slope"] * np.minimum(out, fp) + np.minimum(
-        DEFAULTS["wall_slope"] * np.maximum(out - fp, 0.0), wall)
+    ramp = np.clip((out - fp) / (1.5 * wall / DEFAULTS["wall_slope"]), 0.0, 1.0)
+    dry = DEFAULTS["floodplain_cross_slope"] * np.minimum(out, fp) + wall * ramp * ramp * (3.0 - 2.0 * ramp)
     np.testing.assert_allclose(rel[mid & (d > half)], dry[mid & (d > half)], atol=0.01)
-    np.testing.assert_allclose(rel[mid & (d < half / 2)], -DEFAULTS["channel_depth_m"], atol=G * W)
-    assert rel[mid & (d > half + fp + wall / DEFAULTS["wall_slope"] + CELL)].min() == pytest.approx(
+    bed = half - DEFAULTS["bank_width_m"]
+    np.testing.assert_allclose(rel[mid & (d < bed)], -DEFAULTS["channel_depth_m"], atol=G * W)
+    assert rel[mid & (d > half + fp + 1.5 * wall / DEFAULTS["wall_slope"] + CELL)].min() == pytest.approx(
         DEFAULTS["floodplain_cross_slope"] * fp + wall)
     # The roughness is damped to nothing inside the channel and present outside it.
     noise = rough.z - smooth.z

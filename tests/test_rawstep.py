@@ -61,9 +61,11 @@ def _episode(scenario: Any, raw: bool, monkeypatch: pytest.MonkeyPatch, periods:
     return out
 
 
-@pytest.mark.parametrize("dt", [0.004, 0.02])
-def test_the_c_loop_gives_the_python_loop_s_physics_and_peaks(dt: float, monkeypatch: pytest.MonkeyPatch) -> None:
-    s = load_scenario("III")
+@pytest.mark.parametrize(("name", "dt"), [("III", 0.004), ("III", 0.02), ("meander", 0.02)])
+def test_the_c_loop_gives_the_python_loop_s_physics_and_peaks(name: str, dt: float,
+                                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    """Also on a grid terrain, whose wheel planes both loops place before every step."""
+    s = load_scenario(name)
     python, c = (_episode(s, raw, monkeypatch, 30, 3, dt) for raw in (False, True))
     assert np.array_equal(python[0], c[0])
     assert python[1] == c[1] and python[1]["peak_contact_force_N"] > 0.0

@@ -2,7 +2,9 @@
 
 Per control update the MuJoCo world (:class:`aavsim.physics.MujocoTruth`) runs a few compiled
 calls instead of Python over vehicles and bodies: the water forces of every floating body
-(:func:`hull_depths`, :func:`surface_speeds`, :func:`water_wrenches`), the vehicles'
+(:func:`hull_depths`, or :func:`hull_depths_grid` on a grid terrain, :func:`surface_speeds`,
+:func:`water_wrenches`), the wheels' ground planes on a grid terrain (:func:`wheel_planes`,
+before every physics step; no Python reference: the reference path calls the same kernel), the vehicles'
 measurements and low-level controller (:func:`control_update`), the added mass
 (:func:`added_mass_armature`), the contact loads and peaks (:func:`contact_loads`,
 :func:`step_peaks` after every physics step, and :func:`steps_with_peaks`, the physics steps
@@ -33,6 +35,8 @@ from llvmlite import ir
 from numba import carray, njit, types
 from numba.extending import intrinsic as _intrinsic
 from numpy.typing import NDArray
+
+from aavsim._terrain_kernels import bilinear, depth_at
 
 FloatArray = NDArray[np.float64]
 
@@ -98,18 +102,26 @@ def submerged_one(h0: float, h1: float, h2: float, n0: float, n1: float, n2: flo
 @njit(cache=True, nogil=True)
 def _drag(k: FloatArray, r: FloatArray, v0: float, v1: float, v2: float, f: float,
           w_cur: FloatArray, nk: int, stations: FloatArray, a0: float, a1: float, a2: float,
-          w0: float, w1: float, w2: float, out: FloatArray) -> None:  # pragma: no cover - compiled
+          w0: float, w1: float, w2: float, out: FloatArray, tan: FloatArray,
+          grid: bool) -> None:  # pragma: no cover - compiled
     """Drag over the ``nk`` current stations and the rotational damping, world force and torque
-    about the CoM into ``out[:6]`` (the scalar reference runs this source, ``py_func``)."""
+    about the CoM into ``out[:6]`` (the scalar reference runs this source, ``py_func``). The
+    current at station j is ``w_cur[j]`` (m/s) toward −q (the V), or with ``grid`` along the unit
+    tangent ``tan[j]`` (the channel's, a grid terrain)."""
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]
     h0, l0, l1, l2, q0, q1, q2 = k[0], k[7], k[8], k[9], k[10], k[11], k[12]
     fs = f / nk
     fx = fy = fz = tx = ty = tz = 0.0
     for j in range(nk):
-        vy = v1 + w_cur[j]
-        u0 = r00 * v0 + r10 * vy + r20 * v2
-        u1 = r01 * v0 + r11 * vy + r21 * v2
-        u2 = r02 * v0 + r12 * vy + r22 * v2
+        if grid:
+            vx = v0 - w_cur[j] * tan[j, 0]
+            vy = v1 - w_cur[j] * tan[j, 1]
+        else:
+            vx = v0
+            vy = v1 + w_cur[j]
+        u0 = r00 * vx + r10 * vy + r20 * v2
+        u1 = r01 * vx + r11 * vy + r21 * v2
+        u2 = r02 * vx + r12 * vy + r22 * v2
         fl0 = -fs * (l0 * u0 + q0 * abs(u0) * u0)
         fl1 = -fs * (l1 * u1 + q1 * abs(u1) * u1)
         fl2 = -fs * (l2 * u2 + q2 * abs(u2) * u2)
@@ -165,6 +177,13 @@ def _rise_share(rise_par: FloatArray, p: float, z: float, level: float) -> float
     """``WaterForces._rise_share``: the share of the surface's vertical motion the water at
     east position ``p`` and height ``z`` follows."""
     bed = rise_par[3] * p if p > 0.0 else -rise_par[2] * p
+    return _rise_share_bed(bed, z, level)
+
+
+@njit(cache=True, nogil=True)
+def _rise_share_bed(bed: float, z: float, level: float) -> float:  # pragma: no cover - compiled
+    """``(z − bed) / (level − bed)`` in [0, 1] (0 where the level is not above the bed): the
+    share of the surface's vertical motion the water at height ``z`` follows."""
     if level <= bed:
         return 0.0
     return min(1.0, max(0.0, (z - bed) / (level - bed)))
@@ -175,15 +194,20 @@ def water_wrenches(consts: FloatArray, ids: NDArray[np.int64], dof: NDArray[np.i
                    xpos: FloatArray, xmat: FloatArray, xipos: FloatArray, qvel: FloatArray,
                    enabled: NDArray[np.bool_], loss_m3: FloatArray, box_m3: FloatArray,
                    vel: FloatArray, acc: FloatArray, w_all: FloatArray, multi: NDArray[np.bool_],
-                   stations: FloatArray, centre: int, level: float, lead_s: float, rhog: float,
+                   stations: FloatArray, centre: int, levels: FloatArray, lead_s: float, rhog: float,
                    rho: float, xfrc: FloatArray, frac: FloatArray, scale: FloatArray,
-                   rise_par: FloatArray) -> None:  # pragma: no cover - compiled
+                   rise_par: FloatArray, ground: FloatArray, tan: FloatArray) -> None:  # pragma: no cover
     """Every floating body's world wrench about its CoM into ``xfrc[ids[b]]`` (``xfrc_applied``),
     its submersion fraction into ``frac[b]`` and added-mass scale into ``scale[b]``
-    (``WaterForces._body_wrench``, operation for operation). ``rise_par``: the surface's
-    vertical speed (m/s) and acceleration (m/s²), the terrain's west and east slopes."""
+    (``WaterForces._body_wrench``, operation for operation). ``levels[b]``: the water plane's
+    height at body b (m); ``rise_par``: the surface's vertical speed (m/s) and acceleration
+    (m/s²), the terrain's west and east slopes. On a grid terrain (``tan`` (B, K, 2) the
+    channel's unit tangents at the current stations; (0, K, 2) on the V) the current runs along
+    the tangents and the water column stands on ``ground[b]`` (m), the terrain under the hull."""
     out = np.zeros(6)
     one = np.zeros(1)
+    one_t = np.zeros((1, 2))
+    grid = tan.shape[0] > 0
     for b in range(ids.shape[0]):
         row = xfrc[ids[b]]
         frac[b] = 0.0
@@ -202,6 +226,7 @@ def water_wrenches(consts: FloatArray, ids: NDArray[np.int64], dof: NDArray[np.i
         if c_0 != 0.0 or c_1 != 0.0 or c_2 != 0.0:
             x0, x1, x2, v0, v1, v2 = _hull_centre(r, c_0, c_1, c_2, x0, x1, x2, v0, v1, v2, w0, w1, w2)
         z, n0, n1, n2 = _ahead(r, x2, v2, w0, w1, w2, lead_s)
+        level = levels[b]
         vol, y0, y1, y2 = submerged_one(h0, h1, h2, n0, n1, n2, level - z)
         if vol == 0.0:
             continue
@@ -210,17 +235,32 @@ def water_wrenches(consts: FloatArray, ids: NDArray[np.int64], dof: NDArray[np.i
         py = x1 + r10 * y0 + r11 * y1 + r12 * y2
         pz = x2 + r20 * y0 + r21 * y1 + r22 * y2
         com = xipos[ids[b]]
-        one[0] = w_all[b, centre]  # a short hull samples the current at its centre only
-        cur, nk = (w_all[b], w_all.shape[1]) if multi[b] else (one, 1)
-        rise = _rise_share(rise_par, x0, pz, level) if rise_par[0] != 0.0 or rise_par[1] != 0.0 else 0.0
+        cur, nk, cur_t = _station_current(w_all, tan, b, multi[b], centre, one, one_t, grid)
+        rise = 0.0
+        if rise_par[0] != 0.0 or rise_par[1] != 0.0:
+            rise = _rise_share_bed(ground[b], pz, level) if grid else _rise_share(rise_par, x0, pz, level)
         wz = rise * rise_par[0]
         _drag(k, r, v0 - vel[b, 0], v1 - vel[b, 1], v2 - wz, f, cur, nk, stations,
-              px - com[0], py - com[1], pz - com[2], w0, w1, w2, out)
+              px - com[0], py - com[1], pz - com[2], w0, w1, w2, out, cur_t, grid)
         _pressure_forces(k, vol, rho, rhog * vol * (1.0 - loss_m3[b] / box_m3[b]), acc[b, 0], acc[b, 1],
                          rise, rise_par[1], px - com[0], py - com[1], pz - com[2], out)
         row[0], row[1], row[2], row[3], row[4], row[5] = out[0], out[1], out[2], out[3], out[4], out[5]
         frac[b] = f
         scale[b] = min(1.0, vol * k[19])
+
+
+@njit(cache=True, nogil=True)
+def _station_current(w_all: FloatArray, tan: FloatArray, b: int, multi: bool, centre: int, one: FloatArray,
+                     one_t: FloatArray, grid: bool) -> tuple[FloatArray, int, FloatArray]:  # pragma: no cover
+    """Body b's current stations: the speeds (m/s), how many, and (on a grid) their tangents; a
+    short hull samples the current at its centre only (``one``, ``one_t``, filled here)."""
+    one[0] = w_all[b, centre]
+    if grid and not multi:
+        one_t[0, 0] = tan[b, centre, 0]
+        one_t[0, 1] = tan[b, centre, 1]
+    if multi:
+        return w_all[b], w_all.shape[1], tan[b] if grid else one_t
+    return one, 1, one_t
 
 
 @njit(cache=True, nogil=True)
@@ -274,6 +314,123 @@ def hull_depths(ids: NDArray[np.int64], xpos: FloatArray, xmat: FloatArray, cent
             log_d[b, j] = math.log(d if d >= 1e-300 or d != d else 1e-300)
 
 
+#: The water level of a body no water reaches (m): far below any terrain, so nothing is submerged
+#: and no jet is under water.
+NO_WATER_M = -1.0e9
+
+
+@njit(cache=True, nogil=True)
+def hull_depths_grid(ids: NDArray[np.int64], xpos: FloatArray, xmat: FloatArray, center: FloatArray,
+                     station_m: FloatArray, multi: NDArray[np.bool_], layers: FloatArray, geom: FloatArray,
+                     d_ref: float, depth: FloatArray, log_d: FloatArray, tan: FloatArray, levels: FloatArray,
+                     ground: FloatArray) -> None:  # pragma: no cover - compiled
+    """:func:`hull_depths` on a grid terrain (``aavsim.terrain``'s ``layers`` and ``geometry``).
+
+    Per body b, hull centre (p_c, q_c) = x + R c and stations (p, q) = (p_c, q_c) + s_k (R_00,
+    R_10): the depth ``aavsim.terrain.depth`` at each station into ``depth`` (B, K) with its C
+    library logarithm into ``log_d``; the channel's unit tangent ``aavsim.terrain.TerrainGrid.tangent``
+    into ``tan`` (B, K, 2); the terrain z under the hull centre into ``ground`` (B,); and the
+    water level the hull floats in into ``levels`` (B,): the local surface z + depth at the hull
+    centre where it is wet, else (hulls with several stations) the highest such surface over the
+    wet stations, else :data:`NO_WATER_M` (dry: the hull feels no water). The surface z + depth
+    is ``d_ref`` above the bed of the nearest channel station where the water reaches."""
+    for b in range(ids.shape[0]):
+        r = xmat[ids[b]]
+        cp = xpos[ids[b], 0] + ((r[0] * center[b, 0] + r[1] * center[b, 1]) + r[2] * center[b, 2])
+        cq = xpos[ids[b], 1] + ((r[3] * center[b, 0] + r[4] * center[b, 1]) + r[5] * center[b, 2])
+        ground[b] = bilinear(layers[0], geom, cp, cq)
+        dc = depth_at(layers, geom, cp, cq, d_ref)
+        best = ground[b] + dc if dc > 0.0 else NO_WATER_M
+        for j in range(depth.shape[1]):
+            p = cp + station_m[b, j] * r[0]
+            q = cq + station_m[b, j] * r[3]
+            d = depth_at(layers, geom, p, q, d_ref)
+            depth[b, j] = d
+            log_d[b, j] = math.log(d if d >= 1e-300 or d != d else 1e-300)
+            tp = bilinear(layers[3], geom, p, q)
+            tq = bilinear(layers[4], geom, p, q)
+            n = math.hypot(tp, tq)
+            n = n if n > 0.0 else 1.0
+            tan[b, j, 0] = tp / n
+            tan[b, j, 1] = tq / n
+            if dc <= 0.0 and d > 0.0 and multi[b]:
+                best = max(best, bilinear(layers[0], geom, p, q) + d)
+        levels[b] = best
+
+
+@njit(cache=True, nogil=True)
+def _height_gradient(z: FloatArray, geom: FloatArray, p: float, q: float
+                     ) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """The terrain at (p, q) for a wheel: the height of MuJoCo's heightfield there (the grid's
+    nodes ``z`` (ny, nx) its vertices; MuJoCo splits cell (i, j) along its diagonal from node
+    (i, j) to node (i + 1, j + 1), ``mjc_ConvexHField``'s prisms: with (fx, fy) the point's place
+    in the cell, the triangle (i, j), (i + 1, j), (i + 1, j + 1) where fx ≥ fy, else (i, j),
+    (i, j + 1), (i + 1, j + 1)), the surface the hulls, the victims and the rays meet; and the
+    gradient (∂z/∂p, ∂z/∂q) of the grid's bilinear surface there, which is continuous inside a
+    cell (a triangle's slope jumps across the diagonal by the cell's twist, which a plane that
+    snaps from facet to facet would turn into a kick). Beyond the grid's edge the point is
+    clamped to it (the heightfield continues the edge values) and the gradient across the edge
+    is 0."""
+    ny, nx = z.shape
+    c = geom[2]
+    x = (p - geom[0]) / c
+    y = (q - geom[1]) / c
+    i = int(min(max(math.floor(x), 0.0), nx - 2.0))
+    j = int(min(max(math.floor(y), 0.0), ny - 2.0))
+    fx = min(max(x - i, 0.0), 1.0)
+    fy = min(max(y - j, 0.0), 1.0)
+    z00, z10, z01, z11 = z[j, i], z[j, i + 1], z[j + 1, i], z[j + 1, i + 1]
+    if fx >= fy:
+        dx, dy = z10 - z00, z11 - z10
+    else:
+        dx, dy = z11 - z01, z01 - z00
+    h = z00 + fx * dx + fy * dy
+    gx = ((1.0 - fy) * (z10 - z00) + fy * (z11 - z01)) / c if 0.0 <= x <= nx - 1.0 else 0.0
+    gy = ((1.0 - fx) * (z01 - z00) + fx * (z11 - z10)) / c if 0.0 <= y <= ny - 1.0 else 0.0
+    return h, gx, gy
+
+
+#: Tangent-point refinements of :func:`wheel_planes` (each moves the point to under the
+#: wheel along the last plane's normal).
+WHEEL_PLANE_ITERATIONS = 2
+
+
+@njit(cache=True, nogil=True)
+def wheel_planes(qpos: FloatArray, mocap_pos: FloatArray, mocap_quat: FloatArray, wp: NDArray[np.int64],
+                 offsets: FloatArray, radius: float, z: FloatArray, geom: FloatArray
+                 ) -> None:  # pragma: no cover - compiled
+    """Each wheel's ground plane onto the terrain heightfield under it (``terrain_collision
+    = "wheel_planes"``): per vehicle row of ``wp`` (its free joint's ``qpos`` address, then the
+    mocap ids of its four wheel planes), the wheel centre c = x + R(quat) o (``offsets`` (4, 3)
+    in the chassis frame) and the plane through the heightfield's surface (:func:`_height_gradient`,
+    the grid's nodes ``z``: the surface the hulls, the victims and the rays meet) with the grid's
+    bilinear slope, at the point under c along its normal n, (p, q) = c_pq − r n_pq, found by
+    :data:`WHEEL_PLANE_ITERATIONS` refinements from the point straight below c: the plane's
+    origin ``mocap_pos`` there, on the surface, and ``mocap_quat`` the rotation taking +z to n."""
+    for v in range(wp.shape[0]):
+        a = wp[v, 0]
+        x0, x1 = qpos[a], qpos[a + 1]
+        w, i, j, k = qpos[a + 3], qpos[a + 4], qpos[a + 5], qpos[a + 6]
+        r00, r01, r02 = 1.0 - 2.0 * (j * j + k * k), 2.0 * (i * j - w * k), 2.0 * (i * k + w * j)
+        r10, r11, r12 = 2.0 * (i * j + w * k), 1.0 - 2.0 * (i * i + k * k), 2.0 * (j * k - w * i)
+        for e in range(4):
+            o0, o1, o2 = offsets[e, 0], offsets[e, 1], offsets[e, 2]
+            cp = x0 + r00 * o0 + r01 * o1 + r02 * o2
+            cq = x1 + r10 * o0 + r11 * o1 + r12 * o2
+            p, q = cp, cq
+            h, gx, gy = _height_gradient(z, geom, p, q)
+            for _ in range(WHEEL_PLANE_ITERATIONS):
+                inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
+                p, q = cp + radius * gx * inv, cq + radius * gy * inv  # c − r n, n = (−gx, −gy, 1)·inv
+                h, gx, gy = _height_gradient(z, geom, p, q)
+            inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
+            nx, ny, nz = -gx * inv, -gy * inv, inv
+            s = math.sqrt(2.0 * (1.0 + nz))
+            m = wp[v, 1 + e]
+            mocap_pos[m, 0], mocap_pos[m, 1], mocap_pos[m, 2] = p, q, h
+            mocap_quat[m, 0], mocap_quat[m, 1], mocap_quat[m, 2], mocap_quat[m, 3] = 0.5 * s, -ny / s, nx / s, 0.0
+
+
 @njit(cache=True, nogil=True)
 def surface_speeds(c1_mps: float, c2: float, depth: FloatArray, log_d: FloatArray,
                    out: FloatArray) -> None:  # pragma: no cover - compiled
@@ -314,16 +471,18 @@ I_BODY, I_DOF, I_JET_L, I_JET_R, I_SPIN_L, I_SPIN_R = range(6)
 
 @njit(cache=True, nogil=True)
 def _vehicle_input(xmat: FloatArray, qvel: FloatArray, site_xpos: FloatArray, idx: NDArray[np.int64],
-                   wet: bool, centre_speed: float, frac: float, vc: FloatArray, level: float,
+                   wet: bool, cur_x: float, cur_y: float, frac: float, vc: FloatArray, level: float,
                    k_jet: float) -> tuple[float, float, float, float, float, float]:  # pragma: no cover
-    """One vehicle's speed along the heading, heading, yaw rate, known resistance and the jets'
-    submersion (``MujocoTruth._control_inputs``, the same operations)."""
+    """One vehicle's speed along the heading (through the water of current (cur_x, cur_y) m/s when
+    ``wet``), heading, yaw rate, known resistance and the jets' submersion under the water level
+    ``level`` (m) (``MujocoTruth._control_inputs``, the same operations)."""
     r = xmat[idx[I_BODY]]
     a = idx[I_DOF]
     vx, vy, w0, w1, w2 = qvel[a], qvel[a + 1], qvel[a + 3], qvel[a + 4], qvel[a + 5]
     th = math.atan2(r[3], r[0])
-    if wet:
-        vy += centre_speed
+    if wet:  # on the V (cur_x, cur_y) = (0, −w): vx − 0 = vx and vy − (−w) = vy + w, bit for bit
+        vx -= cur_x
+        vy -= cur_y
     v = vx * math.cos(th) + vy * math.sin(th)
     yaw = r[6] * w0 + r[7] * w1 + r[8] * w2
     resist = vc[V_WEIGHT] * r[6] + frac * (vc[V_LIN] + vc[V_QUAD] * abs(v)) * v
@@ -382,21 +541,24 @@ def _drive_one(g: FloatArray, force_n: float, v: float, load: float, spin: float
 @njit(cache=True, nogil=True)
 def control_update(xmat: FloatArray, qvel: FloatArray, site_xpos: FloatArray, ctrl: FloatArray,
                    frictionloss: FloatArray, idx: NDArray[np.int64], wet: NDArray[np.bool_],
-                   centre_speed: FloatArray, fraction: FloatArray, wheel_loads: FloatArray,
+                   centre_current: FloatArray, fraction: FloatArray, wheel_loads: FloatArray,
                    vconst: FloatArray, period: FloatArray, integral: FloatArray, g: FloatArray,
                    ctrl_ids: NDArray[np.int64], bounds: FloatArray, widths: NDArray[np.int64],
-                   brake_ids: NDArray[np.int64], level: float, t_s: float, dt_s: float
+                   brake_ids: NDArray[np.int64], levels: FloatArray, t_s: float, dt_s: float
                    ) -> None:  # pragma: no cover - compiled
     """The measurements and the low-level controller of every vehicle into ``ctrl`` and the
     brakes into ``frictionloss`` (``MujocoTruth._control_inputs`` then ``Controller.update``,
-    the same operations in the same order; :mod:`aavsim.physics.control` has the maths)."""
+    the same operations in the same order; :mod:`aavsim.physics.control` has the maths).
+    ``centre_current`` (N, 2): the current at each hull centre (m/s); ``levels`` (N,): the water
+    level each vehicle floats in (m)."""
     n_steer, n_drive, n_thrust, n_brake = widths[0], widths[1], widths[2], widths[3]
     ki_dt = g[G_KI] * dt_s
     row = np.empty(6)
     for i in range(idx.shape[0]):
         vc, p = vconst[i], period[i]
         v, th, yaw, resist, jet_l, jet_r = _vehicle_input(xmat, qvel, site_xpos, idx[i], wet[i],
-                                                          centre_speed[i], fraction[i], vc, level,
+                                                          centre_current[i, 0], centre_current[i, 1],
+                                                          fraction[i], vc, levels[i],
                                                           g[G_K_JET])
         force, holding = _force(p, g, vc, integral, i, t_s, ki_dt, v, resist)
         delta, r_cmd = _steer(p, g, t_s, v, th)
@@ -525,7 +687,10 @@ def _i32_ptr(typingctx: object, addr: types.Integer) -> object:  # pragma: no co
 @njit(cache=True, nogil=True)  # as the bindings' mj_step: other threads run meanwhile
 def steps_with_peaks(addr: NDArray[np.int64], n: int, read_last: bool, qacc: FloatArray,
                      lin: NDArray[np.int64], peaks: FloatArray, near: bool,
-                     fender_of: NDArray[np.int64]) -> tuple[int, int]:  # pragma: no cover - compiled
+                     fender_of: NDArray[np.int64], planes: tuple[FloatArray, FloatArray, FloatArray,
+                                                                 NDArray[np.int64], FloatArray, float,
+                                                                 FloatArray, FloatArray]
+                     ) -> tuple[int, int]:  # pragma: no cover - compiled
     """Up to ``n`` physics steps by the C ``mj_step``, each followed by :func:`step_peaks` (but the
     ``n``-th when not ``read_last``), as the MuJoCo world's Python loop does them
     (:mod:`aavsim.physics._rawstep`: ``addr`` holds ``mj_step``, the model, the data and the
@@ -533,10 +698,14 @@ def steps_with_peaks(addr: NDArray[np.int64], n: int, read_last: bool, qacc: Flo
     contact-force peak (bit 1 of :func:`step_peaks`), for the caller's contact read, and, when
     two vehicles are ``near``, after a step with touching fenders (:func:`fenders_touch`, bit 2;
     its peaks not read: the caller reads that step as the Python loop does). Returns (steps
-    made, the flags or-ed over them)."""
+    made, the flags or-ed over them). ``planes``: the arguments of :func:`wheel_planes`, which
+    places the wheels' ground planes before every step when its ``wp`` has rows."""
     fn, m, d = addr[0], addr[1], addr[2]
     flags = 0
+    qpos, mocap_pos, mocap_quat, wp, offsets, radius, z, grid_geom = planes
     for k in range(n):
+        if wp.shape[0]:
+            wheel_planes(qpos, mocap_pos, mocap_quat, wp, offsets, radius, z, grid_geom)
         _call_mj_step(fn, m, d)
         if k == n - 1 and not read_last:
             return n, flags

@@ -1,4 +1,4 @@
-"""The MuJoCo arena of a scenario: valley heightfield, water plane, vehicles and victims.
+"""The MuJoCo arena of a scenario: terrain heightfield, water surface, vehicles and victims.
 
 :func:`build_arena` composes ``models/aav/aav.xml`` (one copy per vehicle, name prefix
 ``aav_<i>/``) and ``models/victim/victim.xml`` (prefix ``victim_<j>/``) into one model with
@@ -28,7 +28,24 @@ vehicle at the edge does not fall off the world), and written as
 ``data = (z − z_min)/(z_max − z_min)`` with ``h = z_max − z_min`` and ``z_0 = z_min``.
 The V-valley is linear in p between samples, so the heightfield is exact except in the one cell
 that holds the valley-floor kink when p = 0 is not a sample: there the surface is the chord,
-at most Δ·(slope_west + slope_east)/4 above the V.
+at most Δ·(slope_west + slope_east)/4 above the V. A grid terrain (``terrain.grid``,
+:mod:`aavsim.terrain`) is sampled at its own nodes, which are the heightfield's (2-D: z varies
+with q), the margin continuing its edge values as its bilinear lookup does; between the nodes
+MuJoCo's two triangles and the grid's bilinear surface differ by at most a quarter of the cell's
+twist |z₀₀ + z₁₁ − z₀₁ − z₁₀| / 4 (meander: under 4 cm in 99 % of its cells, 17 cm at most).
+
+Water surface (visual only, group 1): on the V the plane z = d_ref of the mocap body ``water``
+(moved to the ramped d_ref by the MuJoCo world). On a grid terrain the river's level is
+``d_ref + bed`` of the nearest channel station where the water reaches, not one plane; the body
+instead carries a second heightfield, ``water`` (:func:`water_heightfield`), the surface at
+d_ref = 0 at the grid's nodes, ``s₀ = z − t`` (t the flood threshold), raised by the body's height
+d_ref: it stands above the ground exactly at the wet nodes (d_ref > t), at the true level where
+the ground rises monotonically from the channel (t = e, the height above the bed: s₀ = bed), and
+``t − e`` below the true level in a flooded hollow behind higher ground (1.3 % of meander's
+nodes, at most 0.22 m there), which then shows its water too low rather than too high; a dry
+hollow stays dry. It costs a second heightfield's triangles when drawn: CPU time per 1280 × 720
+frame from the top camera on llvmpipe (software GL), meander 0.52 s against 0.36 s without the
+water, floodplain 0.86 s against 0.59 s.
 
 Collision filtering (``contype``/``conaffinity`` bits): terrain 0/1, wheels 1/0, hulls 3/2,
 victims 1/2. So wheels touch only the terrain; hulls touch the terrain and victims; victims
@@ -36,8 +53,8 @@ touch the terrain and hulls but not each other. Two vehicles touch only through 
 (:func:`_add_fender_pairs`: explicit pairs of the ``fender`` capsules, whose own bits are
 cleared in the arena; the chassis bodies' contacts with each other are excluded); the wheels'
 terrain contacts are explicit pairs too (:func:`_add_wheel_pairs`). Geom groups: 0 terrain only (use
-``geomgroup = (1, 0, 0, 0, 0, 0)`` in ``mj_ray`` for line of sight), 1 the water plane,
-2 visual geoms, 3 collision geoms, 4 sites.
+``geomgroup = (1, 0, 0, 0, 0, 0)`` in ``mj_ray`` for line of sight), 1 the water surface,
+2 visual geoms, 3 collision geoms (and the invisible terrain planes), 4 sites.
 
 Vehicle geometry: the axles and wheels are placed at the scenario's ``vehicle.wheelbase_m`` and
 ``vehicle.track_m`` (the shipped model has L = 3.0 m, W = 1.8 m), so the physics vehicle and the
@@ -48,22 +65,49 @@ Vehicle placement: the chassis is tilted onto the least-squares plane through th
 its four wheels (heading kept about +z) and lowered until the lowest wheel touches the terrain,
 unless the river floats it level at its draft with every wheel clear of the bed; a vehicle on
 its wheels then starts at its settled height (:func:`_settle_starts`: the tyres' static
-sinkage, ≈ 0.7 mm), so that its first step is at rest, not a free fall onto undeflected tyres.
+sinkage, ≈ 0.7 mm), so that its first step is at rest, not a free fall onto undeflected tyres;
+on a grid terrain, whose ground under a vehicle may be twisted, at its settled pose on three
+wheels, a few centimetres from the placed (p, q).
 
 Vehicle–vehicle contact: every vehicle carries a fender collar (``models/aav/README.md``,
 "Fenders"); two vehicles touch only fender to fender, an explicit contact pair of their
 ``fender`` capsules with the margin of the two collars and a ``solref`` derived from the
 fenders' rating (:func:`fender_solref`), never clamped by MuJoCo at any allowed timestep.
-Victims float at their equilibrium draft ``m / (ρ A)`` with the long axis along the river
-(+q), never below the terrain (5 mm above it where the water is too shallow).
+Victims float at their equilibrium draft ``m / (ρ A)`` below the local surface (d_ref on the
+V; on a grid terrain the ground plus the depth) with the long axis along the river (+q on the V,
+the channel's tangent on a grid), never below the terrain (5 mm above it where the water is too
+shallow). Vehicles are placed likewise on any terrain: the terrain under the four wheels is
+sampled in p and q, and a vehicle floats level at its draft below the local surface.
 
-Terrain collision: the V-valley is exactly two planes, so by default two plane geoms (group 3,
-invisible) carry the terrain contacts (exact, and far cheaper than the heightfield: no cell
-search, one contact per wheel); ``terrain_collision="heightfield"`` collides with the sampled
-heightfield instead, the form a non-planar terrain needs. Contacts use the elliptic friction
-cone: with the pyramidal cone a tyre landing with a sideways slip (a vehicle drifting with the
-current as its wheels touch the far bank) raised single-step normal-force spikes of 5–15× the
-wheel load.
+Terrain collision (``terrain_collision``, :func:`terrain_collision_of`): the V-valley is exactly
+two planes, so by default there two plane geoms (group 3, invisible) carry the terrain contacts
+(``"planes"``: exact, and far cheaper than the heightfield: no cell search, one contact per
+wheel); ``"heightfield"`` collides every body with the sampled heightfield instead. A grid
+terrain has no such planes (``"planes"`` is refused there) and by default collides
+``"wheel_planes"``: the hulls and victims with the heightfield, and each wheel with its own
+invisible plane (a mocap body, group 3, an explicit pair) that is moved before every physics
+step under the wheel: through the heightfield's surface there (MuJoCo's own triangles, so that
+wheels, hulls, victims and rays meet one surface) with the slope of the grid's bilinear surface
+(continuous inside a cell, where the triangles' slope jumps across the diagonal by the cell's
+twist; :class:`WheelPlanes`, :func:`aavsim.physics._kernels.wheel_planes`). MuJoCo collides a sphere
+with a heightfield prism by prism (each triangle extruded down to the base); a wheel pressed a
+centimetre into the ground overlaps several prisms and gets up to six contacts, those at the
+rim of its penetration tilted by up to 20° from the ground's normal, with their own depths: on
+the V's planar banks the heightfield raised the episodes' peak contact force from ≈ 0.5 to ≈ 0.9
+of the weight and the peak chassis acceleration from ≈ 0.7 to ≈ 1.0 g, while wheel planes on
+the same V sampled as a grid give the two planes' numbers (≈ 0.5 W, ≈ 0.7 g; ``benchmarks/physics.py
+terrain``). Planes that met the bilinear surface instead, 17 cm from the triangles at worst on
+the meander's crests (4 cm in 99 % of its cells), let the hulls, which meet the triangles, strike
+the ground where the wheels still had clearance; planes on the triangles' own facets kicked the
+wheels at every diagonal (peaks up to 2.9 g in 40-step meander episodes that otherwise stay
+under 1.8 g). Contacts use the elliptic friction cone: with the pyramidal cone a tyre landing
+with a sideways slip (a vehicle drifting with the current as its wheels touch the far bank)
+raised single-step normal-force spikes of 5–15× the wheel load.
+
+Sensor mast: each vehicle's ``sensor`` site (the start of its line-of-sight rays) sits
+``sensor.mast_height_m`` above the chassis origin (the hull box's centre), at the shipped model's
+mast (x, y), and the mast's visual cylinder and beacon are stretched up to it
+(:func:`sensor_site_pos_m`).
 
 Composition detail: MuJoCo only allows a free joint on a child of the world body, so each model's
 own ``root`` free joint is removed and a free joint is added to a world body named after the
@@ -83,13 +127,17 @@ import math
 from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from aavsim import terrain as grids
 from aavsim.config import Scenario
-from aavsim.world import elevation
+from aavsim.errors import ConfigError
+from aavsim.physics import _kernels
+from aavsim.world import elevation, river_depth
 
 FloatArray = NDArray[np.float64]
 
@@ -100,6 +148,10 @@ VICTIM_XML = MODELS_DIR / "victim" / "victim.xml"
 
 #: Thickness of the solid base under the heightfield's lowest point (m).
 HFIELD_BASE_M = 1.0
+#: ... and under the visual water surface's (a grid terrain's: :func:`water_heightfield`) (m).
+WATER_BASE_M = 0.01
+#: Flood thresholds above this (m) are drawn as this: such ground never floods in any river.
+WATER_MAX_THRESHOLD_M = 100.0
 #: Terrain beyond each edge of the map, so that a vehicle at the map's edge does not drive off
 #: the world (m).
 HFIELD_MARGIN_M = 10.0
@@ -113,7 +165,10 @@ VICTIM_CLEARANCE_M = 0.005
 #: victim touching the terrain takes the larger of its own, 0.6 and 0.8, and that: MuJoCo's mixing).
 TERRAIN_FRICTION_TORSION_ROLL = (0.005, 0.0001)
 #: How the vehicles and victims collide with the terrain (see :func:`build_arena`).
-TERRAIN_COLLISIONS = ("planes", "heightfield")
+TERRAIN_COLLISIONS = ("planes", "heightfield", "wheel_planes")
+#: Name of vehicle i's wheel w ground plane (and of its mocap body), ``terrain_collision =
+#: "wheel_planes"``.
+WHEEL_PLANE_NAME = "ground_{i}_{w}"
 #: Wheel–terrain contact: normal reference (the wheel's compliance, tyre and suspension at the
 #: ride frequency, 1/(2π · 1.0 Hz) ≈ 0.16 s, critically damped: models/aav/README.md) and the
 #: friction reference (tyre relaxation).
@@ -143,6 +198,9 @@ FENDER_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
 #: timestep (s) and duration (s).
 SETTLE_TIMESTEP_S = 0.004
 SETTLE_DURATION_S = 0.4
+#: ... on a grid terrain, where a vehicle placed on the plane fit of a twisted patch rocks onto
+#: three wheels first (s).
+SETTLE_DURATION_GRID_S = 2.0
 #: ... the friction of the fender pairs (sliding twice, torsional, rolling twice).
 FENDER_PAIR_FRICTION = (FENDER_FRICTION, FENDER_FRICTION, 0.005, 0.0001, 0.0001)
 #: Offscreen framebuffer size, enough for 1080p video.
@@ -245,6 +303,44 @@ class VictimHandles:
 
 
 @dataclass(frozen=True)
+class WheelPlanes:
+    """The wheels' ground planes of ``terrain_collision = "wheel_planes"``: one mocap plane per
+    wheel, moved before every physics step under the wheel, through the terrain heightfield's
+    surface with the grid's bilinear slope (:func:`aavsim.physics._kernels.wheel_planes`).
+
+    Attributes:
+        rows: (N, 5) per vehicle its free joint's ``qpos`` address and the mocap ids of its
+            four wheel planes (front left, front right, rear left, rear right).
+        offsets_m: (4, 3) the wheel centres in the chassis frame (m).
+        radius_m: the wheel radius (m).
+        z_m: the terrain grid's elevations (:class:`aavsim.terrain.TerrainGrid` ``z``).
+        geometry: the grid's ``(p0, q0, cell)``.
+    """
+
+    rows: NDArray[np.int64]
+    offsets_m: FloatArray
+    radius_m: float
+    z_m: FloatArray
+    geometry: FloatArray
+
+    def args(self, data: mujoco.MjData) -> tuple[Any, ...]:
+        """The arguments of :func:`~aavsim.physics._kernels.wheel_planes` on ``data``."""
+        return (data.qpos, data.mocap_pos, data.mocap_quat, self.rows, self.offsets_m, self.radius_m, self.z_m,
+                self.geometry)
+
+    def place(self, data: mujoco.MjData) -> None:
+        """Move every wheel's plane under its wheel for ``data``'s ``qpos``."""
+        _kernels.wheel_planes(data.qpos, data.mocap_pos, data.mocap_quat, self.rows, self.offsets_m, self.radius_m,
+                              self.z_m, self.geometry)
+
+
+def no_wheel_planes(data: mujoco.MjData) -> tuple[Any, ...]:
+    """:meth:`WheelPlanes.args` of an arena without wheel planes (no rows: nothing placed)."""
+    return (data.qpos, data.mocap_pos, data.mocap_quat, np.zeros((0, 5), dtype=np.int64), np.zeros((4, 3)), 0.0,
+            np.zeros((2, 2)), np.zeros(3))
+
+
+@dataclass(frozen=True)
 class Arena:
     """A compiled arena and the handles into it.
 
@@ -252,13 +348,19 @@ class Arena:
         model: the compiled model (heightfield data already written).
         vehicles: one :class:`VehicleHandles` per scenario vehicle, in order.
         victims: one :class:`VictimHandles` per scenario target, in order.
-        water_mocap: mocap index of the water-plane body ``water`` (set
-            ``data.mocap_pos[water_mocap, 2] = d_ref`` to move the surface).
+        water_mocap: mocap index of the water-surface body ``water`` (set
+            ``data.mocap_pos[water_mocap, 2] = d_ref`` to move the surface: the plane z = d_ref on
+            the V, the surface d_ref above the channel's bed on a grid terrain).
         terrain_geom: the heightfield geom id (geom group 0, alone in it).
         terrain_collision_geoms: the geoms the vehicles and victims collide with as terrain
             (the two valley planes, or the heightfield).
         top_camera: the ``top`` camera id.
         hfield_id: the terrain heightfield asset id.
+        water_hfield_id: on a grid terrain the visual water surface's heightfield asset id
+            (:func:`water_heightfield`; −1 on the V, whose surface is a plane).
+        wheel_planes: with ``terrain_collision = "wheel_planes"`` the wheels' ground planes,
+            which whoever steps the model places before every physics step
+            (:meth:`WheelPlanes.place`); None otherwise.
     """
 
     model: mujoco.MjModel
@@ -269,6 +371,8 @@ class Arena:
     top_camera: int
     hfield_id: int = 0
     terrain_collision_geoms: tuple[int, ...] = ()
+    water_hfield_id: int = -1
+    wheel_planes: WheelPlanes | None = None
 
     def initial_data(self) -> mujoco.MjData:
         """Fresh data at the scenario's initial state (poses from the arena, zero velocities
@@ -288,6 +392,9 @@ class _ModelInfo:
     box_center_m: tuple[float, float, float]
     wheel_offsets_m: FloatArray  # (4, 3) wheel centres in the chassis frame (vehicle only)
     wheel_radius_m: float
+    sensor_pos_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the model's sensor site (vehicle only)
+    mast_radius_m: float = 0.0
+    beacon_radius_m: float = 0.0
 
 
 @functools.cache
@@ -306,6 +413,9 @@ def _aav_info() -> _ModelInfo:
         box_center_m=tuple(float(v) for v in hull.pos),  # type: ignore[arg-type]
         wheel_offsets_m=offsets,
         wheel_radius_m=float(m.geom("front_left_wheel").size[0]),
+        sensor_pos_m=tuple(float(v) for v in m.site("sensor").pos),  # type: ignore[arg-type]
+        mast_radius_m=float(m.geom("mast_visual").size[0]),
+        beacon_radius_m=float(m.geom("beacon_visual").size[0]),
     )
 
 
@@ -352,16 +462,44 @@ class HeightfieldGrid:
 
 
 def heightfield_grid(scenario: Scenario) -> HeightfieldGrid:
-    """Sample ``aavsim.world.elevation`` over the map plus a margin (see the module docstring)."""
-    (p0, p1), (q0, q1) = scenario.terrain.p_range_m, scenario.terrain.q_range_m
-    cell = scenario.physics.heightfield_cell_m
-    p = _axis(p0, p1, cell)
-    q = _axis(q0, q1, cell)
-    z_row = elevation(scenario.terrain, p)
-    z = np.broadcast_to(z_row, (len(q), len(p)))
+    """Sample ``aavsim.world.elevation`` over the map plus a margin (see the module docstring):
+    on the V every ≈ ``physics.heightfield_cell_m`` (a row in p repeated in q), on a grid terrain
+    at the grid's own nodes, continued by the margin at the same spacing (the grid's edge values)."""
+    grid = scenario.terrain.grid
+    if grid is None:
+        (p0, p1), (q0, q1) = scenario.terrain.p_range_m, scenario.terrain.q_range_m
+        cell = scenario.physics.heightfield_cell_m
+        p = _axis(p0, p1, cell)
+        q = _axis(q0, q1, cell)
+        z = np.broadcast_to(elevation(scenario.terrain, p), (len(q), len(p)))
+    else:
+        ny, nx = grid.shape
+        extra = math.ceil(HFIELD_MARGIN_M / grid.cell_m - 1e-9)
+        p = grid.p0_m + grid.cell_m * np.arange(-extra, nx + extra, dtype=float)
+        q = grid.q0_m + grid.cell_m * np.arange(-extra, ny + extra, dtype=float)
+        z = elevation(scenario.terrain, *np.meshgrid(p, q))
+    return _heightfield(p, q, z, HFIELD_BASE_M)
+
+
+def water_heightfield(scenario: Scenario) -> HeightfieldGrid | None:
+    """The visual water surface of a grid terrain at d_ref = 0 (None on the V, whose surface is
+    the plane z = d_ref): at the grid's nodes ``s₀ = z − t`` (t the flood threshold,
+    :mod:`aavsim.terrain`), so that the surface ``s₀ + d_ref`` (the water mocap body at height
+    d_ref) is above the ground exactly where the node is wet (d_ref > t), at the level
+    ``d_ref + bed`` of the nearest channel station wherever the ground rises monotonically from the
+    channel (t = e), and ``t − e`` below that level in a flooded hollow behind higher ground."""
+    grid = scenario.terrain.grid
+    if grid is None:
+        return None
+    t = np.minimum(grid.layers[grids.T], WATER_MAX_THRESHOLD_M)  # inf: never flooded
+    return _heightfield(grid.p_nodes, grid.q_nodes, grid.z - t, WATER_BASE_M)
+
+
+def _heightfield(p: FloatArray, q: FloatArray, z: FloatArray, base_m: float) -> HeightfieldGrid:
+    """The :class:`HeightfieldGrid` of samples ``z`` (len(q), len(p)) at nodes ``p``, ``q``."""
     z_min, z_max = float(z.min()), float(z.max())
     h = max(z_max - z_min, 1e-3)
-    size = (0.5 * (p[-1] - p[0]), 0.5 * (q[-1] - q[0]), h, HFIELD_BASE_M)
+    size = (0.5 * (p[-1] - p[0]), 0.5 * (q[-1] - q[0]), h, base_m)
     center = (0.5 * (p[0] + p[-1]), 0.5 * (q[0] + q[-1]), z_min)
     return HeightfieldGrid(p, q, z, z_min, size, center)
 
@@ -416,7 +554,7 @@ def _terrain_fit_pose(scenario: Scenario, p: float, q: float,
     info = _aav_info()
     off = _wheel_offsets(scenario)
     dx, dy = _rotate_xy(off, heading)
-    z = elevation(scenario.terrain, p + dx)
+    z = elevation(scenario.terrain, p + dx, q + dy)
     bx, by = _plane_slopes(dx, dy, z)
     norm = math.sqrt(bx * bx + by * by + 1.0)
     n = (-bx / norm, -by / norm, 1.0 / norm)
@@ -431,7 +569,8 @@ def _terrain_fit_pose(scenario: Scenario, p: float, q: float,
     mujoco.mju_mat2Quat(quat, rot.ravel())
     # Wheel centres relative to the chassis origin, world axes: rot · offset, row by row.
     centres = off[:, 0:1] * rot[:, 0] + off[:, 1:2] * rot[:, 1] + off[:, 2:3] * rot[:, 2]
-    need = elevation(scenario.terrain, centres[:, 0] + p) + info.wheel_radius_m / n[2] - centres[:, 2]
+    ground = elevation(scenario.terrain, centres[:, 0] + p, centres[:, 1] + q)
+    need = ground + info.wheel_radius_m / n[2] - centres[:, 2]
     pos = np.array([p, q, float(need.max()) + START_CLEARANCE_M])
     return pos, quat
 
@@ -448,7 +587,7 @@ def _start_pose(scenario: Scenario, p: float, q: float, heading: float) -> tuple
 def _start(scenario: Scenario, p: float, q: float, heading: float) -> tuple[FloatArray, FloatArray, bool]:
     """:func:`_start_pose` and whether the vehicle starts on its wheels."""
     pos, quat = _terrain_fit_pose(scenario, p, q, heading)
-    z_float = _floating_height(scenario)
+    z_float = _floating_height(scenario, p, q)
     if z_float <= pos[2]:
         return pos, quat, True
     level = np.array([math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)])
@@ -462,17 +601,29 @@ def _wheels_clear(scenario: Scenario, pos: FloatArray, heading: float) -> bool:
     """Whether every wheel of a level chassis at ``pos`` with ``heading`` is above the terrain
     (the wheel's lowest point against the elevation under its centre)."""
     off = _wheel_offsets(scenario)
-    dx, _ = _rotate_xy(off, heading)
+    dx, dy = _rotate_xy(off, heading)
     bottom = pos[2] + off[:, 2] - _aav_info().wheel_radius_m
-    return bool((bottom >= elevation(scenario.terrain, pos[0] + dx)).all())
+    return bool((bottom >= elevation(scenario.terrain, pos[0] + dx, pos[1] + dy)).all())
 
 
-def _floating_height(scenario: Scenario) -> float:
-    """Chassis origin height of a vehicle floating level at its draft m/(ρ A) (m)."""
+def _water_level(scenario: Scenario, p: float, q: float) -> float:
+    """The water surface over (p, q) at the start (m): the plane d_ref on the V; on a grid terrain
+    the ground plus the depth where wet (d_ref above the nearest channel station's bed), −inf
+    where dry."""
+    t, d_ref = scenario.terrain, scenario.river.depth_ref_m
+    if t.grid is None:
+        return d_ref
+    depth = float(river_depth(t, p, q, d_ref))
+    return float(elevation(t, p, q)) + depth if depth > 0.0 else -math.inf
+
+
+def _floating_height(scenario: Scenario, p: float, q: float) -> float:
+    """Chassis origin height of a vehicle floating level at its draft m/(ρ A) at (p, q) (m;
+    −inf where there is no water)."""
     info = _aav_info()
     hx, hy, hz = info.box_half_extents_m
     draft = scenario.physics.vehicle_mass_kg / (scenario.physics.water_density_kgpm3 * 4.0 * hx * hy)
-    return scenario.river.depth_ref_m - draft + hz - info.box_center_m[2]
+    return _water_level(scenario, p, q) - draft + hz - info.box_center_m[2]
 
 
 def _starts_on_land(scenario: Scenario) -> list[bool]:
@@ -481,7 +632,7 @@ def _starts_on_land(scenario: Scenario) -> list[bool]:
 
 
 def _settle_starts(model: mujoco.MjModel, scenario: Scenario, vehicles: tuple[VehicleHandles, ...],
-                   victims: tuple[VictimHandles, ...], on_land: list[bool]) -> None:
+                   victims: tuple[VictimHandles, ...], on_land: list[bool], planes: WheelPlanes | None = None) -> None:
     """Start the vehicles on land at static equilibrium on their tyres: placed touching the
     terrain with undeflected tyres, the first physics step would be a free fall (no contact
     yet, 1 g) followed by the landing. Once per build, a copy of the model is stepped for
@@ -491,8 +642,13 @@ def _settle_starts(model: mujoco.MjModel, scenario: Scenario, vehicles: tuple[Ve
     the height is moved back along the terrain to the placed (p, q) (the tyres' friction lets a
     braked vehicle creep about a millimetre down the bank while it settles; the terrain is
     planar under a vehicle, so this keeps the settled deflection, ≈ 0.7 mm), and the attitude
-    stays the terrain fit's (the settled one differs by < 10⁻⁵ rad); the vehicles afloat keep
-    their poses."""
+    stays the terrain fit's (the settled one differs by < 10⁻⁵ rad). On a grid terrain the
+    ground under a vehicle may be twisted (the plane fit then leaves wheels a few centimetres up
+    and the vehicle rocks onto three of them): the settling lasts ``SETTLE_DURATION_GRID_S`` and
+    the settled pose is the start, a few centimetres from the placed (p, q) (meander: 2.9 and
+    1.3 cm, the braked tyres creeping on a 17° bank meanwhile). The vehicles afloat keep their
+    poses. With wheel planes (``planes``) those are placed before every settling step and, at
+    the end, for the initial state."""
     if not any(on_land):
         return
     m = copy.copy(model)
@@ -503,26 +659,45 @@ def _settle_starts(model: mujoco.MjModel, scenario: Scenario, vehicles: tuple[Ve
     d = mujoco.MjData(m)
     for k, t in enumerate(victims):
         d.qpos[t.qpos_adr:t.qpos_adr + 3] = (0.0, 1.0e4 + 10.0 * k, 1.0e3)
-    mujoco.mj_step(m, d, round(SETTLE_DURATION_S / SETTLE_TIMESTEP_S))
+    n = round((SETTLE_DURATION_S if scenario.terrain.grid is None else SETTLE_DURATION_GRID_S) / SETTLE_TIMESTEP_S)
+    if planes is None:
+        mujoco.mj_step(m, d, n)
+    else:
+        for _ in range(n):
+            planes.place(d)
+            mujoco.mj_step(m, d)
     for v, land in zip(vehicles, on_land, strict=True):
         if land:
             a = v.qpos_adr
             placed, settled = model.qpos0[a:a + 3].copy(), d.qpos[a:a + 3]
-            rise = elevation(scenario.terrain, np.array([placed[0], settled[0]]))
+            rise = elevation(scenario.terrain, np.array([placed[0], settled[0]]), np.array([placed[1], settled[1]]))
+            if scenario.terrain.grid is not None:  # rocked onto three wheels of a twisted patch
+                model.qpos0[a:a + 7] = d.qpos[a:a + 7]
+                continue
             model.qpos0[a:a + 2] = placed[:2]
             model.qpos0[a + 2] = settled[2] + float(rise[0] - rise[1])
+    if planes is not None:
+        _place_planes_at_qpos0(model, planes)
 
 
 def _victim_pose(scenario: Scenario, p: float, q: float) -> tuple[FloatArray, FloatArray]:
-    """Victim centre at its floating draft, long axis along +q, not below the terrain."""
+    """Victim centre at its floating draft below the local surface, long axis along the river
+    (+q on the V, the channel's tangent on a grid terrain), not below the terrain."""
     hx, hy, hz = _victim_info().box_half_extents_m
     rho = scenario.physics.water_density_kgpm3
     draft = min(scenario.physics.victim_mass_kg / (rho * 4.0 * hx * hy), 2.0 * hz)
-    z_float = scenario.river.depth_ref_m - draft + hz
-    # Long axis along q: the box spans p ± hy.
-    ground = float(np.max(elevation(scenario.terrain, np.array([p - hy, p + hy]))))
+    z_float = _water_level(scenario, p, q) - draft + hz
+    grid = scenario.terrain.grid
+    if grid is None:  # long axis along q: the box spans p ± hy
+        ground = float(np.max(elevation(scenario.terrain, np.array([p - hy, p + hy]))))
+        quat = np.array([math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)])
+    else:  # the footprint's corners and centre
+        tp, tq = (float(x) for x in grid.tangent(p, q))
+        heading = math.atan2(tq, tp)
+        dx, dy = _rotate_xy(np.array([[hx, hy], [hx, -hy], [-hx, hy], [-hx, -hy], [0.0, 0.0]]), heading)
+        ground = float(np.max(elevation(scenario.terrain, p + dx, q + dy)))
+        quat = np.array([math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)])
     z = max(z_float, ground + hz + VICTIM_CLEARANCE_M)
-    quat = np.array([math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)])
     return np.array([p, q, z]), quat
 
 
@@ -539,6 +714,34 @@ def _steer_limit_rad(scenario: Scenario) -> float:
     """The steering joint range and actuator ctrlrange, ±max(δ_land, δ_water) (rad)."""
     v = scenario.vehicle
     return max(v.land.max_steer_rad, v.water.max_steer_rad)
+
+
+def sensor_site_pos_m(scenario: Scenario) -> tuple[float, float, float]:
+    """The sensor site in the chassis frame (m): above the chassis origin (the hull box's
+    centre) by the scenario's ``sensor.mast_height_m``, at the shipped model's mast (x, y)."""
+    x, y, _ = _aav_info().sensor_pos_m
+    return x, y, scenario.sensor.mast_height_m
+
+
+def _mast_visuals(scenario: Scenario) -> dict[str, tuple[tuple[float, float, float], tuple[float, ...]]]:
+    """``{geom name: (pos, size)}`` of the mast and its beacon reaching the sensor site (the mast
+    from the roof to the site; nothing to change when the site is not above the roof)."""
+    x, y, top = sensor_site_pos_m(scenario)
+    info = _aav_info()
+    roof = info.box_center_m[2] + info.box_half_extents_m[2]
+    if top <= roof:
+        return {}
+    radius = info.mast_radius_m
+    return {"mast_visual": ((x, y, 0.5 * (roof + top)), (radius, 0.5 * (top - roof), 0.0)),
+            "beacon_visual": ((x, y, top), (info.beacon_radius_m, 0.0, 0.0))}
+
+
+def _place_mast(spec: mujoco.MjSpec, scenario: Scenario) -> None:
+    """Move the sensor site to :func:`sensor_site_pos_m` and the mast's visuals up to it."""
+    spec.site("sensor").pos = sensor_site_pos_m(scenario)
+    for name, (pos, size) in _mast_visuals(scenario).items():
+        geom = spec.geom(name)
+        geom.pos, geom.size = pos, size
 
 
 def _place_wheels(spec: mujoco.MjSpec, scenario: Scenario) -> None:
@@ -640,15 +843,15 @@ def _terrain_planes(scenario: Scenario) -> tuple[tuple[str, tuple[float, float, 
 
 
 def _terrain_collision_names(terrain_collision: str) -> tuple[str, ...]:
-    """The geoms the vehicles and victims collide with as terrain."""
+    """The geoms the vehicles' hulls and the victims collide with as terrain."""
     return ("terrain_west", "terrain_east") if terrain_collision == "planes" else ("terrain",)
 
 
 def _add_terrain_and_water(spec: mujoco.MjSpec, scenario: Scenario, grid: HeightfieldGrid,
                            terrain_collision: str) -> None:
     """The terrain heightfield geom (group 0; it collides unless ``terrain_collision`` is
-    ``"planes"``, then two invisible plane geoms in group 3 do) and the water-plane mocap body
-    (visual only)."""
+    ``"planes"``, then two invisible plane geoms in group 3 do) and the water-surface mocap body
+    (visual only): a plane on the V, the :func:`water_heightfield` on a grid terrain."""
     nrow, ncol = grid.z_m.shape
     spec.add_hfield(name="terrain", nrow=nrow, ncol=ncol, size=grid.size, userdata=[0.0] * (nrow * ncol))
     wb = spec.worldbody
@@ -664,10 +867,25 @@ def _add_terrain_and_water(spec: mujoco.MjSpec, scenario: Scenario, grid: Height
                                 conaffinity=1, condim=3, friction=friction, rgba=(0.0, 0.0, 0.0, 0.0))
             plane.alt.type = mujoco.mjtOrientation.mjORIENTATION_ZAXIS
             plane.alt.zaxis = normal
+    elif terrain_collision == "wheel_planes":
+        _add_wheel_planes(spec, scenario, friction)
     water = wb.add_body(name="water", mocap=True,
                         pos=(grid.center_m[0], grid.center_m[1], scenario.river.depth_ref_m))
-    water.add_geom(name="water_surface", type=g.mjGEOM_PLANE, size=(grid.size[0], grid.size[1], 5.0),
-                   material="water", group=1, contype=0, conaffinity=0)
+    surface = water_heightfield(scenario)
+    if surface is None:
+        water.add_geom(name="water_surface", type=g.mjGEOM_PLANE, size=(grid.size[0], grid.size[1], 5.0),
+                       material="water", group=1, contype=0, conaffinity=0)
+        return
+    nrow, ncol = surface.z_m.shape
+    spec.add_hfield(name="water", nrow=nrow, ncol=ncol, size=surface.size, userdata=[0.0] * (nrow * ncol))
+    water.add_geom(name="water_surface", type=g.mjGEOM_HFIELD, hfieldname="water",
+                   pos=_water_offset(grid, surface), material="water", group=1, contype=0, conaffinity=0)
+
+
+def _water_offset(grid: HeightfieldGrid, surface: HeightfieldGrid) -> tuple[float, float, float]:
+    """The water heightfield geom's position in the water body (which sits at the terrain's
+    centre, at height d_ref) (m)."""
+    return (surface.center_m[0] - grid.center_m[0], surface.center_m[1] - grid.center_m[1], surface.center_m[2])
 
 
 def _top_camera_pos_m(scenario: Scenario) -> tuple[float, float, float]:
@@ -734,6 +952,7 @@ def _add_vehicles(spec: mujoco.MjSpec, scenario: Scenario) -> tuple[list[str], l
     aav = _aav_info()
     child, chassis = _free_child(aav.text, "chassis", scenario.physics.vehicle_mass_kg / aav.total_mass_kg)
     _place_wheels(child, scenario)
+    _place_mast(child, scenario)
     for name in (*(f"{w}_wheel" for w in _WHEELS), "fender"):
         geom = child.geom(name)
         geom.contype, geom.conaffinity = 0, 0  # the explicit pairs only
@@ -758,10 +977,31 @@ def _add_wheel_pairs(spec: mujoco.MjSpec, wheels: list[str], terrain_collision: 
     (``WHEEL_SOLREF_FRICTION``): a tyre's lateral force builds up over its relaxation length
     instead of stopping a sideways slip within one step."""
     friction = _wheel_pair_friction(mu)
-    for wheel in wheels:
-        for terrain in _terrain_collision_names(terrain_collision):
+    for k, wheel in enumerate(wheels):
+        for terrain in _wheel_terrain_names(terrain_collision, k):
             spec.add_pair(geomname1=wheel, geomname2=terrain, condim=3, friction=friction,
                           solref=WHEEL_SOLREF, solreffriction=WHEEL_SOLREF_FRICTION, solimp=WHEEL_SOLIMP)
+
+
+def _wheel_terrain_names(terrain_collision: str, k: int) -> tuple[str, ...]:
+    """The geoms wheel ``k`` (vehicle k // 4, wheel k % 4 of :data:`_WHEELS`) collides with."""
+    if terrain_collision == "wheel_planes":
+        return (WHEEL_PLANE_NAME.format(i=k // 4, w=_WHEELS[k % 4]),)
+    return _terrain_collision_names(terrain_collision)
+
+
+def _wheel_plane_names(scenario: Scenario) -> list[str]:
+    """The wheel planes' names, vehicle by vehicle in the order of :data:`_WHEELS`."""
+    return [WHEEL_PLANE_NAME.format(i=i, w=w) for i in range(scenario.n_vehicles) for w in _WHEELS]
+
+
+def _add_wheel_planes(spec: mujoco.MjSpec, scenario: Scenario, friction: tuple[float, ...]) -> None:
+    """One mocap body per wheel carrying its invisible ground plane (group 3; explicit pairs
+    only), at the origin until :func:`_build` places it."""
+    for name in _wheel_plane_names(scenario):
+        body = spec.worldbody.add_body(name=name, mocap=True)
+        body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_PLANE, size=(0.0, 0.0, 1.0), group=3, contype=0,
+                      conaffinity=0, condim=3, friction=friction, rgba=(0.0, 0.0, 0.0, 0.0))
 
 
 def _add_victims(spec: mujoco.MjSpec, scenario: Scenario) -> None:
@@ -857,7 +1097,7 @@ def _victim_handles(model: mujoco.MjModel, j: int) -> VictimHandles:
     )
 
 
-def build_arena(scenario: Scenario, *, victims: bool = True, terrain_collision: str = "planes") -> Arena:
+def build_arena(scenario: Scenario, *, victims: bool = True, terrain_collision: str | None = None) -> Arena:
     """Compose and compile the MuJoCo arena of ``scenario``.
 
     The compiled arena of the last few scenarios is cached (a campaign builds the same scenario
@@ -870,16 +1110,20 @@ def build_arena(scenario: Scenario, *, victims: bool = True, terrain_collision: 
             empty).
         terrain_collision: ``"planes"`` (the V-valley is exactly two planes: collide with them,
             exact and cheap) or ``"heightfield"`` (collide with the sampled heightfield, the
-            form any non-planar terrain needs). The heightfield is drawn either way.
+            form any non-planar terrain needs). The heightfield is drawn either way. None: the
+            planes on the V, the heightfield on a grid terrain (:func:`terrain_collision_of`).
 
     Returns:
         The compiled :class:`Arena`; ``arena.initial_data()`` gives the initial state.
+
+    Raises:
+        ConfigError: ``terrain_collision="planes"`` on a grid terrain.
     """
     cached, _ = _entry(scenario, victims, terrain_collision)
     return dataclasses.replace(cached, model=copy.copy(cached.model))
 
 
-def acquire_arena(scenario: Scenario, *, victims: bool = True, terrain_collision: str = "planes"
+def acquire_arena(scenario: Scenario, *, victims: bool = True, terrain_collision: str | None = None
                   ) -> tuple[Arena, mujoco.MjData]:
     """An arena and its data at the initial state, reusing a released pair when there is one.
 
@@ -912,19 +1156,47 @@ def acquire_arena(scenario: Scenario, *, victims: bool = True, terrain_collision
 
 
 def release_arena(scenario: Scenario, arena: Arena, data: mujoco.MjData, *, victims: bool = True,
-                  terrain_collision: str = "planes") -> None:
+                  terrain_collision: str | None = None) -> None:
     """Give back a pair from :func:`acquire_arena` (its user no longer touches it) for the next
     episode of the same scenario; dropped when the scenario's compiled arena left the cache."""
-    key = (*_arena_key(scenario), victims, terrain_collision)
+    key = (*_arena_key(scenario), victims, terrain_collision_of(scenario, terrain_collision))
     entry = _CACHE.get(key)
     if entry is not None and len(entry[1]) < _SPARES:
         entry[1].append((arena, data))
 
 
-def _entry(scenario: Scenario, victims: bool, terrain_collision: str
-           ) -> tuple[Arena, list[tuple[Arena, mujoco.MjData]]]:
+def terrain_collision_of(scenario: Scenario, terrain_collision: str | None) -> str:
+    """The terrain collision an arena of ``scenario`` uses: ``terrain_collision``, or when None
+    ``"planes"`` on the V and ``"wheel_planes"`` on a grid terrain (the module docstring).
+
+    Raises:
+        ValueError: not one of :data:`TERRAIN_COLLISIONS`.
+        ConfigError: ``"planes"`` on a grid terrain (the two planes are the V's), or
+            ``"wheel_planes"`` on the V.
+    """
+    grid = scenario.terrain.grid is not None
+    if terrain_collision is None:
+        return "wheel_planes" if grid else "planes"
     if terrain_collision not in TERRAIN_COLLISIONS:
         raise ValueError(f"terrain_collision: expected one of {', '.join(TERRAIN_COLLISIONS)}")
+    if grid and terrain_collision == "planes":
+        raise ConfigError(scenario.source, "terrain_collision", PLANES_NEED_THE_V)
+    if not grid and terrain_collision == "wheel_planes":
+        raise ConfigError(scenario.source, "terrain_collision", WHEEL_PLANES_NEED_A_GRID)
+    return terrain_collision
+
+
+#: Why ``terrain_collision = "planes"`` is refused on a grid terrain ...
+PLANES_NEED_THE_V = ("expected \"wheel_planes\" or \"heightfield\" on a grid terrain (the two planes exist only "
+                     "for the paper's V-valley), got \"planes\"")
+#: ... and ``"wheel_planes"`` on the V (its floor is a kink no single tangent plane follows).
+WHEEL_PLANES_NEED_A_GRID = ("expected \"planes\" or \"heightfield\" on the paper's V-valley (wheel planes follow a "
+                            "grid terrain), got \"wheel_planes\"")
+
+
+def _entry(scenario: Scenario, victims: bool, terrain_collision: str | None
+           ) -> tuple[Arena, list[tuple[Arena, mujoco.MjData]]]:
+    terrain_collision = terrain_collision_of(scenario, terrain_collision)
     key = (*_arena_key(scenario), victims, terrain_collision)
     entry = _CACHE.pop(key, None)
     if entry is None:
@@ -946,27 +1218,66 @@ _SPARES = 4
 def _arena_key(s: Scenario) -> tuple[object, ...]:
     """Everything :func:`build_arena` reads from a scenario (a sweep over river speed or the
     planner's model reuses the arena)."""
-    return (s.name, s.terrain, s.river.depth_ref_m, s.physics, s.vehicle, s.vehicles, s.targets)
+    return (s.name, s.terrain, s.river.depth_ref_m, s.physics, s.vehicle, s.vehicles, s.targets,
+            s.sensor.mast_height_m)
 
 
 def _build(scenario: Scenario, victims: bool = True, terrain_collision: str = "planes") -> Arena:
     grid = heightfield_grid(scenario)
     model = _compose(scenario, grid, victims, terrain_collision).compile()
     hid = _id(model, mujoco.mjtObj.mjOBJ_HFIELD, "terrain")
-    adr = int(model.hfield_adr[hid])
-    n = grid.z_m.size
-    model.hfield_data[adr:adr + n] = grid.normalized.ravel()
+    _write_hfield(model, hid, grid)
+    water = water_heightfield(scenario)
+    water_hid = -1 if water is None else _id(model, mujoco.mjtObj.mjOBJ_HFIELD, "water")
+    if water is not None:
+        _write_hfield(model, water_hid, water)
     vehicles = tuple(_vehicle_handles(model, i) for i in range(scenario.n_vehicles))
     victim_handles = tuple(_victim_handles(model, j) for j in range(scenario.n_targets if victims else 0))
-    _settle_starts(model, scenario, vehicles, victim_handles, _starts_on_land(scenario))
+    planes = _wheel_planes(model, scenario, vehicles) if terrain_collision == "wheel_planes" else None
+    _settle_starts(model, scenario, vehicles, victim_handles, _starts_on_land(scenario), planes)
+    names = list(_terrain_collision_names(terrain_collision))
+    names += _wheel_plane_names(scenario) if planes is not None else []
     return Arena(
         model=model,
         vehicles=vehicles,
         victims=victim_handles,
         water_mocap=int(model.body_mocapid[_id(model, mujoco.mjtObj.mjOBJ_BODY, "water")]),
         terrain_geom=_id(model, mujoco.mjtObj.mjOBJ_GEOM, "terrain"),
-        terrain_collision_geoms=tuple(_id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
-                                      for n in _terrain_collision_names(terrain_collision)),
+        terrain_collision_geoms=tuple(_id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in names),
         top_camera=_id(model, mujoco.mjtObj.mjOBJ_CAMERA, "top"),
         hfield_id=hid,
+        water_hfield_id=water_hid,
+        wheel_planes=planes,
     )
+
+
+def _wheel_planes(model: mujoco.MjModel, scenario: Scenario, vehicles: tuple[VehicleHandles, ...]) -> WheelPlanes:
+    """The :class:`WheelPlanes` of a compiled arena (a grid terrain's), placed for ``qpos0``."""
+    grid = scenario.terrain.grid
+    assert grid is not None  # terrain_collision_of refuses wheel planes on the V
+    names = _wheel_plane_names(scenario)
+    mocap = [int(model.body_mocapid[_id(model, mujoco.mjtObj.mjOBJ_BODY, n)]) for n in names]
+    rows = np.array([[v.qpos_adr, *mocap[4 * i:4 * i + 4]] for i, v in enumerate(vehicles)], dtype=np.int64)
+    planes = WheelPlanes(rows.reshape(-1, 5), np.ascontiguousarray(_wheel_offsets(scenario)),
+                         _aav_info().wheel_radius_m, np.ascontiguousarray(grid.z), grid.geometry)
+    _place_planes_at_qpos0(model, planes)
+    return planes
+
+
+def _place_planes_at_qpos0(model: mujoco.MjModel, planes: WheelPlanes) -> None:
+    """The wheel planes' mocap bodies at their places for ``model.qpos0`` (where
+    ``mj_resetData`` puts them)."""
+    pos, quat = np.zeros((model.nmocap, 3)), np.zeros((model.nmocap, 4))
+    _kernels.wheel_planes(model.qpos0, pos, quat, planes.rows, planes.offsets_m, planes.radius_m, planes.z_m,
+                          planes.geometry)
+    bodies = np.flatnonzero(np.asarray(model.body_mocapid) >= 0)
+    for b in bodies:
+        k = int(model.body_mocapid[b])
+        if k in planes.rows[:, 1:]:
+            model.body_pos[b], model.body_quat[b] = pos[k], quat[k]
+
+
+def _write_hfield(model: mujoco.MjModel, hid: int, grid: HeightfieldGrid) -> None:
+    """Write ``grid``'s samples into heightfield ``hid`` of the compiled ``model``."""
+    adr = int(model.hfield_adr[hid])
+    model.hfield_data[adr:adr + grid.z_m.size] = grid.normalized.ravel()

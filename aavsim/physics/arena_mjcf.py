@@ -30,7 +30,7 @@ from aavsim.physics import arena as a
 __all__ = ["compose_mjcf", "heightfield_data"]
 
 
-def compose_mjcf(scenario: Scenario, *, victims: bool = True, terrain_collision: str = "planes"
+def compose_mjcf(scenario: Scenario, *, victims: bool = True, terrain_collision: str | None = None
                  ) -> mjcf.RootElement:
     """The PyMJCF tree of ``scenario``'s arena (no heightfield samples, starts not settled).
 
@@ -43,9 +43,9 @@ def compose_mjcf(scenario: Scenario, *, victims: bool = True, terrain_collision:
 
     Raises:
         ValueError: ``terrain_collision`` is not one of ``TERRAIN_COLLISIONS``.
+        ConfigError: ``terrain_collision="planes"`` on a grid terrain.
     """
-    if terrain_collision not in a.TERRAIN_COLLISIONS:
-        raise ValueError(f"terrain_collision: expected one of {', '.join(a.TERRAIN_COLLISIONS)}")
+    terrain_collision = a.terrain_collision_of(scenario, terrain_collision)
     grid = a.heightfield_grid(scenario)
     root = mjcf.RootElement(model=f"aavsim_{scenario.name}")
     root.compiler.autolimits = True
@@ -56,8 +56,8 @@ def compose_mjcf(scenario: Scenario, *, victims: bool = True, terrain_collision:
     root.worldbody.add("camera", name="top", mode="fixed", fovy=45, pos=(x, y, z), xyaxes=(1, 0, 0, 0, 1, 0))
     wheels, fenders = _add_vehicles(root, scenario)
     friction = a._wheel_pair_friction(scenario.physics.tyre_ground_mu)
-    for g in wheels:
-        for name in a._terrain_collision_names(terrain_collision):
+    for k, g in enumerate(wheels):
+        for name in a._wheel_terrain_names(terrain_collision, k):
             root.contact.add("pair", geom1=g, geom2=name, condim=3, friction=friction, solref=a.WHEEL_SOLREF,
                              solreffriction=a.WHEEL_SOLREF_FRICTION, solimp=a.WHEEL_SOLIMP)
     solref = a.fender_solref(scenario.physics.vehicle_mass_kg)
@@ -75,8 +75,11 @@ def compose_mjcf(scenario: Scenario, *, victims: bool = True, terrain_collision:
 
 
 def heightfield_data(scenario: Scenario) -> NDArray[np.float64]:
-    """The terrain samples for ``model.hfield_data`` (row-major from the south edge, [0, 1])."""
-    return a.heightfield_grid(scenario).normalized.ravel()
+    """The terrain samples for ``model.hfield_data`` (row-major from the south edge, [0, 1]),
+    followed on a grid terrain by the visual water surface's (:func:`aavsim.physics.arena.water_heightfield`)."""
+    terrain = a.heightfield_grid(scenario).normalized.ravel()
+    water = a.water_heightfield(scenario)
+    return terrain if water is None else np.concatenate([terrain, water.normalized.ravel()])
 
 
 def _add_visual_settings(root: mjcf.RootElement, scenario: Scenario, grid: a.HeightfieldGrid) -> None:
@@ -112,9 +115,20 @@ def _add_terrain_and_water(root: mjcf.RootElement, scenario: Scenario, grid: a.H
         for name, normal in a._terrain_planes(scenario):
             wb.add("geom", name=name, type="plane", size=(0.0, 0.0, 1.0), pos=(0.0, 0.0, 0.0), zaxis=normal,
                    group=3, contype=0, conaffinity=1, condim=3, friction=friction, rgba=(0.0, 0.0, 0.0, 0.0))
+    elif terrain_collision == "wheel_planes":
+        for name in a._wheel_plane_names(scenario):
+            wb.add("body", name=name, mocap=True).add(
+                "geom", name=name, type="plane", size=(0.0, 0.0, 1.0), group=3, contype=0, conaffinity=0, condim=3,
+                friction=friction, rgba=(0.0, 0.0, 0.0, 0.0))
     water = wb.add("body", name="water", mocap=True,
                    pos=(grid.center_m[0], grid.center_m[1], scenario.river.depth_ref_m))
-    water.add("geom", name="water_surface", type="plane", size=(grid.size[0], grid.size[1], 5.0),
+    surface = a.water_heightfield(scenario)
+    if surface is None:
+        water.add("geom", name="water_surface", type="plane", size=(grid.size[0], grid.size[1], 5.0),
+                  material="water", group=1, contype=0, conaffinity=0)
+        return
+    root.asset.add("hfield", name="water", nrow=surface.z_m.shape[0], ncol=surface.z_m.shape[1], size=surface.size)
+    water.add("geom", name="water_surface", type="hfield", hfield="water", pos=a._water_offset(grid, surface),
               material="water", group=1, contype=0, conaffinity=0)
 
 
@@ -130,6 +144,10 @@ def _add_vehicles(root: mjcf.RootElement, scenario: Scenario) -> tuple[list[mjcf
             _scale_masses(child, factor)
         for name, o in zip(a._WHEEL_HOLDERS, a._wheel_offsets(scenario), strict=True):
             child.find("body", name).pos = o
+        child.find("site", "sensor").pos = a.sensor_site_pos_m(scenario)
+        for name, (pos, size) in a._mast_visuals(scenario).items():
+            geom = child.find("geom", name)
+            geom.pos, geom.size = pos, size[:1] if geom.type == "sphere" else size[:2]
         steer = child.find("default", "steer")
         steer.joint.range = (-delta, delta)
         steer.position.ctrlrange = (-delta, delta)

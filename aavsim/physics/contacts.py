@@ -376,17 +376,20 @@ class ContactMonitor:
             return
         self._step_peaks_with(self._touching_compiled() if self._near else _NO_EVENTS)
 
-    def steps_compiled(self, addresses: NDArray[np.int64], n: int, read_last: bool) -> None:
+    def steps_compiled(self, addresses: NDArray[np.int64], n: int, read_last: bool,
+                       planes: tuple[Any, ...]) -> None:
         """``n`` physics steps and the reads of :meth:`sample_peaks_compiled` after each (but the
         ``n``-th when not ``read_last``) by the compiled loop over the C ``mj_step``
         (:func:`aavsim.physics._kernels.steps_with_peaks`, ``addresses`` from
         :func:`aavsim.physics._rawstep.addresses`): the same reads, bit for bit. The loop returns
         here for a step whose contacts must be read in Python (a new contact-force peak, or
-        fenders touching while two vehicles are near) and resumes after it."""
+        fenders touching while two vehicles are near) and resumes after it. ``planes``: the
+        wheels' ground planes placed before every step (``aavsim.physics.arena.WheelPlanes.args``,
+        or ``no_wheel_planes``)."""
         done = 0
         while done < n:
             k, flags = _kernels.steps_with_peaks(addresses, n - done, read_last, self._qacc, self._lin_c,
-                                                 self._peaks, self._near, self._fender_of)
+                                                 self._peaks, self._near, self._fender_of, planes)
             done += k
             self._after_compiled_peaks(flags)
             if flags & 4:  # fenders touch (the loop tested it): this step's reads
@@ -420,10 +423,11 @@ class ContactMonitor:
                 self.peak_body = self._body_name(int(con.geom1[k]), int(con.geom2[k]))
 
     def _body_name(self, g1: int, g2: int) -> str:
-        """Name of the contact's body that is not the world (terrain) body."""
+        """Name of the contact's body that is not the world (terrain) body or a wheel's ground
+        plane (a mocap body)."""
         m = self.model
         b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
-        b = b2 if b1 == 0 else b1
+        b = b2 if b1 == 0 or int(m.body_mocapid[b1]) >= 0 else b1  # a wheel's ground plane is terrain
         return str(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or f"body {b}")
 
     def diagnostics(self) -> dict[str, Any]:

@@ -53,10 +53,19 @@ planner's prediction to be consistent (reporting the over-ground projection woul
 current twice); on land both are the same.
 
 Line of sight (terrain): the V-valley is two planes and the space above them is convex, so the
-segment from the vehicle's roof sensor (above the terrain) to a victim is clear exactly when the
-victim's top is above the terrain: analytic, no ray. With ``terrain_collision="heightfield"``
-(the form non-planar terrain needs) ``mujoco.mj_ray`` is cast against the terrain (geom group 0)
-instead; both give the same answer on the V-valley (``tests/test_mujoco_truth.py``).
+segment from the vehicle's sensor (on its mast, ``sensor.mast_height_m`` above the chassis
+origin) to a victim is clear exactly when the victim's top is above the terrain: analytic, no
+ray. With any other terrain collision (``"heightfield"``; a grid terrain's ``"wheel_planes"``)
+``mujoco.mj_ray`` is cast against the terrain heightfield (geom group 0) instead; both give the
+same answer on the V-valley (``tests/test_mujoco_truth.py``), and on a grid terrain the ray
+agrees with :func:`aavsim.terrain.line_of_sight`'s march but where the segment grazes the ground
+within a few centimetres (≥ 99.5 % of random segments, ``tests/test_physics_grid.py``).
+
+Grid terrains (``terrain.grid``): the water forces see each hull's local surface and the current
+along the channel (:mod:`aavsim.physics.water`); the controller measures the speed through that
+water and the jets' submersion under that surface; a victim is at the surface when its top is
+within ``SURFACE_TOLERANCE_M`` of the local surface; the wheels' ground planes are placed before
+every physics step (:class:`aavsim.physics.arena.WheelPlanes`).
 """
 
 from __future__ import annotations
@@ -115,9 +124,6 @@ FATAL_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS", "mjWARN_
                   "mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL")
 #: Where option errors come from in messages (``aavsim: error: fidelity options: <field>: ...``).
 OPTIONS_SOURCE = "fidelity options"
-#: Why ``terrain_collision = "planes"`` is refused on a grid terrain.
-PLANES_NEED_THE_V = ("expected \"heightfield\" on a grid terrain (the two planes exist only for the paper's "
-                     "V-valley), got \"planes\"")
 
 
 @dataclass(frozen=True)
@@ -131,10 +137,13 @@ class MujocoOptions:
             0 means ``round(0.1 s / Δt)``.
         victims_in_scene: build the victims as MuJoCo bodies; when false the scene has none and
             the caller carries the victims (:class:`MujocoTruth`).
-        terrain_collision: ``"planes"`` (the V-valley's two planes) or ``"heightfield"``
-            (:func:`aavsim.physics.arena.build_arena`); also selects the analytic or the ray-cast
-            line of sight. Unset (None), ``"planes"`` on the V and ``"heightfield"`` on a grid
-            terrain, where ``"planes"`` is refused.
+        terrain_collision: ``"planes"`` (the V-valley's two planes), ``"heightfield"`` or
+            ``"wheel_planes"`` (a grid terrain's: the hulls and victims on the heightfield, each
+            wheel on the plane of the heightfield's triangle under it;
+            :func:`aavsim.physics.arena.build_arena`);
+            also selects the analytic (planes) or the ray-cast line of sight. Unset (None):
+            ``"planes"`` on the V, ``"wheel_planes"`` on a grid terrain; ``"planes"`` is refused
+            on a grid terrain and ``"wheel_planes"`` on the V.
         diagnostics_every_step: read the peaks of :meth:`MujocoTruth.diagnostics` (largest
             contact force, chassis acceleration) after every physics step, so a single-step peak
             is never missed (default; one ``mj_step`` call and one compiled read per step, ≈ 2 µs:
@@ -145,7 +154,7 @@ class MujocoOptions:
     timestep_s: float = spec(0.02, lo=0.0, hi=0.02, lo_open=True)
     control_substeps: int = spec(0, lo=0)
     victims_in_scene: bool = True
-    terrain_collision: str = spec("planes", choices=("planes", "heightfield"))
+    terrain_collision: str = spec("planes", choices=("planes", "heightfield", "wheel_planes"))
     diagnostics_every_step: bool = True
 
 
@@ -174,12 +183,15 @@ def _options(scenario: Scenario, options: Mapping[str, Any]
         rest["timestep_s"] = scenario.physics.timestep_s
     if rest.get("control_substeps") is None:
         rest.pop("control_substeps", None)
-    grid = scenario.terrain.grid is not None
+    from aavsim.physics.arena import terrain_collision_of
+
     if rest.get("terrain_collision") is None:
-        rest["terrain_collision"] = "heightfield" if grid else "planes"
+        rest["terrain_collision"] = terrain_collision_of(scenario, None)
     opts = build_options(MujocoOptions, rest, OPTIONS_SOURCE)
-    if grid and opts.terrain_collision == "planes":
-        raise ConfigError(OPTIONS_SOURCE, "terrain_collision", PLANES_NEED_THE_V)
+    try:
+        terrain_collision_of(scenario, opts.terrain_collision)
+    except ConfigError as exc:
+        raise ConfigError(OPTIONS_SOURCE, "terrain_collision", exc.allowed) from None
     water = options.get("water")
     if water is None:
         water = WaterParams(density_kgpm3=scenario.physics.water_density_kgpm3)
@@ -247,7 +259,7 @@ class MujocoTruth:
         return self
 
     def __init__(self, scenario: Scenario, rng: np.random.Generator, **options: Any) -> None:
-        from aavsim.physics.arena import acquire_arena
+        from aavsim.physics.arena import acquire_arena, no_wheel_planes
 
         opts, gains, water = _options(scenario, options)
         self.scenario = scenario
@@ -266,6 +278,10 @@ class MujocoTruth:
         self._closed: dict[str, Any] | None = None
         self._veh = self.arena.vehicles
         self._vic = self.arena.victims
+        #: The wheels' ground planes (``terrain_collision="wheel_planes"``), placed before every
+        #: physics step, and their kernel's arguments for the compiled step loop.
+        self._planes = self.arena.wheel_planes
+        self._plane_args = self._planes.args(self.data) if self._planes is not None else no_wheel_planes(self.data)
         self._nv = len(self._veh)
         self._init_water(water)
         self.controller = Controller(scenario, actuator_map(self.model, self._veh),
@@ -526,20 +542,23 @@ class MujocoTruth:
 
     def _steps(self, m: Any, d: Any, n: int, every: bool, last: bool) -> None:
         """``n`` physics steps, the peaks sampled after each one when ``every`` (but the hold's
-        ``last`` step, which :meth:`ContactMonitor.sample` reads after it)."""
-        if not every:
+        ``last`` step, which :meth:`ContactMonitor.sample` reads after it); with wheel planes
+        (``terrain_collision="wheel_planes"``) those placed before every step."""
+        planes = self._planes
+        if not every and planes is None:
             mujoco.mj_step(m, d, n)
             return
-        if self._raw is not None:
-            self._contacts.steps_compiled(self._raw, n, not last)
+        if every and self._raw is not None:
+            self._contacts.steps_compiled(self._raw, n, not last, self._plane_args)
             return
         step = mujoco.mj_step
         peaks = self._contacts.sample_peaks_compiled if self._fast else self._contacts.sample_peaks
-        for _ in range(n - 1 if last else n):
+        for k in range(n):
+            if planes is not None:
+                planes.place(d)
             step(m, d)
-            peaks()
-        if last:
-            step(m, d)
+            if every and (k < n - 1 or not last):
+                peaks()
 
     def _begin_period(self, controls: FloatArray, active: BoolArray, sunk: BoolArray) -> None:
         """Park newly removed victims, set the sinking victims' buoyancy loss, draw the victims'

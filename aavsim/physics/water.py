@@ -15,6 +15,18 @@ The same formulas body by body in plain Python floats (:meth:`WaterForces.comput
 ≈ 45–60 µs) are kept as the reference the kernel is tested bit-identical against
 (``WaterForces.compiled = False`` selects them); :func:`submerged_box` keeps the vectorised closed form (tested equal).
 
+**Grid terrains.** On the paper's V the water is the plane z = d_ref and the current (0, −w).
+On a grid terrain (``terrain.grid``, :mod:`aavsim.terrain`) the surface is not one plane: at a
+point it is the ground plus the depth, ``d_ref + bed`` of the nearest channel station where the
+water reaches, and there is no water where it does not. Each hull floats in the local plane of
+the surface at its centre (where that is wet; else, for a hull with several current stations,
+the highest surface over its wet stations: a hull leaving the river; else it feels no water,
+:data:`NO_WATER_M`), and the current at each station runs along the channel's unit tangent there
+at eq (1)'s speed (:func:`aavsim.world.current_velocity`); the water column the rising surface
+lifts stands on the ground under the hull centre (:func:`aavsim.physics._kernels.hull_depths_grid`,
+compiled; ``compute_scalar`` the same through :mod:`aavsim.world`, bit for bit). The V keeps its
+own path, operation for operation (its results are unchanged).
+
 **Submerged volume (exact, closed form).** In box coordinates shifted to ``y ∈ [0, 2h]`` and
 axes flipped so that the water-plane normal ``n`` (world +z expressed in the box frame) has
 ``n_i ≥ 0``, the submerged part is ``{y ∈ box : n·y ≤ c}``. By inclusion–exclusion over the 8
@@ -45,7 +57,8 @@ a compensated one; the draft and period stay within 1.5 %.
     buoyancy   F_b = ρ g V_sub (1 − ΔV_lost / V_box) ẑ        at the submerged centroid
     drag       F_i = −(f/K) Σ_k (b_i u_ik + ½ ρ C_d,i A_i |u_ik| u_ik)   per hull axis i,
                u_k = R^T (v_hull − w(p_k, q_k) − u_turb),  w = (0, −w(p,q), 0) the true river
-               surface current (eq (1), :func:`aavsim.world.surface_speed`) at K stations
+               surface current (eq (1), :func:`aavsim.world.surface_speed`; along the channel on a
+               grid terrain) at K stations
                p_k along the hull's length (``current_points``, centres of K equal segments),
                each force at the submerged centroid shifted to its station: a shear in the
                current gives a yaw moment; bodies shorter than 2 m use the centre only
@@ -252,6 +265,10 @@ _drag_one: Callable[..., None] = _kernels._drag.py_func  # plain sequences in, f
 #: extrapolated ``lead_s`` ahead (d/dt (R^T e_z) = −ω_local × (R^T e_z)), likewise.
 _hull_centre: Callable[..., tuple[float, ...]] = _kernels._hull_centre.py_func
 _ahead: Callable[..., tuple[float, float, float, float]] = _kernels._ahead.py_func
+#: The water level of a body no water reaches (m), as the kernels use it.
+NO_WATER_M = _kernels.NO_WATER_M
+#: The tangent argument of the drag on the V (unused there: its current runs toward −q).
+_NO_TANGENT = np.zeros((1, 2))
 
 
 class WaterForces:
@@ -340,7 +357,21 @@ class WaterForces:
         self._dof0 = np.ascontiguousarray(dof)
         self._multi_a = np.array(self._multi, dtype=bool)
         self._stations_a = np.array(self._stations, dtype=float)
+        self._init_buffers(n, k)
+
+    def _init_buffers(self, n: int, k: int) -> None:
+        """The per-update arrays of ``n`` bodies with ``k`` current stations each."""
         self._depth_buf, self._log_buf, self._speed_buf = np.zeros((n, k)), np.zeros((n, k)), np.zeros((n, k))
+        self._grid = self.terrain.grid
+        #: Per body, the water level its hull floats in (m; :data:`NO_WATER_M` where no water
+        #: reaches it), the terrain under its hull centre on a grid terrain (m), and the current
+        #: at its hull centre (B, 2) (m/s), from the last update.
+        self.body_level_m = np.zeros(n)
+        self.ground_m = np.zeros(n)
+        self.centre_current_mps = np.zeros((n, 2))
+        #: The channel's unit tangent at each current station (B, K, 2): the current's direction
+        #: on a grid terrain ((0, K, 2) on the V, whose current runs toward −q).
+        self._tan_buf = np.zeros((n if self._grid is not None else 0, k, 2))
 
     def _init_drag(self, cd: FloatArray, beta: FloatArray) -> None:
         """Linear and quadratic drag per hull axis and their rotational integrals."""
@@ -374,7 +405,8 @@ class WaterForces:
             xmat: (nbody, 9) body orientations (``data.xmat``).
             xipos: (nbody, 3) body centres of mass (``data.xipos``).
             qvel: (nv,) generalised velocities (``data.qvel``).
-            depth_ref_m: the true river level d_ref (the water plane is z = d_ref).
+            depth_ref_m: the true river level d_ref (the water plane is z = d_ref on the V; on a
+                grid terrain each hull's local surface, see the module docstring).
             lead_s: evaluate the submerged volume with each hull moved and tilted ahead by its
                 linear and angular velocity over this time (half the hold interval when the forces
                 are held over several steps: it cancels the half-interval lag of the zero-order
@@ -392,20 +424,35 @@ class WaterForces:
              level: float, lead_s: float, xfrc: FloatArray) -> None:
         """The compiled pass over all bodies (:func:`aavsim.physics._kernels.water_wrenches`):
         the wrenches into the rows ``body_ids`` of ``xfrc`` (``data.xfrc_applied``)."""
-        ids = self.body_ids
-        depth, log_d, w_all = self._depth_buf, self._log_buf, self._speed_buf
-        _kernels.hull_depths(ids, xpos, xmat, self.center, self._station_m, self.terrain.slope_west,
-                             self.terrain.slope_east, level, depth, log_d)
+        ids, grid = self.body_ids, self._grid
+        depth, log_d, w_all, tan = self._depth_buf, self._log_buf, self._speed_buf, self._tan_buf
+        if grid is None:
+            _kernels.hull_depths(ids, xpos, xmat, self.center, self._station_m, self.terrain.slope_west,
+                                 self.terrain.slope_east, level, depth, log_d)
+            self.body_level_m[:] = level
+        else:
+            _kernels.hull_depths_grid(ids, xpos, xmat, self.center, self._station_m, self._multi_a, grid.layers,
+                                      grid.geometry, level, depth, log_d, tan, self.body_level_m, self.ground_m)
         _kernels.surface_speeds(self.river.c1_mps, self.river.c2, depth, log_d, w_all)
         #: Surface speed at each hull's centre (m/s), for callers that need the current there.
         self.centre_speed_mps = w_all[:, self._centre_station].copy()
+        self._centre_current(tan)
         _kernels.water_wrenches(self._consts_a, ids, self._dof0, xpos, xmat, xipos, qvel, self.enabled,
                                 self.buoyancy_loss_m3, self.box_volume_m3, self.water_velocity_mps,
                                 self.water_accel_mps2, w_all, self._multi_a, self._stations_a,
-                                self._centre_station, level, lead_s, self._rhog,
+                                self._centre_station, self.body_level_m, lead_s, self._rhog,
                                 self.params.density_kgpm3, xfrc, self.fraction, self.added_scale,
                                 np.array([self.level_rate_mps, self.level_accel_mps2, self.terrain.slope_west,
-                                          self.terrain.slope_east]))
+                                          self.terrain.slope_east]), self.ground_m, tan)
+
+    def _centre_current(self, tan: FloatArray) -> None:
+        """:attr:`centre_current_mps` from :attr:`centre_speed_mps`: (0, −w) on the V, w along the
+        channel's tangent at the centre station on a grid (as :func:`aavsim.world.current_velocity`)."""
+        w = self.centre_speed_mps
+        if self._grid is None:
+            self.centre_current_mps[:, 1] = -w
+        else:
+            self.centre_current_mps[:] = tan[:, self._centre_station] * w[:, None]
 
     def compute_scalar(self, xpos: FloatArray, xmat: FloatArray, xipos: FloatArray, qvel: FloatArray,
                 depth_ref_m: float, lead_s: float = 0.0) -> FloatArray:
@@ -420,12 +467,16 @@ class WaterForces:
         loss = (self.buoyancy_loss_m3 / self.box_volume_m3).tolist() if self.buoyancy_loss_m3.any() \
             else self._zeros_l
         vel, acc = self.water_velocity_mps.tolist(), self.water_accel_mps2.tolist()
-        w_all = self._surface_speeds(xpos[ids], rot, depth_ref_m)
+        w_all, tan = self._surface_speeds(xpos[ids], rot, depth_ref_m)
         #: Surface speed at each hull's centre (m/s), for callers that need the current there.
         self.centre_speed_mps = w_all[:, self._centre_station]
+        self._centre_current(tan)
         w_l = w_all.tolist()
         c = self._centre_station
         w_cur = [w_l[b] if self._multi[b] else [w_l[b][c]] for b in range(len(enabled))]
+        t_cur = [(tan[b] if self._multi[b] else tan[b, c:c + 1]) if self._grid is not None else _NO_TANGENT
+                 for b in range(len(enabled))]
+        levels, ground = self.body_level_m.tolist(), self.ground_m.tolist()
         rows: list[tuple[float, ...]] = []
         fracs: list[float] = []
         scales: list[float] = []
@@ -435,8 +486,8 @@ class WaterForces:
                 fracs.append(0.0)
                 scales.append(0.0)
                 continue
-            row, f, sc = self._body_wrench(k, xm[b], xp[b], qv[b], xi[b], depth_ref_m, loss[b],
-                                           lead_s, w_cur[b], vel[b] + acc[b])
+            row, f, sc = self._body_wrench(k, xm[b], xp[b], qv[b], xi[b], levels[b], loss[b],
+                                           lead_s, w_cur[b], vel[b] + acc[b], t_cur[b], ground[b])
             rows.append(row)
             fracs.append(f)
             scales.append(sc)
@@ -444,17 +495,33 @@ class WaterForces:
         self.added_scale = np.array(scales)
         return np.array(rows).reshape(-1, 6)
 
-    def _surface_speeds(self, pos: FloatArray, rot: FloatArray, level: float) -> FloatArray:
+    def _surface_speeds(self, pos: FloatArray, rot: FloatArray, level: float) -> tuple[FloatArray, FloatArray]:
         """(B, K) eq (1) surface speed w at the current stations along each hull (the world
-        model's kernel; the current is (0, −w))."""
+        model's kernels) and, on a grid terrain, (B, K, 2) the channel's unit tangents there (the
+        current's direction; the V's current is (0, −w)); sets :attr:`body_level_m` and
+        :attr:`ground_m` (:func:`aavsim.physics._kernels.hull_depths_grid`)."""
         centre_p = pos[:, 0] + (rot[:, 0:3] * self.center).sum(axis=1) if self._off_centre else pos[:, 0]
         p = centre_p[:, None] + self._station_m * rot[:, :1]  # rot[:, 0]: the hull x axis' p component
-        return world.surface_speed(self.river, world.river_depth(self.terrain, p, None, level))
+        if self._grid is None:
+            self.body_level_m[:] = level
+            return world.surface_speed(self.river, world.river_depth(self.terrain, p, None, level)), self._tan_buf
+        centre_q = pos[:, 1] + (rot[:, 3:6] * self.center).sum(axis=1) if self._off_centre else pos[:, 1]
+        q = centre_q[:, None] + self._station_m * rot[:, 3:4]
+        depth = world.river_depth(self.terrain, p, q, level)
+        z_c = world.elevation(self.terrain, centre_p, centre_q)
+        d_c = world.river_depth(self.terrain, centre_p, centre_q, level)
+        side = (depth > 0.0) & (d_c[:, None] <= 0.0) & self._multi_a[:, None]
+        best = np.where(side, world.elevation(self.terrain, p, q) + depth, NO_WATER_M).max(axis=1)
+        self.body_level_m[:] = np.maximum(np.where(d_c > 0.0, z_c + d_c, NO_WATER_M), best)
+        self.ground_m[:] = z_c
+        return world.surface_speed(self.river, depth), self._grid.tangent(p, q)
 
     def _body_wrench(self, k: tuple[float, ...], rot: list[float], pos: list[float], qv: list[float],
                      com: list[float], level: float, loss: float, lead_s: float, w_cur: list[float],
-                     extra: list[float]) -> tuple[tuple[float, ...], float, float]:
-        """One body's world wrench about its CoM, submersion fraction and added-mass scale."""
+                     extra: list[float], tan: FloatArray, ground: float) -> tuple[tuple[float, ...], float, float]:
+        """One body's world wrench about its CoM, submersion fraction and added-mass scale
+        (``level``: the water plane's height there, m; ``tan``: the current stations' unit
+        tangents on a grid terrain; ``ground``: the terrain under the hull there, m)."""
         h0, h1, h2, c_0, c_1, c_2, inv_box = k[:7]
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
         x0, x1, x2 = pos
@@ -470,11 +537,11 @@ class WaterForces:
         px = x0 + r00 * y0 + r01 * y1 + r02 * y2
         py = x1 + r10 * y0 + r11 * y1 + r12 * y2
         pz = x2 + r20 * y0 + r21 * y1 + r22 * y2
-        rise = self._rise_share(x0, pz, level) if self.level_rate_mps or self.level_accel_mps2 else 0.0
+        rise = self._rise_share(x0, pz, level, ground) if self.level_rate_mps or self.level_accel_mps2 else 0.0
         wz = rise * self.level_rate_mps
         out = [0.0] * 6
         _drag_one(k, rot, v0 - extra[0], v1 - extra[1], v2 - wz, f, w_cur, len(w_cur), self._stations,
-                  px - com[0], py - com[1], pz - com[2], w0, w1, w2, out)
+                  px - com[0], py - com[1], pz - com[2], w0, w1, w2, out, tan, self._grid is not None)
         fx, fy, fz, tx, ty, tz = out
         fb = self._rhog * vol * (1.0 - loss)
         fk = (self.params.density_kgpm3 * vol + min(1.0, vol * k[19]) * k[20])  # Froude–Krylov + added
@@ -492,19 +559,21 @@ class WaterForces:
         tz += ax * fk * extra[3] - ay * fk * extra[2]
         return (fx, fy, fz, tx, ty, tz), f, min(1.0, vol * k[19])
 
-    def _rise_share(self, p: float, z: float, level: float) -> float:
+    def _rise_share(self, p: float, z: float, level: float, ground: float) -> float:
         """Share ``(z − z_bed) / (η − z_bed)`` in [0, 1] of the surface's vertical motion that the
-        water at east position ``p`` and height ``z`` (m) follows (see the class docstring)."""
+        water at east position ``p`` and height ``z`` (m) follows (see the class docstring); the
+        bed is the V's terrain at ``p``, or ``ground`` (m) on a grid terrain."""
         t = self.terrain
-        bed = world.elevation_scalar(t.slope_west, t.slope_east, p)
+        bed = world.elevation_scalar(t.slope_west, t.slope_east, p) if self._grid is None else ground
         if level <= bed:
             return 0.0
         return min(1.0, max(0.0, (z - bed) / (level - bed)))
 
-    def surface_speed(self, p: FloatArray, depth_ref_m: float) -> FloatArray:
-        """Eq (1) surface speed w (m/s) at east positions ``p`` on the true river
-        (:func:`aavsim.world.surface_speed`; the current is (0, −w))."""
-        return world.surface_speed(self.river, world.river_depth(self.terrain, p, None, depth_ref_m))
+    def surface_speed(self, p: FloatArray, depth_ref_m: float, q: FloatArray | None = None) -> FloatArray:
+        """Eq (1) surface speed w (m/s) at east positions ``p`` (and north positions ``q``, which a
+        grid terrain needs) on the true river (:func:`aavsim.world.surface_speed`; the current is
+        (0, −w) on the V, along the channel on a grid: :func:`aavsim.world.current_velocity`)."""
+        return world.surface_speed(self.river, world.river_depth(self.terrain, p, q, depth_ref_m))
 
     def apply(self, data: object, depth_ref_m: float, lead_s: float = 0.0) -> None:
         """Compute the water forces from ``data`` (an ``mujoco.MjData``) and write them into

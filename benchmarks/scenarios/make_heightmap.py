@@ -21,9 +21,9 @@ from aavsim import procedural, terrain_io
 
 ORIGIN_M = (500_000.0, 5_000_000.0)
 CELL_M = 2.0
-PARAMS = {**procedural.DEFAULTS, "wavelength_m": 220.0, "max_deflection_rad": 1.3, "channel_width_m": 24.0,
-          "channel_depth_m": 3.5, "floodplain_width_m": 30.0, "wall_slope": 0.45, "wall_height_m": 20.0,
-          "bluff_height_m": 5.0, "bluff_radius_m": 12.0, "roughness_amplitude_m": 0.6,
+PARAMS = {**procedural.DEFAULTS, "wavelength_m": 260.0, "max_deflection_rad": 1.2, "channel_width_m": 30.0,
+          "channel_depth_m": 2.5, "bank_width_m": 12.0, "floodplain_width_m": 30.0, "wall_slope": 0.3,
+          "wall_height_m": 20.0, "bluff_height_m": 5.0, "bluff_radius_m": 25.0, "roughness_amplitude_m": 0.3,
           "roughness_wavelength_m": 25.0, "valley_gradient": 0.004}
 
 
