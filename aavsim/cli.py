@@ -439,7 +439,7 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     for s in rows:
         print(f"{s.name:<{width}}  {s.n_vehicles} vehicles, {s.n_targets} targets  "
               f"{s.description}")
-    print("(or --scenario PATH.toml: a file overriding these defaults, see README)")
+    print("(or --scenario PATH.toml: a file overriding these defaults, see docs/scenarios.md)")
     return 0
 
 

@@ -244,7 +244,7 @@ class PhysicsConfig:
     0.68, dry asphalt 0.8–0.9: J. Y. Wong, *Theory of Ground Vehicles*, Table 1.3). The wheels'
     terrain contacts use it, and so do the vehicle controller's traction and brake limits unless
     its gains set them. A handbook value, not calibrated to a real bank: the NBO planners' margin
-    over greedy in Scenario III depends on it (README, Results), so sweep it
+    over greedy in Scenario III depends on it (docs/results.md), so sweep it
     (``--sweep physics.tyre_ground_mu=0.55,1.0``) before concluding there.
     """
 

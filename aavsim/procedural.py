@@ -369,6 +369,14 @@ def _margin(p_nodes: FloatArray, cell: float, centre_p: float, wavelength: float
     return min(flat_beyond, float(p_nodes[-1] - p_nodes[0]) + off_map + wavelength) + 2.0 * cell
 
 
+def _bank(half: float, bank_width_m: float | None) -> float:
+    """Each bank's width (m): ``bank_width_m``, or w/4 when not given; in (0, w/2]."""
+    bank = 0.5 * half if bank_width_m is None else float(bank_width_m)
+    if not 0.0 < bank <= half:
+        raise ValueError(f"bank_width_m must be in (0, channel_width_m / 2 = {half:g}] m, got {bank:g}")
+    return bank
+
+
 def generate_valley(p_nodes: NDArray[np.float64], q_nodes: NDArray[np.float64], *, seed: int,
                     centre_p_m: float, valley_gradient: float, wavelength_m: float, max_deflection_rad: float,
                     channel_width_m: float, channel_depth_m: float, floodplain_width_m: float,
@@ -395,8 +403,7 @@ def generate_valley(p_nodes: NDArray[np.float64], q_nodes: NDArray[np.float64], 
         bluff_radius_m: each bluff's radius (m).
         roughness_amplitude_m: the noise's amplitude (m).
         roughness_wavelength_m: the noise's feature size (m).
-        bank_width_m: each bank's width b (m), at most w/2 (``None``: w/4); the banks' steepest
-            slope is 1.5·D/b.
+        bank_width_m: each bank's width b ≤ w/2 (m; ``None``: w/4); the banks' steepest slope is 1.5·D/b.
 
     Returns:
         The grid ``z`` (ny, nx), the centreline, the bluffs and the bend apices.
@@ -405,14 +412,11 @@ def generate_valley(p_nodes: NDArray[np.float64], q_nodes: NDArray[np.float64], 
         ValueError: for nodes that are fewer than 2, not ascending or not equally spaced, or a
             deflection outside [0, 2.4) rad.
     """
-    p_nodes = np.asarray(p_nodes, dtype=np.float64)
-    q_nodes = np.asarray(q_nodes, dtype=np.float64)
+    p_nodes, q_nodes = np.asarray(p_nodes, dtype=np.float64), np.asarray(q_nodes, dtype=np.float64)
     cell = min(_spacing(p_nodes, "p_nodes"), _spacing(q_nodes, "q_nodes"))
     phase, noise_seed = _draws(seed)
     half = 0.5 * channel_width_m
-    bank = 0.5 * half if bank_width_m is None else float(bank_width_m)
-    if not 0.0 < bank <= half:
-        raise ValueError(f"bank_width_m must be in (0, channel_width_m / 2 = {half:g}] m, got {bank:g}")
+    bank = _bank(half, bank_width_m)
     flat_beyond = half + floodplain_width_m + (1.5 * wall_height_m / wall_slope if wall_slope > 0.0 else 0.0)
     curve = _curve(float(q_nodes[0]), float(q_nodes[-1]), _margin(p_nodes, cell, centre_p_m, wavelength_m, flat_beyond),
                    cell, centre_p_m, omega=max_deflection_rad, wavelength=wavelength_m, phase=phase)

@@ -34,7 +34,8 @@ def on_files(files: Files, config: Any) -> Files:
         if path.suffix in (".md", ".png"):
             files.append(File.generated(config, f"results/{path.name}", abs_src_path=str(path)))
     for model in ("aav", "victim"):
-        files.append(File.generated(config, f"models/{model}.md", abs_src_path=str(ROOT / "models" / model / "README.md")))
+        readme = ROOT / "models" / model / "README.md"
+        files.append(File.generated(config, f"models/{model}.md", abs_src_path=str(readme)))
         for png in sorted((ROOT / "models" / model).glob("*.png")):
             files.append(File.generated(config, f"models/{png.name}", abs_src_path=str(png)))
     files.append(File.generated(config, "changelog.md", abs_src_path=str(ROOT / "CHANGELOG.md")))
@@ -43,8 +44,10 @@ def on_files(files: Files, config: Any) -> Files:
 
 #: Links written for the repository's folders, as the site lays the same files out.
 REPO_LINKS = {
-    "models/": (("../../benchmarks/results/", "../results/"), ("../../docs/", "../"), ("../../README.md", "../index.md")),
-    "results/": (("../../README.md", "../index.md"), ("../../docs/", "../"), ("../../models/aav/README.md", "../models/aav.md"),
+    "models/": (("../../benchmarks/results/", "../results/"), ("../../docs/", "../"),
+                ("../../README.md", "../index.md")),
+    "results/": (("../../README.md", "../index.md"), ("../../docs/", "../"),
+                 ("../../models/aav/README.md", "../models/aav.md"),
                  ("../../models/victim/README.md", "../models/victim.md")),
 }
 

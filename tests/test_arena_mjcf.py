@@ -96,11 +96,12 @@ def test_compose_mjcf_rejects_an_unknown_terrain_collision() -> None:
 @pytest.mark.parametrize("terrain_collision", ["wheel_planes", "heightfield"])
 def test_the_same_model_on_a_grid_terrain(terrain_collision: str) -> None:
     """A procedural valley: the 2-D heightfield, the water heightfield, the wheels' planes."""
-    reference, built = _both(load_scenario("meander"), True, terrain_collision)
+    meander = load_scenario("meander")
+    reference, built = _both(meander, True, terrain_collision)
     assert _numeric_differences(reference, built) == []
     assert _names(reference) == _names(built)
     assert reference.npair == built.npair and built.nhfield == 2
-    assert built.nmocap == (9 if terrain_collision == "wheel_planes" else 1)
+    assert built.nmocap == 1 + (4 * meander.n_vehicles if terrain_collision == "wheel_planes" else 0)
 
 
 def test_heightfield_data_on_a_grid_terrain_is_what_build_arena_writes() -> None:

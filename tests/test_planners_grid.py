@@ -41,11 +41,13 @@ def _belief(rng: np.random.Generator, n: int, m: int) -> Belief:
     grid = MEANDER.terrain.grid
     assert grid is not None
     st = grid.centreline_m[rng.integers(0, len(grid.centreline_m), n + m)]
-    veh = np.column_stack([st[:n, 0] + rng.uniform(-40.0, 40.0, n), st[:n, 1],
+    off = rng.uniform(-80.0, 80.0, n)
+    off[0] = 0.0  # one vehicle afloat on the channel
+    veh = np.column_stack([st[:n, 0] + off, st[:n, 1],
                            rng.choice([0.0, 1.5, 4.0], n), rng.uniform(-np.pi, np.pi, n)])
     tgt = np.column_stack([st[n:, 0], rng.normal(0.0, 0.3, m), st[n:, 1], rng.uniform(-2.0, -0.5, m)])
     return Belief(vehicles=veh, target_means=tgt, target_covs=np.tile(np.eye(4), (m, 1, 1)),
-                  target_ids=np.arange(m), depth_ref_m=float(rng.uniform(3.5, 4.5)), depth_ref_var_m2=0.01,
+                  target_ids=np.arange(m), depth_ref_m=float(rng.uniform(2.5, 3.2)), depth_ref_var_m2=0.01,
                   model=MODEL, rescue_radius_m=5.0)
 
 
