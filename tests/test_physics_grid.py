@@ -10,6 +10,7 @@ the grid's own line-of-sight march.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 
@@ -444,3 +445,26 @@ def test_wheel_plane_kernel_refines_the_tangent_point_under_a_tilted_wheel() -> 
     mat = np.zeros(9)
     mujoco.mju_quat2Mat(mat, quat[0])
     np.testing.assert_allclose(mat.reshape(3, 3)[:, 2], [-1 / np.sqrt(2), 0.0, 1 / np.sqrt(2)], atol=1e-12)
+
+
+def test_a_vehicle_rolling_backwards_steers_towards_its_heading_reference(meander: Scenario) -> None:
+    """A vehicle that stalls on a climb (the meander's bluffs are steeper than its drive torque
+    can climb) and rolls back down must not be spun round by its own heading feedback: rolling
+    backwards (v < −v_min) the bicycle law steers with the signed speed, so the wheel angle that
+    turns the heading towards θ_ref is the opposite of the one going forwards. At
+    −v_min ≤ v the law is unchanged (max(v, v_min)). The compiled kernel agrees bit for bit."""
+    t = MujocoTruth(meander, np.random.default_rng(0))
+    ctl = t.controller
+    n = len(ctl._period)
+    ctl.set_command(np.zeros((n, 2)), np.zeros((n, 4)), -np.inf, wet=np.zeros(n, dtype=bool))  # θ_ref = 0
+    vmin, length = ctl.gains.min_speed_mps, meander.vehicle.wheelbase_m
+    heading = -0.3  # θ_ref = 0: the heading error +0.3 asks for a left (CCW) turn, r_cmd = 0.3 k_θ
+    r_cmd = 0.3 * ctl.gains.heading_k_per_s
+    gains = ctl.kernel_arrays(1.0)[0]
+    for v in (-3.0, -1.5, -1.0, -0.5, 0.0, 0.5, 2.0):
+        delta, r = ctl._steer(0, 0.0, v, heading)
+        assert r == pytest.approx(r_cmd)
+        expected = math.atan(length * r_cmd / (v if v < -vmin else max(v, vmin)))
+        assert delta == pytest.approx(expected, rel=1e-12)
+        assert (delta < 0.0) == (v < -vmin)  # backwards: the opposite wheel angle
+        assert _kernels._steer(ctl._period_a[0], gains, 0.0, v, heading) == (delta, r)

@@ -522,7 +522,9 @@ def _steer(p: FloatArray, g: FloatArray, t_s: float, v: float, heading: float
     rate = p[P_RATE]
     e_theta = p[P_THETA0] + rate * t_s - heading
     r_cmd = rate + g[G_HEADING] * (math.pi - (math.pi - e_theta) % (2.0 * math.pi))
-    return math.atan(g[G_LENGTH] * r_cmd / _py_max(v, g[G_VMIN])), r_cmd
+    vmin = g[G_VMIN]
+    # Rolling backwards (v < −v_min) the bicycle law steers with the signed speed.
+    return math.atan(g[G_LENGTH] * r_cmd / (v if v < -vmin else _py_max(v, vmin))), r_cmd
 
 
 @njit(cache=True, nogil=True)

@@ -33,8 +33,11 @@ added mass, in the feed-forward term) which goes to the two front-wheel drive mo
 the heading in the river (the kinematic model adds the current separately). The steering angle
 follows the bicycle model with heading feedback::
 
-    r_cmd = r + k_θ wrap(θ_ref − θ),   δ = atan(L r_cmd / max(v, v_min))
+    r_cmd = r + k_θ wrap(θ_ref − θ),   δ = atan(L r_cmd / max(v, v_min))   (v ≥ −v_min)
 
+and ``δ = atan(L r_cmd / v)`` for ``v < −v_min``: a vehicle rolling backwards (after stalling
+on a climb its drive torque cannot make) steers with the signed speed, so that the heading
+feedback still turns it towards θ_ref instead of spinning it on the slope at full lock. δ is
 split into Ackermann angles for the two front wheels and clipped to the medium's steering limit
 (in water the same angle vectors the jets). In water a differential jet thrust
 ``±k_yaw (r_cmd − r)`` (left −, right +) adds a yaw moment without net thrust, so a vehicle
@@ -411,7 +414,11 @@ class Controller:
             return delta_direct, 0.0
         e_theta = theta0 + rate * t_s - heading
         r_cmd = rate + g.heading_k_per_s * (math.pi - (math.pi - e_theta) % (2.0 * math.pi))
-        return math.atan(self._L * r_cmd / max(v, g.min_speed_mps)), r_cmd
+        vmin = g.min_speed_mps
+        # Rolling backwards (a stalled climb) the same turn rate needs the opposite wheel angle:
+        # with max(v, v_min) the heading feedback would turn the vehicle away from its heading
+        # reference and spin it on the slope (full lock while it rolls down, backwards).
+        return math.atan(self._L * r_cmd / (v if v < -vmin else max(v, vmin))), r_cmd
 
     def _drive(self, force_n: float, v: float, wheel: WheelState) -> list[float]:
         """Drive torque per front wheel for a demand of ``force_n`` each: none on an unloaded
