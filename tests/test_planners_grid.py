@@ -15,6 +15,9 @@ from aavsim.world import WorldModel
 from planners import objectives
 from planners.base import Belief, Plan, make_planner, planner_names
 
+#: The planners that ship (other tests register plug-ins in the same process).
+BUILT_IN = ("nbo", "nbo-primitives", "nbo-decentralised", "greedy")
+
 MEANDER = load_scenario("meander")
 
 
@@ -83,7 +86,7 @@ def test_plans_on_a_grid_are_the_same_compiled_or_not(name: str, monkeypatch: py
 @pytest.mark.parametrize("scenario", ["meander", "floodplain", "heightmap"])
 def test_every_planner_runs_on_every_terrain_kind(scenario: str) -> None:
     s = dataclasses.replace(load_scenario(scenario), name=scenario)
-    for name in planner_names():
+    for name in BUILT_IN:
         r = run_episode(s, name, "kinematic", 1, max_steps=8)
         assert r.status == "ok" and r.steps == 8, (name, r.reason)
     r = run_episode(s, ZeroPlanner(), "kinematic", 1, max_steps=8)
@@ -93,6 +96,10 @@ def test_every_planner_runs_on_every_terrain_kind(scenario: str) -> None:
     wet = world.in_river(s.terrain, start[:, 0], start[:, 1], s.river.depth_ref_m)
     moved = np.hypot(*(r.vehicle_paths[-1, :, :2] - start[:, :2]).T)
     assert np.all(moved[~wet] == 0.0)
+
+
+def test_the_built_in_planners_are_registered() -> None:
+    assert set(BUILT_IN) <= set(planner_names())
 
 
 def test_the_ray_rung_on_a_meander_hides_victims_behind_bluffs() -> None:
