@@ -622,6 +622,57 @@ UNIT_SUFFIXES = (("_mps2", "m/s²"), ("_m2ps3", "m²/s³"), ("_mps", "m/s"), ("_
                  ("_kg", "kg"), ("_rad", "rad"), ("_m", "m"), ("_s", "s"), ("_N", "N"))
 
 
+#: What a key means where its field declares no ``doc`` (dotted keys; ``*`` matches a medium or a
+#: list item): the documentation site's key table reads these with the fields' own.
+KEY_DOCS = {
+    "name": "the scenario's name in summaries and file names",
+    "description": "one line shown by `aavsim scenarios`",
+    "episode.max_steps": "the episode limit; an unrescued victim counts as this many steps",
+    "episode.rescue_radius_m": "d_thresh: rescued when a vehicle is this close to the victim",
+    "terrain.slope_west": "the V's west bank, z = slope_west·(−p) (kind valley)",
+    "terrain.slope_east": "the V's east bank, z = slope_east·p (kind valley)",
+    "terrain.p_range_m": "the map's east extent [min, max] (heightmap: default the raster's)",
+    "terrain.q_range_m": "the map's north extent [min, max] (heightmap: default the raster's)",
+    "terrain.kind": "valley (the paper's V), heightmap (a raster) or procedural (a seeded valley)",
+    "terrain.file": "the raster of kind heightmap, relative to the scenario file",
+    "terrain.origin_m": "the raster coordinates [x, y] of p = q = 0",
+    "terrain.procedural.seed": "the valley's meander phase and roughness",
+    "terrain.procedural.channel_width_m": "the channel's width, bank top to bank top",
+    "river.c1_mps": "C1 of eq (1), w = C1·(ln d + C2)",
+    "river.centreline_file": "the centreline as a GeoJSON LineString (relative to the scenario file)",
+    "vehicle.wheelbase_m": "L of eq (19)",
+    "vehicle.track_m": "W of eq (19)",
+    "vehicle.*.max_accel_mps2": "f_max, the control box's acceleration in this medium",
+    "vehicle.*.max_steer_rad": "φ_max, the control box's steering in this medium",
+    "vehicle.*.max_speed_mps": "v_max, the speed cap in this medium",
+    "sensor.target_sigma_m": "σ of eq (3)'s position fixes",
+    "sensor.depth_var_m2": "R of eq (2)'s depth readings",
+    "sensor.sink_prob": "chance per step that a victim sinks out of sight",
+    "sensor.sink_steps": "[min, max] steps a sunk victim stays down",
+    "target_motion.accel_noise_m2ps3": "q_a of eq (5)'s white-noise acceleration",
+    "planner_model.river_c1_factor": "the planner's C1 as a factor on the true one",
+    "planner_model.river_c2_factor": "the planner's C2 as a factor on the true one",
+    "physics.timestep_s": "the MuJoCo step",
+    "physics.vehicle_mass_kg": "each vehicle's mass",
+    "physics.victim_mass_kg": "each victim's mass",
+    "physics.water_density_kgpm3": "ρ of buoyancy and drag",
+    "physics.heightfield_cell_m": "the terrain grid's and the MuJoCo heightfield's cell",
+    "physics.tyre_ground_mu": "tyre–terrain friction (wet earth by default)",
+    "[[*]] p_m": "start east position",
+    "[[*]] q_m": "start north position",
+    "[[vehicles]] heading_rad": "start heading from east, counter-clockwise",
+}
+
+
+def _key_doc(key: str, doc: str) -> str:
+    if doc:
+        return doc
+    import fnmatch
+
+    return next((v for k, v in KEY_DOCS.items() if fnmatch.fnmatchcase(key, k.replace("[[", "[[][[]").replace(
+        "]]", "[]][]]"))), "")
+
+
 @dataclass(frozen=True)
 class KeyDoc:
     """One scenario-file key, documented from its dataclass field (:func:`key_reference`)."""
@@ -646,12 +697,13 @@ def key_reference(cls: type = Scenario, prefix: str = "", base: Any = None) -> l
         typ, key, default = hints[f.name], f"{prefix}{f.name}", getattr(base, f.name)
         if f.name in _LIST_ITEM_TYPES:
             item = _LIST_ITEM_TYPES[f.name]
-            out.extend(dataclasses.replace(k, key=f"[[{f.name}]] {k.key}") for k in key_reference(item))
+            out.extend(dataclasses.replace(k, key=f"[[{f.name}]] {k.key}",
+                                           doc=_key_doc(f"[[{f.name}]] {k.key}", k.doc)) for k in key_reference(item))
         elif isinstance(typ, type) and dataclasses.is_dataclass(typ):
             out.extend(key_reference(typ, f"{key}.", default))
         else:
             out.append(KeyDoc(key, _type_label(typ), _default_label(default), _unit(f.name),
-                              _allowed_label(f.metadata), str(f.metadata.get("doc", ""))))
+                              _allowed_label(f.metadata), _key_doc(key, str(f.metadata.get("doc", "")))))
     return out
 
 

@@ -226,3 +226,15 @@ def test_build_options_checks_paths_optional_values_and_string_lists() -> None:
         with pytest.raises(ConfigError) as err:
             build_options(Opts, options, "t")
         assert str(err.value) == message
+
+
+def test_the_key_reference_documents_every_key_of_a_scenario_file() -> None:
+    from aavsim.config import key_reference
+
+    keys = {k.key: k for k in key_reference()}
+    assert all(k.doc and k.type and k.default for k in keys.values()), [k.key for k in keys.values() if not k.doc]
+    assert keys["river.c1_mps"].unit == "m/s" and keys["river.c1_mps"].allowed == "[0, 20]"
+    assert keys["vehicle.water.max_speed_mps"].default == "2.5"  # the nested default, not the class's
+    assert keys["terrain.kind"].allowed == "one of valley, heightmap, procedural"
+    assert "[[targets]] q_m" in keys and "terrain.procedural.bank_width_m" in keys
+    assert "terrain.grid" not in keys and "source" not in keys
