@@ -170,3 +170,24 @@ def test_workers_never_exceed_the_episodes_to_run(monkeypatch: pytest.MonkeyPatc
     args.workers, args.runs, args.out = 64, 5, tmp_path / "d"
     campaign.run_campaign(campaign.CampaignConfig.from_args(args))
     assert seen == [2, 5]
+
+
+def test_a_pool_broken_before_a_submit_loses_that_episode_instead_of_raising() -> None:
+    """A worker that died between two completions breaks the pool; the next submit must not raise
+    BrokenProcessPool out of the campaign (the episode is lost and rerun in isolation)."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    from aavsim.campaign import backends as b
+
+    class Broken:
+        def submit(self, *args: object, **kwargs: object) -> None:
+            raise BrokenProcessPool("a child process terminated abruptly")
+
+        def shutdown(self, **kwargs: object) -> None:
+            pass
+
+    pool = b._Pool.__new__(b._Pool)
+    pool.workers, pool.executor, pool.in_flight = 1, Broken(), {}  # type: ignore[assignment]
+    spec = object()
+    pool.submit(spec)  # type: ignore[arg-type]
+    assert list(pool.completed()) == [(spec, None)]

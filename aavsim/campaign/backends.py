@@ -242,7 +242,15 @@ class _Pool:
         self.in_flight: dict[Future[Row], EpisodeSpec] = {}
 
     def submit(self, spec: EpisodeSpec) -> None:
-        self.in_flight[self.executor.submit(run_spec, spec)] = spec
+        """Queue ``spec``; on a pool a dead worker broke since the last completion, the spec is
+        recorded as lost at once (``completed`` yields it with ``None``, and the caller rebuilds
+        the pool), instead of the executor's ``BrokenProcessPool`` escaping the campaign."""
+        try:
+            fut = self.executor.submit(run_spec, spec)
+        except BrokenProcessPool as exc:
+            fut = Future()
+            fut.set_exception(exc)
+        self.in_flight[fut] = spec
 
     def completed(self) -> Iterator[tuple[EpisodeSpec, Row | None]]:
         """Yield finished specs with their row, or ``None`` for each one lost to a broken pool."""
