@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.resources
 import math
+import re
 import sys
 import types
 import typing
@@ -665,12 +666,10 @@ KEY_DOCS = {
 
 
 def _key_doc(key: str, doc: str) -> str:
-    if doc:
-        return doc
-    import fnmatch
-
-    return next((v for k, v in KEY_DOCS.items() if fnmatch.fnmatchcase(key, k.replace("[[", "[[][[]").replace(
-        "]]", "[]][]]"))), "")
+    """A key's ``doc``, else its :data:`KEY_DOCS` entry (by name, or with the medium or the list
+    replaced by ``*``)."""
+    generic = re.sub(r"^\[\[\w+\]\]", "[[*]]", re.sub(r"^vehicle\.(land|water)\.", "vehicle.*.", key))
+    return doc or KEY_DOCS.get(key) or KEY_DOCS.get(generic, "")
 
 
 @dataclass(frozen=True)

@@ -63,6 +63,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from aavsim import fmath
+from aavsim import terrain as grids  # ``terrain`` names the TerrainConfig arguments below
 from aavsim.config import RiverConfig, Scenario, TerrainConfig, VehicleConfig
 from aavsim.terrain import TerrainGrid
 
@@ -230,8 +231,6 @@ def height_above_bed(terrain: TerrainConfig, p: ArrayLike, q: ArrayLike | None) 
     """Ground height above the local channel bed (m): the depth is ``d_ref`` minus it where the
     water reaches; z on the V (its bed is 0)."""
     if terrain.grid is not None:
-        from aavsim import terrain as grids
-
         return grids.sample(terrain.grid, grids.E, p, _q_of(p, q))
     return elevation(terrain, p, q)
 
@@ -309,6 +308,17 @@ def medium_any(k: KinematicConstants, grid: TerrainGrid | None, p: FloatArray, q
     return medium_grid(k, grid, p, q, d_ref)
 
 
+def step_medium(k: KinematicConstants, grid: TerrainGrid | None, p: FloatArray, q: FloatArray,
+                d_ref: FloatArray | float) -> tuple[NDArray[np.bool_], FloatArray, FloatArray | None]:
+    """The medium and current as :func:`step_kernel` takes them: ``(wet, w, None)`` on the V (the
+    surface speed w, flowing toward −q), ``(wet, w^y, w^x)`` on a grid."""
+    if grid is None:
+        wet, w = medium_kernel(k, p, d_ref)
+        return wet, w, None
+    wet, wx, wy = medium_grid(k, grid, p, q, d_ref)
+    return wet, wy, wx
+
+
 def step_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArray, th: FloatArray,
                 f: FloatArray | float, phi: FloatArray | float, wet: NDArray[np.bool_], w: FloatArray,
                 wx: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -376,11 +386,7 @@ def step_normalised_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, 
 
     ``f = u_f · f_max(medium)``, ``φ = u_φ · φ_max(medium)``: every control is feasible.
     """
-    if grid is None:
-        wet, w = medium_kernel(k, p, d_ref)
-        wx = None
-    else:
-        wet, wx, w = medium_grid(k, grid, p, q, d_ref)
+    wet, w, wx = step_medium(k, grid, p, q, d_ref)
     f = np.multiply(uf, np.where(wet, k.accel_water_mps2, k.accel_land_mps2))
     phi = np.multiply(uphi, np.where(wet, k.steer_water_rad, k.steer_land_rad))
     return step_kernel(k, p, q, v, th, f, phi, wet, w, wx)
@@ -402,11 +408,7 @@ def vehicle_step(state: ArrayLike, control: ArrayLike, d_ref: ArrayLike, terrain
         return np.broadcast_to(np.asarray(x, dtype=float), shape).reshape(-1)
 
     p, q, v, th = (flat(s[..., i]) for i in range(4))
-    if terrain.grid is None:
-        wet, w = medium_kernel(k, p, flat(d_ref))
-        wx = None
-    else:
-        wet, wx, w = medium_grid(k, terrain.grid, p, q, flat(d_ref))
+    wet, w, wx = step_medium(k, terrain.grid, p, q, flat(d_ref))
     nxt = step_kernel(k, p, q, v, th, flat(c[..., 0]), flat(c[..., 1]), wet, w, wx)
     return np.stack(nxt, axis=-1).reshape(*shape, 4)
 

@@ -222,7 +222,7 @@ def _clip_to_map(line: FloatArray, p: FloatArray, q: FloatArray) -> FloatArray:
     """The part of a polyline inside the map (its points clamped to the map's edges)."""
     inside = (p[0] <= line[:, 0]) & (line[:, 0] <= p[-1]) & (q[0] <= line[:, 1]) & (line[:, 1] <= q[-1])
     idx = np.flatnonzero(inside)
-    lo, hi = max(int(idx[0]) - 1, 0), min(int(idx[-1]) + 2, len(line)) if idx.size else (0, len(line))
+    lo, hi = (max(int(idx[0]) - 1, 0), min(int(idx[-1]) + 2, len(line))) if idx.size else (0, len(line))
     part = line[lo:hi].copy()
     part[:, 0] = np.clip(part[:, 0], p[0], p[-1])
     part[:, 1] = np.clip(part[:, 1], q[0], q[-1])

@@ -137,13 +137,8 @@ class Sensors:
         if not self._ray:
             visible[:, ids] = True
             return visible
-        split = getattr(truth, "sight_split", None)
-        if split is not None:  # the terrain's part and the surface rule apart (MuJoCo victims)
-            clear, surfaced = split(ids)
-            visible[:, ids] = clear & surfaced[None, :]
-        else:
-            clear = truth.line_of_sight_all(ids)
-            visible[:, ids] = clear
+        clear, surfaced = truth.sight_split(ids)  # the terrain's part apart from the surface rule
+        visible[:, ids] = clear & surfaced[None, :]
         self.hidden[ids] = ~clear.any(axis=0)
         self.hidden_steps += int(self.hidden.sum())
         self.hidden_pair_steps += int((~clear).sum())

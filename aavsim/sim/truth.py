@@ -111,6 +111,11 @@ class Truth(Protocol):
         """(N, K) :meth:`line_of_sight` from every vehicle at once."""
         ...
 
+    def sight_split(self, targets: NDArray[np.int64]) -> tuple[BoolArray, BoolArray]:
+        """:meth:`line_of_sight_all`'s two parts: (N, K) whether the terrain leaves each line
+        clear, and (K,) whether each victim is at the surface (always, for numpy victims)."""
+        ...
+
     def diagnostics(self) -> dict[str, Any] | None:
         """Physics diagnostics of the episode so far (peak contact force and acceleration,
         warnings, timestep), or ``None`` when the world has no physics."""
@@ -195,6 +200,9 @@ class KinematicTruth:
         x = self.victims.states()[idx]
         return self._sight(grid, surface_points(self.scenario.terrain, x[:, world.TP], x[:, world.TQ], self._d_ref))
 
+    def sight_split(self, targets: NDArray[np.int64]) -> tuple[BoolArray, BoolArray]:
+        return self.line_of_sight_all(targets), np.ones(len(targets), dtype=bool)
+
     def line_of_sight_points(self, vehicle: int, points_m: FloatArray) -> BoolArray:
         """(K,) terrain line of sight from vehicle ``vehicle``'s mast to points (K, 3) (m)."""
         pts = np.asarray(points_m, dtype=float).reshape(-1, 3)
@@ -277,6 +285,9 @@ class CompositeTruth:
         pts = self._surface_points(targets)
         return np.array([self.vehicles.line_of_sight_points(i, pts) for i in range(self._n)],
                         dtype=bool).reshape(self._n, len(pts))
+
+    def sight_split(self, targets: NDArray[np.int64]) -> tuple[BoolArray, BoolArray]:
+        return self.line_of_sight_all(targets), np.ones(len(targets), dtype=bool)
 
     def _surface_points(self, targets: NDArray[np.int64]) -> FloatArray:
         """(K, 3) each victim's point at the surface (:func:`surface_points`)."""
