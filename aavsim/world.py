@@ -249,11 +249,27 @@ def current_velocity(terrain: TerrainConfig, river: RiverConfig, p: ArrayLike, q
                      d_ref: ArrayLike) -> FloatArray:
     """Surface current (w^x, w^y) in m/s, stacked on a last axis of size 2: (0, −w) on the V,
     w along the channel's downstream tangent on a grid."""
-    w = surface_speed(river, river_depth(terrain, p, q, d_ref))
+    return current_of_depth(terrain, river, p, q, river_depth(terrain, p, q, d_ref))
+
+
+def current_of_depth(terrain: TerrainConfig, river: RiverConfig, p: ArrayLike, q: ArrayLike | None,
+                     depth: ArrayLike) -> FloatArray:
+    """:func:`current_velocity` where the caller has the depths at (p, q) already (m)."""
+    w = surface_speed(river, depth)
     if terrain.grid is not None:
         tan = terrain.grid.tangent(*np.broadcast_arrays(np.asarray(p, dtype=float), np.asarray(_q_of(p, q))))
         return tan * w[..., None]
     return np.stack([np.zeros_like(w), -w], axis=-1)
+
+
+def surface_height(terrain: TerrainConfig, p: ArrayLike, q: ArrayLike | None, d_ref: ArrayLike) -> FloatArray:
+    """Height (m) of the water surface over (p, q), or of the ground where it is dry: on the V
+    ``max(z, d_ref)``, on a grid ``z + depth`` (the level at the nearest channel station)."""
+    z = elevation(terrain, p, q)
+    if terrain.grid is not None:
+        out: FloatArray = z + river_depth(terrain, p, q, d_ref)
+        return out
+    return np.maximum(z, d_ref)
 
 
 def depth_ref_walk(d_ref: float, var_m2: float, rng: np.random.Generator) -> float:

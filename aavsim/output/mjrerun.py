@@ -36,7 +36,7 @@ import numpy as np
 import rerun as rr
 from numpy.typing import NDArray
 
-from aavsim.output.terrainview import MESH_MAX_VERTICES, grid_mesh, node_indices, stride_for
+from aavsim.output.terrainview import MESH_MAX_VERTICES, decimated, grid_mesh
 
 FloatArray = NDArray[np.float64]
 
@@ -155,8 +155,7 @@ class MujocoRerunBridge:
         rx, ry, ez, _ = (float(v) for v in m.hfield_size[h])
         adr = int(m.hfield_adr[h])
         z = np.asarray(m.hfield_data[adr:adr + nrow * ncol], dtype=float).reshape(nrow, ncol) * ez
-        s = stride_for((nrow, ncol), self.hfield_max_vertices)
-        rows, cols = node_indices(nrow, s), node_indices(ncol, s)
+        rows, cols = decimated((nrow, ncol), self.hfield_max_vertices)
         return grid_mesh(np.linspace(-rx, rx, ncol)[cols], np.linspace(-ry, ry, nrow)[rows], z[np.ix_(rows, cols)])
 
     def log_static(self, data: mujoco.MjData | None = None) -> list[str]:

@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 
 from aavsim import world
 from aavsim.config import Scenario
+from aavsim.output import terrainview as tv
 from aavsim.terrain import TerrainGrid
 
 FloatArray = NDArray[np.float64]
@@ -136,7 +137,7 @@ def _draw_grid_valley(fig: Figure, ax: Any, result: Any, scenario: Scenario, box
     shade = LightSource(azdeg=315.0, altdeg=40.0).hillshade(z, vert_exag=2.0, dx=2 * half, dy=2 * half)
     ax.imshow(shade, extent=extent, origin="lower", aspect="auto", cmap="gray", alpha=0.25, zorder=0.5)
     t = g.layers[grids.T][win]
-    t = np.where(np.isfinite(t), t, 1.0e6)
+    t = tv.never_floods(t)
     d = np.asarray(result.depth_ref_true, dtype=float)
     d0, d1 = (float(d[0]), float(d[-1])) if d.size else (scenario.river.depth_ref_m,) * 2
     if t.min() < d0:

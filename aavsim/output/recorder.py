@@ -541,9 +541,11 @@ class RerunRecorder(Observer):
         steps = np.array([r.step for r in recs], dtype=np.int64)
         times = np.array([r.sim_time_s for r in recs], dtype=float)
         means = np.stack([r.track_means for r in recs])[:, :, [world.TP, world.TQ]]  # (K, M, 2)
-        self._flush_tracks(recs, steps, times, means)
-        self._flush_plans(recs, steps, times, means)
-        self._flush_marks(recs, steps, times)
+        d = np.array([r.depth_ref_true_m for r in recs], dtype=float)  # (K,) each row's level
+        zm = self._water_z(means, d)  # (K, M) the water under each track mean
+        self._flush_tracks(recs, steps, times, means, d, zm)
+        self._flush_plans(recs, steps, times, means, d, zm)
+        self._flush_marks(recs, steps, times, d)
         self._flush_scalars(recs, steps, times)
 
     def _water_z(self, pq: FloatArray, d: FloatArray) -> FloatArray:
@@ -552,7 +554,8 @@ class RerunRecorder(Observer):
         d_rows = np.asarray(d, dtype=float).reshape(-1, *([1] * (pq.ndim - 2)))
         return tv.surface_z(self._scenario.terrain, pq[..., 0], pq[..., 1], d_rows)
 
-    def _flush_marks(self, recs: list[StepRecord], steps: NDArray[np.int64], times: FloatArray) -> None:
+    def _flush_marks(self, recs: list[StepRecord], steps: NDArray[np.int64], times: FloatArray,
+                     d: FloatArray) -> None:
         """Above each victim still in the problem: amber on steps the terrain hid it from every
         vehicle, blue on steps it was under water (3D and map)."""
         m = self._m
@@ -560,7 +563,7 @@ class RerunRecorder(Observer):
         hidden = np.stack([r.hidden if r.hidden.shape == (m,) else np.zeros(m, dtype=bool) for r in recs]) & active
         sunk = np.stack([r.sunk for r in recs]) & active
         pos = np.stack([r.targets for r in recs])[:, :, [world.TP, world.TQ]]
-        z = self._water_z(pos, np.array([r.depth_ref_true_m for r in recs], dtype=float)) + MARK_LIFT_M
+        z = self._water_z(pos, d) + MARK_LIFT_M
         p3 = np.concatenate([pos, z[..., None]], axis=-1)
         for name, mask in (("hidden", hidden), ("sunk", sunk)):
             for j in range(m):
@@ -569,15 +572,15 @@ class RerunRecorder(Observer):
             self._points(f"map/{name}", rr.Points2D, steps, times, pos[mask], mask.sum(axis=1))
 
     def _flush_tracks(self, recs: list[StepRecord], steps: NDArray[np.int64], times: FloatArray,
-                      means: FloatArray) -> None:
-        """Track means, 2σ ellipses and no-fix markers of the remaining targets (3D and map)."""
+                      means: FloatArray, z: FloatArray, zm: FloatArray) -> None:
+        """Track means, 2σ ellipses and no-fix markers of the remaining targets (3D and map);
+        ``z`` (K,) each row's level, ``zm`` (K, M) the water under the means."""
         m, k = self._m, steps.size
-        z = np.array([r.depth_ref_true_m for r in recs], dtype=float)
         active = np.stack([r.active for r in recs])  # (K, M)
         observed = np.stack([r.observed for r in recs])
         covs = np.stack([r.track_covs for r in recs])[:, :, [world.TP, world.TQ]][..., [world.TP, world.TQ]]
         ell = ellipses_2sigma(means.reshape(-1, 2), covs.reshape(-1, 2, 2)).reshape(k, m, -1, 2)
-        zm, zell = self._water_z(means, z), self._water_z(ell, z)  # (K, M), (K, M, P)
+        zell = self._water_z(ell, z)  # (K, M, P)
         for j in range(m):
             on = active[:, j]
             base = f"world/target/{j}/track"
@@ -607,16 +610,14 @@ class RerunRecorder(Observer):
         return assigned, nominal
 
     def _flush_plans(self, recs: list[StepRecord], steps: NDArray[np.int64], times: FloatArray,
-                     means: FloatArray) -> None:
+                     means: FloatArray, z: FloatArray, zm: FloatArray) -> None:
         """Nominal paths, assignment lines and distances to the assigned target (3D and map)."""
         n, k = self._n, steps.size
-        z = np.array([r.depth_ref_true_m for r in recs], dtype=float)
         poses = np.stack([r.vehicle_poses for r in recs])  # (K, N, 7)
         truth_pos = np.stack([r.targets for r in recs])[:, :, [world.TP, world.TQ]]
         assigned, nominal = self._plan_rows(recs, n)
         has_nom = np.array([x is not None for x in nominal])
         rows = np.arange(k)
-        zm = self._water_z(means, z)  # (K, M)
         zi = poses[:, :, 2] + self._lift  # (K, N)
         for i in range(n):
             strips = [np.column_stack([nom[i], self._plan_z(nom[i], zi[r, i], z[r])])

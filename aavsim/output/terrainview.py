@@ -86,15 +86,22 @@ def height_colours(z: FloatArray, z_lo: float, z_hi: float) -> NDArray[np.uint8]
     return np.round(LOW_RGB + h * (HIGH_RGB - LOW_RGB)).astype(np.uint8)
 
 
-def _decimated(grid: TerrainGrid, max_vertices: int) -> tuple[IntArray, IntArray]:
-    s = stride_for(grid.shape, max_vertices)
-    return node_indices(grid.shape[0], s), node_indices(grid.shape[1], s)
+def decimated(shape: tuple[int, int], max_vertices: int) -> tuple[IntArray, IntArray]:
+    """The rows and columns kept of a (ny, nx) grid so that at most ``max_vertices`` remain."""
+    s = stride_for(shape, max_vertices)
+    return node_indices(shape[0], s), node_indices(shape[1], s)
+
+
+def never_floods(t: FloatArray) -> FloatArray:
+    """A flood-threshold layer with its ``inf`` (never connected) as a finite height, for contouring."""
+    out: FloatArray = np.where(np.isfinite(t), t, _NEVER_M)
+    return out
 
 
 def terrain_mesh(grid: TerrainGrid, max_vertices: int = MESH_MAX_VERTICES
                  ) -> tuple[FloatArray, NDArray[np.uint32], NDArray[np.uint8]]:
     """The grid as a triangle mesh, decimated: vertices (V, 3) m, triangles (T, 3), colours (V, 3)."""
-    jj, ii = _decimated(grid, max_vertices)
+    jj, ii = decimated(grid.shape, max_vertices)
     z = grid.z[np.ix_(jj, ii)]
     verts, tris = grid_mesh(grid.p_nodes[ii], grid.q_nodes[jj], z)
     return verts, tris, height_colours(verts[:, 2], float(z.min()), float(z.max()))
@@ -120,7 +127,7 @@ def water_mesh(grid: TerrainGrid, d_ref: float, max_vertices: int = WATER_MAX_VE
     """
     from scipy import ndimage
 
-    jj, ii = _decimated(grid, max_vertices)
+    jj, ii = decimated(grid.shape, max_vertices)
     wet = ndimage.binary_dilation(grid.layers[grids.T] < d_ref + band_m)
     cells = np.logical_or.reduceat(np.logical_or.reduceat(wet, jj[:-1], axis=0), ii[:-1], axis=1)
     if not cells.any():
@@ -151,7 +158,7 @@ def _threshold_contours(grid: TerrainGrid, stride: int) -> tuple[Any, float, flo
 
     jj, ii = node_indices(grid.shape[0], stride), node_indices(grid.shape[1], stride)
     t = grid.layers[grids.T][np.ix_(jj, ii)]
-    t = np.where(np.isfinite(t), t, _NEVER_M)
+    t = never_floods(t)
     gen = contourpy.contour_generator(grid.p_nodes[ii], grid.q_nodes[jj], t,
                                       line_type=contourpy.LineType.Separate)
     return gen, float(t.min()), float(t.max())
@@ -171,14 +178,13 @@ def wet_span_m(grid: TerrainGrid, d_ref: float, q_lo: float, q_hi: float) -> tup
 
 def surface_z(terrain_cfg: TerrainConfig, p: ArrayLike, q: ArrayLike, d_ref: ArrayLike) -> FloatArray:
     """Height (m) of the water surface under points (p, q), the ground where dry on a grid
-    (:func:`aavsim.sim.truth.surface_points`, broadcasting ``d_ref``); the level ``d_ref``
+    (:func:`aavsim.world.surface_height`, broadcasting ``d_ref``); the level ``d_ref``
     everywhere on the V (where the outputs always put their water overlays)."""
     pa, qa, da = np.broadcast_arrays(np.asarray(p, dtype=float), np.asarray(q, dtype=float),
                                      np.asarray(d_ref, dtype=float))
     if terrain_cfg.grid is None:
         return np.array(da, dtype=float)
-    out: FloatArray = world.elevation(terrain_cfg, pa, qa) + world.river_depth(terrain_cfg, pa, qa, da)
-    return out
+    return world.surface_height(terrain_cfg, pa, qa, da)
 
 
 def centreline_z(grid: TerrainGrid, d_ref: float, lift_m: float = 0.0) -> FloatArray:
@@ -186,6 +192,6 @@ def centreline_z(grid: TerrainGrid, d_ref: float, lift_m: float = 0.0) -> FloatA
     return np.column_stack([grid.centreline_m, grid.bed_m + d_ref + lift_m])
 
 
-__all__ = ["MESH_MAX_VERTICES", "WATER_MAX_VERTICES", "cell_triangles", "centreline_z", "grid_mesh", "height_colours",
-           "node_indices", "stride_for", "surface_z", "terrain_mesh", "water_mesh",
+__all__ = ["MESH_MAX_VERTICES", "WATER_MAX_VERTICES", "cell_triangles", "centreline_z", "decimated", "grid_mesh",
+           "height_colours", "never_floods", "node_indices", "stride_for", "surface_z", "terrain_mesh", "water_mesh",
            "wet_outline", "wet_span_m"]

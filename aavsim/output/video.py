@@ -466,9 +466,7 @@ class FrameRenderer:
 
     def _path_points(self, path: FloatArray, d_ref: float) -> FloatArray:
         """A nominal path (K, 2) lifted above the ground or the water, whichever is higher."""
-        if self.scenario.terrain.grid is not None:
-            return self.lifted(path, d_ref)
-        z = np.maximum(world.elevation(self.scenario.terrain, path[:, 0]), d_ref) + OVERLAY_LIFT_M
+        z = world.surface_height(self.scenario.terrain, path[:, 0], path[:, 1], d_ref) + OVERLAY_LIFT_M
         return np.column_stack([path, z])
 
     def _draw_current(self, draw: _SceneDraw, d_ref: float) -> None:
@@ -481,10 +479,11 @@ class FrameRenderer:
         top = float(speed.max()) if speed.size else 0.0
         if top <= 0.0:
             return
-        keep = world.in_river(self.scenario.terrain, p, q, d_ref) & (speed > 0.05 * top)
-        z = surface_z(self.scenario.terrain, p, q, d_ref)
-        keep &= draw.in_view(np.column_stack([p, q, z]), self.width / self.height)
-        start = np.column_stack([p[keep], q[keep], z[keep] + 0.5 * OVERLAY_LIFT_M])
+        keep = np.flatnonzero(speed > 0.05 * top)  # in the river: eq (1) is 0 where it is dry
+        z = surface_z(self.scenario.terrain, p[keep], q[keep], d_ref)
+        seen = draw.in_view(np.column_stack([p[keep], q[keep], z]), self.width / self.height)
+        keep, z = keep[seen], z[seen]
+        start = np.column_stack([p[keep], q[keep], z + 0.5 * OVERLAY_LIFT_M])
         mpp = np.linalg.norm(start - draw.cam_pos, axis=1) * draw.px_scale
         length = CURRENT_ARROW_PX * mpp * speed[keep] / top  # (A,) m
         u = np.column_stack([w_[keep] / speed[keep, None], np.zeros(start.shape[0])])  # unit along flow

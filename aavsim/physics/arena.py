@@ -330,8 +330,7 @@ class WheelPlanes:
 
     def place(self, data: mujoco.MjData) -> None:
         """Move every wheel's plane under its wheel for ``data``'s ``qpos``."""
-        _kernels.wheel_planes(data.qpos, data.mocap_pos, data.mocap_quat, self.rows, self.offsets_m, self.radius_m,
-                              self.z_m, self.geometry)
+        _kernels.wheel_planes(*self.args(data))
 
 
 def no_wheel_planes(data: mujoco.MjData) -> tuple[Any, ...]:
@@ -670,10 +669,10 @@ def _settle_starts(model: mujoco.MjModel, scenario: Scenario, vehicles: tuple[Ve
         if land:
             a = v.qpos_adr
             placed, settled = model.qpos0[a:a + 3].copy(), d.qpos[a:a + 3]
-            rise = elevation(scenario.terrain, np.array([placed[0], settled[0]]), np.array([placed[1], settled[1]]))
             if scenario.terrain.grid is not None:  # rocked onto three wheels of a twisted patch
                 model.qpos0[a:a + 7] = d.qpos[a:a + 7]
                 continue
+            rise = elevation(scenario.terrain, np.array([placed[0], settled[0]]), np.array([placed[1], settled[1]]))
             model.qpos0[a:a + 2] = placed[:2]
             model.qpos0[a + 2] = settled[2] + float(rise[0] - rise[1])
     if planes is not None:

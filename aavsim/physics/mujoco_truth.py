@@ -409,11 +409,7 @@ class MujocoTruth:
         heading = fmath.arctan2(mat[:, 3], mat[:, 0])
         depth = world.river_depth(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
         wet = depth > 0.0
-        if s.terrain.grid is None:
-            w = world.surface_speed(s.river, depth)
-            current = np.stack([np.zeros_like(w), -w], axis=-1)
-        else:
-            current = world.current_velocity(s.terrain, s.river, pos[:, 0], pos[:, 1], self._d_ref)
+        current = world.current_of_depth(s.terrain, s.river, pos[:, 0], pos[:, 1], depth)
         self._planar_key = key
         self._planar_val = (pos, heading, measured_speed(d.qvel[self._veh_lin], heading, current, wet), wet)
         return self._planar_val
@@ -689,7 +685,7 @@ class MujocoTruth:
         t = self.scenario.terrain
         if t.grid is not None:  # the local surface (the ground where dry) over each victim
             p, q = d.xpos[bodies, 0], d.xpos[bodies, 1]
-            level = world.elevation(t, p, q) + world.river_depth(t, p, q, level)
+            level = world.surface_height(t, p, q, level)
         return ends, ends[:, 2] >= level - SURFACE_TOLERANCE_M
 
     def sight_split(self, targets: NDArray[np.int64]) -> tuple[BoolArray, BoolArray]:

@@ -302,11 +302,9 @@ class CompositeTruth:
 
 
 def surface_points(terrain_cfg: TerrainConfig, p: FloatArray, q: FloatArray, d_ref: float) -> FloatArray:
-    """(K, 3) the water surface (or the ground, where dry) over points (p, q): on the V the
-    level d_ref, on a grid the level at the nearest channel station (ground + depth)."""
-    z = world.elevation(terrain_cfg, p, q)
-    top = z + world.river_depth(terrain_cfg, p, q, d_ref) if terrain_cfg.grid is not None else np.maximum(z, d_ref)
-    return np.column_stack([p, q, top])
+    """(K, 3) points (p, q) on the water surface, or the ground where dry
+    (:func:`aavsim.world.surface_height`)."""
+    return np.column_stack([p, q, world.surface_height(terrain_cfg, p, q, d_ref)])
 
 
 def make_truth(factors: Factors | str, scenario: Scenario, rng: np.random.Generator,
