@@ -39,6 +39,10 @@ VIEWPORT = {"width": 1280, "height": 720}
 VIEW_3D = (0.02, 0.10, 0.55, 0.68)  # x0, y0, x1, y1
 #: Software WebGL (SwiftShader) on a busy 2-core machine draws a frame in seconds, not ms.
 TIMEOUT_S = 200.0
+#: Rerun's web viewer (0.47) sometimes frames the whole recording's bounds when it opens while the
+#: machine is busy (seen with two pytest workers); one reload after this long frames it as a user's
+#: second look would.
+RELOAD_AFTER_S = 60.0
 
 
 def _free_port() -> int:
@@ -98,12 +102,16 @@ def test_web_viewer_frames_the_valley_after_the_first_rescue(tmp_path: Path) -> 
             page = browser.new_page(viewport=VIEWPORT)
             deadline = time.monotonic() + TIMEOUT_S
             _open(page, url, deadline)
+            reload_at = time.monotonic() + RELOAD_AFTER_S
             while time.monotonic() < deadline:  # a software rasteriser takes a while to draw
                 time.sleep(3.0)
                 shot = page.screenshot(timeout=90_000)
                 share = _coloured_share(shot)
                 if share >= 0.6:
                     break
+                if time.monotonic() > reload_at:  # the viewer framed the scene before the data came
+                    _open(page, url, deadline)
+                    reload_at = deadline
             browser.close()
     finally:
         os.killpg(server.pid, signal.SIGTERM)  # aavsim view and the rerun viewer it started
