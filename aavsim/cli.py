@@ -153,6 +153,26 @@ def _version() -> str:
         return "unknown"
 
 
+def _add_calibrate_parser(sub: Any) -> None:
+    """``aavsim calibrate``'s arguments."""
+    cal = sub.add_parser("calibrate", help="fit the planner's vehicle model to the MuJoCo vehicle",
+                         description="Drive the scenario's MuJoCo vehicle through seeded manoeuvres (on "
+                                     "land, afloat, across the river), fit the planner's kinematic model "
+                                     "(eqs 19-21) by least squares on its prediction error over the planning "
+                                     "horizon, and report each parameter with its 95%% interval and the "
+                                     "position and heading errors before and after, on manoeuvres and NBO "
+                                     "episodes the fit did not use. --out writes the [planner_model] table "
+                                     "a scenario file can carry; the true world is unchanged.")
+    cal.add_argument("--scenario", required=True, metavar="SCENARIO",
+                     help="built-in scenario name or a scenario .toml")
+    cal.add_argument("--out", type=Path, metavar="FILE.toml", help="write the [planner_model] table here")
+    cal.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    cal.add_argument("--seed", type=_int_in(0, 2**63 - 1, "a seed"), default=0,
+                     help="the manoeuvres' seed; the held-out ones use seed+1 (default: 0)")
+    cal.add_argument("--json", action="store_true", help="print the parameters and errors as JSON")
+    cal.set_defaults(func=cmd_calibrate)
+
+
 def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     """The argument parser. ``argv`` decides whether the campaign options are loaded."""
     parser = _Parser(prog=PROG, description="Autonomous amphibious vehicles rescuing flood "
@@ -198,6 +218,8 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     ter.add_argument("--out", type=Path, required=True, metavar="FILE.tif", help="the GeoTIFF to write")
     ter.add_argument("--overwrite", action="store_true", help="replace FILE.tif and its .geojson")
     ter.set_defaults(func=cmd_terrain)
+
+    _add_calibrate_parser(sub)
 
     camp = sub.add_parser("campaign", help="many episodes: Monte Carlo and robustness sweeps",
                           description="Run a grid of scenarios x planners x seeds (x sweeps).")
@@ -488,6 +510,34 @@ def cmd_terrain(args: argparse.Namespace) -> int:
     ny, nx = grid.shape
     print(f"wrote {out} ({nx} x {ny} nodes every {grid.cell_m:g} m, p {grid.p_nodes[0]:g}..{grid.p_nodes[-1]:g} m, "
           f"q {grid.q_nodes[0]:g}..{grid.q_nodes[-1]:g} m) and {line} ({len(grid.centreline_m)} stations)")
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    """``aavsim calibrate --scenario S``: the planner's vehicle model fitted to the MuJoCo vehicle."""
+    from aavsim.config import load_scenario
+
+    out: Path | None = args.out
+    if out is not None:
+        if out.suffix.lower() != ".toml":
+            raise ConfigError("--out", str(out), "expected a path ending in .toml")
+        if out.exists() and not args.overwrite:
+            raise ConfigError("--out", str(out), "exists; give --overwrite to replace it")
+        if not out.parent.is_dir():
+            raise ConfigError("--out", str(out), f"no such folder {str(out.parent)!r}")
+    scenario = load_scenario(args.scenario)
+    from aavsim import calibrate
+
+    say = None if args.json else print
+    result = calibrate.calibrate(scenario, args.seed, progress=say)
+    if out is not None:
+        out.write_text(calibrate.table_toml(result), encoding="utf-8")
+    if args.json:
+        print(json.dumps(result.as_json(), indent=2, default=_json_default))
+    else:
+        print(calibrate.report(result))
+        if out is not None:
+            print(f"wrote {out}: paste it into a scenario file (or append it) to plan with the fitted model")
     return 0
 
 

@@ -209,15 +209,50 @@ class TargetMotionConfig:
 
 
 @dataclass(frozen=True)
-class PlannerModelConfig:
-    """What the planner believes about the river, as factors on the true constants.
+class MediumModel:
+    """How the planner believes the vehicle answers a command (f, φ) in one medium (eq 19's terms).
 
-    1.0 is a perfect model; 0.7 or 1.3 is the "model mismatch" robustness case (the planner's
-    river constants off from the truth by ±30 %). The truth always uses :class:`RiverConfig`.
+    With every value at its default this is the paper's model; ``aavsim calibrate`` fits them to
+    the physics vehicle. The achieved acceleration is ``a = g f`` with ``g`` the ``accel_gain``
+    for f > 0 and the ``brake_gain`` for f < 0; the speed ``v' = clip(v + a T cos φ, 0, v_max)``;
+    the heading change is ``turn_factor`` times eq (19)'s with the applied a.
+    """
+
+    accel_gain: float = _f(1.0, lo=0.0, hi=10.0, lo_open=True, why_hi="a model ten times off",
+                           doc="the acceleration achieved per commanded f > 0")
+    brake_gain: float = _f(1.0, lo=0.0, hi=10.0, lo_open=True, why_hi="a model ten times off",
+                           doc="the deceleration achieved per commanded f < 0")
+    turn_factor: float = _f(1.0, lo=0.0, hi=10.0, lo_open=True, why_hi="a model ten times off",
+                            doc="the heading change as a factor on eq (19)'s (an effective wheelbase)")
+    max_speed_mps: float | None = _f(None, lo=0.0, hi=100.0, lo_open=True, why_hi="360 km/h",
+                                     doc="the speed cap the planner plans with; default the vehicle's")
+
+
+@dataclass(frozen=True)
+class PlannerModelConfig:
+    """What the planner believes about the river and the vehicle; the truth is never changed.
+
+    River: factors on the true constants. 1.0 is a perfect model; 0.7 or 1.3 is the "model
+    mismatch" robustness case (the planner's river constants off from the truth by ±30 %). The
+    truth always uses :class:`RiverConfig`.
+
+    Vehicle: how the vehicle answers the planner's commands, per medium (:class:`MediumModel`),
+    and afloat the share of the surface current it drifts with (eq 21's ŵ times
+    ``water_current_factor``). The defaults are the paper's model (eqs 19–21 with the scenario's
+    vehicle); ``aavsim calibrate`` writes a fitted table.
     """
 
     river_c1_factor: float = _f(1.0, lo=0.0, hi=10.0, why_hi="a model ten times off")
     river_c2_factor: float = _f(1.0, lo=0.0, hi=10.0, why_hi="a model ten times off")
+    land: MediumModel = MediumModel()
+    water: MediumModel = MediumModel()
+    water_current_factor: float = _f(1.0, lo=0.0, hi=2.0, why_hi="twice the current",
+                                     doc="the share of the surface current a vehicle afloat drifts with")
+
+    @property
+    def paper(self) -> bool:
+        """Whether the vehicle part is the paper's model (every factor 1, the vehicle's caps)."""
+        return self.land == MediumModel() and self.water == MediumModel() and self.water_current_factor == 1.0
 
 
 #: Lightest vehicle MuJoCo integrates (kg): a 10 kg vehicle diverged within 20 s of buoyancy

@@ -64,7 +64,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from aavsim import fmath
 from aavsim import terrain as grids  # ``terrain`` names the TerrainConfig arguments below
-from aavsim.config import RiverConfig, Scenario, TerrainConfig, VehicleConfig
+from aavsim.config import PlannerModelConfig, RiverConfig, Scenario, TerrainConfig, VehicleConfig
 from aavsim.terrain import TerrainGrid
 
 FloatArray = NDArray[np.float64]
@@ -84,12 +84,15 @@ class WorldModel:
         river: river constants (truth, or the planner's belief under model mismatch).
         vehicle: geometry and control limits.
         step_s: period T in seconds.
+        vehicle_model: how the vehicle answers commands in the planner's belief
+            (``[planner_model]``'s vehicle part); None for the truth, the paper's model.
     """
 
     terrain: TerrainConfig
     river: RiverConfig
     vehicle: VehicleConfig
     step_s: float
+    vehicle_model: PlannerModelConfig | None = None
 
     @classmethod
     def truth(cls, s: Scenario) -> WorldModel:
@@ -98,13 +101,15 @@ class WorldModel:
 
     @classmethod
     def planner_view(cls, s: Scenario) -> WorldModel:
-        """The world as the planner models it: river constants scaled by ``planner_model``."""
+        """The world as the planner models it: river constants scaled by ``planner_model``, and the
+        vehicle's answer to commands as its vehicle part says (the paper's model by default)."""
         r = replace(
             s.river,
             c1_mps=s.river.c1_mps * s.planner_model.river_c1_factor,
             c2=s.river.c2 * s.planner_model.river_c2_factor,
         )
-        return cls(s.terrain, r, s.vehicle, s.episode.step_s)
+        model = None if s.planner_model.paper else s.planner_model
+        return cls(s.terrain, r, s.vehicle, s.episode.step_s, model)
 
     @property
     def grid(self) -> TerrainGrid | None:
@@ -114,7 +119,7 @@ class WorldModel:
     @cached_property
     def constants(self) -> KinematicConstants:
         """The scalars of one step (cached per model: hashing the configs costs microseconds)."""
-        return kinematic_constants(self.terrain, self.river, self.vehicle, self.step_s)
+        return kinematic_constants(self.terrain, self.river, self.vehicle, self.step_s, self.vehicle_model)
 
     def elevation(self, p: ArrayLike, q: ArrayLike | None = None) -> FloatArray:
         return elevation(self.terrain, p, q)
@@ -126,7 +131,8 @@ class WorldModel:
         return current_velocity(self.terrain, self.river, p, q, d_ref)
 
     def step_vehicles(self, state: ArrayLike, control: ArrayLike, d_ref: ArrayLike) -> FloatArray:
-        return vehicle_step(state, control, d_ref, self.terrain, self.river, self.vehicle, self.step_s)
+        return vehicle_step(state, control, d_ref, self.terrain, self.river, self.vehicle, self.step_s,
+                            self.vehicle_model)
 
     def control_bounds(self, state: ArrayLike, d_ref: ArrayLike) -> FloatArray:
         return control_bounds(state, d_ref, self.terrain, self.vehicle)
@@ -138,17 +144,23 @@ class KinematicConstants(NamedTuple):
     Attributes:
         slope_west: terrain slope west of the floor (m/m).
         slope_east: terrain slope east of the floor (m/m).
-        c1_mps: C1 of eq (1) (m/s).
+        c1_mps: C1 of eq (1) (m/s), for the vehicle's drift: times ``water_current_factor`` in
+            a calibrated belief.
         c2: C2 of eq (1).
         accel_land_mps2: f_max on land.
         accel_water_mps2: f_max in water.
         steer_land_rad: φ_max on land.
         steer_water_rad: φ_max in water.
-        speed_land_mps: v_max on land.
-        speed_water_mps: v_max in water.
+        speed_land_mps: v_max on land (the planner model's cap when it sets one).
+        speed_water_mps: v_max in water (likewise).
         step_s: period T.
         turn_gain_s2pm: 2 T² L / (W² + L²), so that eq (19)'s heading change is
             ``gain · f · sin φ`` (s²/m).
+        accel_gain_land, accel_gain_water: the acceleration achieved per commanded f > 0.
+        brake_gain_land, brake_gain_water: the same for f < 0.
+        turn_factor_land, turn_factor_water: the heading change as a factor on eq (19)'s.
+        paper: whether the gains and factors are all 1 (the paper's model: the numpy kernels
+            skip them; multiplying by 1.0 is exact, so the compiled ones apply them always).
     """
 
     slope_west: float
@@ -163,18 +175,37 @@ class KinematicConstants(NamedTuple):
     speed_water_mps: float
     step_s: float
     turn_gain_s2pm: float
+    accel_gain_land: float = 1.0
+    accel_gain_water: float = 1.0
+    brake_gain_land: float = 1.0
+    brake_gain_water: float = 1.0
+    turn_factor_land: float = 1.0
+    turn_factor_water: float = 1.0
+    paper: bool = True
 
 
 @lru_cache(maxsize=64)
 def kinematic_constants(terrain: TerrainConfig, river: RiverConfig, vehicle: VehicleConfig,
-                        step_s: float) -> KinematicConstants:
-    """:class:`KinematicConstants` of a world (cached: the configs are frozen and hashable)."""
+                        step_s: float, model: PlannerModelConfig | None = None) -> KinematicConstants:
+    """:class:`KinematicConstants` of a world (cached: the configs are frozen and hashable).
+
+    ``model`` is the planner's belief about the vehicle (None: the paper's model, the truth)."""
     lnd, wat = vehicle.land, vehicle.water
     L, W = vehicle.wheelbase_m, vehicle.track_m
-    return KinematicConstants(
+    k = KinematicConstants(
         terrain.slope_west, terrain.slope_east, river.c1_mps, river.c2,
         lnd.max_accel_mps2, wat.max_accel_mps2, lnd.max_steer_rad, wat.max_steer_rad,
         lnd.max_speed_mps, wat.max_speed_mps, step_s, 2.0 * step_s * step_s * L / (W * W + L * L))
+    if model is None or model.paper:
+        return k
+    ml, mw = model.land, model.water
+    return k._replace(
+        c1_mps=river.c1_mps * model.water_current_factor,
+        speed_land_mps=lnd.max_speed_mps if ml.max_speed_mps is None else ml.max_speed_mps,
+        speed_water_mps=wat.max_speed_mps if mw.max_speed_mps is None else mw.max_speed_mps,
+        accel_gain_land=ml.accel_gain, accel_gain_water=mw.accel_gain, brake_gain_land=ml.brake_gain,
+        brake_gain_water=mw.brake_gain, turn_factor_land=ml.turn_factor, turn_factor_water=mw.turn_factor,
+        paper=False)
 
 
 def medium_limits(vehicle: VehicleConfig) -> FloatArray:
@@ -356,8 +387,19 @@ def step_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArr
     else:
         p1 += wx * T
         q1 += w * T
-    v1, f_applied = applied_speed(v, f, phi, np.where(wet, k.speed_water_mps, k.speed_land_mps), T)
-    th1 = th - k.turn_gain_s2pm * f_applied * np.sin(phi)
+    if k.paper:
+        v1, f_applied = applied_speed(v, f, phi, np.where(wet, k.speed_water_mps, k.speed_land_mps), T)
+        th1 = th - k.turn_gain_s2pm * f_applied * np.sin(phi)
+        return p1, q1, v1, th1
+    # a calibrated belief: the speed under the achieved acceleration g·f; the turn is eq (19)'s
+    # under the command (what the vehicle's controller steers to), times the turn factor
+    f = np.asarray(f, dtype=float)
+    gain = np.where(wet, np.where(f > 0.0, k.accel_gain_water, k.brake_gain_water),
+                    np.where(f > 0.0, k.accel_gain_land, k.brake_gain_land))
+    v_max = np.where(wet, k.speed_water_mps, k.speed_land_mps)
+    _, f_applied = applied_speed(v, f, phi, v_max, T)
+    v1, _ = applied_speed(v, f * gain, phi, v_max, T)
+    th1 = th - k.turn_gain_s2pm * f_applied * np.sin(phi) * np.where(wet, k.turn_factor_water, k.turn_factor_land)
     return p1, q1, v1, th1
 
 
@@ -409,14 +451,16 @@ def step_normalised_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, 
 
 
 def vehicle_step(state: ArrayLike, control: ArrayLike, d_ref: ArrayLike, terrain: TerrainConfig,
-                 river: RiverConfig, vehicle: VehicleConfig, step_s: float) -> FloatArray:
+                 river: RiverConfig, vehicle: VehicleConfig, step_s: float,
+                 model: PlannerModelConfig | None = None) -> FloatArray:
     """Eqs (19)/(21): advance vehicle states ``(..., 4)`` by one period under controls ``(..., 2)``.
 
     Controls outside the medium's box are clipped to it; the speed is kept in [0, v_max].
     ``d_ref`` (m) broadcasts against the batch shape (a scalar, or one value per candidate).
+    ``model`` is a planner's belief about the vehicle (None: the paper's model).
     """
     s = np.asarray(state, dtype=float)
-    k = kinematic_constants(terrain, river, vehicle, step_s)
+    k = kinematic_constants(terrain, river, vehicle, step_s, model)
     bounds = control_bounds(s, d_ref, terrain, vehicle)
     c = clip_controls(control, bounds)
     shape = np.broadcast_shapes(s.shape[:-1], c.shape[:-1], np.shape(d_ref))

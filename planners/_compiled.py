@@ -220,12 +220,19 @@ def _speed_heading(kc: FloatArray, v: float, th: float, f: float, cos_phi: float
                    wet: bool) -> tuple[float, float]:  # pragma: no cover - compiled
     """Eq (19)'s speed (kept in [0, v_max]) and heading after one move under f (m/s²) and steering
     φ (``aavsim.world.applied_speed``: where the clip at 0 binds, the braking that stops the
-    vehicle turns it, not the commanded f)."""
+    vehicle turns it, not the commanded f), under the planner model's gains
+    (``aavsim.world.step_kernel``)."""
     T, gain = kc[10], kc[11]
     tcos = T * cos_phi
-    raw = v + f * tcos
-    f_applied = -v / tcos if raw < 0.0 else f
-    return np_min(np_max(raw, 0.0), kc[9] if wet else kc[8]), th - gain * f_applied * sin_phi
+    f_applied = -v / tcos if v + f * tcos < 0.0 else f
+    # the planner model's achieved acceleration g·f (kc[12:16]) and turn factor (kc[16:18]); all 1
+    # in the paper's model, where multiplying by 1.0 changes no bit
+    if wet:
+        raw = v + f * (kc[13] if f > 0.0 else kc[15]) * tcos
+    else:
+        raw = v + f * (kc[12] if f > 0.0 else kc[14]) * tcos
+    turn = gain * f_applied * sin_phi * (kc[17] if wet else kc[16])
+    return np_min(np_max(raw, 0.0), kc[9] if wet else kc[8]), th - turn
 
 
 @njit(cache=True, nogil=True)

@@ -261,7 +261,7 @@ def intercept_time(belief: Belief, distance_m: FloatArray, heading_rad: FloatArr
     k = belief.model.constants
     bearing = fmath.arctan2(offset_m[..., 1], offset_m[..., 0])
     err = np.abs((bearing - heading_rad + np.pi) % (2.0 * np.pi) - np.pi)
-    omega = k.turn_gain_s2pm * k.accel_water_mps2 * np.sin(k.steer_water_rad)
+    omega = k.turn_gain_s2pm * k.accel_water_mps2 * np.sin(k.steer_water_rad) * k.turn_factor_water
     close = np.maximum(distance_m - belief.rescue_radius_m, 0.0) / (k.speed_water_mps * k.step_s)
     out: FloatArray = close + err / omega
     return out

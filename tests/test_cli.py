@@ -51,7 +51,7 @@ def assert_one_line_error(proc: subprocess.CompletedProcess[str], message: str) 
                                  "renderer's framebuffer limit), got 'wide'"),
     (("run", "--bogus"), "unrecognized arguments: --bogus"),
     (("frobnicate",), "argument COMMAND: invalid choice: 'frobnicate' (choose from 'run', "
-                      "'scenarios', 'planners', 'view', 'terrain', 'campaign')"),
+                      "'scenarios', 'planners', 'view', 'terrain', 'calibrate', 'campaign')"),
     ((), "the following arguments are required: COMMAND"),
     (("run", *FAST, "--horizon", "3"),
      "planner greedy: horizon: unknown option; allowed: grid_accel, grid_steer, refine_levels, "

@@ -35,7 +35,7 @@ def probe(*args: str, cwd: Path | None = None) -> dict[str, object]:
 @pytest.mark.parametrize("args", [
     ("--help",), ("scenarios",), ("planners",), ("run", "--bogus"), ("run", "--fidelity", "nope"),
     ("run", "--scenario", "IV"), ("campaign", "--runs", "0"), ("campaign", "--bogus"), ("view", "/no/such/run"),
-    ("terrain", "I", "--out", "x.png"),
+    ("terrain", "I", "--out", "x.png"), ("calibrate", "--scenario", "I", "--out", "x.png"), ("calibrate",),
 ])
 def test_listing_and_argument_errors_import_no_heavy_library(args: tuple[str, ...]) -> None:
     got = probe(*args)

@@ -130,6 +130,15 @@ def test_type_and_key_errors_name_file_field_and_what_is_allowed(
      "targets[0].p_m: expected a victim in the river (terrain below depth_ref_m = 5 m), "
      "got p_m = -80 where the ground is 8 m high"),
     ("targets = []\n", "targets: expected at least one target"),
+    ("[planner_model.land]\naccel_gain = 0.0\n",
+     "planner_model.land.accel_gain: expected a number > 0 and <= 10, got 0.0"),
+    ("[planner_model.water]\nmax_speed_mps = -1.0\n",
+     "planner_model.water.max_speed_mps: expected a number > 0 and <= 100, got -1.0"),
+    ("[planner_model]\nwater_current_factor = 3.0\n",
+     "planner_model.water_current_factor: expected a number in [0, 2] (twice the current), got 3.0"),
+    ("[planner_model.land]\nwheelbase_m = 2.0\n",
+     "planner_model.land.wheelbase_m: unknown key; allowed keys: accel_gain, brake_gain, turn_factor, "
+     "max_speed_mps"),
 ])
 def test_range_and_consistency_errors(write_toml: WriteToml, body: str, message: str) -> None:
     path = write_toml(body)

@@ -133,6 +133,8 @@ ALLOWED = {
     # The planners' known map: the world model and, on a grid terrain, its compiled lookups.
     "planners": ("planners", "aavsim.config", "aavsim.world", "aavsim.errors", "aavsim.fmath",
                  "aavsim._terrain_kernels"),
+    # System identification of the planner's vehicle model: drives the MuJoCo world, fits the world model.
+    "aavsim.calibrate": ("aavsim.config", "aavsim.world", "aavsim.errors", "aavsim.physics", "aavsim.sim"),
     "aavsim.physics": ("aavsim.physics", "aavsim.config", "aavsim.world", "aavsim.errors", "aavsim.drift",
                        "aavsim.models", "aavsim.fmath", "aavsim.terrain", "aavsim._terrain_kernels"),
 }

@@ -9,7 +9,7 @@ import pytest
 from descent_cases import descent_cases
 
 from aavsim import fmath
-from aavsim.config import load_scenario
+from aavsim.config import MediumModel, PlannerModelConfig, load_scenario
 from aavsim.world import WorldModel
 from planners import _compiled as K
 from planners import objectives
@@ -18,6 +18,9 @@ from planners.greedy import _coordinate_descent
 
 SCEN = load_scenario("III")
 MODEL = WorldModel.planner_view(SCEN)
+#: A calibrated belief (``aavsim calibrate``'s table): every gain, factor and cap off from 1.
+CALIBRATED = WorldModel.planner_view(dataclasses.replace(SCEN, planner_model=PlannerModelConfig(
+    land=MediumModel(1.18, 1.23, 0.93, 5.4), water=MediumModel(1.26, 1.45, 0.8, 2.3), water_current_factor=0.95)))
 
 
 def _belief(rng: np.random.Generator, n: int, m: int, model: WorldModel = MODEL) -> Belief:
@@ -61,10 +64,11 @@ def test_pairwise_sum_is_numpys_sum(n: int) -> None:
     assert K.pairwise_sum(a, 3, n) == table.sum(axis=1)[0]
 
 
+@pytest.mark.parametrize("model", [MODEL, CALIBRATED], ids=["paper", "calibrated"])
 @pytest.mark.parametrize("n,m,c,h", [(1, 1, 1, 1), (3, 3, 625, 1), (2, 5, 63, 6), (4, 9, 48, 6), (11, 2, 13, 3)])
-def test_candidate_paths_and_objective_are_the_references(n: int, m: int, c: int, h: int) -> None:
+def test_candidate_paths_and_objective_are_the_references(n: int, m: int, c: int, h: int, model: WorldModel) -> None:
     rng = np.random.default_rng(n * 100 + c)
-    b = _belief(rng, n, m)
+    b = _belief(rng, n, m, model)
     u = np.clip(rng.normal(0.0, 0.8, (n, c, h, 2)), -1.0, 1.0)
     u[:, : c // 3] = np.round(u[:, : c // 3])  # full brakes, stops and full turns
     got = objectives.candidate_paths(b, b.vehicles, u)
@@ -155,7 +159,7 @@ def test_pursuit_time_is_the_reference(seed: int, reference: pytest.MonkeyPatch)
     """The compiled pursuit (one element at a time, stopping at its hit) against numpy's (all
     elements together): land and river starts, every heading, targets near and far, moving."""
     rng = np.random.default_rng(seed)
-    b = _belief(rng, 1, 1)
+    b = _belief(rng, 1, 1, CALIBRATED if seed % 2 else MODEL)
     n = 3000
     state = (rng.uniform(-80.0, 80.0, n), rng.uniform(-50.0, 50.0, n),
              rng.choice([0.0, 0.3, 1.0, 2.5, 6.0], n), rng.uniform(-4.0, 4.0, n))
@@ -192,3 +196,18 @@ def test_plans_are_the_references_bit_for_bit(planner: str, options: dict[str, o
         np.testing.assert_array_equal(a.assignment, b.assignment)
         np.testing.assert_array_equal(a.nominal_paths, b.nominal_paths)
         assert a.objective == b.objective
+
+
+@pytest.mark.parametrize("planner", ["greedy", "nbo", "nbo-primitives"])
+def test_plans_on_a_calibrated_model_are_the_references_bit_for_bit(planner: str,
+                                                                      reference: pytest.MonkeyPatch) -> None:
+    beliefs = [_belief(np.random.default_rng(k), 3, 3, CALIBRATED) for k in range(2)]
+    plans = {}
+    for compiled in (False, True):
+        reference.setattr(objectives, "COMPILED", compiled)
+        pl = make_planner(planner)
+        pl.reset(np.random.default_rng(1))
+        plans[compiled] = [pl.plan(b) for b in beliefs]
+    for a, b in zip(plans[False], plans[True], strict=True):
+        np.testing.assert_array_equal(a.controls, b.controls)
+        np.testing.assert_array_equal(a.nominal_paths, b.nominal_paths)

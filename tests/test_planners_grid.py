@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from aavsim import world
-from aavsim.config import load_scenario
+from aavsim.config import MediumModel, PlannerModelConfig, load_scenario
 from aavsim.sim.episode import run_episode
 from aavsim.world import WorldModel
 from planners import objectives
@@ -37,6 +37,8 @@ class ZeroPlanner:
                     nominal_paths=np.repeat(belief.vehicles[:, None, :2], 2, axis=1),
                     target_paths=np.repeat(belief.target_means[:, None, [0, 2]], 2, axis=1), objective=0.0)
 MODEL = WorldModel.planner_view(MEANDER)
+CALIBRATED = WorldModel.planner_view(dataclasses.replace(MEANDER, planner_model=PlannerModelConfig(
+    land=MediumModel(0.6, 0.9, 1.1, 5.0), water=MediumModel(1.15, 1.6, 1.2, 2.4), water_current_factor=0.82)))
 
 
 def _belief(rng: np.random.Generator, n: int, m: int) -> Belief:
@@ -54,10 +56,12 @@ def _belief(rng: np.random.Generator, n: int, m: int) -> Belief:
                   model=MODEL, rescue_radius_m=5.0)
 
 
-def test_the_compiled_grid_rollout_is_the_numpy_reference_bit_for_bit() -> None:
+@pytest.mark.parametrize("calibrated", [False, True])
+def test_the_compiled_grid_rollout_is_the_numpy_reference_bit_for_bit(calibrated: bool) -> None:
     rng = np.random.default_rng(3)
+    model = CALIBRATED if calibrated else MODEL
     for _ in range(5):
-        b = _belief(rng, 3, 2)
+        b = dataclasses.replace(_belief(rng, 3, 2), model=model)
         u = rng.uniform(-1.0, 1.0, (3, 64, 6, 2))
         got = objectives.candidate_paths(b, b.vehicles, u)
         want = objectives.candidate_paths_numpy(b, b.vehicles, u)

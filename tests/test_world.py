@@ -244,3 +244,33 @@ def test_physics_and_model_agree_on_the_heading_change_afloat() -> None:
     assert np.all(np.sign(got[turns]) == np.sign(want[turns]))
     # Over the manoeuvre the physics vehicle turns within 25 % of the model's total.
     assert abs(got[2:].sum() - want[2:].sum()) <= 0.25 * abs(want[2:].sum())
+
+
+def test_a_calibrated_belief_scales_acceleration_turn_cap_and_drift() -> None:
+    """``[planner_model]``'s vehicle part: v' = clip(v + g f T cos φ, 0, v_max'), the turn is eq
+    (19)'s under the commanded f times the turn factor, and afloat the drift is κ·w."""
+    import dataclasses
+
+    from aavsim.config import MediumModel, PlannerModelConfig
+
+    pm = PlannerModelConfig(land=MediumModel(1.2, 0.5, 0.8, 5.0), water=MediumModel(1.5, 2.0, 0.5, 2.0),
+                            water_current_factor=0.5)
+    cal = world.WorldModel.planner_view(dataclasses.replace(S, planner_model=pm))
+    paper = world.WorldModel.planner_view(S)
+    T, L, W = S.episode.step_s, S.vehicle.wheelbase_m, S.vehicle.track_m
+    turn = 2.0 * T * T * L / (W * W + L * L)
+    # on land (p = -70) accelerating and braking; afloat (p = 0) accelerating
+    x = np.array([[-70.0, 0.0, 2.0, 0.3], [-70.0, 0.0, 2.0, 0.3], [0.0, 0.0, 1.0, 0.0]])
+    u = np.array([[1.0, 0.2], [-1.0, 0.2], [0.4, 0.3]])
+    got = cal.step_vehicles(x, u, 5.0)
+    want_v = [2.0 + 1.2 * 1.0 * math.cos(0.2), 2.0 - 0.5 * 1.0 * math.cos(0.2), 1.0 + 1.5 * 0.4 * math.cos(0.3)]
+    np.testing.assert_allclose(got[:, 2], want_v)
+    np.testing.assert_allclose(got[:, 3], [0.3 - 0.8 * turn * math.sin(0.2), 0.3 + 0.8 * turn * math.sin(0.2),
+                                           -0.5 * turn * 0.4 * math.sin(0.3)])
+    w = float(world.surface_speed(S.river, 5.0))
+    np.testing.assert_allclose(got[2, :2], [1.0, -0.5 * w])
+    # the caps: 5 m/s on land, 2 m/s afloat; the paper's model is untouched
+    fast = cal.step_vehicles(np.array([[-70.0, 0.0, 4.9, 0.0], [0.0, 0.0, 1.9, 0.0]]), np.array([[1.0, 0.0]] * 2), 5.0)
+    np.testing.assert_allclose(fast[:, 2], [5.0, 2.0])
+    np.testing.assert_array_equal(paper.step_vehicles(x, u, 5.0), world.WorldModel.truth(S).step_vehicles(x, u, 5.0))
+    assert paper.vehicle_model is None and cal.constants.paper is False
