@@ -61,7 +61,8 @@ RUN_PERIODS = 80
 #: Parameters of the fit, in the order of the vector ``x``: (medium, field) or the current factor.
 PARAMETERS = (("land", "accel_gain"), ("land", "brake_gain"), ("land", "turn_factor"), ("land", "max_speed_mps"),
               ("water", "accel_gain"), ("water", "brake_gain"), ("water", "turn_factor"),
-              ("water", "max_speed_mps"), ("", "water_current_factor"))
+              ("water", "max_speed_mps"), ("", "water_current_factor"), ("", "entry_speed_factor"),
+              ("", "exit_speed_factor"))
 
 
 @dataclass(frozen=True)
@@ -120,18 +121,19 @@ class Calibration:
         }
 
 
+def paper_model(s: Scenario) -> PlannerModelConfig:
+    """The scenario's ``planner_model`` with the paper's vehicle part (its river factors kept)."""
+    return dataclasses.replace(s.planner_model, land=MediumModel(), water=MediumModel(), water_current_factor=1.0,
+                               entry_speed_factor=1.0, exit_speed_factor=1.0)
+
+
 def model_from_vector(base: PlannerModelConfig, x: Sequence[float] | FloatArray) -> PlannerModelConfig:
     """``base`` with the parameters of :data:`PARAMETERS` set from ``x``."""
-    media: dict[str, dict[str, float]] = {"land": {}, "water": {}}
-    current = base.water_current_factor
+    media: dict[str, dict[str, float]] = {"land": {}, "water": {}, "": {}}
     for (medium, name), value in zip(PARAMETERS, x, strict=True):
-        if medium:
-            media[medium][name] = float(value)
-        else:
-            current = float(value)
+        media[medium][name] = float(value)
     return dataclasses.replace(base, land=dataclasses.replace(base.land, **media["land"]),
-                               water=dataclasses.replace(base.water, **media["water"]),
-                               water_current_factor=current)
+                               water=dataclasses.replace(base.water, **media["water"]), **media[""])
 
 
 def vector_of(s: Scenario, model: PlannerModelConfig) -> FloatArray:
@@ -139,7 +141,7 @@ def vector_of(s: Scenario, model: PlannerModelConfig) -> FloatArray:
     out = []
     for medium, name in PARAMETERS:
         if not medium:
-            out.append(model.water_current_factor)
+            out.append(getattr(model, name))
             continue
         value = getattr(getattr(model, medium), name)
         if value is None:
@@ -191,10 +193,12 @@ def predict(s: Scenario, model: PlannerModelConfig, start: FloatArray, controls:
     k = world.kinematic_constants(s.terrain, s.river, s.vehicle, s.episode.step_s, model)
     p, q, v, th = (start[:, i].copy() for i in range(4))
     out = np.empty((start.shape[0], controls.shape[1], 4))
+    prev = None
     for h in range(controls.shape[1]):
         wet, w, wx = world.step_medium(k, s.terrain.grid, p, q, depth_ref_m)
         c = world.clip_controls(controls[:, h], world.medium_bounds(wet, s.vehicle))
-        p, q, v, th = world.step_kernel(k, p, q, v, th, c[:, 0], c[:, 1], wet, w, wx)
+        p, q, v, th = world.step_kernel(k, p, q, v, th, c[:, 0], c[:, 1], wet, w, wx, prev)
+        prev = wet
         out[:, h] = np.stack([p, q, v, th], axis=-1)
     return out
 
@@ -232,7 +236,7 @@ def _bounds(s: Scenario) -> tuple[FloatArray, FloatArray]:
             cap = getattr(s.vehicle, medium).max_speed_mps
             lo.append(0.2 * cap)
             hi.append(1.5 * cap)
-        elif name == "water_current_factor":
+        elif not medium:
             lo.append(0.0)
             hi.append(2.0)
         else:
@@ -263,7 +267,7 @@ def fit(s: Scenario, records: Sequence[Record], horizon: int = HORIZON) -> tuple
     """
     from scipy.optimize import least_squares
 
-    base = dataclasses.replace(s.planner_model, land=MediumModel(), water=MediumModel(), water_current_factor=1.0)
+    base = paper_model(s)
     x0 = vector_of(s, base)
     win = _windows(records, horizon)
     lo, hi = _bounds(s)
@@ -298,15 +302,16 @@ def fit(s: Scenario, records: Sequence[Record], horizon: int = HORIZON) -> tuple
 
 def _rounded(m: PlannerModelConfig) -> PlannerModelConfig:
     """The fitted model with 4 significant digits (what the table carries)."""
-    def r(v: float | None) -> float | None:
-        return None if v is None else float(f"{v:.4g}")
+    def r(v: float) -> float:
+        return float(f"{v:.4g}")
 
     def medium(x: MediumModel) -> MediumModel:
-        return MediumModel(float(r(x.accel_gain) or 0.0), float(r(x.brake_gain) or 0.0),
-                           float(r(x.turn_factor) or 0.0), r(x.max_speed_mps))
+        cap = None if x.max_speed_mps is None else r(x.max_speed_mps)
+        return MediumModel(r(x.accel_gain), r(x.brake_gain), r(x.turn_factor), cap)
 
     return dataclasses.replace(m, land=medium(m.land), water=medium(m.water),
-                               water_current_factor=float(r(m.water_current_factor) or 0.0))
+                               water_current_factor=r(m.water_current_factor),
+                               entry_speed_factor=r(m.entry_speed_factor), exit_speed_factor=r(m.exit_speed_factor))
 
 
 # --- excitation ----------------------------------------------------------------------------------
@@ -455,7 +460,7 @@ def calibrate(s: Scenario, seed: int = 0, *, episodes: Sequence[int] | None = No
     held = excite(s, seed + 1)
     nbo = planner_episodes(s, list(episodes) if episodes is not None else [seed + 1000, seed + 1001])
     say(f"held out: {len(held)} manoeuvre runs, {len(nbo)} NBO vehicle paths")
-    paper = dataclasses.replace(s.planner_model, land=MediumModel(), water=MediumModel(), water_current_factor=1.0)
+    paper = paper_model(s)
     errors: dict[str, dict[str, dict[str, float]]] = {}
     for label, recs in (("fit", train), ("manoeuvres", held), ("nbo", nbo), ("held_out", held + nbo)):
         if not recs:
@@ -472,7 +477,8 @@ def table_toml(c: Calibration) -> str:
     lines = [f"# aavsim calibrate --scenario {c.scenario} --seed {c.seed}: the planner's vehicle model",
              "# fitted to the MuJoCo vehicle (the true world is unchanged)",
              "[planner_model]", f"river_c1_factor = {m.river_c1_factor!r}", f"river_c2_factor = {m.river_c2_factor!r}",
-             f"water_current_factor = {m.water_current_factor!r}"]
+             f"water_current_factor = {m.water_current_factor!r}",
+             f"entry_speed_factor = {m.entry_speed_factor!r}", f"exit_speed_factor = {m.exit_speed_factor!r}"]
     for medium in ("land", "water"):
         x = getattr(m, medium)
         lines += ["", f"[planner_model.{medium}]", f"accel_gain = {x.accel_gain!r}", f"brake_gain = {x.brake_gain!r}",

@@ -237,9 +237,12 @@ class PlannerModelConfig:
     truth always uses :class:`RiverConfig`.
 
     Vehicle: how the vehicle answers the planner's commands, per medium (:class:`MediumModel`),
-    and afloat the share of the surface current it drifts with (eq 21's ŵ times
-    ``water_current_factor``). The defaults are the paper's model (eqs 19–21 with the scenario's
-    vehicle); ``aavsim calibrate`` writes a fitted table.
+    afloat the share of the surface current it drifts with (eq 21's ŵ times
+    ``water_current_factor``), and the share of its speed it keeps across the bank: on the
+    first step the model finds it afloat after land its speed is multiplied by
+    ``entry_speed_factor``, on land after water by ``exit_speed_factor``. The defaults are the
+    paper's model (eqs 19–21 with the scenario's vehicle); ``aavsim calibrate`` writes a fitted
+    table.
     """
 
     river_c1_factor: float = _f(1.0, lo=0.0, hi=10.0, why_hi="a model ten times off")
@@ -248,11 +251,16 @@ class PlannerModelConfig:
     water: MediumModel = MediumModel()
     water_current_factor: float = _f(1.0, lo=0.0, hi=2.0, why_hi="twice the current",
                                      doc="the share of the surface current a vehicle afloat drifts with")
+    entry_speed_factor: float = _f(1.0, lo=0.0, hi=2.0, why_hi="twice the speed",
+                                   doc="the share of its speed a vehicle keeps on the first step afloat after land")
+    exit_speed_factor: float = _f(1.0, lo=0.0, hi=2.0, why_hi="twice the speed",
+                                  doc="the share of its speed a vehicle keeps on the first step on land after water")
 
     @property
     def paper(self) -> bool:
         """Whether the vehicle part is the paper's model (every factor 1, the vehicle's caps)."""
-        return self.land == MediumModel() and self.water == MediumModel() and self.water_current_factor == 1.0
+        return (self.land == MediumModel() and self.water == MediumModel()
+                and (self.water_current_factor, self.entry_speed_factor, self.exit_speed_factor) == (1.0, 1.0, 1.0))
 
 
 #: Lightest vehicle MuJoCo integrates (kg): a 10 kg vehicle diverged within 20 s of buoyancy

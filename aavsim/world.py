@@ -121,6 +121,12 @@ class WorldModel:
         """The scalars of one step (cached per model: hashing the configs costs microseconds)."""
         return kinematic_constants(self.terrain, self.river, self.vehicle, self.step_s, self.vehicle_model)
 
+    @cached_property
+    def drift_constants(self) -> KinematicConstants:
+        """The constants without the vehicle belief: what drifts with the river (the victims) drifts
+        with the whole current, not with the vehicle's ``water_current_factor``."""
+        return kinematic_constants(self.terrain, self.river, self.vehicle, self.step_s)
+
     def elevation(self, p: ArrayLike, q: ArrayLike | None = None) -> FloatArray:
         return elevation(self.terrain, p, q)
 
@@ -159,6 +165,8 @@ class KinematicConstants(NamedTuple):
         accel_gain_land, accel_gain_water: the acceleration achieved per commanded f > 0.
         brake_gain_land, brake_gain_water: the same for f < 0.
         turn_factor_land, turn_factor_water: the heading change as a factor on eq (19)'s.
+        entry_speed_factor, exit_speed_factor: the speed kept on the first step in water after
+            land, on land after water (applied where a rollout carries the previous medium).
         paper: whether the gains and factors are all 1 (the paper's model: the numpy kernels
             skip them; multiplying by 1.0 is exact, so the compiled ones apply them always).
     """
@@ -181,6 +189,8 @@ class KinematicConstants(NamedTuple):
     brake_gain_water: float = 1.0
     turn_factor_land: float = 1.0
     turn_factor_water: float = 1.0
+    entry_speed_factor: float = 1.0
+    exit_speed_factor: float = 1.0
     paper: bool = True
 
 
@@ -205,7 +215,7 @@ def kinematic_constants(terrain: TerrainConfig, river: RiverConfig, vehicle: Veh
         speed_water_mps=wat.max_speed_mps if mw.max_speed_mps is None else mw.max_speed_mps,
         accel_gain_land=ml.accel_gain, accel_gain_water=mw.accel_gain, brake_gain_land=ml.brake_gain,
         brake_gain_water=mw.brake_gain, turn_factor_land=ml.turn_factor, turn_factor_water=mw.turn_factor,
-        paper=False)
+        entry_speed_factor=model.entry_speed_factor, exit_speed_factor=model.exit_speed_factor, paper=False)
 
 
 def medium_limits(vehicle: VehicleConfig) -> FloatArray:
@@ -368,7 +378,8 @@ def step_medium(k: KinematicConstants, grid: TerrainGrid | None, p: FloatArray, 
 
 def step_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArray, th: FloatArray,
                 f: FloatArray | float, phi: FloatArray | float, wet: NDArray[np.bool_], w: FloatArray,
-                wx: FloatArray | None = None) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+                wx: FloatArray | None = None, prev_wet: NDArray[np.bool_] | None = None
+                ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Eqs (19)/(21) on arrays: the next ``(p, q, v, θ)`` under controls inside the box.
 
     Args:
@@ -377,7 +388,11 @@ def step_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArr
         f, phi: acceleration (m/s²) and steering (rad), already inside the medium's box.
         wet: whether each vehicle is in the river; w: the surface speed there (m/s), flowing
             toward −q (the V), or with ``wx`` given the current's (w^x, w^y) = (wx, w).
+        prev_wet: the medium of the previous step of a rollout, if any: where it differs, a
+            calibrated belief first keeps ``entry_speed_factor`` / ``exit_speed_factor`` of v.
     """
+    if prev_wet is not None and not k.paper:
+        v = v * np.where(wet == prev_wet, 1.0, np.where(wet, k.entry_speed_factor, k.exit_speed_factor))
     T = k.step_s
     vT = v * T
     p1 = p + vT * np.cos(th)
@@ -444,10 +459,19 @@ def step_normalised_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, 
 
     ``f = u_f · f_max(medium)``, ``φ = u_φ · φ_max(medium)``: every control is feasible.
     """
+    return step_normalised_rollout(k, p, q, v, th, uf, uphi, d_ref, grid)[:4]
+
+
+def step_normalised_rollout(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArray,
+                            th: FloatArray, uf: ArrayLike, uphi: ArrayLike, d_ref: FloatArray | float,
+                            grid: TerrainGrid | None = None, prev_wet: NDArray[np.bool_] | None = None
+                            ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """One step of a rollout: :func:`step_normalised_kernel` given the previous step's medium
+    (None on the first), and this step's medium for the next."""
     wet, w, wx = step_medium(k, grid, p, q, d_ref)
     f = np.multiply(uf, np.where(wet, k.accel_water_mps2, k.accel_land_mps2))
     phi = np.multiply(uphi, np.where(wet, k.steer_water_rad, k.steer_land_rad))
-    return step_kernel(k, p, q, v, th, f, phi, wet, w, wx)
+    return (*step_kernel(k, p, q, v, th, f, phi, wet, w, wx, prev_wet), wet)
 
 
 def vehicle_step(state: ArrayLike, control: ArrayLike, d_ref: ArrayLike, terrain: TerrainConfig,

@@ -187,12 +187,15 @@ def _rollout_vehicle(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: f
     p1, sq1 = p + vT * math.cos(th), vT * math.sin(th)
     for c in range(nc):
         p, v, th = state0[a, 0], state0[a, 2], state0[a, 3]
+        prev = d0 > 0.0
         for k in range(h + 1):
             if k == 0:
                 d = d0
                 P[0, a, c], SQ[0, a, c] = p1, sq1
             else:
                 d = _depth(kc, p, d_ref)
+                v = _across_bank(kc, v, d > 0.0, prev)
+                prev = d > 0.0
                 vT = v * T
                 P[k, a, c] = p + vT * math.cos(th)
                 SQ[k, a, c] = vT * math.sin(th)
@@ -213,6 +216,15 @@ def _rollout_vehicle(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: f
             p = P[k, a, c]
         TH[a, c] = th
         V[a, c] = v
+
+
+@njit(cache=True, nogil=True)
+def _across_bank(kc: FloatArray, v: float, wet: bool, prev: bool) -> float:  # pragma: no cover - compiled
+    """The speed a calibrated belief keeps on the first step in a new medium (kc[18] afloat after
+    land, kc[19] on land after water; 1 in the paper's model), ``aavsim.world.step_kernel``."""
+    if wet == prev:
+        return v
+    return v * (kc[18] if wet else kc[19])
 
 
 @njit(cache=True, nogil=True)
@@ -713,6 +725,7 @@ def pursuit_time(kc: FloatArray, d_ref: float, radius: float, p0: FloatArray, q0
             out[e] = 0.0
             continue
         t = -1.0
+        was_wet = _depth(kc, p, d_ref) > 0.0
         for step in range(1, steps + 1):
             lead = (step - 1) + np_min(prev / close_step, max_lead)
             err = math.atan2(ty[e] + vy[e] * lead - q, tx[e] + vx[e] * lead - p) - th
@@ -724,6 +737,8 @@ def pursuit_time(kc: FloatArray, d_ref: float, radius: float, p0: FloatArray, q0
             # aavsim.world.step_normalised_kernel, one vehicle
             depth = _depth(kc, p, d_ref)
             wet = depth > 0.0
+            v = _across_bank(kc, v, wet, was_wet)
+            was_wet = wet
             w = _surface_speed(kc[2], kc[3], math.log(np_max(depth, 1e-300)), depth)
             f = uf * (kc[5] if wet else kc[4])
             phi = uphi * (kc[7] if wet else kc[6])
@@ -771,8 +786,12 @@ def rollout_grid(kc: FloatArray, layers: FloatArray, geom: FloatArray, state0: F
     for a in range(nv):
         for c in range(nc):
             p, q, v, th = state0[a, 0], state0[a, 1], state0[a, 2], state0[a, 3]
+            prev = False
             for k in range(h + 1):
                 wet, wx, wy = _grid_medium(kc, layers, geom, p, q, d_ref)
+                if k > 0:
+                    v = _across_bank(kc, v, wet, prev)
+                prev = wet
                 vT = v * T
                 p1 = p + vT * math.cos(th)
                 q1 = q + vT * math.sin(th)

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from aavsim import fmath
-from aavsim.world import KinematicConstants, medium_any, medium_kernel, step_normalised_kernel
+from aavsim.world import KinematicConstants, medium_any, medium_kernel, step_normalised_rollout
 from planners.base import Belief
 
 FloatArray = NDArray[np.float64]
@@ -133,18 +133,24 @@ def candidate_paths_numpy(belief: Belief, state0: FloatArray, u: FloatArray
     p, q, v, th = (state0[:, None, c] for c in range(4))
     if grid is not None:
         p, q, v, th = (np.broadcast_to(a, u.shape[:2]) for a in (p, q, v, th))
+    wet = None
     for k in range(h):
-        p, q, v, th = step_normalised_kernel(consts, p, q, v, th, u[:, :, k, 0], u[:, :, k, 1], d_ref, grid)
+        p, q, v, th, wet = step_normalised_rollout(consts, p, q, v, th, u[:, :, k, 0], u[:, :, k, 1], d_ref, grid,
+                                                   wet)
         P[k], Q[k] = p, q
     # the last move, under zero control: only the position changes (eqs 19/21 with f = 0)
+    if grid is None:
+        wet_h, w = medium_kernel(consts, p, d_ref)
+    else:
+        wet_h, wx, wy = medium_any(consts, grid, p, q, d_ref)
+    if wet is not None and not consts.paper:  # a calibrated belief's speed across the bank
+        v = v * np.where(wet_h == wet, 1.0, np.where(wet_h, consts.entry_speed_factor, consts.exit_speed_factor))
     vT = v * consts.step_s
     if grid is None:
-        _, w = medium_kernel(consts, p, d_ref)
         p = p + vT * np.cos(th)
         q = q + vT * np.sin(th)
         q -= w * consts.step_s
     else:
-        _, wx, wy = medium_any(consts, grid, p, q, d_ref)
         p, q = p + vT * np.cos(th) + wx * consts.step_s, q + vT * np.sin(th) + wy * consts.step_s
     P[h], Q[h] = p, q
     return P, Q, th, v
@@ -319,6 +325,7 @@ def pursuit_time_numpy(belief: Belief, state: tuple[FloatArray, FloatArray, Floa
     prev = np.hypot(p - tx, q - ty)
     done = prev <= r
     t = np.zeros(shape)
+    wet = None
     for step in range(1, PURSUIT_STEPS + 1):
         lead = (step - 1) + np.minimum(prev / close_step, PURSUIT_MAX_LEAD)
         err = fmath.arctan2(ty + vy * lead - q, tx + vx * lead - p) - th
@@ -326,8 +333,8 @@ def pursuit_time_numpy(belief: Belief, state: tuple[FloatArray, FloatArray, Floa
         steer = np.clip(PURSUIT_GAIN * err, -1.0, 1.0)
         # facing away and moving: brake while steering (eq 19 turns the other way under braking)
         brake = (np.abs(err) > PURSUIT_BRAKE_RAD) & (v > PURSUIT_BRAKE_SPEED_MPS)
-        p, q, v, th = step_normalised_kernel(k, p, q, v, th, np.where(brake, -1.0, 1.0),
-                                             np.where(brake, steer, -steer), d_ref, belief.model.grid)
+        p, q, v, th, wet = step_normalised_rollout(k, p, q, v, th, np.where(brake, -1.0, 1.0),
+                                                   np.where(brake, steer, -steer), d_ref, belief.model.grid, wet)
         d = np.hypot(p - (tx + vx * step), q - (ty + vy * step))
         hit = ~done & (d <= r)
         frac = np.clip((prev - r) / np.maximum(prev - d, 1e-9), 0.0, 1.0)

@@ -25,6 +25,7 @@ from aavsim.world import (
     medium_any,
     medium_kernel,
     step_normalised_kernel,
+    step_normalised_rollout,
     target_transition,
 )
 
@@ -81,8 +82,10 @@ def rollout(model: WorldModel, state0: ArrayLike, u: ArrayLike, d_ref: float) ->
     p, q, v, th = (np.broadcast_to(s0[..., c], shape) for c in range(4))
     out[..., 0, 0], out[..., 0, 1], out[..., 0, 2], out[..., 0, 3] = p, q, v, th
     consts = model.constants
+    wet = None
     for k in range(h):
-        p, q, v, th = step_normalised_kernel(consts, p, q, v, th, uu[..., k, 0], uu[..., k, 1], d_ref, model.grid)
+        p, q, v, th, wet = step_normalised_rollout(consts, p, q, v, th, uu[..., k, 0], uu[..., k, 1], d_ref,
+                                                   model.grid, wet)
         out[..., k + 1, 0], out[..., k + 1, 1], out[..., k + 1, 2], out[..., k + 1, 3] = p, q, v, th
     return out
 
@@ -114,7 +117,7 @@ def nominal_targets(model: WorldModel, means: ArrayLike, steps: int, motion: str
     if motion == "current":
         if d_ref is None:
             raise ValueError("target motion 'current' needs the reference depth d_ref")
-        k = model.constants
+        k = model.drift_constants
         pos = out[:, 0].copy()
         for s in range(steps):
             if model.grid is None:

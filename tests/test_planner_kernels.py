@@ -20,7 +20,8 @@ SCEN = load_scenario("III")
 MODEL = WorldModel.planner_view(SCEN)
 #: A calibrated belief (``aavsim calibrate``'s table): every gain, factor and cap off from 1.
 CALIBRATED = WorldModel.planner_view(dataclasses.replace(SCEN, planner_model=PlannerModelConfig(
-    land=MediumModel(1.18, 1.23, 0.93, 5.4), water=MediumModel(1.26, 1.45, 0.8, 2.3), water_current_factor=0.95)))
+    land=MediumModel(1.18, 1.23, 0.93, 5.4), water=MediumModel(1.26, 1.45, 0.8, 2.3), water_current_factor=0.95,
+    entry_speed_factor=0.8, exit_speed_factor=0.9)))
 
 
 def _belief(rng: np.random.Generator, n: int, m: int, model: WorldModel = MODEL) -> Belief:

@@ -38,7 +38,8 @@ class ZeroPlanner:
                     target_paths=np.repeat(belief.target_means[:, None, [0, 2]], 2, axis=1), objective=0.0)
 MODEL = WorldModel.planner_view(MEANDER)
 CALIBRATED = WorldModel.planner_view(dataclasses.replace(MEANDER, planner_model=PlannerModelConfig(
-    land=MediumModel(0.6, 0.9, 1.1, 5.0), water=MediumModel(1.15, 1.6, 1.2, 2.4), water_current_factor=0.82)))
+    land=MediumModel(0.6, 0.9, 1.1, 5.0), water=MediumModel(1.15, 1.6, 1.2, 2.4), water_current_factor=0.82,
+    entry_speed_factor=0.7, exit_speed_factor=1.1)))
 
 
 def _belief(rng: np.random.Generator, n: int, m: int) -> Belief:

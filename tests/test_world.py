@@ -274,3 +274,23 @@ def test_a_calibrated_belief_scales_acceleration_turn_cap_and_drift() -> None:
     np.testing.assert_allclose(fast[:, 2], [5.0, 2.0])
     np.testing.assert_array_equal(paper.step_vehicles(x, u, 5.0), world.WorldModel.truth(S).step_vehicles(x, u, 5.0))
     assert paper.vehicle_model is None and cal.constants.paper is False
+
+
+def test_a_calibrated_belief_keeps_a_share_of_its_speed_across_the_bank() -> None:
+    """On the first step in a new medium of a rollout the speed is scaled by the entry or exit
+    factor; where the medium does not change, and on the first step, it is not."""
+    import dataclasses
+
+    from aavsim.config import PlannerModelConfig
+    from planners.rollout import rollout
+
+    pm = PlannerModelConfig(entry_speed_factor=0.5, exit_speed_factor=0.25)
+    cal = world.WorldModel.planner_view(dataclasses.replace(S, planner_model=pm))
+    # from land at p = -52 heading east at 3 m/s: wet from the second step (p = -49)
+    path = rollout(cal, np.array([-52.0, 0.0, 3.0, 0.0]), np.zeros((3, 2)), 5.0)
+    np.testing.assert_allclose(path[:, 0], [-52.0, -49.0, -47.5, -46.0])
+    np.testing.assert_allclose(path[:, 2], [3.0, 3.0, 1.5, 1.5])
+    out = rollout(cal, np.array([48.0, 0.0, 2.0, 0.0]), np.zeros((2, 2)), 5.0)  # afloat, onto the east bank
+    np.testing.assert_allclose(out[:, 2], [2.0, 2.0, 0.5])
+    paper = rollout(world.WorldModel.planner_view(S), np.array([-52.0, 0.0, 3.0, 0.0]), np.zeros((3, 2)), 5.0)
+    np.testing.assert_allclose(paper[:, 2], [3.0, 3.0, 2.5, 2.5])  # the water's cap, no loss at the bank
