@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -291,28 +292,43 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
 
 
 def test_a_collision_s_acceleration_is_kept_apart_from_the_vehicles_own(monkeypatch: pytest.MonkeyPatch) -> None:
+    from aavsim.physics.contacts import SETTLE_S
+
     head_on = [{"p_m": -30.0, "q_m": 0.0, "heading_rad": np.pi / 2},
                {"p_m": -30.0, "q_m": 14.0, "heading_rad": -np.pi / 2}]
     own: list[float] = []  # |a| of each vehicle in each step it touches no other vehicle
-    hit: list[float] = []  # ... and in each step it does
+    hit: list[float] = []  # ... in each step it does
+    rebound: list[float] = []  # ... and in the steps of the update in which its rebound ends
+    last = [-np.inf, -np.inf]  # each vehicle's last touch (s)
+    update_s = 0.1
 
     def read(d: Any) -> None:
         touching = any(int(a) in fenders and int(b) in fenders for a, b in d.contact.geom[:d.ncon])
-        for lin in lins:
-            (hit if touching else own).append(float(np.linalg.norm(d.qacc[lin])))
+        # the rebound lasts until the end of the update (0.1 s) in which SETTLE_S has passed
+        end = [(math.floor(round((t0 + SETTLE_S) / update_s, 6)) + 1) * update_s if t0 > -np.inf else -np.inf
+               for t0 in last]
+        for k, lin in enumerate(lins):
+            a = float(np.linalg.norm(d.qacc[lin]))
+            if touching:
+                last[k] = float(d.time)
+                hit.append(a)
+            else:
+                (rebound if d.time <= end[k] + 1e-9 else own).append(a)
 
     _after_every_physics_step(monkeypatch, read)
     t = MujocoTruth(_small(vehicles=head_on), np.random.default_rng(0), timestep_s=0.01)
     lins = [v.dof_adr + np.arange(3) for v in t.arena.vehicles]
     fenders = {v.fender_geom for v in t.arena.vehicles}
-    for _ in range(8):
-        t.step(np.array([(0.6, 0.0)] * 2), np.array([True]), np.array([False]))
+    for f in [0.6] * 4 + [-1.0] * 4:  # into each other, then stop
+        t.step(np.array([(f, 0.0)] * 2), np.array([True]), np.array([False]))
     diag, events = t.diagnostics(), t.vehicle_contact_events()
     assert hit and len(events) == diag["vehicle_contacts"] >= 1
     assert diag["peak_accel_no_collision_mps2"] == pytest.approx(max(own), rel=1e-12)
     assert max(e.peak_accel_mps2 for e in events) == pytest.approx(max(hit), rel=1e-12)
-    assert diag["peak_accel_mps2"] == pytest.approx(max(own + hit), rel=1e-12)
-    assert max(own) < max(hit)
+    assert diag["peak_accel_mps2"] == pytest.approx(max(own + hit + rebound), rel=1e-12)
+    # the rebound's steps (fenders apart, tyres and suspension returning the impulse) count for the
+    # collision: here one of them is harder than any of the vehicles' own steps
+    assert len(rebound) >= 50 and max(own) < max(rebound) < max(hit)
     t.close()
 
 

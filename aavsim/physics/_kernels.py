@@ -460,7 +460,7 @@ def _py_min(a: float, b: float) -> float:  # pragma: no cover - compiled
 P_V0, P_AFF, P_VMAX, P_STEER_MAX, P_RATE, P_THETA0, P_DELTA_DIRECT, P_WET, P_MAY_HOLD = range(9)
 #: Entries of the gains vector (``Controller.kernel_gains``).
 (G_KP, G_KI, G_LIM, G_HEADING, G_VMIN, G_DIRECT, G_BRAKE_V, G_YAW_K, G_MAX_YAW, G_MU, G_SLIP,
- G_RADIUS, G_LENGTH, G_HALF_TRACK, G_K_JET, G_DIFFERENTIAL) = range(16)
+ G_RADIUS, G_LENGTH, G_HALF_TRACK, G_K_JET, G_DIFFERENTIAL, G_BRAKE_DECEL, G_STOP_V) = range(18)
 #: Columns of the per-vehicle constants (``MujocoTruth``): weight (N), hull linear and quadratic
 #: surge drag, mass, feed-forward mass on land and afloat (kg), brake torque (N·m).
 V_WEIGHT, V_LIN, V_QUAD, V_MASS, V_MASS_LAND, V_MASS_WATER, V_BRAKE = range(7)
@@ -511,6 +511,18 @@ def _force(p: FloatArray, g: FloatArray, vc: FloatArray, integral: FloatArray, i
     integral[i] = x
     m_eff = vc[V_MASS_WATER] if p[P_WET] != 0.0 else vc[V_MASS_LAND]
     return m_eff * a_ff + m * g[G_KP] * err + x + resist, False
+
+
+@njit(cache=True, nogil=True)
+def _brake(p: FloatArray, g: FloatArray, vc: FloatArray, v: float, resist: float
+           ) -> float:  # pragma: no cover - compiled
+    """Brake torque capacity per wheel while holding (``Controller._brake``)."""
+    full = vc[V_BRAKE]
+    if abs(v) < g[G_STOP_V]:
+        return full
+    push = -resist if v >= 0.0 else resist
+    force = vc[V_MASS_LAND] * _py_max(-p[P_AFF], g[G_BRAKE_DECEL]) + push
+    return _py_min(_py_max(force * g[G_RADIUS] / 4.0, 0.0), full)
 
 
 @njit(cache=True, nogil=True)
@@ -582,8 +594,9 @@ def control_update(xmat: FloatArray, qvel: FloatArray, site_xpos: FloatArray, ct
         for j in range(n_steer + n_drive + n_thrust):
             x, lo, hi = row[j], bounds[i, j, 0], bounds[i, j, 1]
             ctrl[ctrl_ids[i, j]] = lo if x < lo else hi if x > hi else x
+        brake = _brake(p, g, vc, v, resist) if holding else 0.0
         for j in range(n_brake):
-            frictionloss[brake_ids[i, j]] = vc[V_BRAKE] if holding else 0.0
+            frictionloss[brake_ids[i, j]] = brake
 
 
 @njit(cache=True, nogil=True)
@@ -619,13 +632,18 @@ def _accel_peak(qacc: FloatArray, lin: NDArray[np.int64]) -> float:  # pragma: n
 
 @njit(cache=True, nogil=True)
 def step_peaks(efc_force: FloatArray, nefc: int, ncon: int, qacc: FloatArray, lin: NDArray[np.int64],
-               peaks: FloatArray) -> int:  # pragma: no cover - compiled
+               settle: NDArray[np.int64], peaks: FloatArray) -> int:  # pragma: no cover - compiled
     """The per-step peak read (elliptic cones). Updates the chassis acceleration peak
-    ``peaks[1]`` (|a|, m/s²) and ``peaks[2]`` (its square) in place. Returns bit 0 set when
+    ``peaks[1]`` (|a|, m/s²) and ``peaks[2]`` (its square) of the vehicles ``lin`` and the
+    rebound peak ``peaks[3]`` (|a|²) of the vehicles ``settle`` in place. Returns bit 0 set when
     they changed, bit 1 set when the largest constraint force passes the contact-force peak
     ``peaks[0]`` (it bounds every contact's normal force, the first row of the contact's
     constraint), so that the caller reads the contacts."""
     flags = 0
+    if settle.shape[0]:
+        s2 = _accel_peak(qacc, settle)
+        if s2 > peaks[3]:
+            peaks[3] = s2
     if lin.shape[0]:
         a2 = _accel_peak(qacc, lin)
         if a2 > peaks[2]:
@@ -688,7 +706,7 @@ def _i32_ptr(typingctx: object, addr: types.Integer) -> object:  # pragma: no co
 
 @njit(cache=True, nogil=True)  # as the bindings' mj_step: other threads run meanwhile
 def steps_with_peaks(addr: NDArray[np.int64], n: int, read_last: bool, qacc: FloatArray,
-                     lin: NDArray[np.int64], peaks: FloatArray, near: bool,
+                     lin: NDArray[np.int64], settle: NDArray[np.int64], peaks: FloatArray, near: bool,
                      fender_of: NDArray[np.int64], planes: tuple[FloatArray, FloatArray, FloatArray,
                                                                  NDArray[np.int64], FloatArray, float,
                                                                  FloatArray, FloatArray]
@@ -718,7 +736,7 @@ def steps_with_peaks(addr: NDArray[np.int64], n: int, read_last: bool, qacc: Flo
                 return k + 1, flags | 4
         nefc = _load_i32(d + addr[4])
         efc = carray(_f64_ptr(_load_ptr(d + addr[5])), (nefc,))
-        f = step_peaks(efc, nefc, ncon, qacc, lin, peaks)
+        f = step_peaks(efc, nefc, ncon, qacc, lin, settle, peaks)
         flags |= f
         if f & 2:
             return k + 1, flags
@@ -729,13 +747,14 @@ def steps_with_peaks(addr: NDArray[np.int64], n: int, read_last: bool, qacc: Flo
 #: at most one contact (contiguous): one explicit signature serves both, without a second
 #: compilation.
 _CONTACT_LOADS_SIG = ("Tuple((int64, boolean))(float64[::1], int32[:], int32[:, :], int64, int64[::1], "
-                      "float64[::1], float64[::1], int64[:, ::1], float64[::1])")
+                      "float64[::1], float64[::1], int64[:, ::1], int64[:, ::1], float64[::1])")
 
 
 @njit(_CONTACT_LOADS_SIG, cache=True, nogil=True)
 def contact_loads(efc_force: FloatArray, efc_address: NDArray[np.int32], geom: NDArray[np.int32],
                   ncon: int, slot: NDArray[np.int64], loads: FloatArray, qacc: FloatArray,
-                  lin: NDArray[np.int64], peaks: FloatArray) -> tuple[int, bool]:  # pragma: no cover
+                  lin: NDArray[np.int64], settle: NDArray[np.int64], peaks: FloatArray
+                  ) -> tuple[int, bool]:  # pragma: no cover
     """The per-update read (elliptic cones): every wheel's summed contact normal load into
     ``loads`` (flat, slot 4·i + w, summed in contact order) and the peaks updated in place
     (``peaks[0]`` contact force, ``peaks[1]`` |a| and ``peaks[2]`` = ``peaks[1]²``, as
@@ -755,6 +774,10 @@ def contact_loads(efc_force: FloatArray, efc_address: NDArray[np.int32], geom: N
         peaks[0] = top
         new = best
     changed = False
+    if settle.shape[0]:
+        s2 = _accel_peak(qacc, settle)
+        if s2 > peaks[3]:
+            peaks[3] = s2
     if lin.shape[0]:
         a = math.sqrt(_accel_peak(qacc, lin))
         if a > peaks[1]:

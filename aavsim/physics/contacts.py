@@ -6,10 +6,14 @@ A chassis acceleration is attributed to a collision when it is read in a physics
 that vehicle's fender touches another vehicle's: the force that accelerates it is then the
 collision's. Such steps go to the event's ``peak_accel_mps2`` (:class:`VehicleContactEvent`);
 every other step to ``peak_accel_no_collision_mps2``, the vehicle's own dynamics (terrain, water,
-drive, brake), which is where a contact artefact would show. ``peak_accel_mps2`` is the larger of
-the two. The vehicle–vehicle contacts are read only while :meth:`ContactMonitor._vehicles_near`
-says two vehicles may touch, and the accelerations in Python only in the steps in which some do;
-every other step takes the compiled reads.
+drive, brake), which is where a contact artefact would show. A collision's rebound is the
+collision's too: for :data:`SETTLE_S` after a vehicle's fender last touched another's (until the
+end of the control update in which that time has passed), its steps count neither as a contact
+step nor as its own dynamics but as the collision's settling (the fenders have let go; the tyres
+and suspension still return the impulse). ``peak_accel_mps2`` is the largest of the three. The
+vehicle–vehicle contacts are read only while :meth:`ContactMonitor._vehicles_near` says two
+vehicles may touch, and the accelerations in Python only in the steps in which some do; every
+other step takes the compiled reads.
 
 The normal force of contact ``i`` comes from the constraint forces ``efc_force`` of its rows: with
 the pyramidal friction cone (MuJoCo's default) the normal force is the sum of the contact's
@@ -37,6 +41,10 @@ FloatArray = NDArray[np.float64]
 
 #: Two vehicles' contacts less than this apart (s) are one contact event.
 CONTACT_EVENT_GAP_S = 1.0
+#: A vehicle's steps for this long after its fender last touched another vehicle's are the
+#: collision's rebound (s), not its own dynamics (measured: rebound peaks 0.14–0.36 s after the
+#: last touch, at 2–3 g).
+SETTLE_S = 0.5
 #: Slack added to the vehicles' reach when deciding whether two of them may touch within the
 #: next control update (m).
 NEAR_SLACK_M = 1.0
@@ -91,15 +99,13 @@ class ContactMonitor:
         self._lin = np.array([[v.dof_adr + k for k in range(3)] for v in vehicles],
                              dtype=np.int64).reshape(-1, 3)
         self._lin_flat = self._lin.ravel()
-        self._acc_flat = np.zeros(3 * n)
-        self._acc_buf = self._acc_flat.reshape(n, 3)  # a view: np.take writes the flat array
         self.wheel_loads_n = np.zeros((n, 4))
         self._init_vehicle_contacts(vehicles)
         self._vel_prev: list[float] = [0.0] * (3 * n)
         #: The compiled reads (:meth:`sample_compiled`, :meth:`sample_peaks_compiled`): the peaks
         #: mirrored in an array (force, |a|, |a|²) the kernels update, and views captured once.
-        self._peaks = np.zeros(3)
-        self._lin_c = np.ascontiguousarray(self._lin)
+        #: (force, |a|, |a|², the rebound's |a|²): the last is the settling vehicles' peak.
+        self._peaks = np.zeros(4)
         self._no_lin = np.zeros((0, 3), dtype=np.int64)  # the kernels' acceleration read skipped
         self._qacc, self._qvel, self._xpos = data.qacc, data.qvel, data.xpos
         self._vel_prev_a = np.zeros(3 * n)
@@ -142,6 +148,42 @@ class ContactMonitor:
         self._vel_prev_a[:] = self._vel_prev
         self._window[:] = 0.0
         self._peaks[:] = 0.0
+        self._touch_t = [-math.inf] * self._n_veh
+        self._set_settling(())
+
+    def _set_settling(self, vehicles: Sequence[int]) -> None:
+        """The vehicles in a collision's rebound (:data:`SETTLE_S`): their accelerations go to the
+        rebound peak, the others' to their own dynamics. The index arrays of both are rebuilt
+        here (rarely: when a vehicle touches another or its rebound ends)."""
+        self._settling = tuple(sorted(vehicles))
+        own = [i for i in range(self._n_veh) if i not in self._settling]
+        self._own_c = np.ascontiguousarray(self._lin[own]).reshape(-1, 3)
+        self._own_flat = self._own_c.ravel()
+        self._acc_flat = np.zeros(self._own_flat.size)
+        self._acc_buf = self._acc_flat.reshape(-1, 3)  # a view: np.take writes the flat array
+        self._settle_lin = np.ascontiguousarray(self._lin[list(self._settling)]).reshape(-1, 3)
+
+    def _rebound(self, a2: FloatArray) -> None:
+        """The settling vehicles' squared accelerations ``a2`` into the rebound peak."""
+        if a2.size:
+            top = float(a2.max())
+            if top > self._peaks[3]:
+                self._peaks[3] = top
+
+    def _rebound_read(self) -> None:
+        """The settling vehicles' accelerations of the last step into the rebound peak."""
+        if self._settling:
+            acc = self.data.qacc[self._settle_lin]
+            self._rebound((acc * acc).sum(axis=1))
+
+    def _end_rebounds(self) -> None:
+        """Once per control update: the vehicles whose rebound has ended rejoin their own
+        dynamics."""
+        if self._settling:
+            t = float(self.data.time)
+            keep = [i for i in self._settling if t - self._touch_t[i] <= SETTLE_S]
+            if len(keep) < len(self._settling):
+                self._set_settling(keep)
 
     def normal_forces(self) -> FloatArray:
         """(ncon,) normal force of every active contact (N)."""
@@ -182,11 +224,13 @@ class ContactMonitor:
         touching = self._sample_vehicle_contacts() if self._near else _NO_EVENTS
         if touching:
             self._sample_touching(touching)
-        elif self._lin.size:
-            acc = d.qacc[self._lin]
-            a = float(np.sqrt((acc * acc).sum(axis=1)).max())
-            if a > self.peak_accel_mps2:
-                self.peak_accel_mps2, self._peak_a2 = a, a * a
+        else:
+            if self._own_c.size:
+                acc = d.qacc[self._own_c]
+                a = float(np.sqrt((acc * acc).sum(axis=1)).max())
+                if a > self.peak_accel_mps2:
+                    self.peak_accel_mps2, self._peak_a2 = a, a * a
+            self._rebound_read()
         self.after_update()
 
     def sample_peaks(self) -> None:
@@ -209,9 +253,12 @@ class ContactMonitor:
         touching = self._sample_vehicle_contacts() if self._near else _NO_EVENTS
         if touching:
             self._sample_touching(touching)
-        elif self._lin_flat.size:
+        else:
+            self._rebound_read()
+            if not self._own_flat.size:
+                return
             acc = self._acc_flat
-            np.take(d.qacc, self._lin_flat, out=acc)
+            np.take(d.qacc, self._own_flat, out=acc)
             # The sum over all vehicles bounds each one's |a|²: most steps stop here.
             if acc.dot(acc) > self._peak_a2:
                 a2 = float((self._acc_buf * self._acc_buf).sum(axis=1).max())
@@ -228,6 +275,7 @@ class ContactMonitor:
             self._sample_window()
         if self._vv:
             self._near = self._vehicles_near()
+        self._end_rebounds()
 
     def _sample_touching(self, touching: tuple[VehicleContactEvent, ...]) -> None:
         """The acceleration read of a step in which vehicles touch (``touching``: the events of
@@ -245,6 +293,9 @@ class ContactMonitor:
             self.peak_collision_accel_mps2 = max(self.peak_collision_accel_mps2, a)
         for event in touching:
             a2[list(event.vehicles)] = 0.0
+        if self._settling:  # the others in a rebound
+            self._rebound(a2[list(self._settling)])
+            a2[list(self._settling)] = 0.0
         top = float(a2.max())
         if top > self._peak_a2:
             self._peak_a2 = top
@@ -312,9 +363,13 @@ class ContactMonitor:
                 self.vehicle_contacts += 1
                 self._event_of[key] = self._new_event(t, divmod(key, self._n_veh))
             self._last_touch[key] = t
+            self._touch_t[key // self._n_veh] = self._touch_t[key % self._n_veh] = t
             event = self._event_of[key]
             event.peak_force_n = max(event.peak_force_n, float(force[key]))
             events.append(event)
+        touched = {i for e in events for i in e.vehicles}
+        if not touched <= set(self._settling):
+            self._set_settling(sorted(touched.union(self._settling)))
         return tuple(events)
 
     def _touching_compiled(self) -> tuple[VehicleContactEvent, ...]:
@@ -346,7 +401,8 @@ class ContactMonitor:
         touching = self._touching_compiled() if self._near else _NO_EVENTS
         k, accel = _kernels.contact_loads(d.efc_force, con.efc_address, con.geom, d.ncon, self._slot,
                                           self._loads_flat, self._qacc,
-                                          self._no_lin if touching else self._lin_c, self._peaks)
+                                          self._no_lin if touching else self._own_c,
+                                          self._no_lin if touching else self._settle_lin, self._peaks)
         if k >= 0:
             self.peak_force_n = float(self._peaks[0])
             self.peak_body = self._body_name(int(con.geom[k, 0]), int(con.geom[k, 1]))
@@ -365,6 +421,7 @@ class ContactMonitor:
         self.peak_window_accel_mps2 = float(self._window[0])
         if self._vv:
             self._near = near
+        self._end_rebounds()
 
     def sample_peaks_compiled(self) -> None:
         """:meth:`sample_peaks` by one compiled call (:func:`aavsim.physics._kernels.step_peaks`;
@@ -388,8 +445,9 @@ class ContactMonitor:
         or ``no_wheel_planes``)."""
         done = 0
         while done < n:
-            k, flags = _kernels.steps_with_peaks(addresses, n - done, read_last, self._qacc, self._lin_c,
-                                                 self._peaks, self._near, self._fender_of, planes)
+            k, flags = _kernels.steps_with_peaks(addresses, n - done, read_last, self._qacc, self._own_c,
+                                                 self._settle_lin, self._peaks, self._near, self._fender_of,
+                                                 planes)
             done += k
             self._after_compiled_peaks(flags)
             if flags & 4:  # fenders touch (the loop tested it): this step's reads
@@ -400,7 +458,8 @@ class ContactMonitor:
         their chassis' accelerations go to :meth:`_sample_touching`, not to the kernel's peak."""
         d = self.data
         flags = _kernels.step_peaks(d.efc_force, d.nefc, d.ncon, self._qacc,
-                                    self._no_lin if touching else self._lin_c, self._peaks)
+                                    self._no_lin if touching else self._own_c,
+                                    self._no_lin if touching else self._settle_lin, self._peaks)
         self._after_compiled_peaks(flags)
         if touching:
             self._sample_touching(touching)
@@ -437,7 +496,8 @@ class ContactMonitor:
         warnings = {mujoco.mjtWarning(i).name: int(w.number)
                     for i, w in enumerate(self.data.warning) if w.number}
         return {"peak_contact_force_N": self.peak_force_n, "peak_contact_body": self.peak_body,
-                "peak_accel_mps2": max(self.peak_accel_mps2, self.peak_collision_accel_mps2),
+                "peak_accel_mps2": max(self.peak_accel_mps2, self.peak_collision_accel_mps2,
+                                       math.sqrt(float(self._peaks[3]))),
                 "peak_accel_no_collision_mps2": self.peak_accel_mps2,
                 "peak_accel_window_mps2": self.peak_window_accel_mps2,
                 "accel_window_s": self.update_interval_s,

@@ -101,6 +101,12 @@ class ControllerGains:
             (or behind, braking) the vehicle's speed by more than this.
         brake_mu: brake torque capacity per wheel ``brake_mu · m g r / 4`` (the tyre's grip at
             its static share of the weight): a bounded dry-friction torque on the spin joint.
+        brake_decel_mps2: the least deceleration the brakes apply while the vehicle still moves
+            (the commanded deceleration when it is larger): the brake torque tracks the command
+            instead of clamping at full capacity.
+        stop_speed_mps: below this speed the vehicle is stopped and the brakes hold it with their
+            full capacity (raising the capacity of a dry friction that already sticks moves
+            nothing).
     """
 
     speed_kp_per_s: float = spec(2.0, lo=0.0)
@@ -115,6 +121,8 @@ class ControllerGains:
     traction_mu: float = spec(TYRE_GROUND_MU, lo=0.0, hi=2.0)
     slip_limit_mps: float = spec(0.5, lo=0.0, lo_open=True)
     brake_mu: float = spec(TYRE_GROUND_MU, lo=0.0, hi=2.0)
+    brake_decel_mps2: float = spec(1.0, lo=0.0)
+    stop_speed_mps: float = spec(0.005, lo=0.0)
 
     def __post_init__(self) -> None:
         if self.steer_mode not in STEER_MODES:  # direct construction bypasses build_options
@@ -332,7 +340,8 @@ class Controller:
                           g.min_speed_mps, float(g.steer_mode == "direct"), g.brake_speed_mps,
                           g.yaw_thrust_n_per_radps, g.max_yaw_thrust_n, g.traction_mu, g.slip_limit_mps,
                           self.act.wheel_radius_m, self._L, 0.5 * self._W, k_jet,
-                          float(g.steer_mode != "direct" and n_thrust == 2)])
+                          float(g.steer_mode != "direct" and n_thrust == 2), g.brake_decel_mps2,
+                          g.stop_speed_mps])
         width = n_steer + n_drive + n_thrust
         ids = self._ctrl_ids.reshape(n, width) if n else np.zeros((0, width), dtype=np.int64)
         bounds = np.array(self._bounds, dtype=float).reshape(n, width, 2)
@@ -383,7 +392,7 @@ class Controller:
             row += [(base - diff) * wheel.jet_left, (base + diff) * wheel.jet_right][:n_thrust]
             for x, (lo, hi) in zip(row, self._bounds[i], strict=True):
                 vals.append(lo if x < lo else hi if x > hi else x)
-            brakes += [self._brake_nm[i] if holding else 0.0] * self._widths[3]
+            brakes += [self._brake(i, v, resists[i]) if holding else 0.0] * self._widths[3]
         ctrl[self._ctrl_ids] = vals
         if self._frictionloss is not None and self._brake_ids.size:
             self._frictionloss[self._brake_ids] = brakes
@@ -405,6 +414,19 @@ class Controller:
         self._integral[i] = integral = min(max(self._integral[i] + ki_dt * m * err, -lim), lim)
         m_eff = self._mass_water[i] if wet else self._mass_land[i]
         return m_eff * a_ff + m * g.speed_kp_per_s * err + integral + resist, False
+
+    def _brake(self, i: int, v: float, resist: float) -> float:
+        """Brake torque capacity per wheel of vehicle ``i`` while the brakes hold it: the full
+        capacity once stopped (|v| below ``stop_speed_mps``); while it still moves, the torque
+        that decelerates it at the commanded rate (at least ``brake_decel_mps2``) against the
+        known resistance ``resist``, within the full capacity."""
+        g = self.gains
+        full = self._brake_nm[i]
+        if abs(v) < g.stop_speed_mps:
+            return full
+        push = -resist if v >= 0.0 else resist
+        force = self._mass_land[i] * max(-self._period[i][1], g.brake_decel_mps2) + push
+        return min(max(force * self.act.wheel_radius_m / 4.0, 0.0), full)
 
     def _steer(self, i: int, t_s: float, v: float, heading: float) -> tuple[float, float]:
         """Bicycle steering angle δ and commanded turn rate of vehicle ``i``."""
