@@ -448,3 +448,75 @@ def test_the_compiled_update_average_acceleration_equals_the_python_reads_bit_fo
                               np.zeros((0, 2), dtype=np.int64), c._reach_m)
         assert c.peak_window_accel_mps2 == window[0]
     t.close()
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_driven_wheel_that_loses_its_contact_within_an_update_gets_no_drive_torque(
+        monkeypatch: pytest.MonkeyPatch, compiled: bool) -> None:
+    # Across the river and up the far bank the front wheels touch the bed on and off: the torque
+    # set at an update while a wheel was loaded must not drive it in the air for the rest of the
+    # update (it spun them up to 5-6 m/s at a vehicle speed of 2.4 m/s).
+    monkeypatch.setattr(MujocoTruth, "compiled", compiled)
+    applied: list[tuple[bool, float]] = []  # (the wheel touched nothing after the last step, its torque now)
+    bare = [False, False]
+    steps = [0]
+
+    class Spy:
+        def __getattr__(self, name: str) -> object:
+            return getattr(mujoco, name)
+
+        @staticmethod
+        def mj_step(m: object, d: mujoco.MjData, nstep: int = 1) -> None:
+            for _ in range(nstep):
+                first = steps[0] % hold == 0  # the update has just written the torques
+                for w in range(2):
+                    applied.append((bare[w] and not first, float(d.ctrl[drive[w]])))
+                mujoco.mj_step(m, d)
+                steps[0] += 1
+                geoms = set(d.contact.geom[:d.ncon].ravel().tolist())
+                bare[:] = [g not in geoms for g in wheels]
+
+    import mujoco
+
+    from aavsim.physics import mujoco_truth
+
+    monkeypatch.setattr(mujoco_truth, "mujoco", Spy())
+    monkeypatch.setattr(MujocoTruth, "raw_steps", False)
+    t = MujocoTruth(_small(vehicles=[{"p_m": -30.0, "q_m": 0.0, "heading_rad": 0.0}]), np.random.default_rng(0),
+                    timestep_s=0.02)
+    hold = t.control_substeps
+    h = t.arena.vehicles[0]
+    drive, wheels = list(h.drive_actuators), list(h.wheel_geoms[:2])
+    for _ in range(40):
+        t.step(np.array([(1.0, 0.0)]), np.array([True]), np.array([False]))
+        if t.vehicle_states()[0, 0] > 28.0:
+            break
+    assert t.vehicle_states()[0, 0] > 28.0  # across and up the far bank
+    lifted = [tau for bare_now, tau in applied if bare_now]
+    assert lifted and max(map(abs, lifted)) == 0.0
+    assert max(abs(tau) for _, tau in applied) > 100.0  # while loaded, the wheels drive
+    t.close()
+
+
+def test_the_compiled_drive_cut_equals_the_python_one() -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0))
+    h = t.arena.vehicles[0]
+    drive = list(h.drive_actuators)
+    for lift_m, expect in ((0.0, [300.0, -200.0]), (2.0, [0.0, 0.0])):
+        out = []
+        for compiled in (True, False):
+            t._fast = compiled
+            t.data.qpos[h.dof_adr + 2] += lift_m
+            mujoco_forward(t)
+            t.data.ctrl[drive] = [300.0, -200.0]
+            t._cut_unloaded(t.data)
+            out.append(t.data.ctrl[drive].tolist())
+            t.data.qpos[h.dof_adr + 2] -= lift_m
+        assert out == [expect, expect]
+    t.close()
+
+
+def mujoco_forward(t: MujocoTruth) -> None:
+    import mujoco
+
+    mujoco.mj_forward(t.model, t.data)

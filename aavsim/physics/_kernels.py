@@ -704,12 +704,36 @@ def _i32_ptr(typingctx: object, addr: types.Integer) -> object:  # pragma: no co
     return types.CPointer(types.int32)(types.intp), codegen
 
 
+@njit("void(int32[:, :], int64, int64[::1], float64[::1], int64[:, ::1], int64[::1])", cache=True, nogil=True)
+def cut_unloaded_drive(geom: NDArray[np.int32], ncon: int, slot: NDArray[np.int64], ctrl: FloatArray,
+                       drive: NDArray[np.int64], loaded: NDArray[np.int64]) -> None:  # pragma: no cover
+    """After a physics step: the drive torque of every driven wheel that touches nothing (none of
+    the first ``ncon`` contacts has its geom, ``slot[g]`` its wheel slot) set to 0 in ``ctrl``
+    until the next control update writes it (``drive`` rows: wheel slot, drive actuator;
+    ``loaded``: scratch, one per slot). Nothing to do while no driven wheel has a torque."""
+    on = False
+    for k in range(drive.shape[0]):
+        if ctrl[drive[k, 1]] != 0.0:
+            on = True
+    if not on:
+        return
+    loaded[:] = 0
+    for i in range(ncon):
+        s = max(slot[geom[i, 0]], slot[geom[i, 1]])
+        if s >= 0:
+            loaded[s] = 1
+    for k in range(drive.shape[0]):
+        if loaded[drive[k, 0]] == 0:
+            ctrl[drive[k, 1]] = 0.0
+
+
 @njit(cache=True, nogil=True)  # as the bindings' mj_step: other threads run meanwhile
 def steps_with_peaks(addr: NDArray[np.int64], n: int, read_last: bool, qacc: FloatArray,
                      lin: NDArray[np.int64], settle: NDArray[np.int64], peaks: FloatArray, near: bool,
                      fender_of: NDArray[np.int64], planes: tuple[FloatArray, FloatArray, FloatArray,
                                                                  NDArray[np.int64], FloatArray, float,
-                                                                 FloatArray, FloatArray]
+                                                                 FloatArray, FloatArray],
+                     cut: tuple[FloatArray, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]
                      ) -> tuple[int, int]:  # pragma: no cover - compiled
     """Up to ``n`` physics steps by the C ``mj_step``, each followed by :func:`step_peaks` (but the
     ``n``-th when not ``read_last``), as the MuJoCo world's Python loop does them
@@ -719,19 +743,23 @@ def steps_with_peaks(addr: NDArray[np.int64], n: int, read_last: bool, qacc: Flo
     two vehicles are ``near``, after a step with touching fenders (:func:`fenders_touch`, bit 2;
     its peaks not read: the caller reads that step as the Python loop does). Returns (steps
     made, the flags or-ed over them). ``planes``: the arguments of :func:`wheel_planes`, which
-    places the wheels' ground planes before every step when its ``wp`` has rows."""
+    places the wheels' ground planes before every step when its ``wp`` has rows; ``cut``: those of
+    :func:`cut_unloaded_drive` (ctrl, slot, drive, loaded), made after every step."""
     fn, m, d = addr[0], addr[1], addr[2]
     flags = 0
     qpos, mocap_pos, mocap_quat, wp, offsets, radius, z, grid_geom = planes
+    ctrl, slot, drive, loaded = cut
     for k in range(n):
         if wp.shape[0]:
             wheel_planes(qpos, mocap_pos, mocap_quat, wp, offsets, radius, z, grid_geom)
         _call_mj_step(fn, m, d)
+        ncon = _load_i32(d + addr[3])
+        geom = carray(_i32_ptr(_load_ptr(d + addr[6]) + addr[7]), (ncon, addr[8] // 4))
+        if drive.shape[0]:
+            cut_unloaded_drive(geom, ncon, slot, ctrl, drive, loaded)
         if k == n - 1 and not read_last:
             return n, flags
-        ncon = _load_i32(d + addr[3])
         if near and ncon:
-            geom = carray(_i32_ptr(_load_ptr(d + addr[6]) + addr[7]), (ncon, addr[8] // 4))
             if fenders_touch(geom, ncon, fender_of):
                 return k + 1, flags | 4
         nefc = _load_i32(d + addr[4])

@@ -434,7 +434,7 @@ class ContactMonitor:
         self._step_peaks_with(self._touching_compiled() if self._near else _NO_EVENTS)
 
     def steps_compiled(self, addresses: NDArray[np.int64], n: int, read_last: bool,
-                       planes: tuple[Any, ...]) -> None:
+                       planes: tuple[Any, ...], cut: tuple[Any, ...]) -> None:
         """``n`` physics steps and the reads of :meth:`sample_peaks_compiled` after each (but the
         ``n``-th when not ``read_last``) by the compiled loop over the C ``mj_step``
         (:func:`aavsim.physics._kernels.steps_with_peaks`, ``addresses`` from
@@ -442,12 +442,13 @@ class ContactMonitor:
         here for a step whose contacts must be read in Python (a new contact-force peak, or
         fenders touching while two vehicles are near) and resumes after it. ``planes``: the
         wheels' ground planes placed before every step (``aavsim.physics.arena.WheelPlanes.args``,
-        or ``no_wheel_planes``)."""
+        or ``no_wheel_planes``); ``cut``: the arguments (ctrl, slot, drive, loaded) of
+        :func:`aavsim.physics._kernels.cut_unloaded_drive`, made after every step."""
         done = 0
         while done < n:
             k, flags = _kernels.steps_with_peaks(addresses, n - done, read_last, self._qacc, self._own_c,
                                                  self._settle_lin, self._peaks, self._near, self._fender_of,
-                                                 planes)
+                                                 planes, cut)
             done += k
             self._after_compiled_peaks(flags)
             if flags & 4:  # fenders touch (the loop tested it): this step's reads

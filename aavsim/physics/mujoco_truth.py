@@ -335,6 +335,11 @@ class MujocoTruth:
         self._jet_sites = np.array([v.jet_sites for v in self._veh], dtype=np.int64).reshape(-1, 2)
         self._spin_dofs = np.array([[self.model.jnt_dofadr[j] for j in v.wheel_joints[:2]]
                                     for v in self._veh], dtype=np.int64).reshape(-1, 2)
+        # The driven (front) wheels' slots 4·i + w and drive actuators: a wheel that touches nothing
+        # after a physics step loses its drive torque until the next update (:meth:`_cut_unloaded`).
+        drive = [[4 * i + w, int(a)] for i, v in enumerate(self._veh) for w, a in enumerate(v.drive_actuators[:2])]
+        self._drive_cut = np.array(drive, dtype=np.int64).reshape(-1, 2)
+        self._cut_args = (d.ctrl, self._contacts._slot, self._drive_cut, np.zeros(4 * self._nv + 1, dtype=np.int64))
         # Added mass into the free joints' armature: world x, y, z and the body-frame yaw dof.
         six = np.vstack([self._veh_dof6, dofs(self._vic, 6)])
         self._arm_dofs = six[:, [0, 1, 2, 5]].ravel()
@@ -539,13 +544,11 @@ class MujocoTruth:
     def _steps(self, m: Any, d: Any, n: int, every: bool, last: bool) -> None:
         """``n`` physics steps, the peaks sampled after each one when ``every`` (but the hold's
         ``last`` step, which :meth:`ContactMonitor.sample` reads after it); with wheel planes
-        (``terrain_collision="wheel_planes"``) those placed before every step."""
+        (``terrain_collision="wheel_planes"``) those placed before every step; after every step
+        the drive torque of a driven wheel that lost its contact cut (:meth:`_cut_unloaded`)."""
         planes = self._planes
-        if not every and planes is None:
-            mujoco.mj_step(m, d, n)
-            return
         if every and self._raw is not None:
-            self._contacts.steps_compiled(self._raw, n, not last, self._plane_args)
+            self._contacts.steps_compiled(self._raw, n, not last, self._plane_args, self._cut_args)
             return
         step = mujoco.mj_step
         peaks = self._contacts.sample_peaks_compiled if self._fast else self._contacts.sample_peaks
@@ -553,8 +556,23 @@ class MujocoTruth:
             if planes is not None:
                 planes.place(d)
             step(m, d)
+            self._cut_unloaded(d)
             if every and (k < n - 1 or not last):
                 peaks()
+
+    def _cut_unloaded(self, d: Any) -> None:
+        """The drive torque of every driven wheel that touches nothing after this physics step set
+        to 0 until the next control update: the torque set while it was loaded does not spin it
+        up in the air (compiled: :func:`aavsim.physics._kernels.cut_unloaded_drive`, the same)."""
+        ctrl, slot, drive, loaded = self._cut_args
+        if self._fast:
+            _kernels.cut_unloaded_drive(d.contact.geom, d.ncon, slot, ctrl, drive, loaded)
+            return
+        if not drive.size or not ctrl[drive[:, 1]].any():
+            return
+        geom = d.contact.geom[:d.ncon]
+        touching = np.maximum(slot[geom[:, 0]], slot[geom[:, 1]]) if geom.size else np.zeros(0, dtype=np.int64)
+        ctrl[drive[~np.isin(drive[:, 0], touching), 1]] = 0.0
 
     def _begin_period(self, controls: FloatArray, active: BoolArray, sunk: BoolArray) -> None:
         """Park newly removed victims, set the sinking victims' buoyancy loss, draw the victims'
