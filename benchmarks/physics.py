@@ -6,6 +6,7 @@ Usage::
     python benchmarks/physics.py validate
     python benchmarks/physics.py episodes    [--seeds 0 1 2] [--planners greedy nbo] [--scenarios I II III]
     python benchmarks/physics.py sanity      [--seeds 0 … 9] [--planners greedy nbo] [--timesteps 0.004 0.01 0.02]
+                                             [--scenarios I II III spare four four_spare]
     python benchmarks/physics.py endtoend    [--seeds 0 1 2] [--planners greedy nbo] [--scenarios I II III]
     python benchmarks/physics.py build       [--repeats 5] [--scenarios I II III]
     python benchmarks/physics.py collisions  --scenarios III --planners greedy --seeds 6 --timesteps 0.004
@@ -25,7 +26,9 @@ time spent in our force code (water), the controller, and ``mj_step``; the faste
 measured against its analytic value. ``episodes`` runs full episodes at mujoco fidelity and
 reports the average rescue time per scenario and planner.
 
-``sanity`` runs every episode of the given scenarios × planners × seeds at each timestep and
+``sanity`` runs every episode of the given scenarios × planners × seeds at each timestep (by
+default :data:`SANITY_SCENARIOS`: I–III, more vehicles than victims with three and with four
+vehicles, and four vehicles on three victims, where vehicle–vehicle contacts are most frequent) and
 checks the physics diagnostics against the validation limits (every contact force ≤ 3× the
 vehicle's weight, chassis ≤ 2 g in any physics step, no MuJoCo warning), and reports beside them
 the chassis acceleration outside collisions (the steps in which that vehicle touches no other:
@@ -638,6 +641,9 @@ def collisions(scenarios: list[str], planners: list[str], seeds: list[int], time
     return "\n".join(out) + "\n"
 
 
+#: The scenarios ``sanity`` runs by default: the shipped I–III, ``spare`` (three vehicles, two
+#: victims), ``four`` (four vehicles, three victims) and ``four_spare`` (four vehicles, two victims).
+SANITY_SCENARIOS = ["I", "II", "III", "spare", "four", "four_spare"]
 #: Scenarios of the benchmarks beside the shipped ones (``--scenarios NAME`` finds
 #: ``benchmarks/scenarios/NAME.toml`` when NAME is not a built-in).
 BENCH_SCENARIOS = Path(__file__).resolve().parent / "scenarios"
@@ -864,11 +870,14 @@ def main() -> None:
     ap.add_argument("--cases", type=int, default=len(SPEED_CASES), help="speed: the first so many cases")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--planners", nargs="+", default=["greedy"])
-    ap.add_argument("--scenarios", nargs="+", default=["I", "II", "III"])
+    ap.add_argument("--scenarios", nargs="+", default=None,
+                    help="default I II III (sanity: SANITY_SCENARIOS, with three and four vehicles)")
     ap.add_argument("--max-steps", type=int, default=None)
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--no-compare", action="store_true", help="endtoend: skip the previous code's runs")
     a = ap.parse_args()
+    if a.scenarios is None:
+        a.scenarios = list(SANITY_SCENARIOS) if a.mode == "sanity" else ["I", "II", "III"]
     if a.mode == "speed":
         text = speed(a.periods, a.repeats, a.cases)
     elif a.mode == "validate":
