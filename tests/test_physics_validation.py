@@ -10,6 +10,7 @@ analytic line of sight equals the ray cast."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -145,6 +146,46 @@ def test_every_episode_of_seeds_0_to_9_stays_sane(scenario: str, planner: str, t
                           observers=[Grab()])
         assert res.status == "ok", (seed, res.reason)
         _assert_sane(truths[-1], seed=seed)
+
+
+BENCH_SCENARIOS = Path(__file__).resolve().parents[1] / "benchmarks" / "scenarios"
+
+
+@pytest.mark.parametrize("scenario", ["four", "four_spare"])
+def test_four_vehicle_episodes_with_their_collisions_stay_sane(scenario: str) -> None:
+    # Four vehicles, and more vehicles than victims: the crowded episodes where vehicle–vehicle
+    # contacts are most frequent (benchmarks/physics.py sanity runs them on more seeds and timesteps).
+    truths: list[Any] = []
+
+    class Grab(Observer):
+        def on_start(self, start: Any) -> None:
+            truths.append(start.truth)
+
+    contacts = 0
+    for seed in range(3):
+        res = run_episode(load_scenario(BENCH_SCENARIOS / f"{scenario}.toml"), "greedy", "mujoco", seed,
+                          fidelity_options={"timestep_s": 0.02, "diagnostics_every_step": True}, observers=[Grab()])
+        assert res.status == "ok", (seed, res.reason)
+        assert truths[-1].scenario.n_vehicles == 4
+        _assert_sane(truths[-1], seed=seed)
+        contacts += truths[-1].diagnostics()["vehicle_contacts"]
+    assert contacts > 0  # the check covers collisions and their rebounds
+
+
+@pytest.mark.parametrize("timestep_s", TIMESTEPS)
+def test_a_commanded_deceleration_is_tracked_without_the_brake_clamping(timestep_s: float) -> None:
+    # From 3 m/s at −1 m/s² the per-step deceleration stays near the command; the full brake
+    # (0.55 g here) engaged at 0.3 m/s read 6.2 m/s² in a step.
+    s = scenario_from_dict({"vehicles": [{"p_m": -70.0, "q_m": -300.0, "heading_rad": math.pi / 2}],
+                            "targets": [{"p_m": 0.0, "q_m": 100.0}]}, "<test>")
+    t = MujocoTruth(s, np.random.default_rng(0), timestep_s=timestep_s, diagnostics_every_step=True)
+    _step(t, (1.0, 0.0), 3)
+    assert t.vehicle_states()[0, 2] == pytest.approx(3.0, abs=0.1)
+    t._contacts.reset()  # the peaks of the stop alone
+    _step(t, (-1.0, 0.0), 5)
+    assert t.vehicle_states()[0, 2] < 0.01  # stopped, and held
+    assert t.diagnostics()["peak_accel_no_collision_mps2"] <= 1.5 * 1.0 + 0.2
+    _assert_sane(t)
 
 
 def test_free_drifting_victims_follow_the_water_with_eq_5_statistics() -> None:
