@@ -25,7 +25,10 @@ added mass, in the feed-forward term) which goes to the two front-wheel drive mo
 - drive torque only on a loaded wheel and at most ``traction_mu · N · r`` (N the wheel's
   contact load measured at the last update), and none while the wheel's surface speed ω r runs
   more than ``slip_limit_mps`` ahead of the vehicle in the direction of the torque: afloat the
-  unloaded wheels get no torque and do not spin up;
+  unloaded wheels get no torque and do not spin up; and a wheel that touches nothing after any
+  physics step of the update loses its torque until the next update (the MuJoCo world's step
+  loop, :func:`aavsim.physics._kernels.cut_unloaded_drive`): a wheel that leaves the bed within
+  the update, at a bank, does not spin up in the air either;
 - each jet's thrust times its own submersion (:class:`WheelState`, recomputed every update):
   none in air.
 
@@ -41,12 +44,22 @@ feedback still turns it towards θ_ref instead of spinning it on the slope at fu
 split into Ackermann angles for the two front wheels and clipped to the medium's steering limit
 (in water the same angle vectors the jets). In water a differential jet thrust
 ``±k_yaw (r_cmd − r)`` (left −, right +) adds a yaw moment without net thrust, so a vehicle
-can turn while slow through the water, as the kinematic model lets it. ``steer_mode="direct"``
+can turn while slow through the water, as the kinematic model lets it. Leaving the river the heading
+swings upstream while the front wheels grip the far bank and the rear still floats in the current
+(the current's yaw moment on the rear hull; about +4° in each of the two grounding periods, +7
+to +8° at the exit of the validation's crossing, ``benchmarks/results/physics.md``): the heading
+feedback corrects within the period what its gain can, and the next period starts from the
+measured heading, which the planner's kinematic model takes as its state. ``steer_mode="direct"``
 instead sets δ = −φ (the paper's φ taken literally as the wheel angle; turning radius
 L / tan φ). Every command is clipped to the actuator ``ctrlrange`` of the compiled model.
-Brakes hold a (nearly) stopped vehicle on land that is not commanded to accelerate: a bounded
-dry-friction torque ``brake_mu · m g r / 4`` on every spin joint (``dof_frictionloss``), a
-constraint and so stable at any timestep.
+Brakes hold a (nearly) stopped vehicle on land that is not commanded to accelerate (speed and
+speed reference below ``brake_speed_mps``): a bounded dry-friction torque on every spin joint
+(``dof_frictionloss``), a constraint and so stable at any timestep. While the vehicle still moves
+the torque tracks the commanded deceleration, ``(m max(−f cos φ, brake_decel_mps2) − F_res sgn v)
+r / 4`` per wheel (the known resistance helps or opposes) within the full capacity
+``brake_mu · m g r / 4`` (the tyre's grip); only once it is stopped (|v| < ``stop_speed_mps``)
+do the brakes take their full capacity to hold it, on any slope. Above ``brake_speed_mps`` the
+PI loop decelerates it with the drive torque, within the traction limit.
 
 :meth:`Controller.set_command` (once per period) is numpy; :meth:`Controller.update` (every
 control update) runs per vehicle in plain Python floats and writes all actuators with one indexed
