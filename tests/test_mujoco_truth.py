@@ -520,3 +520,29 @@ def mujoco_forward(t: MujocoTruth) -> None:
     import mujoco
 
     mujoco.mj_forward(t.model, t.data)
+
+
+def test_the_compiled_brake_torque_equals_the_python_one_bit_for_bit() -> None:
+    # While holding: the torque that decelerates at the command (≥ brake_decel_mps2) against the
+    # known resistance, within the full capacity, which it takes once stopped.
+    from aavsim.physics import _kernels
+
+    t = MujocoTruth(_small(), np.random.default_rng(0))
+    c = t.controller
+    rng = np.random.default_rng(5)
+    full = c._brake_nm[0]
+    seen = set()
+    for _ in range(2000):
+        f = float(rng.uniform(-3.0, 0.0))
+        c.set_command(np.array([[f, 0.0]]), np.array([[-30.0, 0.0, 0.0, 0.0]]), t.depth_ref())
+        v = float(rng.choice([rng.normal(0.0, 0.003), rng.normal(0.0, 0.3)]))
+        resist = float(rng.normal(0.0, 3000.0))
+        py = c._brake(0, v, resist)
+        assert py == _kernels._brake(c._period_a[0], t._kgains, t._kvconst[0], v, resist)
+        seen.add("full" if py == full else "zero" if py == 0.0 else "partial")
+    assert seen == {"full", "zero", "partial"}
+    c.set_command(np.array([[-1.0, 0.0]]), np.array([[-30.0, 0.0, 0.0, 0.0]]), t.depth_ref())
+    r = c.act.wheel_radius_m
+    assert c._brake(0, 0.2, 0.0) == pytest.approx(c._mass_land[0] * 1.0 * r / 4.0)  # the command, flat
+    assert c._brake(0, 0.001, 0.0) == full  # stopped: held with the full capacity
+    t.close()
