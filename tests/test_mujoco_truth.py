@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -291,28 +292,43 @@ def test_diagnostics_peaks_are_the_maximum_over_every_physics_step(monkeypatch: 
 
 
 def test_a_collision_s_acceleration_is_kept_apart_from_the_vehicles_own(monkeypatch: pytest.MonkeyPatch) -> None:
+    from aavsim.physics.contacts import SETTLE_S
+
     head_on = [{"p_m": -30.0, "q_m": 0.0, "heading_rad": np.pi / 2},
                {"p_m": -30.0, "q_m": 14.0, "heading_rad": -np.pi / 2}]
     own: list[float] = []  # |a| of each vehicle in each step it touches no other vehicle
-    hit: list[float] = []  # ... and in each step it does
+    hit: list[float] = []  # ... in each step it does
+    rebound: list[float] = []  # ... and in the steps of the update in which its rebound ends
+    last = [-np.inf, -np.inf]  # each vehicle's last touch (s)
+    update_s = 0.1
 
     def read(d: Any) -> None:
         touching = any(int(a) in fenders and int(b) in fenders for a, b in d.contact.geom[:d.ncon])
-        for lin in lins:
-            (hit if touching else own).append(float(np.linalg.norm(d.qacc[lin])))
+        # the rebound lasts until the end of the update (0.1 s) in which SETTLE_S has passed
+        end = [(math.floor(round((t0 + SETTLE_S) / update_s, 6)) + 1) * update_s if t0 > -np.inf else -np.inf
+               for t0 in last]
+        for k, lin in enumerate(lins):
+            a = float(np.linalg.norm(d.qacc[lin]))
+            if touching:
+                last[k] = float(d.time)
+                hit.append(a)
+            else:
+                (rebound if d.time <= end[k] + 1e-9 else own).append(a)
 
     _after_every_physics_step(monkeypatch, read)
     t = MujocoTruth(_small(vehicles=head_on), np.random.default_rng(0), timestep_s=0.01)
     lins = [v.dof_adr + np.arange(3) for v in t.arena.vehicles]
     fenders = {v.fender_geom for v in t.arena.vehicles}
-    for _ in range(8):
-        t.step(np.array([(0.6, 0.0)] * 2), np.array([True]), np.array([False]))
+    for f in [0.6] * 4 + [-1.0] * 4:  # into each other, then stop
+        t.step(np.array([(f, 0.0)] * 2), np.array([True]), np.array([False]))
     diag, events = t.diagnostics(), t.vehicle_contact_events()
     assert hit and len(events) == diag["vehicle_contacts"] >= 1
     assert diag["peak_accel_no_collision_mps2"] == pytest.approx(max(own), rel=1e-12)
     assert max(e.peak_accel_mps2 for e in events) == pytest.approx(max(hit), rel=1e-12)
-    assert diag["peak_accel_mps2"] == pytest.approx(max(own + hit), rel=1e-12)
-    assert max(own) < max(hit)
+    assert diag["peak_accel_mps2"] == pytest.approx(max(own + hit + rebound), rel=1e-12)
+    # the rebound's steps (fenders apart, tyres and suspension returning the impulse) count for the
+    # collision: here one of them is harder than any of the vehicles' own steps
+    assert len(rebound) >= 50 and max(own) < max(rebound) < max(hit)
     t.close()
 
 
@@ -431,4 +447,102 @@ def test_the_compiled_update_average_acceleration_equals_the_python_reads_bit_fo
         _kernels.update_reads(d.qvel, lin, prev.copy(), window, c.update_interval_s, d.xpos, c._bodies,
                               np.zeros((0, 2), dtype=np.int64), c._reach_m)
         assert c.peak_window_accel_mps2 == window[0]
+    t.close()
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_driven_wheel_that_loses_its_contact_within_an_update_gets_no_drive_torque(
+        monkeypatch: pytest.MonkeyPatch, compiled: bool) -> None:
+    # Across the river and up the far bank the front wheels touch the bed on and off: the torque
+    # set at an update while a wheel was loaded must not drive it in the air for the rest of the
+    # update (it spun them up to 5-6 m/s at a vehicle speed of 2.4 m/s).
+    monkeypatch.setattr(MujocoTruth, "compiled", compiled)
+    applied: list[tuple[bool, float]] = []  # (the wheel touched nothing after the last step, its torque now)
+    bare = [False, False]
+    steps = [0]
+
+    class Spy:
+        def __getattr__(self, name: str) -> object:
+            return getattr(mujoco, name)
+
+        @staticmethod
+        def mj_step(m: object, d: mujoco.MjData, nstep: int = 1) -> None:
+            for _ in range(nstep):
+                first = steps[0] % hold == 0  # the update has just written the torques
+                for w in range(2):
+                    applied.append((bare[w] and not first, float(d.ctrl[drive[w]])))
+                mujoco.mj_step(m, d)
+                steps[0] += 1
+                geoms = set(d.contact.geom[:d.ncon].ravel().tolist())
+                bare[:] = [g not in geoms for g in wheels]
+
+    import mujoco
+
+    from aavsim.physics import mujoco_truth
+
+    monkeypatch.setattr(mujoco_truth, "mujoco", Spy())
+    monkeypatch.setattr(MujocoTruth, "raw_steps", False)
+    t = MujocoTruth(_small(vehicles=[{"p_m": -30.0, "q_m": 0.0, "heading_rad": 0.0}]), np.random.default_rng(0),
+                    timestep_s=0.02)
+    hold = t.control_substeps
+    h = t.arena.vehicles[0]
+    drive, wheels = list(h.drive_actuators), list(h.wheel_geoms[:2])
+    for _ in range(40):
+        t.step(np.array([(1.0, 0.0)]), np.array([True]), np.array([False]))
+        if t.vehicle_states()[0, 0] > 28.0:
+            break
+    assert t.vehicle_states()[0, 0] > 28.0  # across and up the far bank
+    lifted = [tau for bare_now, tau in applied if bare_now]
+    assert lifted and max(map(abs, lifted)) == 0.0
+    assert max(abs(tau) for _, tau in applied) > 100.0  # while loaded, the wheels drive
+    t.close()
+
+
+def test_the_compiled_drive_cut_equals_the_python_one() -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0))
+    h = t.arena.vehicles[0]
+    drive = list(h.drive_actuators)
+    for lift_m, expect in ((0.0, [300.0, -200.0]), (2.0, [0.0, 0.0])):
+        out = []
+        for compiled in (True, False):
+            t._fast = compiled
+            t.data.qpos[h.dof_adr + 2] += lift_m
+            mujoco_forward(t)
+            t.data.ctrl[drive] = [300.0, -200.0]
+            t._cut_unloaded(t.data)
+            out.append(t.data.ctrl[drive].tolist())
+            t.data.qpos[h.dof_adr + 2] -= lift_m
+        assert out == [expect, expect]
+    t.close()
+
+
+def mujoco_forward(t: MujocoTruth) -> None:
+    import mujoco
+
+    mujoco.mj_forward(t.model, t.data)
+
+
+def test_the_compiled_brake_torque_equals_the_python_one_bit_for_bit() -> None:
+    # While holding: the torque that decelerates at the command (≥ brake_decel_mps2) against the
+    # known resistance, within the full capacity, which it takes once stopped.
+    from aavsim.physics import _kernels
+
+    t = MujocoTruth(_small(), np.random.default_rng(0))
+    c = t.controller
+    rng = np.random.default_rng(5)
+    full = c._brake_nm[0]
+    seen = set()
+    for _ in range(2000):
+        f = float(rng.uniform(-3.0, 0.0))
+        c.set_command(np.array([[f, 0.0]]), np.array([[-30.0, 0.0, 0.0, 0.0]]), t.depth_ref())
+        v = float(rng.choice([rng.normal(0.0, 0.003), rng.normal(0.0, 0.3)]))
+        resist = float(rng.normal(0.0, 3000.0))
+        py = c._brake(0, v, resist)
+        assert py == _kernels._brake(c._period_a[0], t._kgains, t._kvconst[0], v, resist)
+        seen.add("full" if py == full else "zero" if py == 0.0 else "partial")
+    assert seen == {"full", "zero", "partial"}
+    c.set_command(np.array([[-1.0, 0.0]]), np.array([[-30.0, 0.0, 0.0, 0.0]]), t.depth_ref())
+    r = c.act.wheel_radius_m
+    assert c._brake(0, 0.2, 0.0) == pytest.approx(c._mass_land[0] * 1.0 * r / 4.0)  # the command, flat
+    assert c._brake(0, 0.001, 0.0) == full  # stopped: held with the full capacity
     t.close()

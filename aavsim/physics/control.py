@@ -25,7 +25,10 @@ added mass, in the feed-forward term) which goes to the two front-wheel drive mo
 - drive torque only on a loaded wheel and at most ``traction_mu · N · r`` (N the wheel's
   contact load measured at the last update), and none while the wheel's surface speed ω r runs
   more than ``slip_limit_mps`` ahead of the vehicle in the direction of the torque: afloat the
-  unloaded wheels get no torque and do not spin up;
+  unloaded wheels get no torque and do not spin up; and a wheel that touches nothing after any
+  physics step of the update loses its torque until the next update (the MuJoCo world's step
+  loop, :func:`aavsim.physics._kernels.cut_unloaded_drive`): a wheel that leaves the bed within
+  the update, at a bank, does not spin up in the air either;
 - each jet's thrust times its own submersion (:class:`WheelState`, recomputed every update):
   none in air.
 
@@ -41,12 +44,22 @@ feedback still turns it towards θ_ref instead of spinning it on the slope at fu
 split into Ackermann angles for the two front wheels and clipped to the medium's steering limit
 (in water the same angle vectors the jets). In water a differential jet thrust
 ``±k_yaw (r_cmd − r)`` (left −, right +) adds a yaw moment without net thrust, so a vehicle
-can turn while slow through the water, as the kinematic model lets it. ``steer_mode="direct"``
+can turn while slow through the water, as the kinematic model lets it. Leaving the river the heading
+swings upstream while the front wheels grip the far bank and the rear still floats in the current
+(the current's yaw moment on the rear hull; about +4° in each of the two grounding periods, +7
+to +8° at the exit of the validation's crossing, ``benchmarks/results/physics.md``): the heading
+feedback corrects within the period what its gain can, and the next period starts from the
+measured heading, which the planner's kinematic model takes as its state. ``steer_mode="direct"``
 instead sets δ = −φ (the paper's φ taken literally as the wheel angle; turning radius
 L / tan φ). Every command is clipped to the actuator ``ctrlrange`` of the compiled model.
-Brakes hold a (nearly) stopped vehicle on land that is not commanded to accelerate: a bounded
-dry-friction torque ``brake_mu · m g r / 4`` on every spin joint (``dof_frictionloss``), a
-constraint and so stable at any timestep.
+Brakes hold a (nearly) stopped vehicle on land that is not commanded to accelerate (speed and
+speed reference below ``brake_speed_mps``): a bounded dry-friction torque on every spin joint
+(``dof_frictionloss``), a constraint and so stable at any timestep. While the vehicle still moves
+the torque tracks the commanded deceleration, ``(m max(−f cos φ, brake_decel_mps2) − F_res sgn v)
+r / 4`` per wheel (the known resistance helps or opposes) within the full capacity
+``brake_mu · m g r / 4`` (the tyre's grip); only once it is stopped (|v| < ``stop_speed_mps``)
+do the brakes take their full capacity to hold it, on any slope. Above ``brake_speed_mps`` the
+PI loop decelerates it with the drive torque, within the traction limit.
 
 :meth:`Controller.set_command` (once per period) is numpy; :meth:`Controller.update` (every
 control update) runs per vehicle in plain Python floats and writes all actuators with one indexed
@@ -101,6 +114,12 @@ class ControllerGains:
             (or behind, braking) the vehicle's speed by more than this.
         brake_mu: brake torque capacity per wheel ``brake_mu · m g r / 4`` (the tyre's grip at
             its static share of the weight): a bounded dry-friction torque on the spin joint.
+        brake_decel_mps2: the least deceleration the brakes apply while the vehicle still moves
+            (the commanded deceleration when it is larger): the brake torque tracks the command
+            instead of clamping at full capacity.
+        stop_speed_mps: below this speed the vehicle is stopped and the brakes hold it with their
+            full capacity (raising the capacity of a dry friction that already sticks moves
+            nothing).
     """
 
     speed_kp_per_s: float = spec(2.0, lo=0.0)
@@ -115,6 +134,8 @@ class ControllerGains:
     traction_mu: float = spec(TYRE_GROUND_MU, lo=0.0, hi=2.0)
     slip_limit_mps: float = spec(0.5, lo=0.0, lo_open=True)
     brake_mu: float = spec(TYRE_GROUND_MU, lo=0.0, hi=2.0)
+    brake_decel_mps2: float = spec(1.0, lo=0.0)
+    stop_speed_mps: float = spec(0.005, lo=0.0)
 
     def __post_init__(self) -> None:
         if self.steer_mode not in STEER_MODES:  # direct construction bypasses build_options
@@ -332,7 +353,8 @@ class Controller:
                           g.min_speed_mps, float(g.steer_mode == "direct"), g.brake_speed_mps,
                           g.yaw_thrust_n_per_radps, g.max_yaw_thrust_n, g.traction_mu, g.slip_limit_mps,
                           self.act.wheel_radius_m, self._L, 0.5 * self._W, k_jet,
-                          float(g.steer_mode != "direct" and n_thrust == 2)])
+                          float(g.steer_mode != "direct" and n_thrust == 2), g.brake_decel_mps2,
+                          g.stop_speed_mps])
         width = n_steer + n_drive + n_thrust
         ids = self._ctrl_ids.reshape(n, width) if n else np.zeros((0, width), dtype=np.int64)
         bounds = np.array(self._bounds, dtype=float).reshape(n, width, 2)
@@ -383,7 +405,7 @@ class Controller:
             row += [(base - diff) * wheel.jet_left, (base + diff) * wheel.jet_right][:n_thrust]
             for x, (lo, hi) in zip(row, self._bounds[i], strict=True):
                 vals.append(lo if x < lo else hi if x > hi else x)
-            brakes += [self._brake_nm[i] if holding else 0.0] * self._widths[3]
+            brakes += [self._brake(i, v, resists[i]) if holding else 0.0] * self._widths[3]
         ctrl[self._ctrl_ids] = vals
         if self._frictionloss is not None and self._brake_ids.size:
             self._frictionloss[self._brake_ids] = brakes
@@ -405,6 +427,19 @@ class Controller:
         self._integral[i] = integral = min(max(self._integral[i] + ki_dt * m * err, -lim), lim)
         m_eff = self._mass_water[i] if wet else self._mass_land[i]
         return m_eff * a_ff + m * g.speed_kp_per_s * err + integral + resist, False
+
+    def _brake(self, i: int, v: float, resist: float) -> float:
+        """Brake torque capacity per wheel of vehicle ``i`` while the brakes hold it: the full
+        capacity once stopped (|v| below ``stop_speed_mps``); while it still moves, the torque
+        that decelerates it at the commanded rate (at least ``brake_decel_mps2``) against the
+        known resistance ``resist``, within the full capacity."""
+        g = self.gains
+        full = self._brake_nm[i]
+        if abs(v) < g.stop_speed_mps:
+            return full
+        push = -resist if v >= 0.0 else resist
+        force = self._mass_land[i] * max(-self._period[i][1], g.brake_decel_mps2) + push
+        return min(max(force * self.act.wheel_radius_m / 4.0, 0.0), full)
 
     def _steer(self, i: int, t_s: float, v: float, heading: float) -> tuple[float, float]:
         """Bicycle steering angle δ and commanded turn rate of vehicle ``i``."""
