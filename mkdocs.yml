@@ -46,6 +46,7 @@ nav:
   - Worlds beyond the paper's V: worlds.md
   - The true world: true-world.md
   - Planners: planners.md
+  - Calibrating the planner's model: calibration.md
   - Campaigns and Ray: campaigns.md
   - Rerun and video: rerun-video.md
   - Environments: environments.md
@@ -53,6 +54,8 @@ nav:
       - results.md
       - The worlds beyond the V: results/terrain.md
       - The fidelity ladder: results/ladder.md
+      - Calibration: results/calibration.md
+      - Calibration ladder: results/calibration_ladder.md
       - Ladder tables: results/ladder_tables.md
       - Physics and speed: results/physics.md
       - Campaign efficiency: results/campaign.md
