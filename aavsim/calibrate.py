@@ -24,6 +24,10 @@ planner model's vehicle part (``[planner_model]``, :class:`aavsim.config.Planner
 3. **Intervals.** 95 % intervals from the cluster-robust (sandwich) covariance of the estimate,
    ``(JᵀJ)⁻¹ (Σ_c J_cᵀ r_c r_cᵀ J_c) (JᵀJ)⁻¹`` with one cluster per H consecutive start
    states of a run, because overlapping windows share their errors.
+   The fitted gains are *effective*: eq (19) moves the vehicle by its speed at the start of
+   the period (forward Euler), so under acceleration it falls short by ``a T²/2`` a step, and
+   gains above 1 make up for that in the positions. How closely the speed itself follows the
+   command is measured apart (:func:`speed_response`) and reported beside them.
 4. **Errors** (:func:`prediction_errors`): position RMSE (m) and heading RMSE (deg) at horizons 1
    and H, before (the scenario's model) and after (the fit), on manoeuvres of another seed and
    on NBO episodes in the MuJoCo world, none of which the fit used.
@@ -105,6 +109,7 @@ class Calibration:
     errors: dict[str, dict[str, dict[str, float]]]
     samples: int
     runs: int
+    speed_response: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def as_json(self) -> dict[str, Any]:
         """The fitted ``parameters``, their intervals and the errors; position RMSE (m) by
@@ -117,7 +122,7 @@ class Calibration:
             "identified": {e.name: e.identified for e in self.estimates},
             "before_rmse_m": {h: pooled[f"before_{h}"]["position_m"] for h in ("1", str(HORIZON))},
             "after_rmse_m": {h: pooled[f"after_{h}"]["position_m"] for h in ("1", str(HORIZON))},
-            "errors": self.errors,
+            "errors": self.errors, "speed_response": self.speed_response,
         }
 
 
@@ -223,6 +228,31 @@ def prediction_errors(s: Scenario, model: PlannerModelConfig, records: Sequence[
         dth = (pred[:, 3] - truth[:, -1, 3] + np.pi) % (2.0 * np.pi) - np.pi
         out[str(h)] = {"position_m": float(np.sqrt(np.mean(pos**2))),
                        "heading_deg": float(np.degrees(np.sqrt(np.mean(dth**2)))), "samples": int(pos.size)}
+    return out
+
+
+def speed_response(s: Scenario, records: Sequence[Record]) -> dict[str, float]:
+    """The speed change per period as a share of the command's ``f T cos φ``, median per medium
+    and sign of f, over the periods where neither clip of eq (19) binds (|f| ≥ 10 % of the box,
+    the speed away from 0 and from the cap): how closely the vehicle's speed itself follows the
+    command, apart from the fit (whose gains also absorb eq (19)'s position update, which moves
+    the vehicle at the period's starting speed)."""
+    out: dict[str, float] = {}
+    x = np.concatenate([r.states[:-1] for r in records])
+    x1 = np.concatenate([r.states[1:] for r in records])
+    u = np.concatenate([r.controls for r in records])
+    d = np.concatenate([r.depth_ref_m[:-1] for r in records])
+    wet = world.in_river(s.terrain, x[:, 0], x[:, 1], d)
+    wet1 = world.in_river(s.terrain, x1[:, 0], x1[:, 1], d)
+    box = world.medium_bounds(wet, s.vehicle)
+    want = u[:, 0] * s.episode.step_s * np.cos(u[:, 1])
+    v1 = x[:, 2] + want
+    ok = (np.abs(u[:, 0]) >= 0.1 * box[:, 0]) & (wet == wet1) & (v1 > 0.3) & (v1 < box[:, 2] - 0.3) & (x[:, 2] > 0.3)
+    for medium, sel in (("land", ~wet), ("water", wet)):
+        for sign, name in ((1.0, "accel"), (-1.0, "brake")):
+            m = ok & sel & (np.sign(u[:, 0]) == sign)
+            if m.sum() >= 5:
+                out[f"{medium}.{name}"] = float(np.median((x1[m, 2] - x[m, 2]) / want[m]))
     return out
 
 
@@ -468,7 +498,8 @@ def calibrate(s: Scenario, seed: int = 0, *, episodes: Sequence[int] | None = No
         for which, m in (("before", paper), ("after", model)):
             for h, e in prediction_errors(s, m, recs).items():
                 errors.setdefault(label, {})[f"{which}_{h}"] = e
-    return Calibration(s.name, seed, model, estimates, errors, sum(r.controls.shape[0] for r in train), len(train))
+    return Calibration(s.name, seed, model, estimates, errors, sum(r.controls.shape[0] for r in train), len(train),
+                       speed_response(s, train))
 
 
 def table_toml(c: Calibration) -> str:
@@ -495,6 +526,9 @@ def report(c: Calibration) -> str:
     for e in c.estimates:
         ci = f"[{e.low:.3f}, {e.high:.3f}]" if e.identified else "not identified (kept)"
         lines.append(f"{e.name:<28}{e.before:>9.3f}{e.value:>9.3f}   {ci}")
+    if c.speed_response:
+        lines += ["", "the speed's own response (median Δv / (f T cos φ), clips apart): "
+                  + ", ".join(f"{k} {v:.3f}" for k, v in c.speed_response.items())]
     lines += ["", f"{'prediction error (RMSE)':<28}{'h':>3}{'before':>10}{'after':>10}"]
     for label in (x for x in ("manoeuvres", "nbo", "fit") if x in c.errors):
         for h in ("1", str(HORIZON)):
