@@ -130,6 +130,8 @@ ALLOWED = {
     "aavsim.config": ("aavsim.errors", "aavsim.terrain", "aavsim.worldgrid"),
     "aavsim.world": ("aavsim.config", "aavsim.errors", "aavsim.fmath", "aavsim.terrain"),
     "aavsim.drift": ("aavsim.config", "aavsim.errors"),
+    # The trackers' compiled Kalman steps (numba): a leaf, as the other kernels.
+    "aavsim.sim._track_kernels": (),
     # The planners' known map: the world model and, on a grid terrain, its compiled lookups.
     "planners": ("planners", "aavsim.config", "aavsim.world", "aavsim.errors", "aavsim.fmath",
                  "aavsim._terrain_kernels"),

@@ -1,13 +1,21 @@
-"""Kalman tracking: consistency (NEES) and predict-only covariance growth."""
+"""Kalman tracking: consistency (NEES), predict-only covariance growth, and the compiled tracker
+giving filterpy's bits (its kernels against numpy, whole episodes against filterpy)."""
 
 from __future__ import annotations
 
+import importlib.util
 import itertools
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+import pytest
+from filterpy.kalman import KalmanFilter
 
 from aavsim import world
-from aavsim.config import Scenario
+from aavsim.config import Scenario, load_scenario
+from aavsim.sim import tracking
+from aavsim.sim.episode import Observer, StepRecord, run_episode
 from aavsim.sim.tracking import Tracker
 
 S = Scenario()
@@ -63,3 +71,96 @@ def test_new_tracks_start_with_the_river_velocity() -> None:
     mean = tracker.means()[0]
     w = world.surface_speed(S.river, 4.5)
     np.testing.assert_allclose(mean, [-5.0, 0.0, 60.0, -w])
+
+
+# --- the compiled tracker: filterpy's bits --------------------------------------------------------
+
+
+def _identical_summaries_cases() -> list[tuple[str, str, str, int]]:
+    """The episodes of ``benchmarks/identical_summaries.py`` (scenario, planner, fidelity, seed)."""
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "identical_summaries.py"
+    spec = importlib.util.spec_from_file_location("bench_identical_summaries", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return list(mod.CASES)
+
+
+def _sparse(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    """Random normals with about a fifth of the entries exactly zero (some of them −0)."""
+    a = rng.normal(size=shape) * 10.0 ** rng.uniform(-3, 3)
+    return np.where(rng.random(shape) < 0.2, np.copysign(0.0, a), a)
+
+
+def test_kernel_products_and_inverse_give_numpys_bits() -> None:
+    k = tracking.kernels()
+    rng = np.random.default_rng(3)
+    shapes = [((4, 4), (4, 4)), ((4, 4), (4, 2)), ((2, 4), (4, 2)), ((4, 2), (2, 2)), ((4, 2), (2, 4))]
+    for _ in range(500):
+        for sa, sb in shapes:
+            a, b = _sparse(rng, sa), _sparse(rng, sb)
+            assert np.dot(a, b).tobytes() == k.matmul(a, b).tobytes()
+            assert np.dot(a, np.ascontiguousarray(b.T).T).tobytes() == k.matmul(a, b).tobytes()  # as Fᵀ
+        for shape in ((4, 4), (2, 4), (4, 2)):
+            a, x = _sparse(rng, shape), _sparse(rng, shape[1:])
+            assert np.dot(a, x).tobytes() == k.matvec(a, x).tobytes()
+        s = rng.normal(size=(2, 2)) * 10.0 ** rng.uniform(-2, 2)
+        for m in (s, s @ s.T + np.eye(2), s[::-1].copy(), -np.eye(2)):  # s[::-1]: the pivot swaps rows
+            assert np.linalg.inv(m).tobytes() == k.inv2(m).tobytes()
+
+
+def test_kernel_predict_and_update_give_filterpys_bits() -> None:
+    k = tracking.kernels()
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        kf = KalmanFilter(dim_x=4, dim_z=2)
+        kf.F, kf.Q, kf.H = rng.normal(size=(4, 4)), _sparse(rng, (4, 4)), _sparse(rng, (2, 4))
+        kf.R = np.diag(rng.uniform(0.1, 4.0, 2))
+        a = rng.normal(size=(4, 4))
+        kf.x, kf.P = rng.normal(size=4), a @ a.T + np.eye(4)
+        x, p = kf.x.copy(), kf.P.copy()
+        kf.predict()
+        k.kf_predict(x, p, kf.F, kf.Q)
+        z = rng.normal(size=2)
+        kf.update(z)
+        k.kf_update(x, p, z, kf.H, kf.R)
+        assert (x.tobytes(), p.tobytes()) == (kf.x.tobytes(), kf.P.tobytes())
+
+
+class _Tracks(Observer):
+    """Every step's track means, covariances and river estimate, as bytes."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple[bytes, ...]] = []
+
+    def on_step(self, record: StepRecord, truth: Any) -> None:
+        river = np.array([record.depth_ref_est_m, record.depth_ref_var_m2])
+        self.rows.append((record.track_means.tobytes(), record.track_covs.tobytes(), river.tobytes()))
+
+
+@pytest.mark.parametrize("case", _identical_summaries_cases(), ids=lambda c: "/".join(map(str, c)))
+def test_compiled_tracker_gives_filterpys_bits_over_whole_episodes(
+        case: tuple[str, str, str, int], monkeypatch: pytest.MonkeyPatch) -> None:
+    scenario, planner, fidelity, seed = case
+    got = {}
+    for compiled in (False, True):
+        monkeypatch.setattr(tracking, "COMPILED", compiled)
+        tracks = _Tracks()
+        result = run_episode(load_scenario(scenario), planner, fidelity, int(seed), observers=[tracks], max_steps=60)
+        got[compiled] = (tracks.rows, result.depth_ref_est.tobytes())
+    assert len(got[True][0]) == len(got[False][0]) > 0
+    assert got[True] == got[False]
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_both_trackers_fuse_two_vehicles_sequentially(compiled: bool) -> None:
+    tracker = Tracker(S, np.array([[0.0, 50.0], [10.0, 40.0]]), compiled=compiled)
+    assert tracker.compiled is compiled
+    fix = np.array([[[0.5, 49.0], [np.nan, np.nan]], [[0.2, 48.8], [np.nan, 39.0]]])  # half a fix: none
+    tracker.step(fix, np.array([4.4, np.nan]))
+    ref = Tracker(S, np.array([[0.0, 50.0], [10.0, 40.0]]), compiled=False)
+    ref.step(fix, np.array([4.4, np.nan]))
+    assert tracker.means().tobytes() == ref.means().tobytes()
+    assert tracker.covs().tobytes() == ref.covs().tobytes()
+    assert (tracker.river.mean, tracker.river.var) == (ref.river.mean, ref.river.var)
+    assert np.trace(tracker.covs()[1]) > np.trace(tracker.covs()[0])  # target 1 was not seen

@@ -10,9 +10,18 @@ River track, model eq (4) with F = 1, Q = U_riv, H = 1, R = depth_var_m2.
 
 In a step with no observation only the predict step runs (section 3.4). Several vehicles seeing
 the same target in one step are fused by sequential updates.
+
+filterpy is the reference. With :data:`COMPILED` (the default) a :class:`Tracker` keeps every
+track's mean and covariance in arrays and steps them all in one compiled call
+(:mod:`aavsim.sim._track_kernels`, numba), which repeats filterpy's numpy/OpenBLAS arithmetic
+operation for operation: the same bits (``tests/test_tracking.py`` compares every track over the
+episodes of ``benchmarks/identical_summaries.py``). The filters' matrices and first states are
+always built by filterpy's :class:`TargetTrack` and :class:`RiverTrack`.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
@@ -27,6 +36,20 @@ FloatArray = NDArray[np.float64]
 INITIAL_VELOCITY_SIGMA_MPS = 1.0
 
 _H_TARGET = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+
+#: Whether trackers step their filters in the compiled kernel (the same bits as filterpy).
+COMPILED = True
+
+_KERNELS: list[Any] = []
+
+
+def kernels() -> Any:
+    """:mod:`aavsim.sim._track_kernels`, imported on first use (numba compiles it)."""
+    if not _KERNELS:
+        from aavsim.sim import _track_kernels
+
+        _KERNELS.append(_track_kernels)
+    return _KERNELS[0]
 
 
 class TargetTrack:
@@ -88,16 +111,49 @@ class RiverTrack:
         return float(np.asarray(self.kf.P).reshape(-1)[0])
 
 
-class Tracker:
-    """All tracks of one episode: the fusion node of the paper's section 1."""
+class RiverEstimate:
+    """The d_ref track's mean and variance, read from a compiled tracker's state ``(x, P)``."""
 
-    def __init__(self, scenario: Scenario, first_fixes: FloatArray) -> None:
-        """Start a track per target from its first position fix (M, 2)."""
-        self.river = RiverTrack(scenario)
+    def __init__(self, state: FloatArray) -> None:
+        self._state = state
+
+    @property
+    def mean(self) -> float:
+        return float(self._state[0])
+
+    @property
+    def var(self) -> float:
+        return float(self._state[1])
+
+
+class Tracker:
+    """All tracks of one episode: the fusion node of the paper's section 1.
+
+    Args:
+        scenario: the scenario (sensor noise, target motion, river).
+        first_fixes: (M, 2) each target's first position fix.
+        compiled: step the filters in the compiled kernel (default :data:`COMPILED`) or with
+            filterpy (the reference; then :attr:`targets` holds the filters).
+    """
+
+    def __init__(self, scenario: Scenario, first_fixes: FloatArray, *, compiled: bool | None = None) -> None:
+        self.compiled = COMPILED if compiled is None else bool(compiled)
+        river = RiverTrack(scenario)
         model = world.WorldModel.planner_view(scenario)
         fixes = np.asarray(first_fixes, dtype=float)
-        vel = model.current(fixes[:, 0], fixes[:, 1], self.river.mean)
-        self.targets = [TargetTrack(fixes[j], vel[j], scenario) for j in range(fixes.shape[0])]
+        vel = model.current(fixes[:, 0], fixes[:, 1], river.mean)
+        targets = [TargetTrack(fixes[j], vel[j], scenario) for j in range(fixes.shape[0])]
+        self.river: RiverTrack | RiverEstimate = river
+        self.targets: list[TargetTrack] = targets
+        if not self.compiled:
+            return
+        kf = targets[0].kf if targets else TargetTrack(np.zeros(2), np.zeros(2), scenario).kf
+        self._model = tuple(np.ascontiguousarray(m, dtype=float) for m in (kf.F, kf.Q, kf.H, kf.R))
+        self._x = np.array([t.mean for t in targets], dtype=float).reshape(-1, 4)
+        self._p = np.array([t.cov for t in targets], dtype=float).reshape(-1, 4, 4)
+        self._river = np.array([river.mean, river.var])
+        self._river_qr = (float(river.kf.Q[0, 0]), float(river.kf.R[0, 0]))
+        self.river, self.targets = RiverEstimate(self._river), []
 
     def step(self, target_obs: FloatArray, depth_obs: FloatArray) -> None:
         """Predict every track one period, then update with this step's observations.
@@ -106,10 +162,21 @@ class Tracker:
             target_obs: (N, M, 2) per-vehicle target fixes, NaN where there was none.
             depth_obs: (N,) per-vehicle d_ref observations, NaN for vehicles on land.
         """
-        self.river.predict()
+        if self.compiled:
+            k = kernels()
+            k.river_step(self._river, *self._river_qr, np.ascontiguousarray(depth_obs, dtype=float))
+            k.step_tracks(self._x, self._p, *self._model, np.ascontiguousarray(target_obs, dtype=float))
+            return
+        self._step_filterpy(target_obs, depth_obs)
+
+    def _step_filterpy(self, target_obs: FloatArray, depth_obs: FloatArray) -> None:
+        """:meth:`step` with filterpy's filters (the reference)."""
+        river = self.river
+        assert isinstance(river, RiverTrack)
+        river.predict()
         depth = np.asarray(depth_obs, dtype=float)
         for z in depth[np.isfinite(depth)].tolist():
-            self.river.update(z)
+            river.update(z)
         obs = np.asarray(target_obs, dtype=float)
         seen = np.isfinite(obs).all(axis=2).T.tolist()  # (M, N): vehicle i has a fix of target j
         for j, track in enumerate(self.targets):
@@ -120,8 +187,12 @@ class Tracker:
 
     def means(self) -> FloatArray:
         """(M, 4) track means."""
+        if self.compiled:
+            return self._x.copy()
         return np.array([t.mean for t in self.targets]).reshape(-1, 4)
 
     def covs(self) -> FloatArray:
         """(M, 4, 4) track covariances."""
+        if self.compiled:
+            return self._p.copy()
         return np.array([t.cov for t in self.targets]).reshape(-1, 4, 4)

@@ -1,0 +1,161 @@
+"""Compiled Kalman predict/update of every track of an episode (numba), the same bits as filterpy.
+
+filterpy's :class:`~filterpy.kalman.KalmanFilter` (the reference, :mod:`aavsim.sim.tracking`) runs
+numpy's ``dot``, which for these small matrices calls the bundled OpenBLAS, and ``linalg.inv``
+(LAPACK ``gesv``, OpenBLAS's own ``getrf``/``getrs``). Their summation orders were measured on this
+machine kind and are repeated here operation for operation (``tests/test_tracking.py`` compares
+every track mean and covariance bit for bit over whole episodes):
+
+- matrix product ``C = A B`` (``dgemm``): for each entry a chain of fused multiply–adds along the
+  inner index from +0, ``s = 0; s = fma(a_l, b_l, s)`` for ``l = 0 … k−1`` (so an exact −0
+  product gives +0);
+- matrix–vector product ``y = A x`` (``dgemv``) of length 4: the rounded products summed in
+  pairs and added to ``y = +0``, ``0 + ((a₀x₀ + a₂x₂) + (a₁x₁ + a₃x₃))``; of length 2:
+  ``0 + fma(a₀, x₀, a₁x₁)``;
+- 2×2 inverse: LU with partial pivoting (row swap when ``|s₁₀| > |s₀₀|``), the pivots' reciprocals
+  multiplied in (``l = s₁₀·(1/u₀₀)``, ``u₁₁ = s₁₁ − l·s₀₁``), then forward and back substitution
+  of each column of the identity, ``x₁ = (e₁ − l e₀)·(1/u₁₁)``, ``x₀ = (e₀ − s₀₁ x₁)·(1/u₀₀)``;
+- 1×1 products are one rounded product, the 1×1 inverse ``1/s``.
+
+The fused multiply–add is LLVM's ``llvm.fma.f64`` (always the correctly rounded ``a·b + c``);
+nothing else is fused or reordered (no ``fastmath``).
+
+filterpy's steps (``alpha_sq = 1``, no control input), per track::
+
+    predict:  x ← F x,   P ← (F P) Fᵀ + Q
+    update:   y = z − H x,  PHᵀ = P Hᵀ,  S = H PHᵀ + R,  K = PHᵀ S⁻¹,  x ← x + K y,
+              P ← ((I − K H) P)(I − K H)ᵀ + (K R) Kᵀ          (Joseph form)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic as _intrinsic
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+#: numba's ``intrinsic`` (untyped for mypy, as in :mod:`aavsim.physics._kernels`).
+intrinsic: Any = _intrinsic
+
+
+@intrinsic
+def fma(typingctx: object, a: types.Float, b: types.Float, c: types.Float) -> object:  # pragma: no cover
+    """``a·b + c`` rounded once (``llvm.fma.f64``)."""
+    def codegen(context: Any, builder: ir.IRBuilder, sig: object, args: list[ir.Value]) -> ir.Value:
+        return builder.fma(args[0], args[1], args[2])
+    return types.float64(types.float64, types.float64, types.float64), codegen
+
+
+@njit(cache=True, nogil=True)
+def matmul(a: FloatArray, b: FloatArray) -> FloatArray:  # pragma: no cover - compiled
+    """``numpy.dot(a, b)`` of two small matrices as OpenBLAS's ``dgemm``: an fma chain per entry."""
+    n, k = a.shape
+    m = b.shape[1]
+    c = np.empty((n, m))
+    for i in range(n):
+        for j in range(m):
+            s = 0.0
+            for l in range(k):
+                s = fma(a[i, l], b[l, j], s)
+            c[i, j] = s
+    return c
+
+
+@njit(cache=True, nogil=True)
+def matvec(a: FloatArray, x: FloatArray) -> FloatArray:  # pragma: no cover - compiled
+    """``numpy.dot(a, x)`` with ``x`` of length 4 or 2, as OpenBLAS's ``dgemv``."""
+    n, k = a.shape
+    y = np.empty(n)
+    for i in range(n):
+        if k == 4:
+            y[i] = 0.0 + ((a[i, 0] * x[0] + a[i, 2] * x[2]) + (a[i, 1] * x[1] + a[i, 3] * x[3]))
+        else:
+            y[i] = 0.0 + fma(a[i, 0], x[0], a[i, 1] * x[1])
+    return y
+
+
+@njit(cache=True, nogil=True)
+def inv2(s: FloatArray) -> FloatArray:  # pragma: no cover - compiled
+    """``numpy.linalg.inv`` of a 2×2 matrix, as OpenBLAS's ``getrf`` + ``getrs`` (see the module)."""
+    a, b, c, d = s[0, 0], s[0, 1], s[1, 0], s[1, 1]
+    swap = abs(c) > abs(a)
+    if swap:
+        a, b, c, d = c, d, a, b
+    ia = 1.0 / a
+    lo = c * ia
+    iu = 1.0 / (d - lo * b)
+    out = np.empty((2, 2))
+    for col in range(2):
+        e0 = 1.0 if (col == 0) != swap else 0.0
+        e1 = 1.0 - e0
+        x1 = (e1 - lo * e0) * iu
+        out[1, col] = x1
+        out[0, col] = (e0 - b * x1) * ia
+    return out
+
+
+@njit(cache=True, nogil=True)
+def kf_predict(x: FloatArray, p: FloatArray, f: FloatArray, q: FloatArray) -> None:  # pragma: no cover
+    """filterpy's ``predict`` in place: ``x ← F x``, ``P ← (F P) Fᵀ + Q``."""
+    x[:] = matvec(f, x)
+    p[:, :] = matmul(matmul(f, p), f.T.copy()) + q
+
+
+@njit(cache=True, nogil=True)
+def kf_update(x: FloatArray, p: FloatArray, z: FloatArray, h: FloatArray,
+              r: FloatArray) -> None:  # pragma: no cover - compiled
+    """filterpy's ``update`` in place (Joseph form), for a 2-d measurement of a 4-d state."""
+    y = z - matvec(h, x)
+    pht = matmul(p, h.T.copy())
+    k = matmul(pht, inv2(matmul(h, pht) + r))
+    x[:] = x + matvec(k, y)
+    i_kh = np.eye(x.shape[0]) - matmul(k, h)
+    p[:, :] = matmul(matmul(i_kh, p), i_kh.T.copy()) + matmul(matmul(k, r), k.T.copy())
+
+
+@njit(cache=True, nogil=True)
+def river_step(river: FloatArray, q: float, r: float, depth: FloatArray) -> None:  # pragma: no cover
+    """The scalar d_ref filter (F = H = 1) in place, ``river = (x, P)``: predict, then one update
+    per finite reading in order, each filterpy's 1×1 update (``1·x``, ``1·P`` exact)."""
+    x = 1.0 * river[0]
+    pp = (1.0 * river[1]) * 1.0 + q
+    for i in range(depth.size):
+        z = depth[i]
+        if not math.isfinite(z):
+            continue
+        y = z - 1.0 * x
+        pht = pp * 1.0
+        k = pht * (1.0 / (1.0 * pht + r))
+        x = x + k * y
+        i_kh = 1.0 - k * 1.0
+        pp = (i_kh * pp) * i_kh + (k * r) * k
+    river[0] = x
+    river[1] = pp
+
+
+@njit(cache=True, nogil=True)
+def step_tracks(xs: FloatArray, ps: FloatArray, f: FloatArray, q: FloatArray, h: FloatArray, r: FloatArray,
+                obs: FloatArray) -> None:  # pragma: no cover - compiled
+    """Every target track one period in place: predict, then one update per vehicle with a fix
+    (both coordinates finite), vehicles in order (sequential fusion).
+
+    Args:
+        xs, ps: (M, 4) means and (M, 4, 4) covariances.
+        f, q, h, r: the model (4×4, 4×4, 2×4, 2×2).
+        obs: (N, M, 2) fixes, NaN where none.
+    """
+    for j in range(xs.shape[0]):
+        x = xs[j].copy()
+        p = ps[j].copy()
+        kf_predict(x, p, f, q)
+        for i in range(obs.shape[0]):
+            if math.isfinite(obs[i, j, 0]) and math.isfinite(obs[i, j, 1]):
+                kf_update(x, p, obs[i, j].copy(), h, r)
+        xs[j] = x
+        ps[j] = p
