@@ -323,7 +323,7 @@ class EpisodeStepper:
             self.status, self.reason = "failed", f"{type(exc).__name__}: {exc}"
             return StepOutcome((), (), (), True)
         vehicles, targets = truth.vehicle_states(), truth.target_states()
-        if not (np.all(np.isfinite(vehicles)) and np.all(np.isfinite(targets))):
+        if not (np.isfinite(vehicles).all() and np.isfinite(targets).all()):
             self.k += 1
             self.status, self.reason = "failed", f"non-finite state at step {self.k}"
             return StepOutcome((), (), (), True)
@@ -335,9 +335,10 @@ class EpisodeStepper:
         self.tracker.step(fixes, depth_obs)
         self.history.add_state(vehicles, targets, task.active, truth.depth_ref(), self.tracker.river.mean)
         self.last_sunk, self.last_visible, self.last_fixes = sunk, visible, fixes
-        left = np.flatnonzero(before & ~task.active)
-        rescued = tuple(int(j) for j in left if task.rescued_by[j] >= 0)
-        lost = tuple(int(j) for j in left if task.rescued_by[j] < 0)
+        left = np.flatnonzero(before & ~task.active).tolist()
+        by = task.rescued_by.tolist()
+        rescued = tuple(j for j in left if by[j] >= 0)
+        lost = tuple(j for j in left if by[j] < 0)
         return StepOutcome(rescued, lost, events, False)
 
     def record(self, plan: Plan, plan_target_ids: NDArray[np.int64], outcome: StepOutcome,

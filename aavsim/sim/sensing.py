@@ -51,13 +51,14 @@ class SinkProcess:
         depend on the outcome.
         """
         lo, hi = self._cfg.sink_steps
-        u = self._rng.random(self._down.shape)
-        dur = self._rng.integers(lo, hi + 1, size=self._down.shape)
+        m = self._down.size
+        u = self._rng.random(m)
+        dur = self._rng.integers(lo, hi + 1, size=m)  # an int size: the same draws as (m,), faster
         surfaced = self._down == 0
         start = surfaced & (u < self._cfg.sink_prob)
         self._down = np.where(start, dur - 1, np.maximum(self._down - 1, 0))
-        sunk = np.where(start, True, ~surfaced)
-        return np.asarray(sunk, dtype=bool)
+        sunk: BoolArray = start | ~surfaced
+        return sunk
 
 
 def observe_targets(true_targets: FloatArray, visible: BoolArray, config: SensorConfig,

@@ -52,24 +52,33 @@ class RescueTask:
         return step < self.max_steps and bool(self.active.any())
 
     def update(self, step: int, vehicles: FloatArray, targets: FloatArray) -> tuple[str, ...]:
-        """Apply the rescue and loss rules at time ``step``; return the events, in order."""
-        (q_south, q_north), (p_west, p_east) = self._q, self._p
+        """Apply the rescue and loss rules at time ``step``; return the events, in order.
+
+        The distances ``‖(p_i, q_i) − (p_j, q_j)‖`` of every pair are computed once; a victim
+        with no vehicle within ``d_thresh`` goes straight to the map test.
+        """
         pos = world.target_positions(targets)
         d = np.linalg.norm(vehicles[:, None, [world.P, world.Q]] - pos[None, :, :], axis=-1)
+        within = d <= self._radius
+        near = within.any(axis=0).tolist()
         events: list[str] = []
-        for j in np.flatnonzero(self.active):
-            close = np.flatnonzero(d[:, j] <= self._radius)
-            if close.size:
+        for j in np.flatnonzero(self.active).tolist():
+            if near[j]:
+                close = np.flatnonzero(within[:, j])
                 i = int(close[np.argmin(d[close, j])])
                 self.active[j] = False
                 self.rescued_by[j] = i
                 self.rescue_times[j] = step
-                self.rescue_points.append({"target": int(j), "vehicle": i, "step": step,
+                self.rescue_points.append({"target": j, "vehicle": i, "step": step,
                                            "p_m": float(pos[j, 0]), "q_m": float(pos[j, 1])})
                 events.append(f"target {j} rescued by vehicle {i} at step {step}")
-            elif not (q_south <= targets[j, world.TQ] <= q_north
-                      and p_west <= targets[j, world.TP] <= p_east):
+            elif not self._on_map(float(targets[j, world.TP]), float(targets[j, world.TQ])):
                 self.active[j] = False
-                self.lost.append(int(j))
+                self.lost.append(j)
                 events.append(f"target {j} lost off the map at step {step}")
         return tuple(events)
+
+    def _on_map(self, p: float, q: float) -> bool:
+        """``p_west ≤ p ≤ p_east`` and ``q_south ≤ q ≤ q_north``."""
+        (q_south, q_north), (p_west, p_east) = self._q, self._p
+        return q_south <= q <= q_north and p_west <= p <= p_east

@@ -22,6 +22,7 @@ c((p, q)_{k+1}, d_ref) + u_{k+1}. In both, a victim strands on dry land
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -72,6 +73,44 @@ def strand_on_land(model: world.WorldModel, before: FloatArray, after: FloatArra
     return np.where(dry_before[:, None], stay, out)
 
 
+@dataclass(frozen=True)
+class Eq5Step:
+    """:func:`aavsim.world.target_step` with its matrices built once per episode, the same bits.
+
+    ``target_step`` computes ``x Fᵀ + rng.multivariate_normal(0, Q, size)`` and numpy's
+    ``multivariate_normal`` (``method="svd"``) draws ``ξ = rng.standard_normal((…, 4))`` and
+    returns ``0 + ξ (U √s)ᵀ`` with ``U, s`` the SVD of Q; F, Q and that factor depend only on
+    T and q_a, so this keeps them instead of rebuilding them (and the SVD) every period. The
+    draws and the arithmetic are the same (``tests/test_victims.py`` compares the bits).
+
+    Attributes:
+        transition: F of eq (5).
+        factor: ``U √s`` of Q = U_targ's SVD, ``None`` without noise (q_a = 0).
+    """
+
+    transition: FloatArray
+    factor: FloatArray | None
+
+    @classmethod
+    def of(cls, step_s: float, accel_noise_m2ps3: float) -> Eq5Step:
+        """The step for period ``step_s`` and noise density ``accel_noise_m2ps3``."""
+        factor = None
+        if accel_noise_m2ps3 > 0.0:
+            u, s, _ = np.linalg.svd(world.target_process_noise(step_s, accel_noise_m2ps3).astype(np.double))
+            factor = u * np.sqrt(s)
+        return cls(world.target_transition(step_s), factor)
+
+    def __call__(self, state: FloatArray, rng: np.random.Generator) -> FloatArray:
+        """Eq (5) for states (…, 4), drawing from ``rng`` as ``target_step`` does."""
+        x = np.asarray(state, dtype=float)
+        out: FloatArray = x @ self.transition.T
+        if self.factor is not None:
+            xi = rng.standard_normal([*x.shape[:-1], 4]).reshape(-1, 4)
+            noise = np.zeros(4) + xi @ self.factor.T
+            out = out + noise.reshape(x.shape)
+        return out
+
+
 class PaperVictims:
     """Eq (5) victims (the ``paper`` factor), starting with the local current's velocity."""
 
@@ -80,15 +119,15 @@ class PaperVictims:
         self.terrain = scenario.terrain
         self._model = world.WorldModel.truth(scenario)
         self._x = world.initial_target_states(scenario, d_ref_m)
+        self._eq5 = Eq5Step.of(scenario.episode.step_s, scenario.target_motion.accel_noise_m2ps3)
 
     def states(self) -> FloatArray:
         return self._x.copy()
 
     def step(self, active: BoolArray, d_ref_m: float, rng: np.random.Generator) -> None:
-        s = self._s
         # Noise is drawn for every victim, active or not, so the world stream's draws never
         # depend on what the planner did.
-        moved = world.target_step(self._x, s.episode.step_s, s.target_motion.accel_noise_m2ps3, rng)
+        moved = self._eq5(self._x, rng)
         moved = strand_on_land(self._model, self._x, moved, d_ref_m)
         self._x = np.where(np.asarray(active)[:, None], moved, self._x)
 
