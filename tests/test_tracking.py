@@ -164,3 +164,8 @@ def test_both_trackers_fuse_two_vehicles_sequentially(compiled: bool) -> None:
     assert tracker.covs().tobytes() == ref.covs().tobytes()
     assert (tracker.river.mean, tracker.river.var) == (ref.river.mean, ref.river.var)
     assert np.trace(tracker.covs()[1]) > np.trace(tracker.covs()[0])  # target 1 was not seen
+
+
+def test_trackers_compile_by_default_where_the_kernels_give_filterpys_bits() -> None:
+    assert tracking.kernels_match_filterpy()  # this machine's OpenBLAS sums as the kernels do
+    assert Tracker(S, np.array([[0.0, 50.0]])).compiled is tracking.COMPILED

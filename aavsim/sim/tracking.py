@@ -43,6 +43,9 @@ COMPILED = True
 _KERNELS: list[Any] = []
 
 
+_MATCHES: list[bool] = []
+
+
 def kernels() -> Any:
     """:mod:`aavsim.sim._track_kernels`, imported on first use (numba compiles it)."""
     if not _KERNELS:
@@ -50,6 +53,31 @@ def kernels() -> Any:
 
         _KERNELS.append(_track_kernels)
     return _KERNELS[0]
+
+
+def kernels_match_filterpy() -> bool:
+    """Whether the compiled kernels give filterpy's bits on this machine, checked once per process.
+
+    The kernels repeat the arithmetic of the OpenBLAS kernels numpy uses here (fused
+    multiply–adds, pairwise sums); a machine whose BLAS sums otherwise would give other bits, so
+    a few random filters (both orders of the 2×2 pivot) are stepped both ways first and trackers
+    fall back to filterpy when any bit differs.
+    """
+    if not _MATCHES:
+        k, rng, ok = kernels(), np.random.default_rng(27), True
+        for n in range(8):
+            kf = KalmanFilter(dim_x=4, dim_z=2)
+            kf.F, kf.Q, kf.H = rng.normal(size=(4, 4)), rng.normal(size=(4, 4)), rng.normal(size=(2, 4))
+            a, b = rng.normal(size=(4, 4)), rng.normal(size=(2, 2))
+            kf.P, kf.R, kf.x = a @ a.T, b @ b.T + np.diag([n % 2, 1 - n % 2]) * 9.0, rng.normal(size=4)
+            x, p, z = kf.x.copy(), kf.P.copy(), rng.normal(size=2)
+            kf.predict()
+            kf.update(z)
+            k.kf_predict(x, p, kf.F, kf.Q)
+            k.kf_update(x, p, z, kf.H, kf.R)
+            ok = ok and x.tobytes() == kf.x.tobytes() and p.tobytes() == kf.P.tobytes()
+        _MATCHES.append(ok)
+    return _MATCHES[0]
 
 
 class TargetTrack:
@@ -132,12 +160,13 @@ class Tracker:
     Args:
         scenario: the scenario (sensor noise, target motion, river).
         first_fixes: (M, 2) each target's first position fix.
-        compiled: step the filters in the compiled kernel (default :data:`COMPILED`) or with
-            filterpy (the reference; then :attr:`targets` holds the filters).
+        compiled: step the filters in the compiled kernel or with filterpy (the reference; then
+            :attr:`targets` holds the filters). Default: :data:`COMPILED`, when the kernels
+            give filterpy's bits on this machine (:func:`kernels_match_filterpy`).
     """
 
     def __init__(self, scenario: Scenario, first_fixes: FloatArray, *, compiled: bool | None = None) -> None:
-        self.compiled = COMPILED if compiled is None else bool(compiled)
+        self.compiled = (COMPILED and kernels_match_filterpy()) if compiled is None else bool(compiled)
         river = RiverTrack(scenario)
         model = world.WorldModel.planner_view(scenario)
         fixes = np.asarray(first_fixes, dtype=float)
