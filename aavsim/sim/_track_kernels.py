@@ -159,3 +159,12 @@ def step_tracks(xs: FloatArray, ps: FloatArray, f: FloatArray, q: FloatArray, h:
                 kf_update(x, p, obs[i, j].copy(), h, r)
         xs[j] = x
         ps[j] = p
+
+
+@njit(cache=True, nogil=True)
+def step_all(xs: FloatArray, ps: FloatArray, f: FloatArray, q: FloatArray, h: FloatArray, r: FloatArray,
+             obs: FloatArray, river: FloatArray, river_q: float, river_r: float,
+             depth: FloatArray) -> None:  # pragma: no cover - compiled
+    """One period of every track in one call: :func:`river_step`, then :func:`step_tracks`."""
+    river_step(river, river_q, river_r, depth)
+    step_tracks(xs, ps, f, q, h, r, obs)

@@ -192,9 +192,8 @@ class Tracker:
             depth_obs: (N,) per-vehicle d_ref observations, NaN for vehicles on land.
         """
         if self.compiled:
-            k = kernels()
-            k.river_step(self._river, *self._river_qr, np.ascontiguousarray(depth_obs, dtype=float))
-            k.step_tracks(self._x, self._p, *self._model, np.ascontiguousarray(target_obs, dtype=float))
+            kernels().step_all(self._x, self._p, *self._model, np.ascontiguousarray(target_obs, dtype=float),
+                               self._river, *self._river_qr, np.ascontiguousarray(depth_obs, dtype=float))
             return
         self._step_filterpy(target_obs, depth_obs)
 
