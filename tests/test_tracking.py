@@ -120,10 +120,10 @@ def test_kernel_predict_and_update_give_filterpys_bits() -> None:
         kf.x, kf.P = rng.normal(size=4), a @ a.T + np.eye(4)
         x, p = kf.x.copy(), kf.P.copy()
         kf.predict()
-        k.kf_predict(x, p, kf.F, kf.Q)
+        k.kf_predict(x, p, kf.F, kf.Q, k.work(4, 2))
         z = rng.normal(size=2)
         kf.update(z)
-        k.kf_update(x, p, z, kf.H, kf.R)
+        k.kf_update(x, p, z, kf.H, kf.R, k.work(4, 2))
         assert (x.tobytes(), p.tobytes()) == (kf.x.tobytes(), kf.P.tobytes())
 
 

@@ -53,36 +53,50 @@ def fma(typingctx: object, a: types.Float, b: types.Float, c: types.Float) -> ob
 
 
 @njit(cache=True, nogil=True)
-def matmul(a: FloatArray, b: FloatArray) -> FloatArray:  # pragma: no cover - compiled
-    """``numpy.dot(a, b)`` of two small matrices as OpenBLAS's ``dgemm``: an fma chain per entry."""
+def matmul_into(a: FloatArray, b: FloatArray, c: FloatArray, bt: bool) -> None:  # pragma: no cover
+    """``c = numpy.dot(a, b)`` (or ``numpy.dot(a, b.T)`` when ``bt``) of small matrices as
+    OpenBLAS's ``dgemm``: an fma chain per entry along the inner index, from +0."""
     n, k = a.shape
-    m = b.shape[1]
-    c = np.empty((n, m))
+    m = c.shape[1]
     for i in range(n):
         for j in range(m):
             s = 0.0
             for l in range(k):
-                s = fma(a[i, l], b[l, j], s)
+                s = fma(a[i, l], b[j, l] if bt else b[l, j], s)
             c[i, j] = s
+
+
+@njit(cache=True, nogil=True)
+def matmul(a: FloatArray, b: FloatArray) -> FloatArray:  # pragma: no cover - compiled
+    """``numpy.dot(a, b)``, a new array (:func:`matmul_into`)."""
+    c = np.empty((a.shape[0], b.shape[1]))
+    matmul_into(a, b, c, False)
     return c
 
 
 @njit(cache=True, nogil=True)
-def matvec(a: FloatArray, x: FloatArray) -> FloatArray:  # pragma: no cover - compiled
-    """``numpy.dot(a, x)`` with ``x`` of length 4 or 2, as OpenBLAS's ``dgemv``."""
+def matvec_into(a: FloatArray, x: FloatArray, y: FloatArray) -> None:  # pragma: no cover - compiled
+    """``y = numpy.dot(a, x)`` with ``x`` of length 4 or 2, as OpenBLAS's ``dgemv``."""
     n, k = a.shape
-    y = np.empty(n)
     for i in range(n):
         if k == 4:
             y[i] = 0.0 + ((a[i, 0] * x[0] + a[i, 2] * x[2]) + (a[i, 1] * x[1] + a[i, 3] * x[3]))
         else:
             y[i] = 0.0 + fma(a[i, 0], x[0], a[i, 1] * x[1])
+
+
+@njit(cache=True, nogil=True)
+def matvec(a: FloatArray, x: FloatArray) -> FloatArray:  # pragma: no cover - compiled
+    """``numpy.dot(a, x)``, a new array (:func:`matvec_into`)."""
+    y = np.empty(a.shape[0])
+    matvec_into(a, x, y)
     return y
 
 
 @njit(cache=True, nogil=True)
-def inv2(s: FloatArray) -> FloatArray:  # pragma: no cover - compiled
-    """``numpy.linalg.inv`` of a 2×2 matrix, as OpenBLAS's ``getrf`` + ``getrs`` (see the module)."""
+def inv2_into(s: FloatArray, out: FloatArray) -> None:  # pragma: no cover - compiled
+    """``out = numpy.linalg.inv(s)`` of a 2×2 matrix, as OpenBLAS's ``getrf`` + ``getrs`` (see the
+    module)."""
     a, b, c, d = s[0, 0], s[0, 1], s[1, 0], s[1, 1]
     swap = abs(c) > abs(a)
     if swap:
@@ -90,33 +104,73 @@ def inv2(s: FloatArray) -> FloatArray:  # pragma: no cover - compiled
     ia = 1.0 / a
     lo = c * ia
     iu = 1.0 / (d - lo * b)
-    out = np.empty((2, 2))
     for col in range(2):
         e0 = 1.0 if (col == 0) != swap else 0.0
         e1 = 1.0 - e0
         x1 = (e1 - lo * e0) * iu
         out[1, col] = x1
         out[0, col] = (e0 - b * x1) * ia
+
+
+@njit(cache=True, nogil=True)
+def inv2(s: FloatArray) -> FloatArray:  # pragma: no cover - compiled
+    """``numpy.linalg.inv`` of a 2×2 matrix, a new array (:func:`inv2_into`)."""
+    out = np.empty((2, 2))
+    inv2_into(s, out)
     return out
 
 
 @njit(cache=True, nogil=True)
-def kf_predict(x: FloatArray, p: FloatArray, f: FloatArray, q: FloatArray) -> None:  # pragma: no cover
-    """filterpy's ``predict`` in place: ``x ← F x``, ``P ← (F P) Fᵀ + Q``."""
-    x[:] = matvec(f, x)
-    p[:, :] = matmul(matmul(f, p), f.T.copy()) + q
+def work(n: int, m: int) -> tuple[FloatArray, FloatArray]:  # pragma: no cover - compiled
+    """Scratch of :func:`kf_predict` and :func:`kf_update` for an ``n``-d state and an ``m``-d
+    measurement (2m ≤ n): matrices (7, n, n) and vectors (2, n)."""
+    assert 2 * m <= n
+    return np.empty((7, n, n)), np.empty((2, n))
 
 
 @njit(cache=True, nogil=True)
-def kf_update(x: FloatArray, p: FloatArray, z: FloatArray, h: FloatArray,
-              r: FloatArray) -> None:  # pragma: no cover - compiled
-    """filterpy's ``update`` in place (Joseph form), for a 2-d measurement of a 4-d state."""
-    y = z - matvec(h, x)
-    pht = matmul(p, h.T.copy())
-    k = matmul(pht, inv2(matmul(h, pht) + r))
-    x[:] = x + matvec(k, y)
-    i_kh = np.eye(x.shape[0]) - matmul(k, h)
-    p[:, :] = matmul(matmul(i_kh, p), i_kh.T.copy()) + matmul(matmul(k, r), k.T.copy())
+def kf_predict(x: FloatArray, p: FloatArray, f: FloatArray, q: FloatArray,
+               w: tuple[FloatArray, FloatArray]) -> None:  # pragma: no cover - compiled
+    """filterpy's ``predict`` in place: ``x ← F x``, ``P ← (F P) Fᵀ + Q`` (scratch ``w``: :func:`work`)."""
+    mats, vecs = w
+    fx, fp = vecs[0], mats[0]
+    matvec_into(f, x, fx)
+    x[:] = fx
+    matmul_into(f, p, fp, False)
+    matmul_into(fp, f, p, True)
+    p += q
+
+
+@njit(cache=True, nogil=True)
+def kf_update(x: FloatArray, p: FloatArray, z: FloatArray, h: FloatArray, r: FloatArray,
+              w: tuple[FloatArray, FloatArray]) -> None:  # pragma: no cover - compiled
+    """filterpy's ``update`` in place (Joseph form; scratch ``w``: :func:`work`)."""
+    mats, vecs = w
+    n, m = x.shape[0], z.shape[0]
+    pht, s, s_in, k, kr = mats[0, :, :m], mats[1, :m, :m], mats[1, m:2 * m, :m], mats[2, :, :m], mats[3, :, :m]
+    i_kh, t, u = mats[4], mats[5], mats[6]
+    y, ky = vecs[0, :m], vecs[1]
+    matvec_into(h, x, y)
+    for a in range(m):
+        y[a] = z[a] - y[a]
+    matmul_into(p, h, pht, True)
+    matmul_into(h, pht, s_in, False)
+    s_in += r
+    inv2_into(s_in, s)
+    matmul_into(pht, s, k, False)
+    matvec_into(k, y, ky)
+    x += ky
+    matmul_into(k, h, t, False)
+    for a in range(n):
+        for b in range(n):
+            i_kh[a, b] = (1.0 if a == b else 0.0) - t[a, b]
+    matmul_into(i_kh, p, t, False)
+    matmul_into(t, i_kh, u, True)
+    matmul_into(k, r, kr, False)
+    matmul_into(kr, k, t, True)
+    for a in range(n):
+        for b in range(n):
+            p[a, b] = u[a, b] + t[a, b]
 
 
 @njit(cache=True, nogil=True)
@@ -150,15 +204,14 @@ def step_tracks(xs: FloatArray, ps: FloatArray, f: FloatArray, q: FloatArray, h:
         f, q, h, r: the model (4×4, 4×4, 2×4, 2×2).
         obs: (N, M, 2) fixes, NaN where none.
     """
+    w = work(xs.shape[1], h.shape[0])
     for j in range(xs.shape[0]):
-        x = xs[j].copy()
-        p = ps[j].copy()
-        kf_predict(x, p, f, q)
+        x = xs[j]
+        p = ps[j]
+        kf_predict(x, p, f, q, w)
         for i in range(obs.shape[0]):
             if math.isfinite(obs[i, j, 0]) and math.isfinite(obs[i, j, 1]):
-                kf_update(x, p, obs[i, j].copy(), h, r)
-        xs[j] = x
-        ps[j] = p
+                kf_update(x, p, obs[i, j], h, r, w)
 
 
 @njit(cache=True, nogil=True)

@@ -73,8 +73,8 @@ def kernels_match_filterpy() -> bool:
             x, p, z = kf.x.copy(), kf.P.copy(), rng.normal(size=2)
             kf.predict()
             kf.update(z)
-            k.kf_predict(x, p, kf.F, kf.Q)
-            k.kf_update(x, p, z, kf.H, kf.R)
+            k.kf_predict(x, p, kf.F, kf.Q, k.work(4, 2))
+            k.kf_update(x, p, z, kf.H, kf.R, k.work(4, 2))
             ok = ok and x.tobytes() == kf.x.tobytes() and p.tobytes() == kf.P.tobytes()
         _MATCHES.append(ok)
     return _MATCHES[0]
