@@ -54,13 +54,16 @@ class RescueTask:
     def update(self, step: int, vehicles: FloatArray, targets: FloatArray) -> tuple[str, ...]:
         """Apply the rescue and loss rules at time ``step``; return the events, in order.
 
-        The distances ``‖(p_i, q_i) − (p_j, q_j)‖`` of every pair are computed once; a victim
-        with no vehicle within ``d_thresh`` goes straight to the map test.
+        The distances ``‖(p_i, q_i) − (p_j, q_j)‖ = √(Δp² + Δq²)`` of every pair are computed
+        once (numpy's ``linalg.norm`` over the last axis sums the two squares in that order: the
+        same bits); a victim with no vehicle within ``d_thresh`` goes straight to the map test.
         """
         pos = world.target_positions(targets)
-        d = np.linalg.norm(vehicles[:, None, [world.P, world.Q]] - pos[None, :, :], axis=-1)
+        dp = vehicles[:, None, world.P] - pos[None, :, 0]
+        dq = vehicles[:, None, world.Q] - pos[None, :, 1]
+        d = np.sqrt(dp * dp + dq * dq)
         within = d <= self._radius
-        near = within.any(axis=0).tolist()
+        near: list[bool] = within.any(axis=0).tolist()
         events: list[str] = []
         for j in np.flatnonzero(self.active).tolist():
             if near[j]:
