@@ -63,7 +63,7 @@ class RescueTask:
         dq = vehicles[:, None, world.Q] - pos[None, :, 1]
         d = np.sqrt(dp * dp + dq * dq)
         within = d <= self._radius
-        near: list[bool] = within.any(axis=0).tolist()
+        near: list[bool] = np.asarray(within.any(axis=0)).tolist()
         events: list[str] = []
         for j in np.flatnonzero(self.active).tolist():
             if near[j]:
