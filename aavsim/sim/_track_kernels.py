@@ -18,7 +18,11 @@ every track mean and covariance bit for bit over whole episodes):
 - 1×1 products are one rounded product, the 1×1 inverse ``1/s``.
 
 The fused multiply–add is LLVM's ``llvm.fma.f64`` (always the correctly rounded ``a·b + c``);
-nothing else is fused or reordered (no ``fastmath``).
+nothing else is fused or reordered (no ``fastmath``). These orders are those of the OpenBLAS
+kernels numpy picks on this machine kind (an AVX-512 x86-64; ``DYNAMIC_ARCH`` chooses by CPU):
+another CPU could sum otherwise, so :func:`aavsim.sim.tracking.kernels_match_filterpy` steps a few
+filters both ways once per process and trackers keep filterpy where a bit differs. The kernels
+write into a scratch (:func:`work`) instead of allocating per update.
 
 filterpy's steps (``alpha_sq = 1``, no control input), per track::
 
