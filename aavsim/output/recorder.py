@@ -66,6 +66,7 @@ A grid terrain (:mod:`aavsim.terrain`, :mod:`aavsim.output.terrainview`) is draw
 
 from __future__ import annotations
 
+import contextlib
 import math
 import uuid
 from dataclasses import dataclass
@@ -104,6 +105,8 @@ WATER_RELOG_M = 0.25
 OUTLINE_RELOG_M = 0.05
 #: Height of the hidden / under-water marks above the victim (m).
 MARK_LIFT_M = 3.0
+#: Steps between sends to a live viewer (a recording to a file alone is sent at the end).
+LIVE_FLUSH_STEPS = 50
 
 
 def _colour(i: int) -> NDArray[np.uint8]:
@@ -243,9 +246,11 @@ class RerunRecorder(Observer):
 
     ``on_step`` only keeps references to the step's (immutable) record; every
     ``flush_every_steps`` steps and at the end the buffered steps are turned into columns with
-    numpy, vectorised over steps, and sent with ``send_columns`` (one call per entity). This
-    keeps the logging cost to a small fraction of an episode; a live viewer therefore updates in
-    batches of that many steps.
+    numpy, vectorised over steps, and sent with ``send_columns`` (one call per entity and batch).
+    What a send costs is mostly per call (each is a chunk the SDK encodes and writes, about
+    0.1 ms whatever its rows), so a recording to a file alone sends the whole episode at its end,
+    one chunk per entity; a live viewer gets batches of :data:`LIVE_FLUSH_STEPS` steps. The
+    recording's content (entities, timelines, values) is the same either way.
 
     Args:
         path: ``.rrd`` file to write (None: no file, e.g. only a live viewer).
@@ -254,7 +259,8 @@ class RerunRecorder(Observer):
         connect: also stream to a running viewer at this gRPC address
             (``rerun+http://127.0.0.1:9876/proxy``, ``HOST:PORT`` or a port).
         physics: at mujoco fidelity, log the physics bodies through :mod:`aavsim.output.mjrerun`.
-        flush_every_steps: steps buffered between sends.
+        flush_every_steps: steps buffered between sends; None: :data:`LIVE_FLUSH_STEPS` when
+            streaming to a viewer (``spawn``, ``connect``), else everything at the end.
         physics_rate_hz: how often (per simulated second) at most the physics bodies' poses are
             logged at mujoco fidelity, from the physics sub-steps (the video's default frame
             rate; sub-steps come at every control update of the MuJoCo world, so that interval
@@ -267,10 +273,10 @@ class RerunRecorder(Observer):
     """
 
     def __init__(self, path: Path | None, *, spawn: bool = False, connect: str | None = None,
-                 physics: bool = True, flush_every_steps: int = 50, physics_rate_hz: float = 20.0) -> None:
+                 physics: bool = True, flush_every_steps: int | None = None, physics_rate_hz: float = 20.0) -> None:
         if path is None and not spawn and connect is None:
             raise ConfigError("RerunRecorder", "path", "give a file path, spawn=True or connect=ADDR")
-        if flush_every_steps < 1:
+        if flush_every_steps is not None and flush_every_steps < 1:
             raise ConfigError("RerunRecorder", "flush_every_steps",
                               f"expected an integer >= 1, got {flush_every_steps!r}")
         from aavsim.output.viewer import connect_viewer, spawn_viewer
@@ -285,7 +291,9 @@ class RerunRecorder(Observer):
         if spawn:
             self.viewer_urls.append(spawn_viewer())
         self.physics = physics
-        self.flush_every_steps = flush_every_steps
+        #: Steps between sends (None: at the end only).
+        self.flush_every_steps = (flush_every_steps if flush_every_steps is not None
+                                  else LIVE_FLUSH_STEPS if self.viewer_urls else None)
         if not physics_rate_hz > 0:
             raise ConfigError("RerunRecorder", "physics_rate_hz", f"expected a number > 0, got {physics_rate_hz!r}")
         self.physics_rate_hz = float(physics_rate_hz)
@@ -312,6 +320,7 @@ class RerunRecorder(Observer):
         self._states: list[tuple[int, float, FloatArray, FloatArray, NDArray[np.int64], float,
                                  NDArray[np.bool_]]] = []
         self._was_active = np.ones(self._m, dtype=bool)  # before the first buffered state row
+        self._cleared = np.zeros(self._m, dtype=bool)  # victims whose truth point was cleared
         self._step, self._next_body_t, self._last_body_t = 0, 0.0, 0.0
         self._history: list[FloatArray] = []  # every vehicle position so far, for the paths
         self._steps: list[StepRecord] = []
@@ -360,7 +369,7 @@ class RerunRecorder(Observer):
             # Victims out of the problem are parked far away by the physics: clear them now.
             gone = [self._victim_bodies[j] for j in np.flatnonzero(~record.active) if j < len(self._victim_bodies)]
             self._bridge.hide(gone, record.step, record.sim_time_s)
-        if record.step % self.flush_every_steps == 0:
+        if self.flush_every_steps is not None and record.step % self.flush_every_steps == 0:
             self._flush()
 
     def on_end(self, result: EpisodeResult) -> None:
@@ -372,6 +381,18 @@ class RerunRecorder(Observer):
         rec.log("events", rr.TextLog(
             f"episode {result.status}: {result.rescued}/{result.n_targets} rescued in "
             f"{result.steps} steps" + (f" ({result.reason})" if result.reason else ""), level=level))
+        rec.flush()
+        rec.disconnect()
+        self.rec = None
+
+    def close(self) -> None:
+        """The episode raised: send the steps buffered so far and close the recording (a failure
+        to send is dropped, so that the episode's own error is the one raised)."""
+        rec = self.rec
+        if rec is None:
+            return
+        with contextlib.suppress(Exception):
+            self._flush()
         rec.flush()
         rec.disconnect()
         self.rec = None
@@ -528,7 +549,8 @@ class RerunRecorder(Observer):
             self._points(f"world/target/{j}/truth", rr.Points3D, steps[on], times[on], p3,
                          np.ones(int(on.sum()), dtype=np.int64), colors=cols[on, j])
             gone = np.flatnonzero(~on)
-            if gone.size:  # the first row after it left (later rows are already clear)
+            if gone.size and not self._cleared[j]:  # once, at the first row after it left
+                self._cleared[j] = True
                 self._send(f"world/target/{j}/truth", steps[gone[:1]], times[gone[:1]],
                            rr.Clear.columns(is_recursive=[False]))
         labels = np.array([[f"V{j}" for j in range(self._m)]] * steps.size)
