@@ -93,6 +93,9 @@ class MujocoRerunBridge:
         self.hidden: set[int] = set()
         self._geoms_of: dict[int, list[str]] = {}
         self._buffer: list[tuple[int, float, FloatArray, FloatArray, NDArray[np.bool_]]] = []
+        # Which moving bodies are shown (not hidden); replaced, never changed in place, by hide(),
+        # so that every buffered row can keep a reference to it.
+        self._shown = np.ones(self.moving_bodies.size, dtype=bool)
 
     def _with_descendants(self, bodies: Sequence[int]) -> set[int]:
         """``bodies`` and every body below them in the kinematic tree."""
@@ -212,6 +215,7 @@ class MujocoRerunBridge:
                 self.rec.log(path, rr.Clear(recursive=False))
         self.rec.reset_time()
         self.hidden.update(new)
+        self._shown = np.array([int(x) not in self.hidden for x in self.moving_bodies], dtype=bool)
 
     def log_bodies(self, data: mujoco.MjData) -> None:
         """Log the world pose of every body not welded to the world, at the current time."""
@@ -224,8 +228,7 @@ class MujocoRerunBridge:
     def buffer_bodies(self, data: mujoco.MjData, step: int, sim_time_s: float) -> None:
         """Keep the moving bodies' poses at (``step``, ``sim_time_s``) for :meth:`flush`."""
         b = self.moving_bodies
-        shown = np.array([int(x) not in self.hidden for x in b], dtype=bool)
-        self._buffer.append((step, sim_time_s, np.array(data.xpos[b]), np.array(data.xquat[b]), shown))
+        self._buffer.append((step, sim_time_s, data.xpos[b], data.xquat[b], self._shown))  # copies
 
     def flush(self) -> None:
         """Send the buffered poses column-wise (one ``send_columns`` per body) on the

@@ -69,11 +69,13 @@ from __future__ import annotations
 import contextlib
 import math
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 from numpy.typing import NDArray
@@ -116,6 +118,19 @@ def _colour(i: int) -> NDArray[np.uint8]:
 def _xyzw(wxyz: FloatArray) -> FloatArray:
     """(…, 4) quaternions (w, x, y, z) → (x, y, z, w)."""
     return np.asarray(wxyz, dtype=float)[..., [1, 2, 3, 0]]
+
+
+def strip_array(strips: Sequence[FloatArray], arrow_type: pa.DataType) -> pa.ListArray:
+    """Line strips (each (P_i, D)) as Rerun's ``LineStrip2D``/``3D`` arrow array of ``arrow_type``:
+    the points cast to float32, as Rerun's own conversion does, in one array with the strips'
+    offsets (Rerun converts a list of unequal strips one strip at a time)."""
+    offsets = np.zeros(len(strips) + 1, dtype=np.int32)
+    np.cumsum([len(x) for x in strips], out=offsets[1:])
+    point = arrow_type.value_type
+    flat = (np.concatenate(strips).astype(np.float32).reshape(-1) if len(strips)
+            else np.zeros(0, dtype=np.float32))
+    inner = pa.FixedSizeListArray.from_arrays(pa.array(flat), type=point)
+    return pa.ListArray.from_arrays(pa.array(offsets), inner, type=arrow_type)
 
 
 def terrain_mesh(scenario: Scenario, n_p: int = 41, n_q: int = 23) -> tuple[FloatArray, NDArray[np.uint32],
@@ -412,10 +427,9 @@ class RerunRecorder(Observer):
     def _strips(self, entity: str, archetype: Any, steps: NDArray[np.int64], times: FloatArray,
                 strips: list[FloatArray], lengths: NDArray[np.int64]) -> None:
         """Line strips with ``lengths[k]`` strips at row k (0 clears the entity at that time)."""
-        data: Any = strips
-        if strips and all(np.shape(x) == np.shape(strips[0]) for x in strips):
-            data = np.stack(strips)  # equal lengths: Rerun's one-shot numpy conversion
-        self._send(entity, steps, times, archetype.columns(strips=data).partition(lengths))
+        batch = rr.components.LineStrip3DBatch if archetype is rr.LineStrips3D else rr.components.LineStrip2DBatch
+        self._send(entity, steps, times, archetype.columns(strips=strip_array(strips, batch._ARROW_DATATYPE))
+                   .partition(lengths))
 
     def _points(self, entity: str, archetype: Any, steps: NDArray[np.int64], times: FloatArray,
                 positions: FloatArray, lengths: NDArray[np.int64], **extra: Any) -> None:
