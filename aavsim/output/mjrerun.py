@@ -240,12 +240,13 @@ class MujocoRerunBridge:
         xpos = np.stack([r[2] for r in self._buffer], axis=1)  # (B, K, 3)
         xquat = np.stack([r[3] for r in self._buffer], axis=1)[..., [1, 2, 3, 0]]
         shown = np.stack([r[4] for r in self._buffer], axis=1)  # (B, K)
+        every = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=times)]
         for k, b in enumerate(self.moving_bodies):
             rows = shown[k]
             if not rows.any():
                 continue
-            indexes = [rr.TimeColumn("step", sequence=steps[rows]),
-                       rr.TimeColumn("sim_time", duration=times[rows])]
+            indexes = every if rows.all() else [rr.TimeColumn("step", sequence=steps[rows]),
+                                                rr.TimeColumn("sim_time", duration=times[rows])]
             self.rec.send_columns(self.body_paths[b], indexes=indexes, columns=rr.Transform3D.columns(
                 translation=xpos[k][rows], quaternion=xquat[k][rows]))
         self._buffer = []

@@ -317,6 +317,7 @@ class RerunRecorder(Observer):
         self.wants_substeps = physics
         self.rec: rr.RecordingStream | None = None
         self._bridge: Any = None
+        self._index_cache: tuple[NDArray[np.int64], FloatArray, list[rr.TimeColumn]] | None = None
 
     # -- lifecycle -------------------------------------------------------------------------
     def on_start(self, start: EpisodeStart) -> None:
@@ -420,9 +421,17 @@ class RerunRecorder(Observer):
 
     def _send(self, entity: str, steps: NDArray[np.int64], times: FloatArray, columns: Any) -> None:
         if steps.size:
-            self._rec().send_columns(entity, indexes=[rr.TimeColumn("step", sequence=steps),
-                                                      rr.TimeColumn("sim_time", duration=times)],
-                                     columns=columns)
+            self._rec().send_columns(entity, indexes=self._indexes(steps, times), columns=columns)
+
+    def _indexes(self, steps: NDArray[np.int64], times: FloatArray) -> list[rr.TimeColumn]:
+        """The ``step`` and ``sim_time`` columns of these rows; built once for the arrays of a
+        flush that most entities share (the last ones asked for are kept)."""
+        cached = self._index_cache
+        if cached is not None and cached[0] is steps and cached[1] is times:
+            return cached[2]
+        indexes = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=times)]
+        self._index_cache = (steps, times, indexes)
+        return indexes
 
     def _strips(self, entity: str, archetype: Any, steps: NDArray[np.int64], times: FloatArray,
                 strips: list[FloatArray], lengths: NDArray[np.int64]) -> None:
