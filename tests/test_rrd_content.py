@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from rrd_content import EPISODES, differences, fingerprints, load, record, rows_of
 from rerun.chunk import RrdReader
+from rrd_content import EPISODES, differences, fingerprint, fingerprints, load, record, rows_of
 
 EXPECTED = Path(__file__).parent / "data" / "rrd_content.json.gz"
 
@@ -41,7 +41,5 @@ def test_the_comparison_sees_a_changed_value(tmp_path: Path, expected: dict[str,
     key = ("/world/aav/0", "Boxes3D:centers", False)
     s, t, v = rows[key][3]
     rows[key][3] = (s, t, [[v[0][0] + 1e-3, v[0][1], v[0][2]]])
-    from rrd_content import fingerprint
-
     got = {"|".join([key[0], key[1], "temporal"]): fingerprint(rows[key])}
     assert differences(got, {k: want[k] for k in got}) != []

@@ -96,6 +96,7 @@ class MujocoRerunBridge:
         # Which moving bodies are shown (not hidden); replaced, never changed in place, by hide(),
         # so that every buffered row can keep a reference to it.
         self._shown = np.ones(self.moving_bodies.size, dtype=bool)
+        self._views: tuple[mujoco.MjData, FloatArray, FloatArray] | None = None
 
     def _with_descendants(self, bodies: Sequence[int]) -> set[int]:
         """``bodies`` and every body below them in the kinematic tree."""
@@ -206,6 +207,8 @@ class MujocoRerunBridge:
         """Clear ``bodies``, the bodies below them and their geoms (a flat ``rr.Clear`` on each
         entity) from (``step``, ``sim_time_s``) on; their poses are not logged after that. Only
         ``clearable_bodies`` (and their subtrees) have geoms on the timelines to clear."""
+        if all(int(b) in self.hidden for b in bodies):
+            return
         new = sorted(self._with_descendants(bodies) - self.hidden)
         if not new:
             return
@@ -227,8 +230,11 @@ class MujocoRerunBridge:
 
     def buffer_bodies(self, data: mujoco.MjData, step: int, sim_time_s: float) -> None:
         """Keep the moving bodies' poses at (``step``, ``sim_time_s``) for :meth:`flush`."""
+        if self._views is None or self._views[0] is not data:
+            self._views = (data, data.xpos, data.xquat)  # views into ``data``, kept for its lifetime
+        _, xpos, xquat = self._views
         b = self.moving_bodies
-        self._buffer.append((step, sim_time_s, data.xpos[b], data.xquat[b], self._shown))  # copies
+        self._buffer.append((step, sim_time_s, xpos[b], xquat[b], self._shown))  # (fancy indexing copies)
 
     def flush(self) -> None:
         """Send the buffered poses column-wise (one ``send_columns`` per body) on the
