@@ -9,6 +9,9 @@ directory; the file is closed, so the recording's background threads have finish
 of ``on_end``). ``time.process_time`` counts every thread of the process, the recording's
 encoder and file writer included. Prints per fidelity the median (and range) of the per-repeat
 ratio. ``--profile`` prints the recorder's own Python hot spots (cProfile, one recorded run).
+
+The checkout the script is in is the one measured (its root goes first on ``sys.path``), so a
+copy of this file in an older checkout measures that one.
 """
 
 from __future__ import annotations
@@ -17,9 +20,12 @@ import argparse
 import cProfile
 import pstats
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from aavsim.config import load_scenario
 from aavsim.output.recorder import RerunRecorder
@@ -55,6 +61,7 @@ def ratios(scenario: str, planner: str, fidelity: str, seed: int, repeats: int) 
 def profile(scenario: str, planner: str, fidelity: str, seed: int) -> None:
     """cProfile of one recorded episode, the recorder's functions by cumulative time."""
     with tempfile.TemporaryDirectory() as tmp:
+        _episode_s(scenario, planner, fidelity, seed + 100, Path(tmp) / "episode.rrd")  # builds, compiles
         prof = cProfile.Profile()
         prof.enable()
         _episode_s(scenario, planner, fidelity, seed, Path(tmp) / "episode.rrd")
