@@ -95,5 +95,6 @@ def test_an_episode_that_raises_still_leaves_its_steps_in_the_file(tmp_path: Pat
     with pytest.raises(RuntimeError, match="boom"):
         run_episode(load_scenario("I"), "greedy", "kinematic", 3, observers=[RerunRecorder(path), _Boom()])
     rows = rows_of(path)
-    assert sorted({s for s, _, _ in rows[("/world/aav/0", "Boxes3D:centers", False)]}) == list(range(7))
-    assert sorted({s for s, _, _ in rows[("/metrics/objective", "Scalars:scalars", False)]}) == list(range(1, 7))
+    assert sorted({int(s or 0) for s, _, _ in rows[("/world/aav/0", "Boxes3D:centers", False)]}) == list(range(7))
+    objective = rows[("/metrics/objective", "Scalars:scalars", False)]
+    assert sorted({int(s or 0) for s, _, _ in objective}) == [1, 2, 3, 4, 5, 6]
