@@ -664,10 +664,9 @@ class RerunRecorder(Observer):
         has_nom = np.array([x is not None for x in nominal])
         rows = np.arange(k)
         zi = poses[:, :, 2] + self._lift  # (K, N)
+        nominal3 = self._nominal3(nominal, zi, z)
         for i in range(n):
-            strips = [np.column_stack([nom[i], self._plan_z(nom[i], zi[r, i], z[r])])
-                      for r, nom in enumerate(nominal) if nom is not None]
-            self._strips(f"world/plan/{i}/nominal", rr.LineStrips3D, steps, times, strips,
+            self._strips(f"world/plan/{i}/nominal", rr.LineStrips3D, steps, times, nominal3[i],
                          has_nom.astype(np.int64))
             got = assigned[:, i] >= 0
             tgt = np.where(got, assigned[:, i], 0)
@@ -681,10 +680,28 @@ class RerunRecorder(Observer):
         self._strips("map/plan", rr.LineStrips2D, steps, times,
                      [nom[i] for nom in nominal if nom is not None for i in range(n)],
                      np.where(has_nom, n, 0).astype(np.int64))
-        links2d = [np.array([poses[r, i, :2], means[r, assigned[r, i]]])
-                   for r in range(k) for i in range(n) if assigned[r, i] >= 0]
-        self._strips("map/assignment", rr.LineStrips2D, steps, times, links2d,
+        r_on, i_on = np.nonzero(assigned >= 0)  # row by row, vehicles in order
+        links2d = np.stack([poses[r_on, i_on, :2], means[r_on, assigned[r_on, i_on]]], axis=1)  # (L, 2, 2)
+        self._strips("map/assignment", rr.LineStrips2D, steps, times, list(links2d),
                      (assigned >= 0).sum(axis=1).astype(np.int64))
+
+    def _nominal3(self, nominal: list[FloatArray | None], zi: FloatArray, z: FloatArray) -> list[list[FloatArray]]:
+        """Per vehicle, its nominal path (H, 3) at every row that has one (heights: :meth:`_plan_z`
+        of the row's vehicle height ``zi`` (K, N) and level ``z`` (K,)), all rows at once when the
+        paths have one shape."""
+        present = [(r, nom) for r, nom in enumerate(nominal) if nom is not None]
+        if len({nom.shape for _, nom in present}) != 1:
+            return [[np.column_stack([nom[i], self._plan_z(nom[i], zi[r, i], z[r])]) for r, nom in present]
+                    for i in range(self._n)]
+        rows = np.array([r for r, _ in present])
+        noms = np.stack([nom for _, nom in present])  # (R, N, H, 2)
+        terrain = self._scenario.terrain
+        if terrain.grid is None:
+            zs = np.broadcast_to(zi[rows][:, :, None], noms.shape[:3])
+        else:
+            zs = tv.surface_z(terrain, noms[..., 0], noms[..., 1], z[rows][:, None, None]) + self._half[2]
+        paths = np.concatenate([noms, zs[..., None]], axis=-1)  # (R, N, H, 3)
+        return [list(paths[:, i]) for i in range(self._n)]
 
     def _plan_z(self, path: FloatArray, z_vehicle: float, d: float) -> FloatArray:
         """Heights of a nominal path (K, 2): the vehicle's on the V; on a grid half a vehicle
