@@ -93,6 +93,10 @@ class MujocoRerunBridge:
         self.hidden: set[int] = set()
         self._geoms_of: dict[int, list[str]] = {}
         self._buffer: list[tuple[int, float, FloatArray, FloatArray, NDArray[np.bool_]]] = []
+        # Which moving bodies are shown (not hidden); replaced, never changed in place, by hide(),
+        # so that every buffered row can keep a reference to it.
+        self._shown = np.ones(self.moving_bodies.size, dtype=bool)
+        self._views: tuple[mujoco.MjData, FloatArray, FloatArray] | None = None
 
     def _with_descendants(self, bodies: Sequence[int]) -> set[int]:
         """``bodies`` and every body below them in the kinematic tree."""
@@ -203,6 +207,8 @@ class MujocoRerunBridge:
         """Clear ``bodies``, the bodies below them and their geoms (a flat ``rr.Clear`` on each
         entity) from (``step``, ``sim_time_s``) on; their poses are not logged after that. Only
         ``clearable_bodies`` (and their subtrees) have geoms on the timelines to clear."""
+        if all(int(b) in self.hidden for b in bodies):
+            return
         new = sorted(self._with_descendants(bodies) - self.hidden)
         if not new:
             return
@@ -212,6 +218,7 @@ class MujocoRerunBridge:
                 self.rec.log(path, rr.Clear(recursive=False))
         self.rec.reset_time()
         self.hidden.update(new)
+        self._shown = np.array([int(x) not in self.hidden for x in self.moving_bodies], dtype=bool)
 
     def log_bodies(self, data: mujoco.MjData) -> None:
         """Log the world pose of every body not welded to the world, at the current time."""
@@ -223,9 +230,11 @@ class MujocoRerunBridge:
 
     def buffer_bodies(self, data: mujoco.MjData, step: int, sim_time_s: float) -> None:
         """Keep the moving bodies' poses at (``step``, ``sim_time_s``) for :meth:`flush`."""
+        if self._views is None or self._views[0] is not data:
+            self._views = (data, data.xpos, data.xquat)  # views into ``data``, kept for its lifetime
+        _, xpos, xquat = self._views
         b = self.moving_bodies
-        shown = np.array([int(x) not in self.hidden for x in b], dtype=bool)
-        self._buffer.append((step, sim_time_s, np.array(data.xpos[b]), np.array(data.xquat[b]), shown))
+        self._buffer.append((step, sim_time_s, xpos[b], xquat[b], self._shown))  # (fancy indexing copies)
 
     def flush(self) -> None:
         """Send the buffered poses column-wise (one ``send_columns`` per body) on the
@@ -237,12 +246,13 @@ class MujocoRerunBridge:
         xpos = np.stack([r[2] for r in self._buffer], axis=1)  # (B, K, 3)
         xquat = np.stack([r[3] for r in self._buffer], axis=1)[..., [1, 2, 3, 0]]
         shown = np.stack([r[4] for r in self._buffer], axis=1)  # (B, K)
+        every = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=times)]
         for k, b in enumerate(self.moving_bodies):
             rows = shown[k]
             if not rows.any():
                 continue
-            indexes = [rr.TimeColumn("step", sequence=steps[rows]),
-                       rr.TimeColumn("sim_time", duration=times[rows])]
+            indexes = every if rows.all() else [rr.TimeColumn("step", sequence=steps[rows]),
+                                                rr.TimeColumn("sim_time", duration=times[rows])]
             self.rec.send_columns(self.body_paths[b], indexes=indexes, columns=rr.Transform3D.columns(
                 translation=xpos[k][rows], quaternion=xquat[k][rows]))
         self._buffer = []

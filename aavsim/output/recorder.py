@@ -66,13 +66,16 @@ A grid terrain (:mod:`aavsim.terrain`, :mod:`aavsim.output.terrainview`) is draw
 
 from __future__ import annotations
 
+import contextlib
 import math
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 from numpy.typing import NDArray
@@ -104,6 +107,8 @@ WATER_RELOG_M = 0.25
 OUTLINE_RELOG_M = 0.05
 #: Height of the hidden / under-water marks above the victim (m).
 MARK_LIFT_M = 3.0
+#: Steps between sends to a live viewer (a recording to a file alone is sent at the end).
+LIVE_FLUSH_STEPS = 50
 
 
 def _colour(i: int) -> NDArray[np.uint8]:
@@ -113,6 +118,19 @@ def _colour(i: int) -> NDArray[np.uint8]:
 def _xyzw(wxyz: FloatArray) -> FloatArray:
     """(…, 4) quaternions (w, x, y, z) → (x, y, z, w)."""
     return np.asarray(wxyz, dtype=float)[..., [1, 2, 3, 0]]
+
+
+def strip_array(strips: Sequence[FloatArray], arrow_type: pa.DataType) -> pa.ListArray:
+    """Line strips (each (P_i, D)) as Rerun's ``LineStrip2D``/``3D`` arrow array of ``arrow_type``:
+    the points cast to float32, as Rerun's own conversion does, in one array with the strips'
+    offsets (Rerun converts a list of unequal strips one strip at a time)."""
+    offsets = np.zeros(len(strips) + 1, dtype=np.int32)
+    np.cumsum([len(x) for x in strips], out=offsets[1:])
+    point = arrow_type.value_type
+    flat = (np.concatenate(strips).astype(np.float32).reshape(-1) if len(strips)
+            else np.zeros(0, dtype=np.float32))
+    inner = pa.FixedSizeListArray.from_arrays(pa.array(flat), type=point)
+    return pa.ListArray.from_arrays(pa.array(offsets), inner, type=arrow_type)
 
 
 def terrain_mesh(scenario: Scenario, n_p: int = 41, n_q: int = 23) -> tuple[FloatArray, NDArray[np.uint32],
@@ -243,9 +261,11 @@ class RerunRecorder(Observer):
 
     ``on_step`` only keeps references to the step's (immutable) record; every
     ``flush_every_steps`` steps and at the end the buffered steps are turned into columns with
-    numpy, vectorised over steps, and sent with ``send_columns`` (one call per entity). This
-    keeps the logging cost to a small fraction of an episode; a live viewer therefore updates in
-    batches of that many steps.
+    numpy, vectorised over steps, and sent with ``send_columns`` (one call per entity and batch).
+    What a send costs is mostly per call (each is a chunk the SDK encodes and writes, about
+    0.1 ms whatever its rows), so a recording to a file alone sends the whole episode at its end,
+    one chunk per entity; a live viewer gets batches of :data:`LIVE_FLUSH_STEPS` steps. The
+    recording's content (entities, timelines, values) is the same either way.
 
     Args:
         path: ``.rrd`` file to write (None: no file, e.g. only a live viewer).
@@ -254,7 +274,8 @@ class RerunRecorder(Observer):
         connect: also stream to a running viewer at this gRPC address
             (``rerun+http://127.0.0.1:9876/proxy``, ``HOST:PORT`` or a port).
         physics: at mujoco fidelity, log the physics bodies through :mod:`aavsim.output.mjrerun`.
-        flush_every_steps: steps buffered between sends.
+        flush_every_steps: steps buffered between sends; None: :data:`LIVE_FLUSH_STEPS` when
+            streaming to a viewer (``spawn``, ``connect``), else everything at the end.
         physics_rate_hz: how often (per simulated second) at most the physics bodies' poses are
             logged at mujoco fidelity, from the physics sub-steps (the video's default frame
             rate; sub-steps come at every control update of the MuJoCo world, so that interval
@@ -267,10 +288,10 @@ class RerunRecorder(Observer):
     """
 
     def __init__(self, path: Path | None, *, spawn: bool = False, connect: str | None = None,
-                 physics: bool = True, flush_every_steps: int = 50, physics_rate_hz: float = 20.0) -> None:
+                 physics: bool = True, flush_every_steps: int | None = None, physics_rate_hz: float = 20.0) -> None:
         if path is None and not spawn and connect is None:
             raise ConfigError("RerunRecorder", "path", "give a file path, spawn=True or connect=ADDR")
-        if flush_every_steps < 1:
+        if flush_every_steps is not None and flush_every_steps < 1:
             raise ConfigError("RerunRecorder", "flush_every_steps",
                               f"expected an integer >= 1, got {flush_every_steps!r}")
         from aavsim.output.viewer import connect_viewer, spawn_viewer
@@ -285,7 +306,9 @@ class RerunRecorder(Observer):
         if spawn:
             self.viewer_urls.append(spawn_viewer())
         self.physics = physics
-        self.flush_every_steps = flush_every_steps
+        #: Steps between sends (None: at the end only).
+        self.flush_every_steps = (flush_every_steps if flush_every_steps is not None
+                                  else LIVE_FLUSH_STEPS if self.viewer_urls else None)
         if not physics_rate_hz > 0:
             raise ConfigError("RerunRecorder", "physics_rate_hz", f"expected a number > 0, got {physics_rate_hz!r}")
         self.physics_rate_hz = float(physics_rate_hz)
@@ -294,6 +317,7 @@ class RerunRecorder(Observer):
         self.wants_substeps = physics
         self.rec: rr.RecordingStream | None = None
         self._bridge: Any = None
+        self._index_cache: tuple[NDArray[np.int64], FloatArray, list[rr.TimeColumn]] | None = None
 
     # -- lifecycle -------------------------------------------------------------------------
     def on_start(self, start: EpisodeStart) -> None:
@@ -312,6 +336,7 @@ class RerunRecorder(Observer):
         self._states: list[tuple[int, float, FloatArray, FloatArray, NDArray[np.int64], float,
                                  NDArray[np.bool_]]] = []
         self._was_active = np.ones(self._m, dtype=bool)  # before the first buffered state row
+        self._cleared = np.zeros(self._m, dtype=bool)  # victims whose truth point was cleared
         self._step, self._next_body_t, self._last_body_t = 0, 0.0, 0.0
         self._history: list[FloatArray] = []  # every vehicle position so far, for the paths
         self._steps: list[StepRecord] = []
@@ -360,7 +385,7 @@ class RerunRecorder(Observer):
             # Victims out of the problem are parked far away by the physics: clear them now.
             gone = [self._victim_bodies[j] for j in np.flatnonzero(~record.active) if j < len(self._victim_bodies)]
             self._bridge.hide(gone, record.step, record.sim_time_s)
-        if record.step % self.flush_every_steps == 0:
+        if self.flush_every_steps is not None and record.step % self.flush_every_steps == 0:
             self._flush()
 
     def on_end(self, result: EpisodeResult) -> None:
@@ -376,6 +401,18 @@ class RerunRecorder(Observer):
         rec.disconnect()
         self.rec = None
 
+    def close(self) -> None:
+        """The episode raised: send the steps buffered so far and close the recording (a failure
+        to send is dropped, so that the episode's own error is the one raised)."""
+        rec = self.rec
+        if rec is None:
+            return
+        with contextlib.suppress(Exception):
+            self._flush()
+        rec.flush()
+        rec.disconnect()
+        self.rec = None
+
     # -- sending ---------------------------------------------------------------------------
     def _rec(self) -> rr.RecordingStream:
         if self.rec is None:
@@ -384,17 +421,24 @@ class RerunRecorder(Observer):
 
     def _send(self, entity: str, steps: NDArray[np.int64], times: FloatArray, columns: Any) -> None:
         if steps.size:
-            self._rec().send_columns(entity, indexes=[rr.TimeColumn("step", sequence=steps),
-                                                      rr.TimeColumn("sim_time", duration=times)],
-                                     columns=columns)
+            self._rec().send_columns(entity, indexes=self._indexes(steps, times), columns=columns)
+
+    def _indexes(self, steps: NDArray[np.int64], times: FloatArray) -> list[rr.TimeColumn]:
+        """The ``step`` and ``sim_time`` columns of these rows; built once for the arrays of a
+        flush that most entities share (the last ones asked for are kept)."""
+        cached = self._index_cache
+        if cached is not None and cached[0] is steps and cached[1] is times:
+            return cached[2]
+        indexes = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=times)]
+        self._index_cache = (steps, times, indexes)
+        return indexes
 
     def _strips(self, entity: str, archetype: Any, steps: NDArray[np.int64], times: FloatArray,
                 strips: list[FloatArray], lengths: NDArray[np.int64]) -> None:
         """Line strips with ``lengths[k]`` strips at row k (0 clears the entity at that time)."""
-        data: Any = strips
-        if strips and all(np.shape(x) == np.shape(strips[0]) for x in strips):
-            data = np.stack(strips)  # equal lengths: Rerun's one-shot numpy conversion
-        self._send(entity, steps, times, archetype.columns(strips=data).partition(lengths))
+        batch = rr.components.LineStrip3DBatch if archetype is rr.LineStrips3D else rr.components.LineStrip2DBatch
+        self._send(entity, steps, times, archetype.columns(strips=strip_array(strips, batch._ARROW_DATATYPE))
+                   .partition(lengths))
 
     def _points(self, entity: str, archetype: Any, steps: NDArray[np.int64], times: FloatArray,
                 positions: FloatArray, lengths: NDArray[np.int64], **extra: Any) -> None:
@@ -528,7 +572,8 @@ class RerunRecorder(Observer):
             self._points(f"world/target/{j}/truth", rr.Points3D, steps[on], times[on], p3,
                          np.ones(int(on.sum()), dtype=np.int64), colors=cols[on, j])
             gone = np.flatnonzero(~on)
-            if gone.size:  # the first row after it left (later rows are already clear)
+            if gone.size and not self._cleared[j]:  # once, at the first row after it left
+                self._cleared[j] = True
                 self._send(f"world/target/{j}/truth", steps[gone[:1]], times[gone[:1]],
                            rr.Clear.columns(is_recursive=[False]))
         labels = np.array([[f"V{j}" for j in range(self._m)]] * steps.size)
@@ -619,10 +664,9 @@ class RerunRecorder(Observer):
         has_nom = np.array([x is not None for x in nominal])
         rows = np.arange(k)
         zi = poses[:, :, 2] + self._lift  # (K, N)
+        nominal3 = self._nominal3(nominal, zi, z)
         for i in range(n):
-            strips = [np.column_stack([nom[i], self._plan_z(nom[i], zi[r, i], z[r])])
-                      for r, nom in enumerate(nominal) if nom is not None]
-            self._strips(f"world/plan/{i}/nominal", rr.LineStrips3D, steps, times, strips,
+            self._strips(f"world/plan/{i}/nominal", rr.LineStrips3D, steps, times, nominal3[i],
                          has_nom.astype(np.int64))
             got = assigned[:, i] >= 0
             tgt = np.where(got, assigned[:, i], 0)
@@ -636,10 +680,28 @@ class RerunRecorder(Observer):
         self._strips("map/plan", rr.LineStrips2D, steps, times,
                      [nom[i] for nom in nominal if nom is not None for i in range(n)],
                      np.where(has_nom, n, 0).astype(np.int64))
-        links2d = [np.array([poses[r, i, :2], means[r, assigned[r, i]]])
-                   for r in range(k) for i in range(n) if assigned[r, i] >= 0]
-        self._strips("map/assignment", rr.LineStrips2D, steps, times, links2d,
+        r_on, i_on = np.nonzero(assigned >= 0)  # row by row, vehicles in order
+        links2d = np.stack([poses[r_on, i_on, :2], means[r_on, assigned[r_on, i_on]]], axis=1)  # (L, 2, 2)
+        self._strips("map/assignment", rr.LineStrips2D, steps, times, list(links2d),
                      (assigned >= 0).sum(axis=1).astype(np.int64))
+
+    def _nominal3(self, nominal: list[FloatArray | None], zi: FloatArray, z: FloatArray) -> list[list[FloatArray]]:
+        """Per vehicle, its nominal path (H, 3) at every row that has one (heights: :meth:`_plan_z`
+        of the row's vehicle height ``zi`` (K, N) and level ``z`` (K,)), all rows at once when the
+        paths have one shape."""
+        present = [(r, nom) for r, nom in enumerate(nominal) if nom is not None]
+        if len({nom.shape for _, nom in present}) != 1:
+            return [[np.column_stack([nom[i], self._plan_z(nom[i], zi[r, i], z[r])]) for r, nom in present]
+                    for i in range(self._n)]
+        rows = np.array([r for r, _ in present])
+        noms = np.stack([nom for _, nom in present])  # (R, N, H, 2)
+        terrain = self._scenario.terrain
+        if terrain.grid is None:
+            zs = np.broadcast_to(zi[rows][:, :, None], noms.shape[:3])
+        else:
+            zs = tv.surface_z(terrain, noms[..., 0], noms[..., 1], z[rows][:, None, None]) + self._half[2]
+        paths = np.concatenate([noms, zs[..., None]], axis=-1)  # (R, N, H, 3)
+        return [list(paths[:, i]) for i in range(self._n)]
 
     def _plan_z(self, path: FloatArray, z_vehicle: float, d: float) -> FloatArray:
         """Heights of a nominal path (K, 2): the vehicle's on the V; on a grid half a vehicle
