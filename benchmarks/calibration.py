@@ -26,6 +26,7 @@ import re
 import sys
 from collections import defaultdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -74,12 +75,13 @@ def _rows(dirs: list[str]) -> dict[tuple[str, str, tuple[str, str, str]], dict[i
             for r in csv.DictReader(f):
                 if r["status"] != "ok":
                     continue
-                key = (r["scenario"].removesuffix("-cal"), r["planner"], (r["vehicles"], r["victims"], r["sensing"]))
+                name = Path(r["scenario"]).stem if r["scenario"].endswith(".toml") else r["scenario"]
+                key = (name.removesuffix("-cal"), r["planner"], (r["vehicles"], r["victims"], r["sensing"]))
                 out[key][int(r["seed"])] = float(r["avg_rescue_time"])
     return out
 
 
-def _paired(a: dict[int, float], b: dict[int, float], resamples: int = 4000) -> tuple[float, float, float, int]:
+def _paired(a: dict[Any, float], b: dict[Any, float], resamples: int = 4000) -> tuple[float, float, float, int]:
     seeds = sorted(set(a) & set(b))
     d = np.array([b[s] - a[s] for s in seeds])
     rng = np.random.default_rng(20261224)
@@ -88,26 +90,45 @@ def _paired(a: dict[int, float], b: dict[int, float], resamples: int = 4000) -> 
     return float(d.mean()), float(lo), float(hi), d.size
 
 
+def _recovered(pa: dict[Any, float], ca: dict[Any, float], below: dict[Any, float] | None) -> tuple[str, str]:
+    """The rung's cost over the kinematic rung below and the share of it calibration recovers."""
+    if not below:
+        return "–", "–"
+    common = sorted(set(pa) & set(ca) & set(below))
+    cost = float(np.mean([pa[s] - below[s] for s in common]))
+    gain = float(np.mean([pa[s] - ca[s] for s in common]))
+    return f"{cost:+.1f}", (f"{gain / cost:.0%}" if abs(cost) > 1.0 else "–")
+
+
+def _order(key: tuple[str, str, tuple[str, str, str]]) -> tuple[str, tuple[str, str, str], int]:
+    return key[0], key[2], PLANNERS.index(key[1]) if key[1] in PLANNERS else 9
+
+
 def compare(paper: list[str], cal: list[str], kinematic: list[str]) -> str:
+    """The per-cell table and, per world × planner, the same pooled over the scenarios."""
     pa, ca, ki = _rows(paper), _rows(cal), _rows(kinematic)
-    lines = ["| scenario | world | planner | n | scenario's model | calibrated | calibrated − scenario's [95 % CI] "
-             "| rung cost | recovered |", "|---|---|---|---|---|---|---|---|---|"]
-    for key in sorted(ca, key=lambda k: (k[0], k[2], PLANNERS.index(k[1]) if k[1] in PLANNERS else 9)):
-        if key not in pa:
-            continue
+    head = ("| {} | world | planner | n | scenario's model | calibrated | calibrated − scenario's [95 % CI] "
+            "| rung cost | recovered |")
+    lines = [head.format("scenario"), "|---|---|---|---|---|---|---|---|---|"]
+    pooled: dict[tuple[tuple[str, str, str], str], list[dict[Any, float]]] = defaultdict(lambda: [{}, {}, {}])
+    for key in sorted((k for k in ca if k in pa), key=_order):
         scen, planner, world = key
         mean, lo, hi, n = _paired(pa[key], ca[key])
         seeds = sorted(set(pa[key]) & set(ca[key]))
+        below = ki.get((scen, planner, BELOW)) if world[0] == "mujoco" and world[2] == "paper" else None
+        cost, rec = _recovered(pa[key], ca[key], below)
         mp, mc = np.mean([pa[key][s] for s in seeds]), np.mean([ca[key][s] for s in seeds])
-        cost = rec = "–"
-        below = ki.get((scen, planner, BELOW))
-        if world == VEHICLE_RUNG and below:
-            common = sorted(set(seeds) & set(below))
-            c = np.mean([pa[key][s] for s in common]) - np.mean([below[s] for s in common])
-            cost = f"{c:+.1f}"
-            rec = f"{(np.mean([pa[key][s] - ca[key][s] for s in common])) / c:.0%}" if abs(c) > 1.0 else "–"
         lines.append(f"| {scen} | {'/'.join(world)} | {planner} | {n} | {mp:.1f} | {mc:.1f} | "
                      f"{mean:+.1f} [{lo:+.1f}, {hi:+.1f}] | {cost} | {rec} |")
+        for i, src in enumerate((pa[key], ca[key], below or {})):
+            pooled[(world, planner)][i].update({(scen, s): v for s, v in src.items()})
+    lines += ["", head.format("pooled over"), "|---|---|---|---|---|---|---|---|---|"]
+    for (world, planner), (p_, c_, b_) in sorted(pooled.items(), key=lambda kv: (kv[0][0], PLANNERS.index(kv[0][1]))):
+        mean, lo, hi, n = _paired(p_, c_)
+        seeds = sorted(set(p_) & set(c_))
+        cost, rec = _recovered(p_, c_, b_ or None)
+        lines.append(f"| scenarios | {'/'.join(world)} | {planner} | {n} | {np.mean([p_[s] for s in seeds]):.1f} | "
+                     f"{np.mean([c_[s] for s in seeds]):.1f} | {mean:+.1f} [{lo:+.1f}, {hi:+.1f}] | {cost} | {rec} |")
     return "\n".join(lines)
 
 
