@@ -871,3 +871,117 @@ def state_check(warn_number: NDArray[np.int32], warn_ids: NDArray[np.int64], qpo
     for x in qvel:
         s2 += x
     return 0 if math.isfinite(s1 + s2) else 2
+
+
+# -- one compiled call per period ------------------------------------------------------------
+#: Why :func:`period_updates` stopped (its second return value): every update done; in update
+#: u's physics steps, after a step whose contacts Python reads (a new contact-force bound, or
+#: touching fenders); after u's steps, fenders touching at its last (Python makes its reads); u
+#: done, but Python must finish it (a new contact-force peak's body name, a rebound to end, or
+#: a state check that failed).
+PERIOD_DONE, STOP_IN_STEPS, STOP_BEFORE_READS, STOP_AFTER_UPDATE = range(4)
+
+
+@njit(cache=True, nogil=True)
+def _water_update(wa: Any, level: float, rise_par: FloatArray) -> None:  # pragma: no cover - compiled
+    """``WaterForces._run`` (the same kernels, in the same order) from the tuple ``wa`` built by
+    ``WaterForces.kernel_args``: the wrenches into ``xfrc_applied``, the level, current and
+    submersion of each body into the water model's arrays."""
+    (ids, xpos, xmat, xipos, qvel, center, station_m, slope_w, slope_e, multi, layers, ggeom, grid,
+     depth, log_d, w_all, tan, levels, ground, c1, c2, centre, centre_speed, centre_current) = wa[0]
+    (consts, dof, enabled, loss, box, vel, acc, stations, lead_s, rhog, rho, xfrc, frac, scale) = wa[1]
+    if grid:
+        hull_depths_grid(ids, xpos, xmat, center, station_m, multi, layers, ggeom, level, depth, log_d, tan,
+                         levels, ground)
+    else:
+        hull_depths(ids, xpos, xmat, center, station_m, slope_w, slope_e, level, depth, log_d)
+        levels[:] = level
+    surface_speeds(c1, c2, depth, log_d, w_all)
+    for b in range(ids.shape[0]):
+        w = w_all[b, centre]
+        centre_speed[b] = w
+        if grid:
+            centre_current[b, 0] = tan[b, centre, 0] * w
+            centre_current[b, 1] = tan[b, centre, 1] * w
+        else:
+            centre_current[b, 1] = -w
+    water_wrenches(consts, ids, dof, xpos, xmat, xipos, qvel, enabled, loss, box, vel, acc, w_all, multi,
+                   stations, centre, levels, lead_s, rhog, rho, xfrc, frac, scale, rise_par, ground, tan)
+
+
+@njit(cache=True, nogil=True)
+def _control_and_mass(ca: Any, t_s: float, dt_s: float) -> None:  # pragma: no cover - compiled
+    """``MujocoTruth._update_compiled`` (:func:`control_update`, :func:`added_mass_armature`)
+    from the tuple ``ca`` built by ``MujocoTruth._period_args``."""
+    (xmat, qvel, site_xpos, ctrl, frictionloss, idx, wet, centre_current, fraction, wheel_loads, vconst,
+     period, integral, g, ctrl_ids, bounds, widths, brake_ids, levels) = ca[0]
+    ids, scale, am, base, dofs, armature = ca[1]
+    control_update(xmat, qvel, site_xpos, ctrl, frictionloss, idx, wet, centre_current, fraction, wheel_loads,
+                   vconst, period, integral, g, ctrl_ids, bounds, widths, brake_ids, levels, t_s, dt_s)
+    added_mass_armature(xmat, ids, scale, am, base, dofs, armature)
+
+
+@njit(cache=True, nogil=True)
+def _update_reads_of(addr: NDArray[np.int64], sa: Any, near: bool) -> tuple[int, int, bool]:  # pragma: no cover
+    """The reads after an update's last physics step (``ContactMonitor.sample_compiled`` without
+    its touching pairs): (the stop code, the contact of a new force peak or −1, whether two
+    vehicles are near now). Stops before the reads when two ``near`` vehicles' fenders touch."""
+    (qacc, own, settle, peaks, fender_of, slot, loads, qvel, lin_flat, vel_prev, window, interval, xpos,
+     bodies, pairs, reach, vv, warn_number, warn_ids, qpos) = sa
+    d = addr[2]
+    ncon = _load_i32(d + addr[3])
+    nefc = _load_i32(d + addr[4])
+    con = _load_ptr(d + addr[6])
+    geom = carray(_i32_ptr(con + addr[7]), (ncon, addr[8] // 4))
+    if near and ncon and fenders_touch(geom, ncon, fender_of):
+        return STOP_BEFORE_READS, -1, near
+    efc_adr = carray(_i32_ptr(con + addr[9]), (ncon, addr[8] // 4))[:, 0]
+    efc = carray(_f64_ptr(_load_ptr(d + addr[5])), (nefc,))
+    k, _ = contact_loads(efc, efc_adr, geom, ncon, slot, loads, qacc, own, settle, peaks)
+    now = update_reads(qvel, lin_flat, vel_prev, window, interval, xpos, bodies, pairs, reach)
+    if vv:
+        near = now
+    stop = k >= 0 or settle.shape[0] > 0 or state_check(warn_number, warn_ids, qpos, qvel) != 0
+    return STOP_AFTER_UPDATE if stop else PERIOD_DONE, k, near
+
+
+@njit(cache=True, nogil=True)
+def period_updates(addr: NDArray[np.int64], wa: Any, ca: Any, sa: Any, steps: Any, pa: Any, u_start: int,
+                   near_io: NDArray[np.bool_]) -> tuple[int, int, int, int, int]:  # pragma: no cover - compiled
+    """The control updates ``u_start``… of a period (``MujocoTruth._step_updates``' loop with no
+    observer callback, the same operations in the same order): per update the river level and
+    its rate at the hold's middle, the surface plane at its end, the victims' water velocity,
+    the water forces (:func:`_water_update`), the controller and the added mass
+    (:func:`_control_and_mass`), the parked victims' wrenches, the physics steps and their peak
+    reads (:func:`steps_with_peaks`) and the update's reads (:func:`_update_reads_of`).
+    ``near_io[0]``: whether two vehicles may touch, read and written. Returns (the update it
+    stopped in or the number of updates, the stop code (:data:`PERIOD_DONE`…), the steps made
+    in that update, their flags, the contact of a new force peak or −1)."""
+    (turb, vel, nv, parked, park_wrench, mocap_pos, water_mocap, d_start, d_end, rate_before, rate, dt_update,
+     hold, n_updates, slope_w, slope_e) = pa
+    qacc, own, settle, peaks, fender_of = sa[0], sa[1], sa[2], sa[3], sa[4]
+    planes, cut = steps
+    xfrc = wa[1][11]
+    rise_par = np.array([0.0, 0.0, slope_w, slope_e])
+    near = near_io[0]
+    for u in range(u_start, n_updates):
+        rise_par[0] = 0.5 * (rate_before + rate) if u == 0 else rate
+        rise_par[1] = (rate - rate_before) / dt_update if u == 0 else 0.0
+        level = d_start + (d_end - d_start) * (u + 0.5) / n_updates
+        mocap_pos[water_mocap, 2] = d_start + (d_end - d_start) * (u + 1) / n_updates
+        for j in range(turb.shape[1]):
+            vel[nv + j, 0] = turb[u, j, 0]
+            vel[nv + j, 1] = turb[u, j, 1]
+        _water_update(wa, level, rise_par)
+        _control_and_mass(ca, u * dt_update, dt_update)
+        for j in range(parked.shape[0]):
+            xfrc[parked[j], :] = park_wrench[j, :]
+        done, flags = steps_with_peaks(addr, hold, False, qacc, own, settle, peaks, near, fender_of, planes, cut)
+        if flags & 6:
+            near_io[0] = near
+            return u, STOP_IN_STEPS, done, flags, -1
+        stop, k, near = _update_reads_of(addr, sa, near)
+        near_io[0] = near
+        if stop != PERIOD_DONE:
+            return u, stop, done, flags, k
+    return n_updates, PERIOD_DONE, 0, 0, -1

@@ -45,8 +45,10 @@ from numpy.typing import NDArray
 
 #: Index of each value in the address array the compiled loop takes: the function, the model,
 #: the data; the offsets in ``mjData`` of ``ncon``, ``nefc``, the ``efc_force`` and ``contact``
-#: pointers; the offset of ``geom`` in ``mjContact`` and its size (bytes).
-FN, MODEL, DATA, OFF_NCON, OFF_NEFC, OFF_EFC_FORCE, OFF_CONTACT, CON_GEOM, CON_SIZE = range(9)
+#: pointers; the offset of ``geom`` in ``mjContact`` and its size (bytes); the offset of
+#: ``efc_address`` in ``mjContact`` (the per-update reads of
+#: :func:`aavsim.physics._kernels.period_updates`).
+FN, MODEL, DATA, OFF_NCON, OFF_NEFC, OFF_EFC_FORCE, OFF_CONTACT, CON_GEOM, CON_SIZE, CON_EFC = range(10)
 
 
 def _mj_step_address() -> int:
@@ -107,17 +109,20 @@ def layout() -> tuple[int, ...] | None:
     base = d._address
     con = d.contact
     con_geom, con_size = con.geom.ctypes.data - con.dist.ctypes.data, con.dist.strides[0]
+    con_efc = con.efc_address.ctypes.data - con.dist.ctypes.data
     ok = (ctypes.c_int.from_address(base + offs[0]).value == d.ncon
           and ctypes.c_int.from_address(base + offs[1]).value == d.nefc
           and ctypes.c_void_p.from_address(base + offs[2]).value == d.efc_force.ctypes.data
           and ctypes.c_void_p.from_address(base + offs[3]).value == con.dist.ctypes.data
           and con.geom.dtype == np.int32 and con.geom.strides == (con_size, 4)
-          and ctypes.c_int.from_address(con.dist.ctypes.data + con_geom + 4).value == int(con.geom[0, 1]))
-    return (fn, *offs, con_geom, con_size) if ok else None
+          and ctypes.c_int.from_address(con.dist.ctypes.data + con_geom + 4).value == int(con.geom[0, 1])
+          and con.efc_address.dtype == np.int32 and con.efc_address.strides == (con_size,)
+          and ctypes.c_int.from_address(con.dist.ctypes.data + con_efc).value == int(con.efc_address[0]))
+    return (fn, *offs, con_geom, con_size, con_efc) if ok else None
 
 
 def addresses(model: Any, data: Any) -> NDArray[np.int64] | None:
-    """The (9,) int64 address array of :func:`aavsim.physics._kernels.steps_with_peaks` for
+    """The (10,) int64 address array of :func:`aavsim.physics._kernels.steps_with_peaks` for
     ``model`` and ``data`` (see :data:`FN`), or None (see :func:`layout`)."""
     lay = layout()
     if lay is None:

@@ -252,6 +252,11 @@ class MujocoTruth:
     #: (:mod:`aavsim.physics._rawstep`); false: the Python loop
     #: (bit-identical results, ``tests/test_rawstep.py``). Read when a world is created.
     raw_steps: bool = True
+    #: With :attr:`raw_steps` running and no observer callback: a period's control updates by one
+    #: compiled call (:meth:`_step_fused`: water forces, controller, added mass, the physics
+    #: steps and their reads); false: an update at a time (:meth:`_step_updates`; bit-identical
+    #: results, ``tests/test_mujoco_truth.py``). Read when a world is created.
+    fused: bool = True
 
     @property
     def scene(self) -> MujocoTruth:
@@ -298,6 +303,7 @@ class MujocoTruth:
             self._init_kernel()
             if int(self.model.opt.cone) == int(mujoco.mjtCone.mjCONE_ELLIPTIC) and type(self).raw_steps:
                 self._raw = _rawstep.addresses(self.model, self.data)
+        self._fused = self._raw is not None and opts.diagnostics_every_step and type(self).fused
         self._init_state()
 
     def _init_water(self, params: WaterParams) -> None:
@@ -485,14 +491,30 @@ class MujocoTruth:
         self._begin_period(np.asarray(controls, dtype=float).reshape(self._nv, 2), active, sunk)
         t0 = self.sim_time_s
         period = s.episode.step_s
-        dt_update = self._dt * self._hold
         d_start = self._d_ref
         d_end = world.depth_ref_walk(d_start, s.river.depth_walk_var_m2, self._rng)
         rate_before, rate = self.water.level_rate_mps, (d_end - d_start) / period
-        d = self.data
+        turb = np.zeros((self._n_updates, 0, 2))
         if len(self._vic):  # the turbulent perturbation at the middle of each hold
             mids = (np.arange(self._n_updates) + 0.5) / self._n_updates
             turb = self._u0 + self._du * mids[:, None, None]
+        if self._fused and on_substep is None:
+            self._step_fused(t0, (d_start, d_end), (rate_before, rate), turb)
+        else:
+            self._step_updates(t0, (d_start, d_end), (rate_before, rate), turb, on_substep)
+        self.sim_time_s = t0 + period
+        self._d_ref = d_end
+        self._u0 = self._u0 + self._du
+
+    def _step_updates(self, t0: float, levels: tuple[float, float], rates: tuple[float, float],
+                      turb: FloatArray, on_substep: SubstepCallback | None) -> None:
+        """The period's control updates one by one (the reference of :meth:`_step_fused`, and the
+        path with an observer's ``on_substep``): ``levels`` the river level d_ref at the period's
+        start and end, ``rates`` its rate over the last period and this one (m/s), ``turb`` the
+        victims' turbulent perturbation at the middle of each hold."""
+        (d_start, d_end), (rate_before, rate) = levels, rates
+        dt_update = self._dt * self._hold
+        d = self.data
         for u in range(self._n_updates):
             # The water rises with its surface; its vertical speed changes over the first hold.
             self.water.level_rate_mps = 0.5 * (rate_before + rate) if u == 0 else rate
@@ -516,9 +538,72 @@ class MujocoTruth:
             self._advance(t0 + u * dt_update, on_substep)
             self.sim_time_s = t0 + (u + 1) * dt_update
             self._check(u + 1)
-        self.sim_time_s = t0 + period
-        self._d_ref = d_end
-        self._u0 = self._u0 + self._du
+
+    def _step_fused(self, t0: float, levels: tuple[float, float], rates: tuple[float, float],
+                    turb: FloatArray) -> None:
+        """:meth:`_step_updates` without an observer callback by one compiled call per period
+        (:func:`aavsim.physics._kernels.period_updates`: the same operations in the same order, bit
+        for bit, ``tests/test_mujoco_truth.py``). It returns to Python only for what Python reads
+        (:meth:`_finish_update`: touching fenders, a new contact-force peak's body, a rebound's end,
+        a failed state check), which finishes that update, and the call resumes at the next."""
+        dt_update = self._dt * self._hold
+        c, t, raw = self._contacts, self.scenario.terrain, self._raw
+        assert raw is not None  # :attr:`_fused` only with the compiled step loop
+        wa = self.water.kernel_args(self.data, self._lead_s)
+        ca = self._control_args()
+        pa = (turb, self.water.water_velocity_mps, self._nv, self._parked, self._park_wrench, self.data.mocap_pos,
+              int(self._water_mocap), *levels, *rates, dt_update, self._hold, self._n_updates,
+              float(t.slope_west), float(t.slope_east))
+        steps = (self._plane_args, self._cut_args)
+        near = np.array([c._near])
+        u = 0
+        while u < self._n_updates:
+            sa = (c._qacc, c._own_c, c._settle_lin, c._peaks, c._fender_of, c._slot, c._loads_flat, c._qvel,
+                  c._lin_flat, c._vel_prev_a, c._window, c.update_interval_s, c._xpos, c._bodies, c._pairs_a,
+                  c._reach_m, c._vv, self._warn_number, self._warn_ids, self._qpos)
+            u, stop, done, flags, k = _kernels.period_updates(raw, wa, ca, sa, steps, pa, u, near)
+            c._near = bool(near[0])
+            c.peak_accel_mps2, c._peak_a2 = float(c._peaks[1]), float(c._peaks[2])
+            c.peak_window_accel_mps2 = float(c._window[0])
+            if stop == _kernels.PERIOD_DONE:
+                break
+            self._finish_update(raw, stop, done, flags, k)
+            self.sim_time_s = t0 + (u + 1) * dt_update
+            self._check(u + 1)
+            u += 1
+        first = self._n_updates == 1
+        self.water.level_rate_mps = 0.5 * (rates[0] + rates[1]) if first else rates[1]
+        self.water.level_accel_mps2 = (rates[1] - rates[0]) / dt_update if first else 0.0
+
+    def _control_args(self) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
+        """The arguments of :meth:`_update_compiled`'s two kernels as the tuple
+        :func:`aavsim.physics._kernels.period_updates` takes (this period's)."""
+        c, w = self.controller, self.water
+        xmat, qvel, site_xpos, ctrl, frictionloss, armature = self._views
+        first = (xmat, qvel, site_xpos, ctrl, frictionloss, self._kidx, self._wet_a, w.centre_current_mps, w.fraction,
+                 self._contacts.wheel_loads_n, self._kvconst, c._period_a, c._integral_a, self._kgains,
+                 self._kctrl_ids, self._kbounds, self._kwidths, self._kbrakes, w.body_level_m)
+        return first, (w.body_ids, w.added_scale, self._am, self._arm_base, self._arm_dofs4, armature)
+
+    def _finish_update(self, raw: NDArray[np.int64], stop: int, done: int, flags: int, k: int) -> None:
+        """The rest of the update in which :func:`aavsim.physics._kernels.period_updates` stopped
+        (``stop``, after ``done`` physics steps whose peak reads returned ``flags``; ``k`` the
+        contact of a new force peak or −1; ``raw`` the step loop's addresses), as :meth:`_advance` makes it."""
+        c = self._contacts
+        if stop == _kernels.STOP_IN_STEPS:
+            c._after_compiled_peaks(flags)
+            if flags & 4:  # fenders touch: this step's reads
+                c._step_peaks_with(c._sample_vehicle_contacts())
+            c.steps_compiled(raw, self._hold - done, False, self._plane_args, self._cut_args)
+            c.sample_compiled()
+        elif stop == _kernels.STOP_BEFORE_READS:
+            c.sample_compiled()
+        else:  # the update's reads made: the body of a new contact-force peak, the rebounds' end
+            if k >= 0:
+                geom = self.data.contact.geom
+                c.peak_force_n = float(c._peaks[0])
+                c.peak_body = c._body_name(int(geom[k, 0]), int(geom[k, 1]))
+            c._end_rebounds()
 
     def _advance(self, t_start: float, on_substep: SubstepCallback | None) -> None:
         """One hold of ``n_hold`` physics steps; with a callback, in chunks of at most

@@ -269,6 +269,8 @@ _ahead: Callable[..., tuple[float, float, float, float]] = _kernels._ahead.py_fu
 NO_WATER_M = _kernels.NO_WATER_M
 #: The tangent argument of the drag on the V (unused there: its current runs toward −q).
 _NO_TANGENT = np.zeros((1, 2))
+#: The grid layers and geometry :meth:`WaterForces.kernel_args` passes on the V (unused there).
+_NO_LAYERS, _NO_GEOMETRY = np.zeros((5, 2, 2)), np.zeros(3)
 
 
 class WaterForces:
@@ -444,6 +446,24 @@ class WaterForces:
                                 self.params.density_kgpm3, xfrc, self.fraction, self.added_scale,
                                 np.array([self.level_rate_mps, self.level_accel_mps2, self.terrain.slope_west,
                                           self.terrain.slope_east]), self.ground_m, tan)
+
+    def kernel_args(self, data: Any, lead_s: float) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
+        """The arguments of :meth:`apply` (compiled) for ``data`` (an ``mujoco.MjData``) as the
+        tuple :func:`aavsim.physics._kernels.period_updates` takes: the same arrays, written in
+        place (:attr:`centre_speed_mps` into its own array, which :meth:`apply` replaces; the
+        level's rate and acceleration are the kernel's per update)."""
+        grid, t = self._grid, self.terrain
+        layers, geom = (grid.layers, grid.geometry) if grid is not None else (_NO_LAYERS, _NO_GEOMETRY)
+        self.centre_speed_mps = np.ascontiguousarray(self.centre_speed_mps, dtype=float)
+        first = (self.body_ids, data.xpos, data.xmat, data.xipos, data.qvel, self.center, self._station_m,
+                 float(t.slope_west), float(t.slope_east), self._multi_a, layers, geom, grid is not None,
+                 self._depth_buf, self._log_buf, self._speed_buf, self._tan_buf, self.body_level_m, self.ground_m,
+                 float(self.river.c1_mps), float(self.river.c2), int(self._centre_station), self.centre_speed_mps,
+                 self.centre_current_mps)
+        second = (self._consts_a, self._dof0, self.enabled, self.buoyancy_loss_m3, self.box_volume_m3,
+                  self.water_velocity_mps, self.water_accel_mps2, self._stations_a, float(lead_s), float(self._rhog),
+                  float(self.params.density_kgpm3), data.xfrc_applied, self.fraction, self.added_scale)
+        return first, second
 
     def _centre_current(self, tan: FloatArray) -> None:
         """:attr:`centre_current_mps` from :attr:`centre_speed_mps`: (0, −w) on the V, w along the
