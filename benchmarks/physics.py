@@ -138,7 +138,7 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
              truth._rng.bit_generator.state)
     # The controller's share: the measurements, the controller and the added mass.
     parts = ("_update_compiled",) if compiled else ("_control_inputs", "_set_added_mass")
-    raw = truth._raw
+    raw, fused = truth._raw, truth._fused
 
     def run(proxy: Any, timed: bool) -> tuple[float, float, float, float]:
         mujoco.mj_copyData(d, m, snap)
@@ -157,6 +157,8 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
                 c.update = ctrl[-1]  # type: ignore[method-assign]
         if proxy is not None:  # the recording run: every mj_step through Python
             mt.mujoco, truth._raw = proxy, None
+        # The timed parts are called one update at a time: the instrumented run takes that path.
+        truth._fused = fused and not timed
         sunk = np.zeros(3, dtype=bool)
         t0 = time.process_time()
         try:
@@ -166,7 +168,7 @@ def _speed_case(dt: float, hold: int, warmup: int, periods: int, repeats: int,
                     sunk = np.array([True, False, False])
         finally:
             wall = time.process_time() - t0
-            mt.mujoco, truth._raw = mujoco, raw
+            mt.mujoco, truth._raw, truth._fused = mujoco, raw, fused
             if timed:
                 del truth.water.apply, truth._steps
                 for n in parts:
@@ -557,6 +559,23 @@ def _build_parts(s: Any) -> tuple[float, float, float]:
     return t1 - t0, t2 - t1, time.perf_counter() - t3
 
 
+def _paired_episode(s: Any, planner: str, seed: int) -> dict[str, float]:
+    """:func:`_timed_episode` with the period loop compiled (``MujocoTruth.fused``: the physics
+    steps run inside one compiled call per period and cannot be timed apart), then the same
+    episode by the per-update path (``fused = False``; bit-identical, the same physics steps),
+    which times them: the row is the first's with the second's ``steps_s``, and the second's CPU
+    as ``ref_cpu_s``."""
+    saved = MujocoTruth.fused
+    try:
+        MujocoTruth.fused = True
+        row = _timed_episode(s, planner, seed)
+        MujocoTruth.fused = False
+        ref = _timed_episode(s, planner, seed)
+    finally:
+        MujocoTruth.fused = saved
+    return {**row, "steps_s": ref["steps_s"], "ref_cpu_s": ref["cpu_s"]}
+
+
 def end_to_end(scenarios: list[str], planners: list[str], seeds: list[int], compare: bool = True) -> str:
     """``run_episode`` end to end (mujoco fidelity, all defaults) per planner × scenario: the
     first seed right after the scenario's compiled model was dropped (its build included; once
@@ -579,12 +598,16 @@ def end_to_end(scenarios: list[str], planners: list[str], seeds: list[int], comp
            "what the rest would give with an infinitely fast planner, and the physics steps "
            "(``mj_step`` with the per-step peak reads): their share, their own real-time factor, and "
            "the episode's CPU per CPU second of physics steps. That last ratio is measured within "
-           "each episode, so it depends far less on how fast the shared host runs than the factors "
-           "do.", "",
+           "the process, so it depends far less on how fast the shared host runs than the factors "
+           "do. With the period loop compiled (``MujocoTruth.fused``, the default) the steps run "
+           "inside one compiled call per period: each episode is followed by the same episode "
+           "through the per-update path (bit-identical, the same steps), which times them; the "
+           "last column is that episode's own ratio (the per-update path's).", "",
            "| planner | scenario | per-update code | first seed (build included) | first seed, PyMJCF build "
            "| other seeds: sim s / CPU s | real-time factor | planner share | physics share | without the planner "
-           "| physics steps share | physics steps alone | episode CPU / steps CPU |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+           "| physics steps share | physics steps alone | episode CPU / steps CPU "
+           "| per-update path: episode CPU / steps CPU |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     saved = MujocoTruth.compiled
     try:
         for pl in planners:
@@ -593,7 +616,8 @@ def end_to_end(scenarios: list[str], planners: list[str], seeds: list[int], comp
                 for compiled in (True, False) if compare else (True,):
                     MujocoTruth.compiled = compiled
                     arena._CACHE.clear()
-                    rows = [_timed_episode(s, pl, seed) for seed in seeds]
+                    timed = _paired_episode if compiled and MujocoTruth.fused else _timed_episode
+                    rows = [{"ref_cpu_s": math.nan, **timed(s, pl, seed)} for seed in seeds]
                     first, rest = rows[0], rows[1:] or rows
                     with _PyMJCFBuild():
                         old = _timed_episode(s, pl, seeds[0])
@@ -602,13 +626,14 @@ def end_to_end(scenarios: list[str], planners: list[str], seeds: list[int], comp
                     plan = sum(r["planner_s"] for r in rest)
                     phys = sum(r["physics_s"] for r in rest)
                     steps = sum(r["steps_s"] for r in rest)
+                    ref = sum(r["ref_cpu_s"] for r in rest)
                     out.append(f"| {pl} | {sc} | {'compiled' if compiled else 'Python (before)'} "
                                f"| {first['sim_s'] / first['cpu_s']:.0f}× ({first['sim_s']:.0f} s, "
                                f"{first['cpu_s']:.2f} s) | {old['sim_s'] / old['cpu_s']:.0f}× ({old['cpu_s']:.2f} s) "
                                f"| {sim:.0f} / {cpu:.2f} | {sim / cpu:.0f}× "
                                f"| {100 * plan / cpu:.0f} % | {100 * phys / cpu:.0f} % "
                                f"| {sim / (cpu - plan):.0f}× | {100 * steps / cpu:.0f} % | {sim / steps:.0f}× "
-                               f"| {cpu / steps:.2f} |")
+                               f"| {cpu / steps:.2f} | {ref / steps:.2f} |")
                     print(out[-1], flush=True)
     finally:
         MujocoTruth.compiled = saved

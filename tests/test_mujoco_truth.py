@@ -546,3 +546,113 @@ def test_the_compiled_brake_torque_equals_the_python_one_bit_for_bit() -> None:
     assert c._brake(0, 0.2, 0.0) == pytest.approx(c._mass_land[0] * 1.0 * r / 4.0)  # the command, flat
     assert c._brake(0, 0.001, 0.0) == full  # stopped: held with the full capacity
     t.close()
+
+
+def _period_run(scenario: Scenario, mode: str, monkeypatch: pytest.MonkeyPatch, periods: int, dt: float,
+                observe: bool = False) -> tuple[np.ndarray, dict[str, Any], tuple[Any, ...], int]:
+    """``periods`` periods of random commands (victims sinking, then removed) by the compiled
+    period loop (``mode="fused"``), the compiled per-update path (``"update"``) or the Python
+    reference (``"python"``): the state, controls, brakes, armature, water mocap and the water
+    model's state after every period, the diagnostics, the contact events, and how many times the
+    compiled period loop handed an update back to Python."""
+    monkeypatch.setattr(MujocoTruth, "compiled", mode != "python")
+    monkeypatch.setattr(MujocoTruth, "fused", mode == "fused")
+    handed = [0]
+    finish = MujocoTruth._finish_update
+
+    def counted(self: MujocoTruth, *a: Any) -> None:
+        handed[0] += 1
+        finish(self, *a)
+
+    monkeypatch.setattr(MujocoTruth, "_finish_update", counted)
+    t = MujocoTruth(scenario, np.random.default_rng(5), timestep_s=dt)
+    assert t._fused == (mode == "fused")
+    rng = np.random.default_rng(9)
+    n, m = len(scenario.vehicles), len(scenario.targets)
+    rows = []
+    for k in range(periods):
+        controls = np.column_stack([rng.uniform(-0.5, 1.5, n), rng.uniform(-0.6, 0.6, n)])
+        t.step(controls, np.arange(m) >= k // 12, rng.random(m) < 0.2, (lambda s: None) if observe else None)
+        d, w = t.data, t.water
+        rows.append(np.concatenate([d.qpos, d.qvel, d.ctrl, t.model.dof_frictionloss, t.model.dof_armature,
+                                    d.mocap_pos.ravel(), d.xfrc_applied.ravel(), w.centre_speed_mps,
+                                    w.centre_current_mps.ravel(), w.body_level_m, w.fraction, w.added_scale,
+                                    w.water_velocity_mps.ravel(), [w.level_rate_mps, w.level_accel_mps2]]))
+    out = (np.array(rows), t.diagnostics(), t.vehicle_contact_events(), handed[0])
+    t.close()
+    return out
+
+
+@pytest.mark.parametrize(("name", "dt"), [("III", 0.02), ("III", 0.004), ("I", 0.02), ("meander", 0.02)])
+def test_the_compiled_period_loop_is_bit_identical_to_the_per_update_path_and_the_python_reference(
+        name: str, dt: float, monkeypatch: pytest.MonkeyPatch) -> None:
+    """One compiled call per period (water, controller, added mass, parked wrenches, steps and
+    reads) against an update at a time, compiled and in plain Python: on the V and on a grid
+    terrain (local surface, current along the channel, wheel planes), at 20 and 4 ms."""
+    from aavsim.config import load_scenario
+
+    s = load_scenario(name)
+    fused, update, python = (_period_run(s, mode, monkeypatch, 30, dt) for mode in ("fused", "update", "python"))
+    assert np.array_equal(fused[0], update[0]) and np.array_equal(fused[0], python[0])
+    assert fused[1] == update[1] == python[1] and fused[1]["peak_contact_force_N"] > 0.0
+    assert fused[2] == update[2] == python[2]
+    assert update[3] == 0 and python[3] == 0
+
+
+def test_the_period_loop_hands_a_collision_s_steps_to_python_and_reads_it_as_the_per_update_path(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # Head on at ≈ 3.5 m/s: the fenders touch, the loop stops in those steps and resumes after.
+    head_on = [{"p_m": -30.0, "q_m": 0.0, "heading_rad": np.pi / 2},
+               {"p_m": -30.0, "q_m": 14.0, "heading_rad": -np.pi / 2}]
+    s = _small(vehicles=head_on)
+
+    def run(mode: str) -> tuple[np.ndarray, dict[str, Any], tuple[Any, ...], int]:
+        monkeypatch.setattr(MujocoTruth, "fused", mode == "fused")
+        monkeypatch.setattr(MujocoTruth, "compiled", mode != "python")
+        handed = [0]
+        finish = MujocoTruth._finish_update
+
+        def counted(self: MujocoTruth, *a: Any) -> None:
+            handed[0] += 1
+            finish(self, *a)
+
+        monkeypatch.setattr(MujocoTruth, "_finish_update", counted)
+        t = MujocoTruth(s, np.random.default_rng(0), timestep_s=0.01)
+        rows = []
+        for _ in range(8):
+            t.step(np.array([(0.6, 0.0)] * 2), np.array([True]), np.array([False]))
+            rows.append(np.concatenate([t.data.qpos, t.data.qvel]))
+        out = (np.array(rows), t.diagnostics(), t.vehicle_contact_events(), handed[0])
+        monkeypatch.setattr(MujocoTruth, "_finish_update", finish)
+        t.close()
+        return out
+
+    fused, update, python = run("fused"), run("update"), run("python")
+    assert fused[2] and fused[1]["vehicle_contacts"] >= 1 and fused[3] > 0
+    assert np.array_equal(fused[0], update[0]) and np.array_equal(fused[0], python[0])
+    assert fused[1] == update[1] == python[1] and fused[2] == update[2] == python[2]
+
+
+def test_with_an_observer_callback_the_period_runs_an_update_at_a_time(monkeypatch: pytest.MonkeyPatch) -> None:
+    # on_substep is called every CALLBACK_S: the compiled period loop is not used then, and the
+    # physics is the same.
+    from aavsim.config import load_scenario
+
+    calls: list[str] = []
+    fused = MujocoTruth._step_fused
+    monkeypatch.setattr(MujocoTruth, "_step_fused", lambda self, *a: (calls.append("fused"), fused(self, *a))[1])
+    s = load_scenario("III")
+    observed = _period_run(s, "fused", monkeypatch, 4, 0.02, observe=True)
+    assert not calls
+    plain = _period_run(s, "fused", monkeypatch, 4, 0.02)
+    assert len(calls) == 4
+    assert np.array_equal(observed[0], plain[0]) and observed[1] == plain[1]
+
+
+def test_a_divergence_inside_the_compiled_period_loop_is_a_physics_error_of_its_update() -> None:
+    t = MujocoTruth(_small(), np.random.default_rng(0))
+    assert t._fused
+    t.step(np.array([(0.5, 0.0)]), np.array([True]), np.array([False]))
+    t.data.qvel[0] = math.nan
+    with pytest.raises(PhysicsError, match=r"at t = 1\.100 s \(update 1 of 10 in the period\)"):
+        t.step(np.array([(0.5, 0.0)]), np.array([True]), np.array([False]))

@@ -41,6 +41,9 @@ def test_the_offsets_read_the_bindings_values_of_a_world_in_motion() -> None:
               ctypes.c_int.from_address(contact + k * int(a[_rawstep.CON_SIZE]) + int(a[_rawstep.CON_GEOM]) + 4).value)
              for k in range(d.ncon)]
     assert geoms == [tuple(g) for g in d.contact.geom[:d.ncon].tolist()]
+    efc = [ctypes.c_int.from_address(contact + k * int(a[_rawstep.CON_SIZE]) + int(a[_rawstep.CON_EFC])).value
+           for k in range(d.ncon)]
+    assert efc == d.contact.efc_address[:d.ncon].tolist() and max(efc) > 0
     t.close()
 
 

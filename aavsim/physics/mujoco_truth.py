@@ -498,7 +498,7 @@ class MujocoTruth:
         if len(self._vic):  # the turbulent perturbation at the middle of each hold
             mids = (np.arange(self._n_updates) + 0.5) / self._n_updates
             turb = self._u0 + self._du * mids[:, None, None]
-        if self._fused and on_substep is None:
+        if self._fused and on_substep is None and self._raw is not None:
             self._step_fused(t0, (d_start, d_end), (rate_before, rate), turb)
         else:
             self._step_updates(t0, (d_start, d_end), (rate_before, rate), turb, on_substep)
@@ -548,7 +548,7 @@ class MujocoTruth:
         a failed state check), which finishes that update, and the call resumes at the next."""
         dt_update = self._dt * self._hold
         c, t, raw = self._contacts, self.scenario.terrain, self._raw
-        assert raw is not None  # :attr:`_fused` only with the compiled step loop
+        assert raw is not None  # only with the compiled step loop
         wa = self.water.kernel_args(self.data, self._lead_s)
         ca = self._control_args()
         pa = (turb, self.water.water_velocity_mps, self._nv, self._parked, self._park_wrench, self.data.mocap_pos,
