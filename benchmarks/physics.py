@@ -559,7 +559,8 @@ def _build_parts(s: Any) -> tuple[float, float, float]:
     return t1 - t0, t2 - t1, time.perf_counter() - t3
 
 
-def _paired_episode(s: Any, planner: str, seed: int) -> dict[str, float]:
+def _paired_episode(s: Any, planner: str, seed: int, fidelity_options: dict[str, Any] | None = None,
+                    max_steps: int | None = None) -> dict[str, float]:
     """:func:`_timed_episode` with the period loop compiled (``MujocoTruth.fused``: the physics
     steps run inside one compiled call per period and cannot be timed apart), then the same
     episode by the per-update path (``fused = False``; bit-identical, the same physics steps),
@@ -568,9 +569,9 @@ def _paired_episode(s: Any, planner: str, seed: int) -> dict[str, float]:
     saved = MujocoTruth.fused
     try:
         MujocoTruth.fused = True
-        row = _timed_episode(s, planner, seed)
+        row = _timed_episode(s, planner, seed, fidelity_options, max_steps)
         MujocoTruth.fused = False
-        ref = _timed_episode(s, planner, seed)
+        ref = _timed_episode(s, planner, seed, fidelity_options, max_steps)
     finally:
         MujocoTruth.fused = saved
     return {**row, "steps_s": ref["steps_s"], "ref_cpu_s": ref["cpu_s"]}
@@ -724,7 +725,7 @@ def terrain_speed(v_scenario: str, grids: list[str], planners: list[str], seeds:
             for _ in range(repeats):
                 for label, sc, tc in cases:
                     opts = {"terrain_collision": tc} if tc else None
-                    row = _timed_episode(sc, pl, seed, opts, max_steps)
+                    row = _paired_episode(sc, pl, seed, opts, max_steps)
                     keep = best.get(label)
                     if keep is None or row["cpu_s"] < keep["cpu_s"]:
                         best[label] = row

@@ -656,3 +656,33 @@ def test_a_divergence_inside_the_compiled_period_loop_is_a_physics_error_of_its_
     t.data.qvel[0] = math.nan
     with pytest.raises(PhysicsError, match=r"at t = 1\.100 s \(update 1 of 10 in the period\)"):
         t.step(np.array([(0.5, 0.0)]), np.array([True]), np.array([False]))
+
+
+def test_the_compiled_planar_state_equals_the_numpy_reference_bit_for_bit() -> None:
+    # Vehicles on the banks, entering and afloat (the V: depth, current (0, −w), the speed
+    # through the water), and a NaN state, which both keep.
+    from aavsim.config import load_scenario
+
+    t = MujocoTruth(load_scenario("III"), np.random.default_rng(2))
+    rng = np.random.default_rng(4)
+    checked = 0
+    for k in range(40):
+        t.step(np.column_stack([rng.uniform(-0.5, 1.5, 3), rng.uniform(-0.6, 0.6, 3)]), np.ones(3, dtype=bool),
+               np.zeros(3, dtype=bool))
+        for level in (t._d_ref, t._d_ref + rng.normal(0.0, 2.0)):
+            t._d_ref, t._planar_key = level, None
+            fast = t._planar()
+            t._fast, t._planar_key = False, None
+            ref = t._planar()
+            t._fast = True
+            for a, b in zip(fast, ref, strict=True):
+                assert a.dtype == b.dtype and a.shape == b.shape
+                assert np.array_equal(a, b, equal_nan=a.dtype != bool)
+            checked += int(ref[3].any()) + int((~ref[3]).any())
+    assert checked > 40  # wet and dry vehicles both seen
+    t.data.qvel[t._veh_lin[0, 0]] = math.nan
+    t._planar_key = None
+    fast = t._planar()
+    t._fast, t._planar_key = False, None
+    assert np.array_equal(fast[2], t._planar()[2], equal_nan=True) and math.isnan(fast[2][0])
+    t.close()

@@ -985,3 +985,33 @@ def period_updates(addr: NDArray[np.int64], wa: Any, ca: Any, sa: Any, steps: An
         if stop != PERIOD_DONE:
             return u, stop, done, flags, k
     return n_updates, PERIOD_DONE, 0, 0, -1
+
+
+@njit(cache=True, nogil=True)
+def planar_state(xpos: FloatArray, xmat: FloatArray, qvel: FloatArray, bodies: NDArray[np.int64],
+                 lin: NDArray[np.int64], slope_w: float, slope_e: float, d_ref: float, c1: float, c2: float
+                 ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:  # pragma: no cover - compiled
+    """``MujocoTruth._planar`` on the V (the same operations as its numpy calls, element by
+    element: :func:`aavsim.world.river_depth`, :func:`aavsim.world.current_of_depth`,
+    :func:`aavsim.physics.control.measured_speed`; numpy's ``maximum`` keeps a NaN, and its
+    ``sin``/``cos`` and :mod:`aavsim.fmath`'s ``log``/``arctan2`` are the C library's): each
+    vehicle's chassis position (N, 3), heading, speed along it (through the water of current
+    (0, −w) when wet) and whether it is wet."""
+    n = bodies.shape[0]
+    pos, heading, v, wet = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        b = bodies[i]
+        pos[i, 0], pos[i, 1], pos[i, 2] = xpos[b, 0], xpos[b, 1], xpos[b, 2]
+        th = math.atan2(xmat[b, 3], xmat[b, 0])
+        p = xpos[b, 0]
+        z = -slope_w * p if p < 0.0 else slope_e * p
+        d = d_ref - z
+        depth = 0.0 if 0.0 >= d else d  # np.maximum(0.0, d): a NaN d stays
+        w = c1 * (math.log(depth if depth >= 1e-300 or depth != depth else 1e-300) + c2)
+        w = w if w >= 0.0 or w != w else 0.0
+        w = w * (1.0 if depth > 0.0 else 0.0)
+        wet[i] = depth > 0.0
+        vy = qvel[lin[i, 1]] - (-w if wet[i] else 0.0)
+        v[i] = (qvel[lin[i, 0]] - 0.0) * math.cos(th) + vy * math.sin(th)
+        heading[i] = th
+    return pos, heading, v, wet

@@ -415,13 +415,19 @@ class MujocoTruth:
         key = (float(d.time), self._d_ref)
         if key == self._planar_key:
             return self._planar_val
+        self._planar_key = key
+        if self._fast and s.terrain.grid is None:  # the same values (tests/test_mujoco_truth.py)
+            t, r = s.terrain, s.river
+            self._planar_val = _kernels.planar_state(d.xpos, d.xmat, d.qvel, self._veh_body, self._veh_lin,
+                                                     float(t.slope_west), float(t.slope_east), float(self._d_ref),
+                                                     float(r.c1_mps), float(r.c2))
+            return self._planar_val
         pos = d.xpos[self._veh_body]
         mat = d.xmat[self._veh_body]
         heading = fmath.arctan2(mat[:, 3], mat[:, 0])
         depth = world.river_depth(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
         wet = depth > 0.0
         current = world.current_of_depth(s.terrain, s.river, pos[:, 0], pos[:, 1], depth)
-        self._planar_key = key
         self._planar_val = (pos, heading, measured_speed(d.qvel[self._veh_lin], heading, current, wet), wet)
         return self._planar_val
 
