@@ -666,7 +666,7 @@ def test_the_compiled_planar_state_equals_the_numpy_reference_bit_for_bit() -> N
     t = MujocoTruth(load_scenario("III"), np.random.default_rng(2))
     rng = np.random.default_rng(4)
     checked = 0
-    for k in range(40):
+    for _ in range(40):
         t.step(np.column_stack([rng.uniform(-0.5, 1.5, 3), rng.uniform(-0.6, 0.6, 3)]), np.ones(3, dtype=bool),
                np.zeros(3, dtype=bool))
         for level in (t._d_ref, t._d_ref + rng.normal(0.0, 2.0)):
