@@ -686,3 +686,32 @@ def test_the_compiled_planar_state_equals_the_numpy_reference_bit_for_bit() -> N
     t._fast, t._planar_key = False, None
     assert np.array_equal(fast[2], t._planar()[2], equal_nan=True) and math.isnan(fast[2][0])
     t.close()
+
+
+def test_the_compiled_sight_split_on_the_planes_equals_the_reference_bit_for_bit() -> None:
+    # Victims drifting, sinking (under the surface) and beyond the banks' planes (under the
+    # terrain), any subset of them in any order.
+    three = [{"p_m": -30.0, "q_m": q, "heading_rad": 0.0} for q in (0.0, 12.0, 24.0)]
+    t = MujocoTruth(_small(vehicles=three, targets=[{"p_m": 5.0, "q_m": 20.0}, {"p_m": -10.0, "q_m": 0.0},
+                                                    {"p_m": 12.0, "q_m": -20.0}]), np.random.default_rng(1))
+    rng = np.random.default_rng(3)
+    seen = np.zeros(3, dtype=bool)
+    for k in range(30):
+        t.step(np.array([(0.5, 0.2)] * 3), np.ones(3, dtype=bool), rng.random(3) < 0.5)
+        saved = t.data.xpos.copy()
+        if k % 3 == 1:  # one victim lifted out of the water, or pushed into a bank (for the reads only)
+            t.data.xpos[t._vic_body[k % 3]] += rng.normal(0.0, [8.0, 1.0, 1.5])
+        for ids in (np.arange(3), np.array([2, 0]), np.zeros(0, dtype=np.int64), np.array([1, 1])):
+            fast = t.sight_split(ids)
+            t._fast = False
+            ref = t.sight_split(ids)
+            t._fast = True
+            assert all(a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b)
+                       for a, b in zip(fast, ref, strict=True))
+            if ids.size:
+                seen |= [ref[1].all(), not ref[1].all(), not ref[0].all()]  # surfaced, under, hidden
+        t.data.xpos[:] = saved
+    assert seen.all()
+    with pytest.raises(IndexError):
+        t.sight_split(np.array([3]))
+    t.close()

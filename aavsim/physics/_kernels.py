@@ -1015,3 +1015,30 @@ def planar_state(xpos: FloatArray, xmat: FloatArray, qvel: FloatArray, bodies: N
         v[i] = (qvel[lin[i, 0]] - 0.0) * math.cos(th) + vy * math.sin(th)
         heading[i] = th
     return pos, heading, v, wet
+
+
+@njit(cache=True, nogil=True)
+def sight_split_planes(xpos: FloatArray, xmat: FloatArray, bodies: NDArray[np.int64], half_z: FloatArray,
+                       targets: NDArray[np.int64], level: float, slope_w: float, slope_e: float, tolerance: float,
+                       n_vehicles: int) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:  # pragma: no cover
+    """``MujocoTruth.sight_split`` on the V's two planes (its ``_victim_tops`` and the analytic
+    line of sight, the same operations): (N, K) whether each vehicle's line to the top of victim
+    ``targets[k]`` is clear (the top not under the terrain, whichever the vehicle) and (K,)
+    whether that top is within ``tolerance`` of the surface ``level`` (m).
+
+    Raises:
+        IndexError: a target that is no victim of the scene."""
+    k_n = targets.shape[0]
+    clear, surfaced = np.empty((n_vehicles, k_n), dtype=np.bool_), np.empty(k_n, dtype=np.bool_)
+    for k in range(k_n):
+        j = targets[k]
+        if j < 0 or j >= bodies.shape[0]:
+            raise IndexError("victim index out of range")
+        b, h = bodies[j], half_z[j]
+        p = xpos[b, 0] + xmat[b, 2] * h  # the top of the box: along the body z axis
+        z = xpos[b, 2] + xmat[b, 8] * h
+        ground = -slope_w * p if p < 0.0 else slope_e * p
+        surfaced[k] = z >= level - tolerance
+        for i in range(n_vehicles):
+            clear[i, k] = z >= ground
+    return clear, surfaced

@@ -332,6 +332,7 @@ class MujocoTruth:
         self._veh_lin, self._veh_dof6 = dofs(self._veh, 3), dofs(self._veh, 6)
         self._vic_body = np.array([t.body_id for t in self._vic], dtype=np.int64)
         self._vic_lin = dofs(self._vic, 3)
+        self._vic_half_z = np.array([t.half_extents_m[2] for t in self._vic], dtype=float).reshape(-1)
         self._warn_ids = np.array([int(getattr(mujoco.mjtWarning, w)) for w in FATAL_WARNINGS], dtype=np.int64)
         self._warn_number, self._qpos, self._qvel = d.warning.number, d.qpos, d.qvel
         self._water_mocap = self.arena.water_mocap
@@ -799,7 +800,16 @@ class MujocoTruth:
 
     def sight_split(self, targets: NDArray[np.int64]) -> tuple[BoolArray, BoolArray]:
         """The two parts of :meth:`line_of_sight_all`: (N, K) whether the terrain leaves each
-        vehicle's line to each victim's top clear, and (K,) whether each victim is at the surface."""
+        vehicle's line to each victim's top clear, and (K,) whether each victim is at the surface
+        (on the V's planes by one compiled call, :func:`aavsim.physics._kernels.sight_split_planes`:
+        the same values)."""
+        t = self.scenario.terrain
+        if self._fast and self.options.terrain_collision == "planes" and t.grid is None:
+            level = float(self.data.mocap_pos[self._water_mocap, 2])
+            return _kernels.sight_split_planes(self.data.xpos, self.data.xmat, self._vic_body, self._vic_half_z,
+                                               np.asarray(targets, dtype=np.int64).reshape(-1), level,
+                                               float(t.slope_west), float(t.slope_east), SURFACE_TOLERANCE_M,
+                                               self._nv)
         ends, surfaced = self._victim_tops(targets)
         if self.options.terrain_collision == "planes" or not len(ends):
             clear = np.tile(self.line_of_sight_points(0, ends), (self._nv, 1)).reshape(self._nv, len(ends))
