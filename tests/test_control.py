@@ -138,3 +138,32 @@ def test_unknown_steer_mode_is_a_config_error() -> None:
 def test_wrap_angle() -> None:
     np.testing.assert_allclose(wrap_angle(np.array([3 * math.pi / 2, -3 * math.pi / 2, 0.1])),
                                [-math.pi / 2, math.pi / 2, 0.1])
+
+
+def test_the_compiled_period_command_equals_numpy_s_bit_for_bit() -> None:
+    # Random commands inside and beyond both media's boxes, speeds below 0 and above the caps,
+    # and the ties numpy's clip resolves to the bound (−0.0 speed → +0.0, commands on the box
+    # edge), NaN kept.
+    m, _, h = _vehicle()
+    ctls = [Controller(SCENARIO, actuator_map(m, [h]), m.actuator_ctrlrange) for _ in range(2)]
+    ctls[1].compiled = True
+    rng = np.random.default_rng(6)
+    lim = ctls[0]._limits
+    for k in range(400):
+        n = int(rng.choice([1, 3, 4, 17]))  # numpy's SIMD loops and their remainders (one vehicle's limits)
+        controls = rng.normal(0.0, 2.0, (n, 2)) * rng.choice([0.1, 1.0, 10.0])
+        states = np.column_stack([rng.uniform(-90, 90, n), rng.uniform(-50, 50, n),
+                                  rng.normal(1.0, 3.0, n), rng.uniform(-4, 4, n)])
+        wet = rng.random(n) < 0.5
+        if k % 5 == 0:
+            box = lim[wet.astype(int)]
+            states[:, 2] = rng.choice([-0.0, 0.0, 1.0, math.nan], n) * np.where(rng.random(n) < 0.5, 1.0, box[:, 2])
+            controls[:, 0] = rng.choice([-1.0, 1.0], n) * box[:, 0] * rng.choice([0.0, -0.0, 1.0], n)
+            controls[:, 1] = rng.choice([-1.0, 1.0], n) * box[:, 1] * rng.choice([0.0, 1.0], n)
+        for c in ctls:
+            c.set_command(controls, states, 0.0, wet)
+        a, b = ctls[0]._period_a, ctls[1]._period_a
+        assert a.shape == b.shape and np.array_equal(a.view(np.int64), b.view(np.int64))
+        for name in ("_v0", "_a_ff", "_vmax", "_steer_max", "_rate", "_theta0", "_wet", "_may_hold"):
+            x, y = getattr(ctls[0], name), getattr(ctls[1], name)
+            assert np.array_equal(np.asarray(x), np.asarray(y), equal_nan=x.dtype != bool), name

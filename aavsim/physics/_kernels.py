@@ -1042,3 +1042,38 @@ def sight_split_planes(xpos: FloatArray, xmat: FloatArray, bodies: NDArray[np.in
         for i in range(n_vehicles):
             clear[i, k] = z >= ground
     return clear, surfaced
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _np_clip(x: float, lo: float, hi: float) -> float:  # pragma: no cover - compiled
+    """numpy's ``clip`` of an array against array bounds, for one element: the bound on a tie
+    (``clip(−0.0, 0.0, …)`` is +0.0), a NaN kept."""
+    m = x if x > lo or x != x else lo
+    return m if m < hi or m != m else hi
+
+
+@njit(cache=True, nogil=True)
+def period_command(controls: FloatArray, v: FloatArray, theta: FloatArray, wet: NDArray[np.bool_],
+                   limits: FloatArray, model_step_s: float, turn_gain: float, period_s: float,
+                   out: FloatArray) -> None:  # pragma: no cover - compiled
+    """``Controller.set_command``'s per-period values into ``out`` (N, 9) (columns ``P_V0``…),
+    the same operations as its numpy calls element by element (:func:`aavsim.world.medium_bounds`,
+    :func:`aavsim.world.clip_controls`, :func:`aavsim.world.heading_change`; numpy's ``sin``
+    and ``cos`` are the C library's): the planner's (f, φ) clipped to the medium's box
+    (``limits`` (2, 3): land, water), the measured speed ``v`` clipped to [0, v_max], the
+    heading ``theta`` and the medium ``wet``; ``model_step_s`` and ``turn_gain`` the kinematic
+    model's T and turn gain, ``period_s`` the period."""
+    for i in range(controls.shape[0]):
+        b = limits[1] if wet[i] else limits[0]
+        f = _np_clip(controls[i, 0], -b[0], b[0])
+        phi = _np_clip(controls[i, 1], -b[1], b[1])
+        a_ff = f * math.cos(phi)
+        v0 = _np_clip(v[i], 0.0, b[2])
+        tcos = model_step_s * math.cos(phi)
+        raw = v0 + f * tcos
+        f_applied = -v0 / tcos if raw < 0.0 else f
+        out[i, P_V0], out[i, P_AFF], out[i, P_VMAX], out[i, P_STEER_MAX] = v0, a_ff, b[2], b[1]
+        out[i, P_RATE] = -turn_gain * f_applied * math.sin(phi) / period_s
+        out[i, P_THETA0], out[i, P_DELTA_DIRECT] = theta[i], -phi
+        out[i, P_WET] = 1.0 if wet[i] else 0.0
+        out[i, P_MAY_HOLD] = 1.0 if a_ff <= 0.0 and not wet[i] else 0.0

@@ -242,6 +242,10 @@ def wrap_angle(a: FloatArray) -> FloatArray:
 class Controller:
     """Vectorised low-level controller for N vehicles.
 
+    Attributes:
+        compiled: :meth:`set_command` (given the medium) by a compiled call (the MuJoCo world
+            sets it with its compiled updates); false: numpy (the reference, the same values).
+
     Args:
         scenario: vehicle geometry, medium limits and the period T.
         actuators: actuator ids (see :func:`actuator_map`).
@@ -253,6 +257,7 @@ class Controller:
                  gains: ControllerGains | None = None, frictionloss: FloatArray | None = None,
                  added_mass_kg: FloatArray | Sequence[float] | None = None) -> None:
         self.gains = gains or ControllerGains()
+        self.compiled = False
         self.scenario = scenario
         self.act = actuators
         self._range = np.asarray(ctrlrange, dtype=float)
@@ -272,6 +277,7 @@ class Controller:
         self._wet = np.zeros(n, dtype=bool)
         self._may_hold = np.zeros(n, dtype=bool)
         self._period: list[tuple[Any, ...]] = []
+        self._limits = np.ascontiguousarray(world.medium_limits(veh), dtype=float)
         self.set_command(np.zeros((n, 2)), np.zeros((n, 4)), -np.inf)
         # Per vehicle: actuator ids written by :meth:`update` (steer, drive, thrust, brakes, in
         # this order) and the (lo, hi) range of each steer/drive/thrust actuator.
@@ -312,6 +318,9 @@ class Controller:
         """
         x = np.asarray(states, dtype=float).reshape(-1, 4)
         veh = self.scenario.vehicle
+        if self.compiled and wet is not None:
+            self._set_command_compiled(np.asarray(controls, dtype=float).reshape(-1, 2), x, np.asarray(wet, dtype=bool))
+            return
         if wet is None:
             wet = world.in_river(self.scenario.terrain, x[:, world.P], x[:, world.Q], depth_ref_m)
         bounds = world.medium_bounds(wet, veh)
@@ -334,6 +343,23 @@ class Controller:
                                 strict=True))
         #: The same per-period values as an (N, 9) array for the compiled path (bools as 0/1).
         self._period_a = np.array(self._period, dtype=float).reshape(-1, 9)
+
+    def _set_command_compiled(self, controls: FloatArray, x: FloatArray, wet: BoolArray) -> None:
+        """:meth:`set_command` by one compiled call (:func:`aavsim.physics._kernels.period_command`,
+        the same values; ``tests/test_control.py``): the per-period array, the other attributes
+        its columns."""
+        from aavsim.physics import _kernels
+
+        s = self.scenario
+        k = world.kinematic_constants(s.terrain, s.river, s.vehicle, s.episode.step_s)
+        out = np.empty((len(x), 9))
+        _kernels.period_command(np.ascontiguousarray(controls), np.ascontiguousarray(x[:, world.V]),
+                                np.ascontiguousarray(x[:, world.THETA]), wet, self._limits, float(k.step_s),
+                                float(k.turn_gain_s2pm), float(s.episode.step_s), out)
+        self._period_a = out
+        self._v0, self._a_ff, self._vmax, self._steer_max, self._rate, self._theta0 = out[:, :6].T
+        self._wet, self._may_hold = wet, out[:, 8] != 0.0
+        self._period = [tuple(row) for row in out.tolist()]
 
     def kernel_arrays(self, k_jet: float) -> tuple[FloatArray, IntArray, FloatArray, IntArray, IntArray]:
         """The controller's constants for the compiled update

@@ -295,7 +295,7 @@ class MujocoTruth:
                                      added_mass_kg=self.water.added_mass[:self._nv, 0])
         self._init_indices()
         self._fast = bool(type(self).compiled)
-        self.water.compiled = self._fast
+        self.water.compiled = self.controller.compiled = self._fast
         #: The compiled step loop's addresses (:mod:`aavsim.physics._rawstep`; None: the Python
         #: loop, e.g. with the plain-Python reference code or the pyramidal cone).
         self._raw: NDArray[np.int64] | None = None
