@@ -680,6 +680,16 @@ def test_the_compiled_planar_state_equals_the_numpy_reference_bit_for_bit() -> N
                 assert np.array_equal(a, b, equal_nan=a.dtype != bool)
             checked += int(ref[3].any()) + int((~ref[3]).any())
     assert checked > 40  # wet and dry vehicles both seen
+    for level in (-0.0, 0.0):  # a chassis on the valley floor at a zero level: the ties of numpy's maximum
+        t.data.xpos[t._veh_body[0], 0], t._d_ref = 0.0, level
+        for fast_mode in (True, False):
+            t._fast, t._planar_key = fast_mode, None
+            got = t._planar()
+            if fast_mode:
+                fast = got
+        t._fast = True
+        assert all(np.array_equal(a, b) and np.array_equal(np.signbit(a), np.signbit(b)) if a.dtype != bool
+                   else np.array_equal(a, b) for a, b in zip(fast, got, strict=True))
     t.data.qvel[t._veh_lin[0, 0]] = math.nan
     t._planar_key = None
     fast = t._planar()

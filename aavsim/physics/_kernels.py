@@ -993,7 +993,8 @@ def planar_state(xpos: FloatArray, xmat: FloatArray, qvel: FloatArray, bodies: N
                  ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:  # pragma: no cover - compiled
     """``MujocoTruth._planar`` on the V (the same operations as its numpy calls, element by
     element: :func:`aavsim.world.river_depth`, :func:`aavsim.world.current_of_depth`,
-    :func:`aavsim.physics.control.measured_speed`; numpy's ``maximum`` keeps a NaN, and its
+    :func:`aavsim.physics.control.measured_speed`; numpy's ``maximum`` keeps a NaN and gives its
+    second argument on a tie, and its
     ``sin``/``cos`` and :mod:`aavsim.fmath`'s ``log``/``arctan2`` are the C library's): each
     vehicle's chassis position (N, 3), heading, speed along it (through the water of current
     (0, −w) when wet) and whether it is wet."""
@@ -1006,9 +1007,10 @@ def planar_state(xpos: FloatArray, xmat: FloatArray, qvel: FloatArray, bodies: N
         p = xpos[b, 0]
         z = -slope_w * p if p < 0.0 else slope_e * p
         d = d_ref - z
-        depth = 0.0 if 0.0 >= d else d  # np.maximum(0.0, d): a NaN d stays
-        w = c1 * (math.log(depth if depth >= 1e-300 or depth != depth else 1e-300) + c2)
-        w = w if w >= 0.0 or w != w else 0.0
+        # numpy's maximum(a, b): a where a > b or a is NaN, else b (the second on a tie: ±0)
+        depth = 0.0 if 0.0 > d else d
+        w = c1 * (math.log(depth if depth > 1e-300 or depth != depth else 1e-300) + c2)
+        w = w if w > 0.0 or w != w else 0.0
         w = w * (1.0 if depth > 0.0 else 0.0)
         wet[i] = depth > 0.0
         vy = qvel[lin[i, 1]] - (-w if wet[i] else 0.0)
