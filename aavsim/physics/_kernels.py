@@ -9,7 +9,12 @@ measurements and low-level controller (:func:`control_update`), the added mass
 (:func:`added_mass_armature`), the contact loads and peaks (:func:`contact_loads`,
 :func:`step_peaks` after every physics step, and :func:`steps_with_peaks`, the physics steps
 with their peak reads in one call: :mod:`aavsim.physics._rawstep`) and the state check
-(:func:`state_check`). Each is
+(:func:`state_check`); all of them, a whole period's updates with the river level's schedule,
+by one call (:func:`period_updates`), which returns to Python only for the reads Python makes.
+Per period and per state read: the controller's references (:func:`period_command`), the
+vehicles' planar state (:func:`planar_state`) and the line of sight on the V
+(:func:`sight_split_planes`), whose references are numpy calls (numpy's ``clip`` and ``maximum``
+semantics, ties and NaN included). Each is
 the plain-Python reference (``WaterForces.compute_scalar``, ``MujocoTruth._control_inputs``,
 ``Controller.update``, ``MujocoTruth._set_added_mass``, ``ContactMonitor.sample`` /
 ``sample_peaks``) operation for operation and in the same order, so the results are

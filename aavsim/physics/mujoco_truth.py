@@ -23,6 +23,17 @@ overhead, not arithmetic, was what the Python versions cost. The plain-Python ve
 the reference (``MujocoTruth.compiled = False``): both give the same physics bit for bit
 (``tests/test_mujoco_truth.py``, ``benchmarks/results/physics.md``).
 
+With no observer callback a whole period is one compiled call
+(:func:`aavsim.physics._kernels.period_updates`, ``MujocoTruth.fused``): the level and turbulence
+schedule of each update, steps 1–5 and the peak reads, update after update, returning to Python
+only for what Python reads (touching fenders, the body of a new contact-force peak, a rebound's
+end, a failed state check), which finishes that update before the call resumes. With a callback
+(observers sample at 20 Hz) the period runs an update at a time as above. The period's start
+(the controller's references, ``Controller.set_command``), the vehicles' planar state and the
+sensing's line of sight on the V are compiled too (:func:`~aavsim.physics._kernels.period_command`,
+:func:`~aavsim.physics._kernels.planar_state`, :func:`~aavsim.physics._kernels.sight_split_planes`);
+all bit-identical to the per-update path and the plain-Python reference.
+
 World stream, per period: the victims' turbulent perturbations (two normals per victim, in
 victim order, :class:`aavsim.drift.Turbulence` over T), then the eq (4) river walk. Inside the
 period the physical water level ramps linearly from d_ref[k] to d_ref[k+1] (a 0.1 m jump of the
