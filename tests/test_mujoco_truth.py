@@ -640,7 +640,12 @@ def test_with_an_observer_callback_the_period_runs_an_update_at_a_time(monkeypat
 
     calls: list[str] = []
     fused = MujocoTruth._step_fused
-    monkeypatch.setattr(MujocoTruth, "_step_fused", lambda self, *a: (calls.append("fused"), fused(self, *a))[1])
+
+    def counted(self: MujocoTruth, *a: Any) -> None:
+        calls.append("fused")
+        fused(self, *a)
+
+    monkeypatch.setattr(MujocoTruth, "_step_fused", counted)
     s = load_scenario("III")
     observed = _period_run(s, "fused", monkeypatch, 4, 0.02, observe=True)
     assert not calls
