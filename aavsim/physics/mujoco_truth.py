@@ -23,6 +23,17 @@ overhead, not arithmetic, was what the Python versions cost. The plain-Python ve
 the reference (``MujocoTruth.compiled = False``): both give the same physics bit for bit
 (``tests/test_mujoco_truth.py``, ``benchmarks/results/physics.md``).
 
+With no observer callback a whole period is one compiled call
+(:func:`aavsim.physics._kernels.period_updates`, ``MujocoTruth.fused``): the level and turbulence
+schedule of each update, steps 1–5 and the peak reads, update after update, returning to Python
+only for what Python reads (touching fenders, the body of a new contact-force peak, a rebound's
+end, a failed state check), which finishes that update before the call resumes. With a callback
+(observers sample at 20 Hz) the period runs an update at a time as above. The period's start
+(the controller's references, ``Controller.set_command``), the vehicles' planar state and the
+sensing's line of sight on the V are compiled too (:func:`~aavsim.physics._kernels.period_command`,
+:func:`~aavsim.physics._kernels.planar_state`, :func:`~aavsim.physics._kernels.sight_split_planes`);
+all bit-identical to the per-update path and the plain-Python reference.
+
 World stream, per period: the victims' turbulent perturbations (two normals per victim, in
 victim order, :class:`aavsim.drift.Turbulence` over T), then the eq (4) river walk. Inside the
 period the physical water level ramps linearly from d_ref[k] to d_ref[k+1] (a 0.1 m jump of the
@@ -252,6 +263,11 @@ class MujocoTruth:
     #: (:mod:`aavsim.physics._rawstep`); false: the Python loop
     #: (bit-identical results, ``tests/test_rawstep.py``). Read when a world is created.
     raw_steps: bool = True
+    #: With :attr:`raw_steps` running and no observer callback: a period's control updates by one
+    #: compiled call (:meth:`_step_fused`: water forces, controller, added mass, the physics
+    #: steps and their reads); false: an update at a time (:meth:`_step_updates`; bit-identical
+    #: results, ``tests/test_mujoco_truth.py``). Read when a world is created.
+    fused: bool = True
 
     @property
     def scene(self) -> MujocoTruth:
@@ -290,7 +306,7 @@ class MujocoTruth:
                                      added_mass_kg=self.water.added_mass[:self._nv, 0])
         self._init_indices()
         self._fast = bool(type(self).compiled)
-        self.water.compiled = self._fast
+        self.water.compiled = self.controller.compiled = self._fast
         #: The compiled step loop's addresses (:mod:`aavsim.physics._rawstep`; None: the Python
         #: loop, e.g. with the plain-Python reference code or the pyramidal cone).
         self._raw: NDArray[np.int64] | None = None
@@ -298,6 +314,7 @@ class MujocoTruth:
             self._init_kernel()
             if int(self.model.opt.cone) == int(mujoco.mjtCone.mjCONE_ELLIPTIC) and type(self).raw_steps:
                 self._raw = _rawstep.addresses(self.model, self.data)
+        self._fused = self._raw is not None and opts.diagnostics_every_step and type(self).fused
         self._init_state()
 
     def _init_water(self, params: WaterParams) -> None:
@@ -326,6 +343,7 @@ class MujocoTruth:
         self._veh_lin, self._veh_dof6 = dofs(self._veh, 3), dofs(self._veh, 6)
         self._vic_body = np.array([t.body_id for t in self._vic], dtype=np.int64)
         self._vic_lin = dofs(self._vic, 3)
+        self._vic_half_z = np.array([t.half_extents_m[2] for t in self._vic], dtype=float).reshape(-1)
         self._warn_ids = np.array([int(getattr(mujoco.mjtWarning, w)) for w in FATAL_WARNINGS], dtype=np.int64)
         self._warn_number, self._qpos, self._qvel = d.warning.number, d.qpos, d.qvel
         self._water_mocap = self.arena.water_mocap
@@ -409,13 +427,19 @@ class MujocoTruth:
         key = (float(d.time), self._d_ref)
         if key == self._planar_key:
             return self._planar_val
+        self._planar_key = key
+        if self._fast and s.terrain.grid is None:  # the same values (tests/test_mujoco_truth.py)
+            t, r = s.terrain, s.river
+            self._planar_val = _kernels.planar_state(d.xpos, d.xmat, d.qvel, self._veh_body, self._veh_lin,
+                                                     float(t.slope_west), float(t.slope_east), float(self._d_ref),
+                                                     float(r.c1_mps), float(r.c2))
+            return self._planar_val
         pos = d.xpos[self._veh_body]
         mat = d.xmat[self._veh_body]
         heading = fmath.arctan2(mat[:, 3], mat[:, 0])
         depth = world.river_depth(s.terrain, pos[:, 0], pos[:, 1], self._d_ref)
         wet = depth > 0.0
         current = world.current_of_depth(s.terrain, s.river, pos[:, 0], pos[:, 1], depth)
-        self._planar_key = key
         self._planar_val = (pos, heading, measured_speed(d.qvel[self._veh_lin], heading, current, wet), wet)
         return self._planar_val
 
@@ -485,14 +509,30 @@ class MujocoTruth:
         self._begin_period(np.asarray(controls, dtype=float).reshape(self._nv, 2), active, sunk)
         t0 = self.sim_time_s
         period = s.episode.step_s
-        dt_update = self._dt * self._hold
         d_start = self._d_ref
         d_end = world.depth_ref_walk(d_start, s.river.depth_walk_var_m2, self._rng)
         rate_before, rate = self.water.level_rate_mps, (d_end - d_start) / period
-        d = self.data
+        turb = np.zeros((self._n_updates, 0, 2))
         if len(self._vic):  # the turbulent perturbation at the middle of each hold
             mids = (np.arange(self._n_updates) + 0.5) / self._n_updates
             turb = self._u0 + self._du * mids[:, None, None]
+        if self._fused and on_substep is None and self._raw is not None:
+            self._step_fused(t0, (d_start, d_end), (rate_before, rate), turb)
+        else:
+            self._step_updates(t0, (d_start, d_end), (rate_before, rate), turb, on_substep)
+        self.sim_time_s = t0 + period
+        self._d_ref = d_end
+        self._u0 = self._u0 + self._du
+
+    def _step_updates(self, t0: float, levels: tuple[float, float], rates: tuple[float, float],
+                      turb: FloatArray, on_substep: SubstepCallback | None) -> None:
+        """The period's control updates one by one (the reference of :meth:`_step_fused`, and the
+        path with an observer's ``on_substep``): ``levels`` the river level d_ref at the period's
+        start and end, ``rates`` its rate over the last period and this one (m/s), ``turb`` the
+        victims' turbulent perturbation at the middle of each hold."""
+        (d_start, d_end), (rate_before, rate) = levels, rates
+        dt_update = self._dt * self._hold
+        d = self.data
         for u in range(self._n_updates):
             # The water rises with its surface; its vertical speed changes over the first hold.
             self.water.level_rate_mps = 0.5 * (rate_before + rate) if u == 0 else rate
@@ -516,9 +556,72 @@ class MujocoTruth:
             self._advance(t0 + u * dt_update, on_substep)
             self.sim_time_s = t0 + (u + 1) * dt_update
             self._check(u + 1)
-        self.sim_time_s = t0 + period
-        self._d_ref = d_end
-        self._u0 = self._u0 + self._du
+
+    def _step_fused(self, t0: float, levels: tuple[float, float], rates: tuple[float, float],
+                    turb: FloatArray) -> None:
+        """:meth:`_step_updates` without an observer callback by one compiled call per period
+        (:func:`aavsim.physics._kernels.period_updates`: the same operations in the same order, bit
+        for bit, ``tests/test_mujoco_truth.py``). It returns to Python only for what Python reads
+        (:meth:`_finish_update`: touching fenders, a new contact-force peak's body, a rebound's end,
+        a failed state check), which finishes that update, and the call resumes at the next."""
+        dt_update = self._dt * self._hold
+        c, t, raw = self._contacts, self.scenario.terrain, self._raw
+        assert raw is not None  # only with the compiled step loop
+        wa = self.water.kernel_args(self.data, self._lead_s)
+        ca = self._control_args()
+        pa = (turb, self.water.water_velocity_mps, self._nv, self._parked, self._park_wrench, self.data.mocap_pos,
+              int(self._water_mocap), *levels, *rates, dt_update, self._hold, self._n_updates,
+              float(t.slope_west), float(t.slope_east))
+        steps = (self._plane_args, self._cut_args)
+        near = np.array([c._near])
+        u = 0
+        while u < self._n_updates:
+            sa = (c._qacc, c._own_c, c._settle_lin, c._peaks, c._fender_of, c._slot, c._loads_flat, c._qvel,
+                  c._lin_flat, c._vel_prev_a, c._window, c.update_interval_s, c._xpos, c._bodies, c._pairs_a,
+                  c._reach_m, c._vv, self._warn_number, self._warn_ids, self._qpos)
+            u, stop, done, flags, k = _kernels.period_updates(raw, wa, ca, sa, steps, pa, u, near)
+            c._near = bool(near[0])
+            c.peak_accel_mps2, c._peak_a2 = float(c._peaks[1]), float(c._peaks[2])
+            c.peak_window_accel_mps2 = float(c._window[0])
+            if stop == _kernels.PERIOD_DONE:
+                break
+            self._finish_update(raw, stop, done, flags, k)
+            self.sim_time_s = t0 + (u + 1) * dt_update
+            self._check(u + 1)
+            u += 1
+        first = self._n_updates == 1
+        self.water.level_rate_mps = 0.5 * (rates[0] + rates[1]) if first else rates[1]
+        self.water.level_accel_mps2 = (rates[1] - rates[0]) / dt_update if first else 0.0
+
+    def _control_args(self) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
+        """The arguments of :meth:`_update_compiled`'s two kernels as the tuple
+        :func:`aavsim.physics._kernels.period_updates` takes (this period's)."""
+        c, w = self.controller, self.water
+        xmat, qvel, site_xpos, ctrl, frictionloss, armature = self._views
+        first = (xmat, qvel, site_xpos, ctrl, frictionloss, self._kidx, self._wet_a, w.centre_current_mps, w.fraction,
+                 self._contacts.wheel_loads_n, self._kvconst, c._period_a, c._integral_a, self._kgains,
+                 self._kctrl_ids, self._kbounds, self._kwidths, self._kbrakes, w.body_level_m)
+        return first, (w.body_ids, w.added_scale, self._am, self._arm_base, self._arm_dofs4, armature)
+
+    def _finish_update(self, raw: NDArray[np.int64], stop: int, done: int, flags: int, k: int) -> None:
+        """The rest of the update in which :func:`aavsim.physics._kernels.period_updates` stopped
+        (``stop``, after ``done`` physics steps whose peak reads returned ``flags``; ``k`` the
+        contact of a new force peak or −1; ``raw`` the step loop's addresses), as :meth:`_advance` makes it."""
+        c = self._contacts
+        if stop == _kernels.STOP_IN_STEPS:
+            c._after_compiled_peaks(flags)
+            if flags & 4:  # fenders touch: this step's reads
+                c._step_peaks_with(c._sample_vehicle_contacts())
+            c.steps_compiled(raw, self._hold - done, False, self._plane_args, self._cut_args)
+            c.sample_compiled()
+        elif stop == _kernels.STOP_BEFORE_READS:
+            c.sample_compiled()
+        else:  # the update's reads made: the body of a new contact-force peak, the rebounds' end
+            if k >= 0:
+                geom = self.data.contact.geom
+                c.peak_force_n = float(c._peaks[0])
+                c.peak_body = c._body_name(int(geom[k, 0]), int(geom[k, 1]))
+            c._end_rebounds()
 
     def _advance(self, t_start: float, on_substep: SubstepCallback | None) -> None:
         """One hold of ``n_hold`` physics steps; with a callback, in chunks of at most
@@ -708,7 +811,16 @@ class MujocoTruth:
 
     def sight_split(self, targets: NDArray[np.int64]) -> tuple[BoolArray, BoolArray]:
         """The two parts of :meth:`line_of_sight_all`: (N, K) whether the terrain leaves each
-        vehicle's line to each victim's top clear, and (K,) whether each victim is at the surface."""
+        vehicle's line to each victim's top clear, and (K,) whether each victim is at the surface
+        (on the V's planes by one compiled call, :func:`aavsim.physics._kernels.sight_split_planes`:
+        the same values)."""
+        t = self.scenario.terrain
+        if self._fast and self.options.terrain_collision == "planes" and t.grid is None:
+            level = float(self.data.mocap_pos[self._water_mocap, 2])
+            return _kernels.sight_split_planes(self.data.xpos, self.data.xmat, self._vic_body, self._vic_half_z,
+                                               np.asarray(targets, dtype=np.int64).reshape(-1), level,
+                                               float(t.slope_west), float(t.slope_east), SURFACE_TOLERANCE_M,
+                                               self._nv)
         ends, surfaced = self._victim_tops(targets)
         if self.options.terrain_collision == "planes" or not len(ends):
             clear = np.tile(self.line_of_sight_points(0, ends), (self._nv, 1)).reshape(self._nv, len(ends))
