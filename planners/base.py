@@ -124,6 +124,12 @@ def planner_names() -> list[str]:
     return sorted(set(_REGISTRY) | set(_entry_points()))
 
 
+def is_builtin(name: str) -> bool:
+    """Whether ``name`` is registered by a module of this package (not by a plugin)."""
+    module = getattr(_REGISTRY.get(name), "__module__", None) or ""
+    return module == "planners" or module.startswith("planners.")
+
+
 def make_planner(name: str, **options: Any) -> Planner:
     """Construct the planner registered as ``name``; options go to its config dataclass.
 

@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from aavsim.campaign import timing
 from aavsim.config import Scenario
 from aavsim.errors import AavsimError, ConfigError
 from aavsim.sim.factors import Factors
@@ -69,6 +70,16 @@ PHYSICS_COLUMNS = ("peak_contact_force_N", "peak_accel_mps2", "peak_accel_no_col
 
 Row = dict[str, Any]
 OnRow = Callable[[Row], None]
+
+#: Key of a row (not a ``results.csv`` column) with the episode's timing (see :func:`run_spec`).
+TIMING_KEY = "_timing"
+#: Episodes queued per local worker beyond the one it runs, so that a worker finishing one
+#: starts the next at once instead of waiting for the parent to record the row and submit.
+QUEUED_PER_WORKER = 1
+#: Steps of the episodes that load the kernels before local workers are forked (:func:`warm_kernels`).
+WARM_STEPS = 2
+#: Set in a local worker by :func:`_init_worker`; sent along with the worker's first row.
+_WORKER_INIT: dict[str, float] = {}
 
 
 @dataclass(frozen=True)
@@ -159,7 +170,25 @@ def error_row(spec: EpisodeSpec, reason: str, wall_s: float = 0.0) -> Row:
 
 
 def run_spec(spec: EpisodeSpec) -> Row:
-    """Run one episode and return its row; any exception becomes an error row (never raises)."""
+    """Run one episode and return its row; any exception becomes an error row (never raises).
+
+    The row also carries :data:`TIMING_KEY` (not a ``results.csv`` column): this process's pid,
+    the episode's start and end (epoch seconds) and its CPU time (``time.process_time``), and,
+    in the first row of a local worker, how long the worker's start-up took
+    (:func:`_init_worker`). The campaign's timing record is made of them.
+    """
+    start, cpu0 = time.time(), time.process_time()
+    row = _run_episode_row(spec)
+    stamp: dict[str, Any] = {"pid": os.getpid(), "start": start, "end": time.time(),
+                             "cpu_s": time.process_time() - cpu0}
+    if _WORKER_INIT:
+        stamp["init"] = dict(_WORKER_INIT)
+        _WORKER_INIT.clear()
+    row[TIMING_KEY] = stamp
+    return row
+
+
+def _run_episode_row(spec: EpisodeSpec) -> Row:
     from aavsim.sim.episode import run_episode
 
     t0 = time.perf_counter()
@@ -197,6 +226,7 @@ def run_serial(specs: Sequence[EpisodeSpec], on_row: OnRow) -> None:
 
 
 def _init_worker(plugins: tuple[str, ...], parent_pid: int) -> None:
+    start, cpu0 = time.time(), time.process_time()
     # Ctrl-C goes to the whole process group: only the parent handles it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # A forked worker inherits the campaign's SIGTERM handler, which raises an interrupt: the pool
@@ -205,6 +235,7 @@ def _init_worker(plugins: tuple[str, ...], parent_pid: int) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     die_with_parent(parent_pid)
     load_plugins(plugins)
+    _WORKER_INIT.update(start=start, end=time.time(), cpu_s=time.process_time() - cpu0)
 
 
 def die_with_parent(parent_pid: int) -> None:
@@ -232,8 +263,42 @@ def die_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, name="aavsim-parent-watchdog", daemon=True).start()
 
 
+def warm_kernels(specs: Sequence[EpisodeSpec]) -> None:
+    """Load the compiled kernels the specs' episodes use into this process, so that local workers
+    forked after it inherit them instead of each loading them on its first episode.
+
+    Runs :data:`WARM_STEPS` steps of a few episodes: the first spec of each planner, scenario
+    and world not yet covered, of built-in planners only (a plugin's planner could take this
+    process down; its kernels load in the workers). Rows do not depend on it: every episode
+    draws from its own seed's generators. Exceptions are ignored (the episode reports them).
+    """
+    from aavsim.sim.episode import run_episode
+
+    for spec in warm_cover(specs):
+        with contextlib.suppress(Exception):
+            run_episode(spec.scenario, spec.planner, spec.world, spec.seed,
+                        planner_options=dict(spec.planner_options), max_steps=WARM_STEPS)
+
+
+def warm_cover(specs: Sequence[EpisodeSpec]) -> list[EpisodeSpec]:
+    """The specs :func:`warm_kernels` runs: the first of each built-in planner, scenario and
+    world not yet covered."""
+    from planners.base import is_builtin
+
+    covered: set[tuple[str, Any]] = set()
+    cover = []
+    for spec in specs:
+        parts = {("planner", spec.planner), ("scenario", spec.scenario_label), ("world", spec.world)}
+        if parts <= covered or not is_builtin(spec.planner):
+            continue
+        covered |= parts
+        cover.append(spec)
+    return cover
+
+
 class _Pool:
-    """A process pool with at most ``workers`` episodes in flight (so a crash has few suspects)."""
+    """A process pool; :func:`run_local` keeps ``workers × (1 + QUEUED_PER_WORKER)`` episodes in
+    flight (a worker always has the next one queued, and a crash has few suspects)."""
 
     def __init__(self, workers: int, plugins: tuple[str, ...]) -> None:
         self.workers = workers
@@ -274,10 +339,13 @@ def run_local(specs: Sequence[EpisodeSpec], workers: int, on_row: OnRow,
               plugins: tuple[str, ...] = ()) -> None:
     """Run specs on ``workers`` local processes, surviving dead workers (see module docstring)."""
     queue = list(reversed(specs))  # pop() from the end keeps the given order
+    warm_kernels(specs)
+    timing.RECORD.mark("warmed")
     pool = _Pool(workers, plugins)
+    depth = workers * (1 + QUEUED_PER_WORKER)
     try:
         while queue or pool.in_flight:
-            while queue and len(pool.in_flight) < workers:
+            while queue and len(pool.in_flight) < depth:
                 pool.submit(queue.pop())
             lost: list[EpisodeSpec] = []
             for spec, row in pool.completed():
@@ -309,6 +377,23 @@ def _run_isolated(spec: EpisodeSpec, plugins: tuple[str, ...]) -> Row:
             return rows[0]
     return error_row(spec, f"worker process died {ISOLATED_ATTEMPTS} times running this episode",
                      time.perf_counter() - t0)
+
+
+def _ray_task(spec: EpisodeSpec, warm: list[EpisodeSpec]) -> Row:
+    """A Ray task: on a worker's first one, load the kernels of the campaign's episodes
+    (:func:`warm_kernels` of ``warm``, timed as that worker's start-up), then run ``spec``."""
+    if not _RAY_WARMED:
+        _RAY_WARMED.append(True)
+        start, cpu0 = time.time(), time.process_time()
+        with contextlib.suppress(Exception):  # a bad plugin is the episode's error row
+            load_plugins(spec.plugins)
+        warm_kernels(warm)
+        _WORKER_INIT.update(start=start, end=time.time(), cpu_s=time.process_time() - cpu0)
+    return run_spec(spec)
+
+
+#: Not empty once this (Ray worker) process has run :func:`warm_kernels`.
+_RAY_WARMED: list[bool] = []
 
 
 def require_ray() -> None:
@@ -518,8 +603,9 @@ def run_ray_tasks(specs: Sequence[EpisodeSpec], on_row: OnRow, *, cancel: bool =
     import ray
     from ray.exceptions import RayError
 
-    task = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES)(run_spec)
-    refs: dict[Any, EpisodeSpec] = {task.remote(spec): spec for spec in specs}
+    task = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES)(_ray_task)
+    warm = ray.put(warm_cover(specs))
+    refs: dict[Any, EpisodeSpec] = {task.remote(spec, warm): spec for spec in specs}
     try:
         while refs:
             ready, _ = ray.wait(list(refs), num_returns=1)

@@ -22,8 +22,8 @@ Sweep points:
   ``physics.vehicle_mass_kg`` (mujoco vehicles only: kinematic vehicles have no mass) and
   model mismatch ``planner_model.river_c1_factor`` (the planner's river current off by ±30 %).
 
-Durability: every finished episode is one CSV line written by this (parent) process, flushed
-and fsync'd as it arrives, so a SIGKILL loses at most the episodes in flight. Re-running the
+Durability: every finished episode is one CSV line written by this (parent) process and flushed
+as it arrives (fsync'd at most a second later), so a SIGKILL loses at most the episodes in flight. Re-running the
 same command on the same ``--out`` reads ``results.csv``, drops a torn last line, skips every
 episode whose key (sweep values, scenario, planner, fidelity, vehicles, victims, sensing, seed)
 is present and runs the rest. Summaries and plots are recomputed from the whole file at the end of each run. Sweep
@@ -55,7 +55,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from aavsim.campaign import backends
+from aavsim.campaign import backends, timing
 from aavsim.campaign.backends import EpisodeSpec, Row
 from aavsim.campaign.store import (
     KEY_COLUMNS,
@@ -494,10 +494,13 @@ def run_campaign(config: CampaignConfig) -> dict[str, int]:
         KeyboardInterrupt: the rows finished so far are saved; the outputs are written first.
     """
     camp = build_campaign(config)
+    timing.RECORD.mark("built")
     workers = _workers(config, len(camp.specs))
     ray = backends.RaySession(workers, config.ray_address) if config.backend == "ray" else None
+    timing.RECORD.mark("backend_ready")
     try:
         with open_campaign_out(config.out, camp.manifest, camp.columns) as store:
+            timing.RECORD.mark("opened")
             return _run_missing(config, camp, store, workers, ray)
     finally:
         if ray is not None:
@@ -519,17 +522,22 @@ def _run_missing(config: CampaignConfig, camp: Campaign, store: ResultStore, wor
 
     def on_row(row: Row) -> None:
         nonlocal failures
+        t0 = time.perf_counter()
+        timing.RECORD.add_episode(row.pop(backends.TIMING_KEY, None))
         stored = store.append(row)
-        if stored is None:
-            return
-        counts["ran"] += 1
-        if stored["status"] != "ok":
-            failures += 1
-            counts["errors"] += stored["status"] == "error"
-        bar.update(1)
-        bar.set_postfix(failures=failures)
+        if stored is not None:
+            counts["ran"] += 1
+            if stored["status"] != "ok":
+                failures += 1
+                counts["errors"] += stored["status"] == "error"
+            bar.update(1)
+            bar.set_postfix(failures=failures)
+        timing.RECORD.handle_s += time.perf_counter() - t0
 
     try:
+        timing.RECORD.workers = min(workers, max(len(todo), 1))
+        timing.RECORD.backend = config.backend
+        timing.RECORD.mark("dispatch")
         _dispatch(config, todo, min(workers, max(len(todo), 1)), on_row, ray)
     except BaseException:
         bar.close()
@@ -537,10 +545,14 @@ def _run_missing(config: CampaignConfig, camp: Campaign, store: ResultStore, wor
         with contextlib.suppress(AavsimError):  # best effort: the first failure is the one to report
             write_outputs(config.out, list(store.rows.values()), camp.sweep_fields)
         raise
+    timing.RECORD.mark("dispatched")
     bar.close()
     store.close()
+    timing.RECORD.io = dict(store.io)
     store.rewrite_in_order([s.key for s in camp.specs])
+    timing.RECORD.mark("rewritten")
     write_outputs(config.out, list(store.rows.values()), camp.sweep_fields)
+    timing.RECORD.mark("outputs")
     return counts
 
 
@@ -566,6 +578,7 @@ def main(config: CampaignConfig) -> int:
         AavsimError: bad options (the CLI prints one line and exits 2).
     """
     t0 = time.perf_counter()
+    timing.reset().mark("main")
     in_main = threading.current_thread() is threading.main_thread()
     _SIGTERM_SEEN.clear()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
@@ -591,4 +604,6 @@ def main(config: CampaignConfig) -> int:
     print(md, end="")
     print(f"\n{counts['ran']} episodes run, {counts['skipped']} already done, "
           f"{counts['errors']} errors, in {time.perf_counter() - t0:.1f} s; outputs in {config.out}")
+    timing.RECORD.mark("end")
+    timing.RECORD.write()
     return 0

@@ -18,9 +18,13 @@ Integrity rules:
   one line naming what changed (:func:`merge_manifest`); a campaign may grow by scenarios,
   planners, seeds and sweep values;
 - nothing is written before every check has passed (:func:`open_campaign_out`);
-- ``results.csv`` is written only by the parent process, one line per row, flushed and
-  fsync'd, so a SIGKILL or a full disk tears at most the last line, which the next run cuts
-  off; every other line must be a well-formed row, and two rows of one episode must agree.
+- ``results.csv`` is written only by the parent process, one line per row in one ``write``
+  flushed to the kernel as the row arrives, so a SIGKILL of the campaign or a full disk tears
+  at most the last line, which the next run cuts off; every other line must be a well-formed
+  row, and two rows of one episode must agree. The file is fsync'd at most every
+  :data:`FSYNC_PERIOD_S` (and when it is closed): a crash of the whole machine loses at most the
+  rows of that last period (an fsync per row cost 3 ms each in the parent, 0.9 s of a 300-row
+  kinematic campaign).
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ import json
 import math
 import os
 import sys
+import time
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
@@ -54,6 +59,8 @@ NUMBER_COLUMNS = ("seed", "avg_rescue_time", "rescued", "n_targets", "steps", "p
                   "wall_s")
 #: Columns an episode with a result (status ok or failed) always fills.
 RESULT_REQUIRED = ("avg_rescue_time", "rescued", "n_targets")
+#: Seconds between fsyncs of ``results.csv`` while rows arrive (rows are flushed one by one).
+FSYNC_PERIOD_S = 1.0
 LOCK_NAME = "campaign.lock"
 MANIFEST_NAME = "campaign.json"
 RESULTS_NAME = "results.csv"
@@ -161,6 +168,10 @@ class ResultStore:
         self.dropped_torn = False
         self._keep_bytes: int | None = None
         self._file: IO[str] | None = None
+        self._synced_at = 0.0  # time.monotonic() of the last fsync
+        #: Time spent writing rows (``write_s``, fsyncs included), in fsyncs (``fsync_s``), and
+        #: their count (``fsyncs``): the campaign's timing record.
+        self.io: dict[str, float] = {"write_s": 0.0, "fsync_s": 0.0, "fsyncs": 0}
 
     def key_of(self, row: Mapping[str, str]) -> tuple[str, ...]:
         return tuple(row[c] for c in self.key_columns)
@@ -254,18 +265,29 @@ class ResultStore:
             new = not self.path.exists() or self.path.stat().st_size == 0
             self._file = self.path.open("a", encoding="utf-8", newline="")
             if new:
-                self._write_line(self.columns)
+                self._write_line(self.columns, sync=True)
         except OSError as exc:
             self.close()
             raise write_error(self.path, exc) from None
 
-    def _write_line(self, fields: Sequence[str]) -> None:
+    def _write_line(self, fields: Sequence[str], *, sync: bool = False) -> None:
         assert self._file is not None
+        t0 = time.perf_counter()
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerow(fields)
         self._file.write(buf.getvalue())  # one write per row: a crash tears at most this line
         self._file.flush()
+        if sync or time.monotonic() - self._synced_at >= FSYNC_PERIOD_S:
+            self._sync()
+        self.io["write_s"] += time.perf_counter() - t0
+
+    def _sync(self) -> None:
+        assert self._file is not None
+        t0 = time.perf_counter()
         os.fsync(self._file.fileno())
+        self._synced_at = time.monotonic()
+        self.io["fsync_s"] += time.perf_counter() - t0
+        self.io["fsyncs"] += 1
 
     def append(self, row: Row) -> dict[str, str] | None:
         """Write one finished episode; returns the stored row, or ``None`` if already present.
@@ -309,8 +331,12 @@ class ResultStore:
         self.rows = dict(rows)
 
     def close(self) -> None:
+        """fsync the rows written since the last fsync and close the file."""
         if self._file is not None:
             with contextlib.suppress(OSError):  # a row that failed to write stays unwritten
+                self._file.flush()
+                self._sync()
+            with contextlib.suppress(OSError):
                 self._file.close()
             self._file = None
 
