@@ -558,6 +558,19 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     return int(campaign.main(campaign.CampaignConfig.from_args(args)))
 
 
+def _exit_now(code: int) -> None:
+    """End this process at once, without the interpreter's teardown.
+
+    Used by the ``aavsim`` command after a campaign, whose files are closed and workers (and
+    Ray) stopped by then: freeing what it loaded (compiled kernels, MuJoCo, SciPy, matplotlib)
+    took 0.2–0.5 s, up to a tenth of a 300-episode kinematic campaign's wall time.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(code)
+
+
 def _one_line(message: object) -> str:
     return re.sub(r"\s*\n\s*", " ", str(message)).strip()
 
@@ -573,7 +586,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         parser = build_parser(args_list)
         args = parser.parse_args(args_list)
-        return int(args.func(args))
+        code = int(args.func(args))
+        if argv is None and args.func is cmd_campaign:
+            _exit_now(code)
+        return code
     except (_UsageError, AavsimError) as exc:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
         return 2

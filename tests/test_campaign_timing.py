@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import csv
 import json
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -93,3 +95,21 @@ def test_the_warm_up_covers_each_planner_scenario_and_world_once_built_ins_only(
     monkeypatch.setitem(planners_base._REGISTRY, "plugin-planner", Plugin)
     assert planners_base.is_builtin("greedy") and not planners_base.is_builtin("plugin-planner")
     assert not planners_base.is_builtin("no-such-planner")
+
+
+def test_summary_modules_are_preloaded_once_the_workers_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(backends, "_PRELOAD", [])
+    camp = grid.build_campaign(_small(tmp_path / "c", runs=2))
+    backends.run_local(camp.specs, 2, lambda row: None)
+    assert len(backends._PRELOAD) == 1
+    backends._join_preload()
+    assert all(m in sys.modules for m in backends.SUMMARY_MODULES)
+
+
+def test_the_campaign_command_prints_everything_before_its_fast_exit(tmp_path: Path) -> None:
+    proc = subprocess.run([sys.executable, "-m", "aavsim", "campaign", "--scenarios", "I", "--planners", "greedy",
+                           "--runs", "1", "--max-steps", "3", "--workers", "1", "--quiet",
+                           "--out", str(tmp_path / "c")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.rstrip().splitlines()[-1].endswith(f"outputs in {tmp_path / 'c'}")
+    assert proc.stdout.startswith("# Campaign summary\n")  # the whole summary, though piped (buffered)

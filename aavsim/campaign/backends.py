@@ -78,6 +78,9 @@ TIMING_KEY = "_timing"
 QUEUED_PER_WORKER = 1
 #: Steps of the episodes that load the kernels before local workers are forked (:func:`warm_kernels`).
 WARM_STEPS = 2
+#: Modules the campaign's summary and plots import, imported in a background thread of the
+#: parent once the workers run (:func:`start_preload`): at the end a core would idle meanwhile.
+SUMMARY_MODULES = ("matplotlib.figure", "matplotlib.backends.backend_agg", "aavsim.output.plots")
 #: Set in a local worker by :func:`_init_worker`; sent along with the worker's first row.
 _WORKER_INIT: dict[str, float] = {}
 
@@ -296,11 +299,37 @@ def warm_cover(specs: Sequence[EpisodeSpec]) -> list[EpisodeSpec]:
     return cover
 
 
+_PRELOAD: list[threading.Thread] = []
+
+
+def start_preload(modules: Sequence[str] = SUMMARY_MODULES) -> None:
+    """Import ``modules`` in a background thread (once per process; errors are left to the
+    import that needs the module). :class:`_Pool` waits for it before forking: a fork while
+    another thread is importing could leave a module half-imported in the child."""
+    if _PRELOAD:
+        return
+
+    def load() -> None:
+        for name in modules:
+            with contextlib.suppress(Exception):
+                importlib.import_module(name)
+
+    thread = threading.Thread(target=load, name="aavsim-preload", daemon=True)
+    _PRELOAD.append(thread)
+    thread.start()
+
+
+def _join_preload() -> None:
+    for thread in _PRELOAD:
+        thread.join()
+
+
 class _Pool:
     """A process pool; :func:`run_local` keeps ``workers × (1 + QUEUED_PER_WORKER)`` episodes in
     flight (a worker always has the next one queued, and a crash has few suspects)."""
 
     def __init__(self, workers: int, plugins: tuple[str, ...]) -> None:
+        _join_preload()
         self.workers = workers
         self.executor = ProcessPoolExecutor(workers, initializer=_init_worker,
                                             initargs=(plugins, os.getpid()))
@@ -347,6 +376,7 @@ def run_local(specs: Sequence[EpisodeSpec], workers: int, on_row: OnRow,
         while queue or pool.in_flight:
             while queue and len(pool.in_flight) < depth:
                 pool.submit(queue.pop())
+            start_preload()  # the workers are forked by the first submit
             lost: list[EpisodeSpec] = []
             for spec, row in pool.completed():
                 if row is None:
@@ -606,6 +636,7 @@ def run_ray_tasks(specs: Sequence[EpisodeSpec], on_row: OnRow, *, cancel: bool =
     task = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES)(_ray_task)
     warm = ray.put(warm_cover(specs))
     refs: dict[Any, EpisodeSpec] = {task.remote(spec, warm): spec for spec in specs}
+    start_preload()
     try:
         while refs:
             ready, _ = ray.wait(list(refs), num_returns=1)
