@@ -133,23 +133,45 @@ def per_worker(run: Run) -> dict[str, float]:
 
 
 def efficiency(run: Run) -> dict[str, float]:
-    """Wall, Σ episode CPU and their ratio."""
+    """Wall, Σ episode CPU and their ratio, and the wall an idle machine would give (projected)."""
     cpu = sum(e["cpu_s"] for e in run.record["episodes"])
     return {"wall_s": run.wall_s, "cpu_s": cpu, "ratio": cpu / (run.wall_s * run.workers),
-            "episodes": len(run.record["episodes"])}
+            "episodes": len(run.record["episodes"]), "idle_wall_s": idle_wall_s(run, cpu)}
+
+
+def idle_wall_s(run: Run, episode_cpu: float) -> float:
+    """The command's wall time on an idle machine, projected from CPU times: the parent's serial
+    phases take their CPU time (start-up until ``main`` and the exit are taken as measured: they
+    are short), the workers' span is (Σ episode CPU + the parent's CPU meanwhile) / workers plus
+    what the pool start and the tail measured, and nothing waits for a CPU inside an episode.
+    Indicative only: CPU times on a busy machine are themselves a little higher (shared caches)."""
+    m, c = run.record["marks"], run.record.get("marks_cpu") or {}
+    if not c:
+        return float("nan")
+    lost = per_worker(run)
+    ready = "warmed" if "warmed" in c else "dispatch"
+    serial = (m["main"] - run.popen) + (c[ready] - c["main"]) + (c["outputs"] - c["dispatched"]) \
+        + (run.exited - m["outputs"])
+    workers = min(run.workers, len({e["pid"] for e in run.record["episodes"]})) or 1
+    waited = sum(max(0.0, i["end"] - i["start"] - i["cpu_s"]) for i in run.record["inits"])  # start-up off CPU
+    span = ((episode_cpu + c["dispatched"] - c[ready]) / run.workers
+            + (lost["pool start"] - waited + lost["tail"]) / workers)
+    return serial + span
 
 
 def run_table(runs: list[Run]) -> list[str]:
     lines = ["| campaign | episodes | workers | wall (s) | Σ episode CPU (s) | Σ CPU / (wall × workers) "
-             "| load average (start → end) | exit |", "|---|---|---|---|---|---|---|---|"]
+             "| load average (start → end) | exit | projected idle wall (s) | projected ratio |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
         if not r.record:
             lines.append(f"| {r.label} | – | {r.workers} | {r.wall_s:.1f} | – | – | "
-                         f"{r.load[0]:.1f} → {r.load[1]:.1f} | {r.rc} |")
+                         f"{r.load[0]:.1f} → {r.load[1]:.1f} | {r.rc} | – | – |")
             continue
         e = efficiency(r)
         lines.append(f"| {r.label} | {e['episodes']} | {r.workers} | {e['wall_s']:.2f} | {e['cpu_s']:.2f} "
-                     f"| **{e['ratio']:.2f}** | {r.load[0]:.1f} → {r.load[1]:.1f} | {r.rc} |")
+                     f"| **{e['ratio']:.2f}** | {r.load[0]:.1f} → {r.load[1]:.1f} | {r.rc} "
+                     f"| {e['idle_wall_s']:.2f} | {e['cpu_s'] / (e['idle_wall_s'] * r.workers):.2f} |")
     return lines
 
 
@@ -218,6 +240,9 @@ def run_all(a: argparse.Namespace) -> list[Run]:
     kin = [*GRID, "--runs", str(a.runs), "--fidelity", "kinematic"]
     mj = [*GRID, "--runs", str(a.mujoco_runs), "--fidelity", "mujoco"]
     n_kin, n_mj = 6 * a.runs, 6 * a.mujoco_runs
+    # Unmeasured: fills the kernel caches of this checkout (a first run compiles them).
+    for fid in ("kinematic", "mujoco"):
+        run_campaign(f"prime {fid}", a.work / f"prime_{fid}", [*GRID, "--runs", "1", "--fidelity", fid], 1)
     runs = [run_campaign(f"kinematic {n_kin}, local", a.work / "kin_local", kin, 2)]
     if not a.skip_mujoco:
         runs.append(run_campaign(f"mujoco {n_mj}, local", a.work / "mj_local", mj, 2))

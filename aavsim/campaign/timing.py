@@ -27,6 +27,8 @@ class TimingRecord:
 
     #: Phase name -> when it was reached (``main``, ``built``, ``opened``, ``dispatch``, ...).
     marks: dict[str, float] = field(default_factory=dict)
+    #: Phase name -> this (parent) process's CPU time then (``time.process_time()``).
+    marks_cpu: dict[str, float] = field(default_factory=dict)
     #: Per finished episode: ``pid``, ``start``, ``end``, ``cpu_s`` (see ``backends.run_spec``).
     episodes: list[dict[str, Any]] = field(default_factory=list)
     #: Per local worker process: ``pid``, ``start``, ``end``, ``cpu_s`` of its start-up.
@@ -40,6 +42,7 @@ class TimingRecord:
 
     def mark(self, name: str) -> None:
         self.marks[name] = time.time()
+        self.marks_cpu[name] = time.process_time()
 
     def add_episode(self, timing: dict[str, Any] | None) -> None:
         """Record a row's timing (``backends.TIMING_KEY``), if it has one."""
