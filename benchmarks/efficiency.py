@@ -1,4 +1,4 @@
-"""Campaign efficiency benchmark (issue 27 §4; run by hand, minutes, not a test).
+"""Campaign efficiency benchmark (Σ episode CPU / (wall × workers); run by hand, minutes, not a test).
 
 For a kinematic campaign of the paper grid (I–III × nbo, greedy × ``--runs`` seeds) and a
 MuJoCo campaign (I–III × nbo, greedy × ``--mujoco-runs`` seeds, 60 episodes by default), with
