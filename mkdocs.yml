@@ -53,6 +53,7 @@ nav:
   - Results:
       - results.md
       - The worlds beyond the V: results/terrain.md
+      - Terrain ladder tables: results/ladder_terrain.md
       - The fidelity ladder: results/ladder.md
       - Calibration: results/calibration.md
       - Calibration ladder: results/calibration_ladder.md

@@ -31,7 +31,7 @@ def _keys_table() -> str:
 def on_files(files: Files, config: Any) -> Files:
     results = ROOT / "benchmarks" / "results"
     for path in sorted(results.iterdir()):
-        if path.suffix in (".md", ".png"):
+        if path.suffix in (".md", ".png", ".csv"):
             files.append(File.generated(config, f"results/{path.name}", abs_src_path=str(path)))
     for model in ("aav", "victim"):
         readme = ROOT / "models" / model / "README.md"
