@@ -754,6 +754,8 @@ def sanity(scenarios: list[str], planners: list[str], seeds: list[int], timestep
                            "a_own_g": diag["peak_accel_no_collision_mps2"] / 9.81,
                            "a_win_g": diag["peak_accel_window_mps2"] / 9.81,
                            "vv": diag["vehicle_contacts"], "vv_W": diag["peak_vehicle_contact_force_N"] / weight,
+                           "ts": diag["terrain_strikes"], "ts_W": diag["peak_terrain_strike_force_N"] / weight,
+                           "vs": diag["victim_strikes"], "vs_W": diag["peak_victim_strike_force_N"] / weight,
                            "warnings": diag["warnings"], "rescue_times": list(r.rescue_times),
                            "events": [[e.t_s, *e.vehicles, e.closing_speed_mps, e.peak_force_n / weight,
                                        e.peak_accel_mps2 / 9.81] for e in truth.vehicle_contact_events()]}

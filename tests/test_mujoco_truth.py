@@ -218,7 +218,9 @@ def test_diagnostics_report_peaks_warnings_and_the_timestep() -> None:
     diag = t.diagnostics()
     assert set(diag) == {"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2",
                          "peak_accel_no_collision_mps2", "peak_accel_window_mps2", "accel_window_s",
-                         "vehicle_contacts", "peak_vehicle_contact_force_N", "warnings", "timestep_s"}
+                         "vehicle_contacts", "peak_vehicle_contact_force_N", "terrain_strikes",
+                         "peak_terrain_strike_force_N", "peak_terrain_strike_accel_mps2", "victim_strikes",
+                         "peak_victim_strike_force_N", "peak_victim_strike_accel_mps2", "warnings", "timestep_s"}
     weight = t.scenario.physics.vehicle_mass_kg * 9.81
     assert 0.0 < diag["peak_contact_force_N"] < 3.0 * weight
     assert diag["peak_contact_body"].startswith("aav_0/") and diag["peak_accel_mps2"] > 0.0

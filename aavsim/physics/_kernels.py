@@ -730,9 +730,9 @@ def cut_unloaded_drive(geom: NDArray[np.int32], ncon: int, slot: NDArray[np.int6
 @njit(cache=True, nogil=True)  # as the bindings' mj_step: other threads run meanwhile
 def steps_with_peaks(addr: NDArray[np.int64], n: int, read_last: bool, qacc: FloatArray,
                      lin: NDArray[np.int64], settle: NDArray[np.int64], peaks: FloatArray, near: bool,
-                     fender_of: NDArray[np.int64], planes: tuple[FloatArray, FloatArray, FloatArray,
-                                                                 NDArray[np.int64], FloatArray, float,
-                                                                 FloatArray, FloatArray],
+                     fender_of: NDArray[np.int64], strike_of: NDArray[np.int64],
+                     planes: tuple[FloatArray, FloatArray, FloatArray, NDArray[np.int64], FloatArray, float,
+                                   FloatArray, FloatArray],
                      cut: tuple[FloatArray, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]
                      ) -> tuple[int, int]:  # pragma: no cover - compiled
     """Up to ``n`` physics steps by the C ``mj_step``, each followed by :func:`step_peaks` (but the
@@ -741,9 +741,11 @@ def steps_with_peaks(addr: NDArray[np.int64], n: int, read_last: bool, qacc: Flo
     offsets it reads). Stops after the step whose largest constraint force passes the
     contact-force peak (bit 1 of :func:`step_peaks`), for the caller's contact read, and, when
     two vehicles are ``near``, after a step with touching fenders (:func:`fenders_touch`, bit 2;
-    its peaks not read: the caller reads that step as the Python loop does). Returns (steps
-    made, the flags or-ed over them). ``planes``: the arguments of :func:`wheel_planes`, which
-    places the wheels' ground planes before every step when its ``wp`` has rows; ``cut``: those of
+    its peaks not read: the caller reads that step as the Python loop does), and after a step in
+    which a hull touches the terrain or a victim (:func:`hull_strikes` on ``strike_of``, bit 3;
+    its peaks read, the caller reads the strike). Returns (steps made, the flags or-ed over them).
+    ``planes``: the arguments of :func:`wheel_planes`, which places the wheels' ground planes
+    before every step when its ``wp`` has rows; ``cut``: those of
     :func:`cut_unloaded_drive` (ctrl, slot, drive, loaded), made after every step."""
     fn, m, d = addr[0], addr[1], addr[2]
     flags = 0
@@ -765,8 +767,10 @@ def steps_with_peaks(addr: NDArray[np.int64], n: int, read_last: bool, qacc: Flo
         nefc = _load_i32(d + addr[4])
         efc = carray(_f64_ptr(_load_ptr(d + addr[5])), (nefc,))
         f = step_peaks(efc, nefc, ncon, qacc, lin, settle, peaks)
+        if ncon and hull_strikes(geom, ncon, strike_of):
+            f |= 8
         flags |= f
-        if f & 2:
+        if f & 10:
             return k + 1, flags
     return n, flags
 
@@ -852,6 +856,24 @@ def fenders_touch(geom: NDArray[np.int32], ncon: int, fender_of: NDArray[np.int6
     physics step while two vehicles may touch, before the Python read of the touching pairs."""
     for i in range(ncon):
         if fender_of[geom[i, 0]] >= 0 and fender_of[geom[i, 1]] >= 0:
+            return True
+    return False
+
+
+#: ``strike_of`` codes of :func:`hull_strikes`: a terrain geom (the heightfield or the V's planes)
+#: and a victim's.
+STRIKE_TERRAIN, STRIKE_VICTIM = -2, -3
+
+
+@njit("boolean(int32[:, :], int64, int64[::1])", cache=True, nogil=True)
+def hull_strikes(geom: NDArray[np.int32], ncon: int, strike_of: NDArray[np.int64]) -> bool:  # pragma: no cover
+    """Whether any of the first ``ncon`` contacts is a hull's with the terrain or a victim
+    (``strike_of[g]``: the vehicle's index for its hull geom, ``STRIKE_TERRAIN`` or
+    ``STRIKE_VICTIM`` for a terrain or victim geom, −1 for any other): the test made after every
+    physics step, before the Python read of the strike (``ContactMonitor._read_strikes``)."""
+    for i in range(ncon):
+        a, b = strike_of[geom[i, 0]], strike_of[geom[i, 1]]
+        if (a >= 0 and b <= STRIKE_TERRAIN) or (b >= 0 and a <= STRIKE_TERRAIN):
             return True
     return False
 

@@ -15,6 +15,15 @@ vehicle–vehicle contacts are read only while :meth:`ContactMonitor._vehicles_n
 vehicles may touch, and the accelerations in Python only in the steps in which some do; every
 other step takes the compiled reads.
 
+A hull that touches the terrain or a victim is a *strike* (the hull box meets the ground, or runs
+into a victim not yet rescued): every such step is read (:meth:`ContactMonitor._read_strikes`; in
+the compiled step loop after :func:`aavsim.physics._kernels.hull_strikes` says one happened), and
+the strikes are counted per kind (contacts of a vehicle's hull with that kind less than
+:data:`CONTACT_EVENT_GAP_S` apart are one), with the largest total normal force between the hull
+and that kind and the struck chassis' largest acceleration in those steps. They are reported
+beside the totals, not taken out of them: ``peak_contact_force_N`` and both acceleration peaks
+still hold every step.
+
 The normal force of contact ``i`` comes from the constraint forces ``efc_force`` of its rows: with
 the pyramidal friction cone (MuJoCo's default) the normal force is the sum of the contact's
 ``2 (dim − 1)`` pyramid-edge forces; with the elliptic cone it is the first row. This is what
@@ -49,6 +58,8 @@ SETTLE_S = 0.5
 #: next control update (m).
 NEAR_SLACK_M = 1.0
 _NO_EVENTS: tuple[VehicleContactEvent, ...] = ()  # no pair of vehicles touches
+#: The strike kinds, by their ``strike_of`` code (:func:`aavsim.physics._kernels.hull_strikes`).
+STRIKE_KINDS = {_kernels.STRIKE_TERRAIN: "terrain", _kernels.STRIKE_VICTIM: "victim"}
 
 
 @dataclass(slots=True)
@@ -101,6 +112,7 @@ class ContactMonitor:
         self._lin_flat = self._lin.ravel()
         self.wheel_loads_n = np.zeros((n, 4))
         self._init_vehicle_contacts(vehicles)
+        self._init_strikes(vehicles)
         self._vel_prev: list[float] = [0.0] * (3 * n)
         #: The compiled reads (:meth:`sample_compiled`, :meth:`sample_peaks_compiled`): the peaks
         #: mirrored in an array (force, |a|, |a|²) the kernels update, and views captured once.
@@ -131,6 +143,24 @@ class ContactMonitor:
         self._pairs = [(i, j) for i in range(self._n_veh) for j in range(i + 1, self._n_veh)]
         self._pairs_a = np.array(self._pairs, dtype=np.int64).reshape(-1, 2)  # for update_reads
 
+    def _init_strikes(self, vehicles: Sequence[Any]) -> None:
+        """geom id → strike code (:func:`aavsim.physics._kernels.hull_strikes`): the vehicle's
+        index for its hull (the chassis' collision geoms but the fender), ``STRIKE_TERRAIN`` for
+        the world body's geoms, ``STRIKE_VICTIM`` for a victim's, −1 for every other geom."""
+        m = self.model
+        self._strike_of = np.full(m.ngeom + 1, -1, dtype=np.int64)
+        for g in range(m.ngeom):
+            b = int(m.geom_bodyid[g])
+            name = str(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "")
+            if b == 0 and (m.geom_contype[g] or m.geom_conaffinity[g]):
+                self._strike_of[g] = _kernels.STRIKE_TERRAIN
+            elif name.startswith("victim_"):
+                self._strike_of[g] = _kernels.STRIKE_VICTIM
+        for i, v in enumerate(vehicles):
+            for g in getattr(v, "geom_ids", ()):
+                if int(m.geom_bodyid[g]) == v.body_id and m.geom_contype[g] and g != getattr(v, "fender_geom", -1):
+                    self._strike_of[g] = i
+
     def reset(self) -> None:
         """Forget the peaks (a new episode)."""
         #: ``peak_accel_mps2`` here is the peak outside collisions (see the module docstring).
@@ -150,6 +180,9 @@ class ContactMonitor:
         self._peaks[:] = 0.0
         self._touch_t = [-math.inf] * self._n_veh
         self._set_settling(())
+        #: Per strike kind: the count, the peak total force (N) and chassis acceleration (m/s²).
+        self.strikes = {kind: [0, 0.0, 0.0] for kind in STRIKE_KINDS.values()}
+        self._strike_t: dict[tuple[int, int], float] = {}
 
     def _set_settling(self, vehicles: Sequence[int]) -> None:
         """The vehicles in a collision's rebound (:data:`SETTLE_S`): their accelerations go to the
@@ -231,6 +264,7 @@ class ContactMonitor:
                 if a > self.peak_accel_mps2:
                     self.peak_accel_mps2, self._peak_a2 = a, a * a
             self._rebound_read()
+        self._read_strikes()
         self.after_update()
 
     def sample_peaks(self) -> None:
@@ -250,6 +284,7 @@ class ContactMonitor:
                 k = int(normal.argmax())
                 self.peak_force_n = float(normal[k])
                 self.peak_body = self._body_name(int(con.geom1[k]), int(con.geom2[k]))
+        self._read_strikes()
         touching = self._sample_vehicle_contacts() if self._near else _NO_EVENTS
         if touching:
             self._sample_touching(touching)
@@ -276,6 +311,34 @@ class ContactMonitor:
         if self._vv:
             self._near = self._vehicles_near()
         self._end_rebounds()
+
+    def _read_strikes(self) -> None:
+        """The hulls' strikes on the terrain and the victims in the last physics step (the module
+        docstring): per vehicle and kind the summed normal force and the chassis' |a|."""
+        d = self.data
+        ncon = int(d.ncon)
+        if not ncon:
+            return
+        code = self._strike_of[d.contact.geom[:ncon]]
+        hull, other = code.max(axis=1), code.min(axis=1)
+        rows = np.flatnonzero((hull >= 0) & (other <= _kernels.STRIKE_TERRAIN))
+        if not rows.size:
+            return
+        con = d.contact
+        force = d.efc_force[con.efc_address[rows]] if self._elliptic else self.normal_forces()[rows]
+        t = float(d.time)
+        totals: dict[tuple[int, int], float] = {}
+        for r, f in zip(rows.tolist(), force.tolist(), strict=True):
+            key = (int(hull[r]), int(other[r]))
+            totals[key] = totals.get(key, 0.0) + f
+        for (i, kind), f in totals.items():
+            entry = self.strikes[STRIKE_KINDS[kind]]
+            if t - self._strike_t.get((i, kind), -math.inf) > CONTACT_EVENT_GAP_S:
+                entry[0] += 1
+            self._strike_t[(i, kind)] = t
+            ax, ay, az = (float(x) for x in d.qacc[self._lin[i]])
+            entry[1] = max(entry[1], f)
+            entry[2] = max(entry[2], math.sqrt(ax * ax + ay * ay + az * az))
 
     def _sample_touching(self, touching: tuple[VehicleContactEvent, ...]) -> None:
         """The acceleration read of a step in which vehicles touch (``touching``: the events of
@@ -410,6 +473,7 @@ class ContactMonitor:
             self.peak_accel_mps2, self._peak_a2 = float(self._peaks[1]), float(self._peaks[2])
         if touching:
             self._sample_touching(touching)
+        self._strikes_compiled()
         self._after_update_compiled()
 
     def _after_update_compiled(self) -> None:
@@ -448,11 +512,13 @@ class ContactMonitor:
         while done < n:
             k, flags = _kernels.steps_with_peaks(addresses, n - done, read_last, self._qacc, self._own_c,
                                                  self._settle_lin, self._peaks, self._near, self._fender_of,
-                                                 planes, cut)
+                                                 self._strike_of, planes, cut)
             done += k
             self._after_compiled_peaks(flags)
             if flags & 4:  # fenders touch (the loop tested it): this step's reads
                 self._step_peaks_with(self._sample_vehicle_contacts())
+            elif flags & 8:  # a hull strikes (the loop tested it, and read the peaks)
+                self._read_strikes()
 
     def _step_peaks_with(self, touching: tuple[VehicleContactEvent, ...]) -> None:
         """The compiled per-step peak read given the events of the pairs touching in this step:
@@ -464,6 +530,14 @@ class ContactMonitor:
         self._after_compiled_peaks(flags)
         if touching:
             self._sample_touching(touching)
+        self._strikes_compiled()
+
+    def _strikes_compiled(self) -> None:
+        """:meth:`_read_strikes` after the compiled test (:func:`aavsim.physics._kernels.hull_strikes`)
+        says a hull touches the terrain or a victim: most steps stop at the test."""
+        d = self.data
+        if d.ncon and _kernels.hull_strikes(d.contact.geom, d.ncon, self._strike_of):
+            self._read_strikes()
 
     def _after_compiled_peaks(self, flags: int) -> None:
         """After :func:`~aavsim.physics._kernels.step_peaks` (or the steps of
@@ -492,7 +566,8 @@ class ContactMonitor:
 
     def diagnostics(self) -> dict[str, Any]:
         """``{"peak_contact_force_N", "peak_contact_body", "peak_accel_mps2",
-        "peak_accel_no_collision_mps2", ..., "warnings", "timestep_s"}`` (see
+        "peak_accel_no_collision_mps2", ..., "terrain_strikes", "peak_terrain_strike_force_N",
+        "peak_terrain_strike_accel_mps2", "victim_strikes", ..., "warnings", "timestep_s"}`` (see
         :meth:`aavsim.physics.MujocoTruth.diagnostics`)."""
         warnings = {mujoco.mjtWarning(i).name: int(w.number)
                     for i, w in enumerate(self.data.warning) if w.number}
@@ -503,8 +578,11 @@ class ContactMonitor:
                 "peak_accel_window_mps2": self.peak_window_accel_mps2,
                 "accel_window_s": self.update_interval_s,
                 "vehicle_contacts": self.vehicle_contacts,
-                "peak_vehicle_contact_force_N": self.peak_vehicle_force_n, "warnings": warnings,
-                "timestep_s": self.timestep_s}
+                "peak_vehicle_contact_force_N": self.peak_vehicle_force_n,
+                **{k: v for kind, (n, f, a) in self.strikes.items()
+                   for k, v in ((f"{kind}_strikes", n), (f"peak_{kind}_strike_force_N", f),
+                                (f"peak_{kind}_strike_accel_mps2", a))},
+                "warnings": warnings, "timestep_s": self.timestep_s}
 
 
 __all__ = ["ContactMonitor", "VehicleContactEvent"]

@@ -657,7 +657,10 @@ class MujocoTruth:
             ``{"peak_contact_force_N": float, "peak_contact_body": str, "peak_accel_mps2": float,
             "peak_accel_no_collision_mps2": float, "peak_accel_window_mps2": float,
             "accel_window_s": float, "vehicle_contacts": int,
-            "peak_vehicle_contact_force_N": float, "warnings": {name: count},
+            "peak_vehicle_contact_force_N": float, "terrain_strikes": int,
+            "peak_terrain_strike_force_N": float, "peak_terrain_strike_accel_mps2": float,
+            "victim_strikes": int, "peak_victim_strike_force_N": float,
+            "peak_victim_strike_accel_mps2": float, "warnings": {name: count},
             "timestep_s": float}``: the largest contact normal force (N) and the body that felt
             it (the non-terrain body of the contact); the largest chassis acceleration (m/s², of
             the chassis origin, so gravity is excluded) in one physics step, |q̈|, over all
@@ -666,7 +669,12 @@ class MujocoTruth:
             over each control update, |v(t_k) − v(t_{k−1})| / W with W = ``accel_window_s`` the
             update interval (0.1 s at every timestep by default): the sustained acceleration,
             not a single step's; the number of vehicle–vehicle (fender)
-            contact events and the largest total normal force between two vehicles (N); every
+            contact events and the largest total normal force between two vehicles (N); the hull
+            strikes on the terrain and on the victims (a hull box meeting the ground, or running
+            into a victim not yet rescued): per kind the events (contacts less than 1 s apart are
+            one), the largest total normal force between a hull and that kind (N) and the struck
+            chassis' largest acceleration in those steps (m/s²), reported beside the totals,
+            which keep them (:class:`~aavsim.physics.contacts.ContactMonitor`); every
             MuJoCo warning raised (name → count; a fatal one also ends the episode), and the
             MuJoCo timestep (s). Forces and accelerations are sampled after every physics step
             (``diagnostics_every_step``, the default), or after every control update only (the
