@@ -1,6 +1,7 @@
 """What touches what at an episode's contact-force and acceleration peaks (by hand).
 
     python benchmarks/impacts.py EPISODE [EPISODE ...] [--force-w 2.0] [--accel-g 1.5]
+    python benchmarks/impacts.py --sweep WORLD --scenarios meander floodplain --planners greedy --seeds 0-99
 
 ``EPISODE`` is ``world:scenario:planner:seed``, ``world`` one of ``mujoco`` (the MuJoCo preset)
 and ``paper`` (MuJoCo vehicles and victims, paper sensing), e.g. ``mujoco:meander:greedy:31``.
@@ -14,11 +15,17 @@ a wheel plane, the heightfield or a fender carries it), and each vehicle's pose 
 speed, pitch and roll), its acceleration, the terrain under it (elevation, slope, the hull's
 lowest corner's clearance above the heightfield), the water depth there (wet or dry), and its
 wheel planes' jump since the previous step. The last line gives the episode's physics summary.
+
+``--sweep WORLD`` instead runs every (seed, scenario, planner) of that world in the ordinary
+compiled loop and prints one JSON line per episode: the peak contact force (W), the own-dynamics
+peak (g), the vehicle contacts and the hull strikes on victims and on the terrain (counts, total
+force in W, acceleration in g).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from collections.abc import Callable
 from typing import Any
@@ -43,12 +50,16 @@ def _name(m: mujoco.MjModel, kind: Any, i: int) -> str:
 
 
 def _carrier(m: mujoco.MjModel, g1: int, g2: int) -> str:
-    """What carries a contact: a wheel plane, the heightfield, two fenders or something else."""
+    """What carries a contact: a wheel plane, the heightfield (a hull's: a terrain strike), a hull
+    and a victim, two fenders or something else."""
     names = (_name(m, mujoco.mjtObj.mjOBJ_GEOM, g1), _name(m, mujoco.mjtObj.mjOBJ_GEOM, g2))
+    hull = any(n.endswith("/hull") for n in names)
     if any(n.startswith("ground_") for n in names):
         return "wheel plane"
     if "terrain" in names:
-        return "heightfield"
+        return "hull–terrain (heightfield)" if hull else "heightfield"
+    if hull and any(n.startswith("victim_") for n in names):
+        return "hull–victim"
     if all(n.endswith("fender") for n in names):
         return "fenders"
     return "other"
@@ -217,12 +228,10 @@ def watch(watcher: Watcher) -> Callable[[], None]:
 
 def run(episode: str, force_w: float, accel_g: float) -> None:
     world, scenario, planner, seed = episode.split(":")
-    paper = world == "paper"
-    extra: dict[str, Any] = {"vehicles": "mujoco", "victims": "mujoco", "sensing": "paper"} if paper else {}
     watcher = Watcher(force_w, accel_g)
     undo = watch(watcher)
     try:
-        result = run_episode(config.load_scenario(scenario), planner, "mujoco", int(seed), **extra)
+        result = run_episode(config.load_scenario(scenario), planner, "mujoco", int(seed), **_world(world))
     finally:
         undo()
     print(f"## {episode}: {len(watcher.events)} strike events (≥ {force_w} W or ≥ {accel_g} g)")
@@ -242,12 +251,49 @@ def run(episode: str, force_w: float, accel_g: float) -> None:
                                     for k in keys if k in phys))
 
 
+def _world(world: str) -> dict[str, Any]:
+    """``run_episode``'s factor overrides of a world (``mujoco``: the preset, ``paper``)."""
+    return {"vehicles": "mujoco", "victims": "mujoco", "sensing": "paper"} if world == "paper" else {}
+
+
+def sweep(world: str, scenarios: list[str], planners: list[str], seeds: list[int]) -> None:
+    """One JSON line per episode (the module docstring)."""
+    loaded = {name: config.load_scenario(name) for name in scenarios}
+    for seed in seeds:
+        for name, s in loaded.items():
+            weight = s.physics.vehicle_mass_kg * G
+            for planner in planners:
+                ph = run_episode(s, planner, "mujoco", seed, **_world(world)).physics or {}
+                rec: dict[str, Any] = {"world": world, "sc": name, "pl": planner, "seed": seed,
+                                       "f_W": ph["peak_contact_force_N"] / weight,
+                                       "a_own_g": ph["peak_accel_no_collision_mps2"] / G, "vv": ph["vehicle_contacts"]}
+                for kind, short in (("victim", "vs"), ("terrain", "ts")):
+                    rec |= {short: ph[f"{kind}_strikes"], f"{short}_W": ph[f"peak_{kind}_strike_force_N"] / weight,
+                            f"{short}_a_g": ph[f"peak_{kind}_strike_accel_mps2"] / G}
+                print(json.dumps(rec), flush=True)
+
+
+def _seeds(text: str) -> list[int]:
+    """``0-99`` or ``3,5,7``."""
+    if "-" in text:
+        lo, hi = text.split("-")
+        return list(range(int(lo), int(hi) + 1))
+    return [int(x) for x in text.split(",")]
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("episodes", nargs="+", help="world:scenario:planner:seed (world mujoco or paper)")
+    ap.add_argument("episodes", nargs="*", help="world:scenario:planner:seed (world mujoco or paper)")
+    ap.add_argument("--sweep", choices=("mujoco", "paper"), help="sweep this world instead (JSON lines)")
+    ap.add_argument("--scenarios", nargs="+", default=["meander", "floodplain"])
+    ap.add_argument("--planners", nargs="+", default=["nbo", "nbo-primitives", "nbo-decentralised", "greedy"])
+    ap.add_argument("--seeds", type=_seeds, default=list(range(100)), help="0-99 or 3,5,7")
     ap.add_argument("--force-w", type=float, default=2.0, help="contact force threshold (vehicle weights)")
     ap.add_argument("--accel-g", type=float, default=1.5, help="own chassis acceleration threshold (g)")
     args = ap.parse_args(argv)
+    if args.sweep:
+        sweep(args.sweep, args.scenarios, args.planners, args.seeds)
+        return
     for episode in args.episodes:
         run(episode, args.force_w, args.accel_g)
 
