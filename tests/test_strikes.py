@@ -49,7 +49,8 @@ def _upside_down(t: MujocoTruth) -> None:
 
 def _episode(monkeypatch: pytest.MonkeyPatch, mode: str, setup: Any, periods: int = 2) -> dict[str, Any]:
     monkeypatch.setattr(MujocoTruth, "compiled", mode != "python")
-    monkeypatch.setattr(MujocoTruth, "raw_steps", mode == "raw")
+    monkeypatch.setattr(MujocoTruth, "raw_steps", mode in ("fused", "raw"))
+    monkeypatch.setattr(MujocoTruth, "fused", mode == "fused")
     t = MujocoTruth(scenario_from_dict(SMALL, "<test>"), np.random.default_rng(0))
     if setup is not None:
         setup(t)
@@ -64,8 +65,8 @@ def _episode(monkeypatch: pytest.MonkeyPatch, mode: str, setup: Any, periods: in
 @pytest.mark.parametrize(("setup", "kind"), [(_victim_ahead, "victim"), (_upside_down, "terrain")])
 def test_a_hull_strike_is_counted_and_its_peaks_kept_apart_within_the_totals(
         monkeypatch: pytest.MonkeyPatch, setup: Any, kind: str) -> None:
-    diags = [_episode(monkeypatch, mode, setup) for mode in ("raw", "loop", "python")]
-    assert diags[0] == diags[1] == diags[2]
+    diags = [_episode(monkeypatch, mode, setup) for mode in ("fused", "raw", "loop", "python")]
+    assert diags[0] == diags[1] == diags[2] == diags[3]
     diag = diags[0]
     other = "terrain" if kind == "victim" else "victim"
     assert diag[f"{kind}_strikes"] == 1 and diag[f"{other}_strikes"] == 0

@@ -954,7 +954,7 @@ def _update_reads_of(addr: NDArray[np.int64], sa: Any, near: bool) -> tuple[int,
     its touching pairs): (the stop code, the contact of a new force peak or −1, whether two
     vehicles are near now). Stops before the reads when two ``near`` vehicles' fenders touch."""
     (qacc, own, settle, peaks, fender_of, slot, loads, qvel, lin_flat, vel_prev, window, interval, xpos,
-     bodies, pairs, reach, vv, warn_number, warn_ids, qpos) = sa
+     bodies, pairs, reach, vv, warn_number, warn_ids, qpos, strike_of) = sa
     d = addr[2]
     ncon = _load_i32(d + addr[3])
     nefc = _load_i32(d + addr[4])
@@ -968,7 +968,8 @@ def _update_reads_of(addr: NDArray[np.int64], sa: Any, near: bool) -> tuple[int,
     now = update_reads(qvel, lin_flat, vel_prev, window, interval, xpos, bodies, pairs, reach)
     if vv:
         near = now
-    stop = k >= 0 or settle.shape[0] > 0 or state_check(warn_number, warn_ids, qpos, qvel) != 0
+    strike = ncon > 0 and hull_strikes(geom, ncon, strike_of)
+    stop = k >= 0 or settle.shape[0] > 0 or strike or state_check(warn_number, warn_ids, qpos, qvel) != 0
     return STOP_AFTER_UPDATE if stop else PERIOD_DONE, k, near
 
 
@@ -986,7 +987,7 @@ def period_updates(addr: NDArray[np.int64], wa: Any, ca: Any, sa: Any, steps: An
     in that update, their flags, the contact of a new force peak or −1)."""
     (turb, vel, nv, parked, park_wrench, mocap_pos, water_mocap, d_start, d_end, rate_before, rate, dt_update,
      hold, n_updates, slope_w, slope_e) = pa
-    qacc, own, settle, peaks, fender_of = sa[0], sa[1], sa[2], sa[3], sa[4]
+    qacc, own, settle, peaks, fender_of, strike_of = sa[0], sa[1], sa[2], sa[3], sa[4], sa[20]
     planes, cut = steps
     xfrc = wa[1][11]
     rise_par = np.array([0.0, 0.0, slope_w, slope_e])
@@ -1003,8 +1004,9 @@ def period_updates(addr: NDArray[np.int64], wa: Any, ca: Any, sa: Any, steps: An
         _control_and_mass(ca, u * dt_update, dt_update)
         for j in range(parked.shape[0]):
             xfrc[parked[j], :] = park_wrench[j, :]
-        done, flags = steps_with_peaks(addr, hold, False, qacc, own, settle, peaks, near, fender_of, planes, cut)
-        if flags & 6:
+        done, flags = steps_with_peaks(addr, hold, False, qacc, own, settle, peaks, near, fender_of, strike_of,
+                                       planes, cut)
+        if flags & 14:
             near_io[0] = near
             return u, STOP_IN_STEPS, done, flags, -1
         stop, k, near = _update_reads_of(addr, sa, near)

@@ -562,7 +562,7 @@ class MujocoTruth:
         """:meth:`_step_updates` without an observer callback by one compiled call per period
         (:func:`aavsim.physics._kernels.period_updates`: the same operations in the same order, bit
         for bit, ``tests/test_mujoco_truth.py``). It returns to Python only for what Python reads
-        (:meth:`_finish_update`: touching fenders, a new contact-force peak's body, a rebound's end,
+        (:meth:`_finish_update`: touching fenders, a hull strike, a new contact-force peak's body, a rebound's end,
         a failed state check), which finishes that update, and the call resumes at the next."""
         dt_update = self._dt * self._hold
         c, t, raw = self._contacts, self.scenario.terrain, self._raw
@@ -578,7 +578,7 @@ class MujocoTruth:
         while u < self._n_updates:
             sa = (c._qacc, c._own_c, c._settle_lin, c._peaks, c._fender_of, c._slot, c._loads_flat, c._qvel,
                   c._lin_flat, c._vel_prev_a, c._window, c.update_interval_s, c._xpos, c._bodies, c._pairs_a,
-                  c._reach_m, c._vv, self._warn_number, self._warn_ids, self._qpos)
+                  c._reach_m, c._vv, self._warn_number, self._warn_ids, self._qpos, c._strike_of)
             u, stop, done, flags, k = _kernels.period_updates(raw, wa, ca, sa, steps, pa, u, near)
             c._near = bool(near[0])
             c.peak_accel_mps2, c._peak_a2 = float(c._peaks[1]), float(c._peaks[2])
@@ -612,6 +612,8 @@ class MujocoTruth:
             c._after_compiled_peaks(flags)
             if flags & 4:  # fenders touch: this step's reads
                 c._step_peaks_with(c._sample_vehicle_contacts())
+            elif flags & 8:  # a hull strikes (the loop read the peaks)
+                c._read_strikes()
             c.steps_compiled(raw, self._hold - done, False, self._plane_args, self._cut_args)
             c.sample_compiled()
         elif stop == _kernels.STOP_BEFORE_READS:
@@ -621,6 +623,7 @@ class MujocoTruth:
                 geom = self.data.contact.geom
                 c.peak_force_n = float(c._peaks[0])
                 c.peak_body = c._body_name(int(geom[k, 0]), int(geom[k, 1]))
+            c._strikes_compiled()
             c._end_rebounds()
 
     def _advance(self, t_start: float, on_substep: SubstepCallback | None) -> None:
