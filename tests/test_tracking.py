@@ -1,5 +1,6 @@
 """Kalman tracking: consistency (NEES), predict-only covariance growth, and the compiled tracker
-giving filterpy's bits (its kernels against numpy, whole episodes against filterpy)."""
+giving filterpy's bits (its kernels against numpy, whole episodes against filterpy, the numpy
+transcription of filterpy the kernels are checked against at run time against filterpy)."""
 
 from __future__ import annotations
 
@@ -125,6 +126,49 @@ def test_kernel_predict_and_update_give_filterpys_bits() -> None:
         kf.update(z)
         k.kf_update(x, p, z, kf.H, kf.R, k.work(4, 2))
         assert (x.tobytes(), p.tobytes()) == (kf.x.tobytes(), kf.P.tobytes())
+
+
+def _random_filter(rng: np.random.Generator, dim_x: int, dim_z: int) -> KalmanFilter:
+    """A filterpy filter with random F, Q, H, R, x (1-d or a column) and P."""
+    kf = KalmanFilter(dim_x=dim_x, dim_z=dim_z)
+    kf.F, kf.Q, kf.H = rng.normal(size=(dim_x, dim_x)), _sparse(rng, (dim_x, dim_x)), _sparse(rng, (dim_z, dim_x))
+    b = rng.normal(size=(dim_z, dim_z))
+    kf.R = b @ b.T + np.diag(rng.uniform(0.1, 4.0, dim_z))
+    a = rng.normal(size=(dim_x, dim_x))
+    kf.x = rng.normal(size=dim_x) if rng.random() < 0.5 else rng.normal(size=(dim_x, 1))
+    kf.P = a @ a.T + np.eye(dim_x)
+    return kf
+
+
+@pytest.mark.parametrize(("dim_x", "dim_z"), [(4, 2), (1, 1), (3, 1), (2, 2)])
+def test_the_numpy_transcription_gives_filterpys_bits(dim_x: int, dim_z: int) -> None:
+    rng = np.random.default_rng(11 + 10 * dim_x + dim_z)
+    for _ in range(100):
+        kf = _random_filter(rng, dim_x, dim_z)
+        x, p = kf.x.copy(), kf.P.copy()
+        for _ in range(4):  # predict-only steps and sequential updates
+            kf.predict()
+            x, p = tracking.filterpy_predict(x, p, kf.F, kf.Q)
+            assert (x.tobytes(), p.tobytes(), x.shape) == (kf.x.tobytes(), kf.P.tobytes(), kf.x.shape)
+            for _ in range(int(rng.integers(0, 3))):
+                z = rng.normal(size=dim_z) if rng.random() < 0.5 else rng.normal(size=(dim_z, 1))
+                kf.update(z)
+                x, p = tracking.filterpy_update(x, p, z, kf.H, kf.R)
+                assert (x.tobytes(), p.tobytes(), x.shape) == (kf.x.tobytes(), kf.P.tobytes(), kf.x.shape)
+
+
+def test_the_trackers_start_from_filterpys_arrays() -> None:
+    fixes = np.array([[0.0, 50.0], [-3.25, 71.5], [12.0, 40.0]])
+    for name in ("I", "II", "III"):
+        scenario = load_scenario(name)
+        ref, fast = Tracker(scenario, fixes, compiled=False), Tracker(scenario, fixes, compiled=True)
+        assert ref.means().tobytes() == fast.means().tobytes()
+        assert ref.covs().tobytes() == fast.covs().tobytes()
+        assert (ref.river.mean, ref.river.var) == (fast.river.mean, fast.river.var)
+        kf, river = ref.targets[0].kf, ref.river
+        assert isinstance(river, tracking.RiverTrack)
+        assert [m.tobytes() for m in (kf.F, kf.Q, kf.H, kf.R)] == [m.tobytes() for m in fast._model]
+        assert (float(river.kf.Q[0, 0]), float(river.kf.R[0, 0])) == fast._river_qr
 
 
 class _Tracks(Observer):

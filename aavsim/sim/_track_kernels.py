@@ -21,8 +21,9 @@ The fused multiply–add is LLVM's ``llvm.fma.f64`` (always the correctly rounde
 nothing else is fused or reordered (no ``fastmath``). These orders are those of the OpenBLAS
 kernels numpy picks on this machine kind (an AVX-512 x86-64; ``DYNAMIC_ARCH`` chooses by CPU):
 another CPU could sum otherwise, so :func:`aavsim.sim.tracking.kernels_match_filterpy` steps a few
-filters both ways once per process and trackers keep filterpy where a bit differs. The kernels
-write into a scratch (:func:`work`) instead of allocating per update.
+filters both ways once per process (the kernels and :func:`aavsim.sim.tracking.filterpy_update`'s
+numpy transcription of filterpy, which needs no filterpy import) and trackers keep filterpy where a
+bit differs. The kernels write into a scratch (:func:`work`) instead of allocating per update.
 
 filterpy's steps (``alpha_sq = 1``, no control input), per track::
 
