@@ -391,8 +391,7 @@ def step_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArr
         prev_wet: the medium of the previous step of a rollout, if any: where it differs, a
             calibrated belief first keeps ``entry_speed_factor`` / ``exit_speed_factor`` of v.
     """
-    if prev_wet is not None and not k.paper:
-        v = v * np.where(wet == prev_wet, 1.0, np.where(wet, k.entry_speed_factor, k.exit_speed_factor))
+    v = across_bank(k, v, wet, prev_wet)
     T = k.step_s
     vT = v * T
     p1 = p + vT * np.cos(th)
@@ -416,6 +415,18 @@ def step_kernel(k: KinematicConstants, p: FloatArray, q: FloatArray, v: FloatArr
     v1, _ = applied_speed(v, f * gain, phi, v_max, T)
     th1 = th - k.turn_gain_s2pm * f_applied * np.sin(phi) * np.where(wet, k.turn_factor_water, k.turn_factor_land)
     return p1, q1, v1, th1
+
+
+def across_bank(k: KinematicConstants, v: FloatArray, wet: NDArray[np.bool_],
+                prev_wet: NDArray[np.bool_] | None) -> FloatArray:
+    """The speed a calibrated belief keeps on the first step of a rollout in a new medium:
+    ``v · entry_speed_factor`` afloat after land, ``v · exit_speed_factor`` on land after water,
+    else ``v`` (and ``v`` itself in the paper's model or on a rollout's first step, ``prev_wet``
+    None)."""
+    if prev_wet is None or k.paper:
+        return v
+    out: FloatArray = v * np.where(wet == prev_wet, 1.0, np.where(wet, k.entry_speed_factor, k.exit_speed_factor))
+    return out
 
 
 def applied_speed(v: FloatArray, f: FloatArray | float, phi: FloatArray | float,

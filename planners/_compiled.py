@@ -221,7 +221,7 @@ def _rollout_vehicle(kc: FloatArray, state0: FloatArray, u: FloatArray, d_ref: f
 @njit(cache=True, nogil=True)
 def _across_bank(kc: FloatArray, v: float, wet: bool, prev: bool) -> float:  # pragma: no cover - compiled
     """The speed a calibrated belief keeps on the first step in a new medium (kc[18] afloat after
-    land, kc[19] on land after water; 1 in the paper's model), ``aavsim.world.step_kernel``."""
+    land, kc[19] on land after water; 1 in the paper's model), ``aavsim.world.across_bank``."""
     if wet == prev:
         return v
     return v * (kc[18] if wet else kc[19])

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from aavsim import fmath
-from aavsim.world import KinematicConstants, medium_any, medium_kernel, step_normalised_rollout
+from aavsim.world import KinematicConstants, across_bank, medium_any, medium_kernel, step_normalised_rollout
 from planners.base import Belief
 
 FloatArray = NDArray[np.float64]
@@ -143,8 +143,7 @@ def candidate_paths_numpy(belief: Belief, state0: FloatArray, u: FloatArray
         wet_h, w = medium_kernel(consts, p, d_ref)
     else:
         wet_h, wx, wy = medium_any(consts, grid, p, q, d_ref)
-    if wet is not None and not consts.paper:  # a calibrated belief's speed across the bank
-        v = v * np.where(wet_h == wet, 1.0, np.where(wet_h, consts.entry_speed_factor, consts.exit_speed_factor))
+    v = across_bank(consts, v, wet_h, wet)
     vT = v * consts.step_s
     if grid is None:
         p = p + vT * np.cos(th)
