@@ -550,6 +550,23 @@ def test_the_compiled_brake_torque_equals_the_python_one_bit_for_bit() -> None:
     t.close()
 
 
+#: The unwrapped ``MujocoTruth._finish_update`` (:func:`_count_hand_backs` wraps it afresh each time).
+_FINISH_UPDATE = MujocoTruth._finish_update
+
+
+def _count_hand_backs(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """A one-item counter of the updates the compiled period loop hands back to Python
+    (``MujocoTruth._finish_update``), counted from now on (a later call replaces the counter)."""
+    handed = [0]
+
+    def counted(self: MujocoTruth, *a: Any) -> None:
+        handed[0] += 1
+        _FINISH_UPDATE(self, *a)
+
+    monkeypatch.setattr(MujocoTruth, "_finish_update", counted)
+    return handed
+
+
 def _period_run(scenario: Scenario, mode: str, monkeypatch: pytest.MonkeyPatch, periods: int, dt: float,
                 observe: bool = False) -> tuple[np.ndarray, dict[str, Any], tuple[Any, ...], int]:
     """``periods`` periods of random commands (victims sinking, then removed) by the compiled
@@ -559,14 +576,7 @@ def _period_run(scenario: Scenario, mode: str, monkeypatch: pytest.MonkeyPatch, 
     compiled period loop handed an update back to Python."""
     monkeypatch.setattr(MujocoTruth, "compiled", mode != "python")
     monkeypatch.setattr(MujocoTruth, "fused", mode == "fused")
-    handed = [0]
-    finish = MujocoTruth._finish_update
-
-    def counted(self: MujocoTruth, *a: Any) -> None:
-        handed[0] += 1
-        finish(self, *a)
-
-    monkeypatch.setattr(MujocoTruth, "_finish_update", counted)
+    handed = _count_hand_backs(monkeypatch)
     t = MujocoTruth(scenario, np.random.default_rng(5), timestep_s=dt)
     assert t._fused == (mode == "fused")
     rng = np.random.default_rng(9)
@@ -611,21 +621,13 @@ def test_the_period_loop_hands_a_collision_s_steps_to_python_and_reads_it_as_the
     def run(mode: str) -> tuple[np.ndarray, dict[str, Any], tuple[Any, ...], int]:
         monkeypatch.setattr(MujocoTruth, "fused", mode == "fused")
         monkeypatch.setattr(MujocoTruth, "compiled", mode != "python")
-        handed = [0]
-        finish = MujocoTruth._finish_update
-
-        def counted(self: MujocoTruth, *a: Any) -> None:
-            handed[0] += 1
-            finish(self, *a)
-
-        monkeypatch.setattr(MujocoTruth, "_finish_update", counted)
+        handed = _count_hand_backs(monkeypatch)
         t = MujocoTruth(s, np.random.default_rng(0), timestep_s=0.01)
         rows = []
         for _ in range(8):
             t.step(np.array([(0.6, 0.0)] * 2), np.array([True]), np.array([False]))
             rows.append(np.concatenate([t.data.qpos, t.data.qvel]))
         out = (np.array(rows), t.diagnostics(), t.vehicle_contact_events(), handed[0])
-        monkeypatch.setattr(MujocoTruth, "_finish_update", finish)
         t.close()
         return out
 

@@ -2,8 +2,8 @@
 
 Filled as a campaign runs (phase marks in the parent, each episode's CPU time and span from its
 row, each local worker's start-up, the parent's time recording rows) and written as JSON to the
-file named by the environment variable :data:`ENV` when it is set (``benchmarks/campaign.py
---efficiency`` sets it and prints the breakdown). Nothing is recorded in ``results.csv``.
+file named by the environment variable :data:`ENV` when it is set (``benchmarks/efficiency.py``
+sets it and prints the breakdown). Nothing is recorded in ``results.csv``.
 """
 
 from __future__ import annotations
