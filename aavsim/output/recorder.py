@@ -397,9 +397,7 @@ class RerunRecorder(Observer):
         rec.log("events", rr.TextLog(
             f"episode {result.status}: {result.rescued}/{result.n_targets} rescued in "
             f"{result.steps} steps" + (f" ({result.reason})" if result.reason else ""), level=level))
-        rec.flush()
-        rec.disconnect()
-        self.rec = None
+        self._disconnect(rec)
 
     def close(self) -> None:
         """The episode raised: send the steps buffered so far and close the recording (a failure
@@ -409,6 +407,10 @@ class RerunRecorder(Observer):
             return
         with contextlib.suppress(Exception):
             self._flush()
+        self._disconnect(rec)
+
+    def _disconnect(self, rec: rr.RecordingStream) -> None:
+        """Write out what the stream holds and end it."""
         rec.flush()
         rec.disconnect()
         self.rec = None
